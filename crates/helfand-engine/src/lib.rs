@@ -1,0 +1,32 @@
+//! Event-driven molecular dynamics of elastic hard disks in a periodic box.
+//!
+//! Reduced units throughout: disk diameter σ = 1, mass m = 1, k_BT = 1. The engine does no I/O;
+//! everything it does leaves through an [`Observer`]: one [`Collision`] record per executed
+//! collision, sample calls at fixed times and phase boundaries.
+//!
+//! ```
+//! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
+//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
+//! let mut sim = Simulation::new(&config).unwrap();
+//! let plan = RunPlan { equilibrate_collisions: 1000, measure: Measure::Collisions(5000), sample_dt: None };
+//! let outcome = run(&mut sim, &plan, &mut ()).unwrap();
+//! assert_eq!(outcome.measured_collisions, 5000);
+//! ```
+
+mod config;
+mod error;
+pub mod measure;
+mod observer;
+pub mod queue;
+mod run;
+mod sim;
+mod state;
+pub mod theory;
+
+pub use config::{InitialState, Lattice, SystemConfig, RNG_NAME};
+pub use error::{EngineError, ObserverError};
+pub use observer::{Collision, Control, Observer, ObserverResult, Phase};
+pub use queue::{EventQueue, HeapQueue, ReferenceQueue};
+pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
+pub use sim::{pair_collision_time, Advanced, EngineOptions, Limit, SampleClock, Simulation};
+pub use state::{Neumaier, State};

@@ -1,0 +1,129 @@
+//! The interface through which every executed collision, every sample time and every phase change
+//! leaves the engine.
+
+use crate::error::ObserverError;
+use crate::state::State;
+
+/// One executed collision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Collision {
+    /// Simulated time of contact.
+    pub time: f64,
+    pub i: u32,
+    pub j: u32,
+    /// r_i − r_j at contact, minimum image (points from j to i; |r_ij| = σ up to round-off).
+    pub r_ij: [f64; 2],
+    /// Velocity change of disk i; disk j changes by −dv_i.
+    pub dv_i: [f64; 2],
+}
+
+/// What an observer wants the run to do next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    Continue,
+    Stop,
+}
+
+pub type ObserverResult = Result<Control, ObserverError>;
+
+/// The two phases of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Equilibration,
+    Measurement,
+}
+
+/// Receives what the engine does. All methods see the state *after* the event; positions in the
+/// state are computed on demand at the current time, so observing never changes the trajectory.
+pub trait Observer {
+    /// A phase begins; the state is the one at its start.
+    fn phase_started(&mut self, _phase: Phase, _state: &State) -> ObserverResult {
+        Ok(Control::Continue)
+    }
+    /// A collision was executed; `state` already holds the post-collision velocities.
+    fn collision(&mut self, event: &Collision, state: &State) -> ObserverResult;
+    /// A sample time of the measurement phase was reached (state at exactly that time).
+    fn sample(&mut self, _state: &State) -> ObserverResult {
+        Ok(Control::Continue)
+    }
+    /// The run ended (limit reached or an observer asked to stop).
+    fn finished(&mut self, _state: &State) -> Result<(), ObserverError> {
+        Ok(())
+    }
+}
+
+/// Observes nothing.
+impl Observer for () {
+    #[inline]
+    fn collision(&mut self, _: &Collision, _: &State) -> ObserverResult {
+        Ok(Control::Continue)
+    }
+}
+
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
+        (**self).phase_started(phase, state)
+    }
+    #[inline]
+    fn collision(&mut self, event: &Collision, state: &State) -> ObserverResult {
+        (**self).collision(event, state)
+    }
+    fn sample(&mut self, state: &State) -> ObserverResult {
+        (**self).sample(state)
+    }
+    fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
+        (**self).finished(state)
+    }
+}
+
+fn both(a: Control, b: Control) -> Control {
+    if a == Control::Stop || b == Control::Stop {
+        Control::Stop
+    } else {
+        Control::Continue
+    }
+}
+
+/// Two observers in sequence; the run stops if either asks to.
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
+        Ok(both(
+            self.0.phase_started(phase, state)?,
+            self.1.phase_started(phase, state)?,
+        ))
+    }
+    #[inline]
+    fn collision(&mut self, event: &Collision, state: &State) -> ObserverResult {
+        Ok(both(
+            self.0.collision(event, state)?,
+            self.1.collision(event, state)?,
+        ))
+    }
+    fn sample(&mut self, state: &State) -> ObserverResult {
+        Ok(both(self.0.sample(state)?, self.1.sample(state)?))
+    }
+    fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
+        self.0.finished(state)?;
+        self.1.finished(state)
+    }
+}
+
+/// An optional observer (e.g. a recorder only present when asked for).
+impl<O: Observer> Observer for Option<O> {
+    fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
+        self.as_mut()
+            .map_or(Ok(Control::Continue), |o| o.phase_started(phase, state))
+    }
+    #[inline]
+    fn collision(&mut self, event: &Collision, state: &State) -> ObserverResult {
+        self.as_mut()
+            .map_or(Ok(Control::Continue), |o| o.collision(event, state))
+    }
+    fn sample(&mut self, state: &State) -> ObserverResult {
+        self.as_mut()
+            .map_or(Ok(Control::Continue), |o| o.sample(state))
+    }
+    fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
+        self.as_mut().map_or(Ok(()), |o| o.finished(state))
+    }
+}

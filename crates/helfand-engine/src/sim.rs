@@ -1,0 +1,576 @@
+//! The event loop: one pending event per disk (its earliest collision or cell crossing), lazily
+//! invalidated predictions, delayed states, and periodic clock rebasing.
+
+use crate::config::{InitialState, SystemConfig};
+use crate::error::EngineError;
+use crate::observer::{Collision, Control, Observer, Phase};
+use crate::queue::{EventQueue, HeapQueue};
+use crate::state::{CellGrid, Disk, State, NONE};
+
+/// Overlap allowed before the state is declared inconsistent: distance < σ(1 − 1e-9).
+const OVERLAP_TOLERANCE: f64 = 1e-9;
+/// A scheduled collision whose disks are farther apart than σ(1 + this) is a bookkeeping error.
+const CONTACT_TOLERANCE: f64 = 1e-7;
+/// Internal clocks are rebased once they pass this many time units, so that every time stored in
+/// the engine stays small and its absolute round-off bounded.
+const REBASE_AFTER: f64 = 64.0;
+
+/// Tuning knobs that change speed, never physics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineOptions {
+    /// Target mean number of disks per cell (cells are never narrower than σ).
+    pub cell_occupancy: f64,
+}
+
+impl Default for EngineOptions {
+    fn default() -> Self {
+        EngineOptions {
+            cell_occupancy: 1.0,
+        }
+    }
+}
+
+/// How far to advance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Limit {
+    /// Until this many more collisions have been executed.
+    Collisions(u64),
+    /// Until this absolute simulated time (events at exactly this time are not executed).
+    Until(f64),
+}
+
+/// Sample times `start + k · dt`, k = 0, 1, 2, …
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleClock {
+    pub start: f64,
+    pub dt: f64,
+    pub next: u64,
+}
+
+impl SampleClock {
+    pub fn new(start: f64, dt: f64) -> Self {
+        SampleClock { start, dt, next: 0 }
+    }
+    fn next_time(&self) -> f64 {
+        self.start + self.next as f64 * self.dt
+    }
+}
+
+/// Why [`Simulation::advance`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Advanced {
+    LimitReached,
+    StoppedByObserver,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct EventSlot {
+    /// Earliest predicted collision (internal time) and its partner, with the partner's
+    /// collision count when predicted.
+    collision: f64,
+    partner: u32,
+    partner_count: u32,
+    /// Next cell crossing (internal time) and its direction: 0 +x, 1 −x, 2 +y, 3 −y.
+    crossing: f64,
+    direction: u32,
+}
+
+impl EventSlot {
+    #[inline(always)]
+    fn time(&self) -> f64 {
+        self.collision.min(self.crossing)
+    }
+}
+
+/// Time until two disks at separation `r` (= r_i − r_k) with relative velocity `v` touch, or +∞.
+/// Only approaching pairs (r·v < 0) collide, so a pair that just collided (and may sit a hair
+/// inside σ by round-off) never collides again at once; an approaching pair found overlapping
+/// collides immediately. Uses the cancellation-free root c / (−b + √(b² − v²c)).
+#[inline(always)]
+pub fn pair_collision_time(r: [f64; 2], v: [f64; 2]) -> f64 {
+    let b = r[0] * v[0] + r[1] * v[1];
+    if b >= 0.0 {
+        return f64::INFINITY;
+    }
+    let c = r[0] * r[0] + r[1] * r[1] - 1.0;
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let v2 = v[0] * v[0] + v[1] * v[1];
+    let disc = b * b - v2 * c;
+    if disc <= 0.0 {
+        return f64::INFINITY;
+    }
+    c / (disc.sqrt() - b)
+}
+
+/// An event-driven simulation of elastic hard disks (σ = m = 1) in a periodic box.
+#[derive(Debug, Clone)]
+pub struct Simulation<Q: EventQueue = HeapQueue> {
+    state: State,
+    slots: Vec<EventSlot>,
+    queue: Q,
+    /// Internal time of the last event and how many events happened at exactly that time.
+    stall: (f64, u64),
+}
+
+impl Simulation<HeapQueue> {
+    /// The simulation of a configuration's initial state, with the fast queue.
+    pub fn new(config: &SystemConfig) -> Result<Self, EngineError> {
+        Self::from_state(&config.initial_state()?, EngineOptions::default())
+    }
+}
+
+impl<Q: EventQueue> Simulation<Q> {
+    /// A simulation of any state (positions are folded into the box). Fails on overlapping disks,
+    /// non-finite values, or a box too small for minimum-image dynamics.
+    pub fn from_state(init: &InitialState, options: EngineOptions) -> Result<Self, EngineError> {
+        let n = init.positions.len();
+        let box_size = init.box_size;
+        if n < 2 || init.velocities.len() != n {
+            return Err(EngineError::config(
+                "state",
+                format!(
+                    "need at least 2 disks with one velocity each ({} positions, {} velocities)",
+                    n,
+                    init.velocities.len()
+                ),
+            ));
+        }
+        if !(box_size[0] > 2.0 && box_size[1] > 2.0 && box_size.iter().all(|l| l.is_finite())) {
+            return Err(EngineError::config(
+                "state",
+                format!("box {box_size:?} must be finite with both sides > 2 sigma"),
+            ));
+        }
+        if !(options.cell_occupancy > 0.0 && options.cell_occupancy.is_finite()) {
+            return Err(EngineError::config(
+                "cell_occupancy",
+                "must be a positive number",
+            ));
+        }
+        let mut grid = CellGrid::new(box_size, n, options.cell_occupancy);
+        let mut disks = Vec::with_capacity(n);
+        for (i, (p, v)) in init.positions.iter().zip(&init.velocities).enumerate() {
+            if !p.iter().chain(v).all(|c| c.is_finite()) {
+                return Err(EngineError::config(
+                    "state",
+                    format!("disk {i} has a non-finite position or velocity"),
+                ));
+            }
+            let x = p[0].rem_euclid(box_size[0]);
+            let y = p[1].rem_euclid(box_size[1]);
+            disks.push(Disk {
+                x,
+                y,
+                vx: v[0],
+                vy: v[1],
+                t: 0.0,
+            });
+            grid.insert(i as u32, grid.cell_at(x, y));
+        }
+        let state = State {
+            box_size,
+            half_box: [box_size[0] / 2.0, box_size[1] / 2.0],
+            disks,
+            images: vec![[0; 2]; n],
+            counts: vec![0; n],
+            epoch: 0.0,
+            now: 0.0,
+            collisions: 0,
+            grid,
+            phase: Phase::Equilibration,
+        };
+        let (distance, i, j) = state.closest_pair();
+        if distance < 1.0 - OVERLAP_TOLERANCE {
+            return Err(EngineError::Overlap {
+                i,
+                j,
+                time: 0.0,
+                overlap: 1.0 - distance,
+            });
+        }
+        let mut sim = Simulation {
+            state,
+            slots: vec![
+                EventSlot {
+                    collision: f64::INFINITY,
+                    partner: NONE,
+                    partner_count: 0,
+                    crossing: f64::INFINITY,
+                    direction: 0,
+                };
+                n
+            ],
+            queue: Q::new(n),
+            stall: (0.0, 0),
+        };
+        for i in 0..n {
+            sim.predict(i);
+        }
+        Ok(sim)
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    pub(crate) fn set_phase(&mut self, phase: Phase) {
+        self.state.phase = phase;
+    }
+
+    /// Advances to the limit, calling the observer at every collision and at every sample time
+    /// of `samples` (which is advanced in place).
+    pub fn advance<O: Observer>(
+        &mut self,
+        limit: Limit,
+        mut samples: Option<&mut SampleClock>,
+        observer: &mut O,
+    ) -> Result<Advanced, EngineError> {
+        let target_collisions = match limit {
+            Limit::Collisions(c) => self.state.collisions.saturating_add(c),
+            Limit::Until(_) => u64::MAX,
+        };
+        let end_time = match limit {
+            Limit::Until(t) => t,
+            Limit::Collisions(_) => f64::INFINITY,
+        };
+        loop {
+            if self.state.collisions >= target_collisions {
+                return Ok(Advanced::LimitReached);
+            }
+            let (i, t) = self.queue.min();
+            if let Some(clock) = samples.as_deref_mut() {
+                let ts = clock.next_time();
+                if ts - self.state.epoch <= t && ts <= end_time {
+                    self.state.now = (ts - self.state.epoch).max(self.state.now);
+                    clock.next += 1;
+                    if observer
+                        .sample(&self.state)
+                        .map_err(EngineError::Observer)?
+                        == Control::Stop
+                    {
+                        return Ok(Advanced::StoppedByObserver);
+                    }
+                    continue;
+                }
+            }
+            if end_time.is_finite() && t >= end_time - self.state.epoch {
+                self.state.now = (end_time - self.state.epoch).max(self.state.now);
+                return Ok(Advanced::LimitReached);
+            }
+            if t == f64::INFINITY {
+                return Err(EngineError::NoEvents {
+                    time: self.state.time(),
+                });
+            }
+            // also catches NaN, for which every comparison is false
+            if t.partial_cmp(&self.state.now).is_none_or(|o| o.is_lt()) {
+                return Err(EngineError::BadEventTime {
+                    i,
+                    time: self.state.time(),
+                    event_time: t,
+                });
+            }
+            self.note_time(t, i)?;
+            self.state.now = t;
+            let slot = self.slots[i as usize];
+            let control = if slot.crossing <= slot.collision {
+                self.cross(i as usize);
+                Control::Continue
+            } else if self.state.counts[slot.partner as usize] != slot.partner_count {
+                // the partner collided since this was predicted: look again
+                self.predict(i as usize);
+                Control::Continue
+            } else {
+                self.collide(i as usize, slot.partner as usize, observer)?
+            };
+            if self.state.now > REBASE_AFTER {
+                self.rebase();
+            }
+            if control == Control::Stop {
+                return Ok(Advanced::StoppedByObserver);
+            }
+        }
+    }
+
+    /// Guards against an endless cascade of events at one instant (which round-off could cause in
+    /// a corrupted state): that is reported, not looped on.
+    #[inline(always)]
+    fn note_time(&mut self, t: f64, i: u32) -> Result<(), EngineError> {
+        if t == self.stall.0 {
+            self.stall.1 += 1;
+            let limit = 1_000_000 + 100 * self.state.n() as u64;
+            if self.stall.1 > limit {
+                return Err(EngineError::Stalled {
+                    events: self.stall.1,
+                    time: self.state.time(),
+                    i,
+                    j: self.slots[i as usize].partner,
+                });
+            }
+        } else {
+            self.stall = (t, 0);
+        }
+        Ok(())
+    }
+
+    /// Brings disk i's clock to now.
+    #[inline(always)]
+    fn advance_disk(&mut self, i: usize) {
+        let now = self.state.now;
+        let d = &mut self.state.disks[i];
+        let dt = now - d.t;
+        d.x += d.vx * dt;
+        d.y += d.vy * dt;
+        d.t = now;
+    }
+
+    /// Earliest collision of disk i (already at `now`) with a disk of the given cell, as
+    /// (time from now, partner).
+    #[inline(always)]
+    fn scan_cell(&self, i: usize, cell: u32, mut best: (f64, u32)) -> (f64, u32) {
+        let s = &self.state;
+        let di = s.disks[i];
+        let [lx, ly] = s.box_size;
+        let [hx, hy] = s.half_box;
+        let mut k = s.grid.head[cell as usize];
+        while k != NONE {
+            if k as usize != i {
+                let dk = &s.disks[k as usize];
+                let dt = s.now - dk.t;
+                let mut rx = di.x - (dk.x + dk.vx * dt);
+                let mut ry = di.y - (dk.y + dk.vy * dt);
+                if rx > hx {
+                    rx -= lx;
+                } else if rx < -hx {
+                    rx += lx;
+                }
+                if ry > hy {
+                    ry -= ly;
+                } else if ry < -hy {
+                    ry += ly;
+                }
+                let t = pair_collision_time([rx, ry], [di.vx - dk.vx, di.vy - dk.vy]);
+                if t < best.0 {
+                    best = (t, k);
+                }
+            }
+            k = s.grid.next[k as usize];
+        }
+        best
+    }
+
+    /// Time from now until disk i (at `now`) leaves its cell, and the direction.
+    #[inline(always)]
+    fn crossing_time(&self, i: usize) -> (f64, u32) {
+        let s = &self.state;
+        let d = &s.disks[i];
+        let (cx, cy) = s.grid.coords(s.grid.cell_of[i]);
+        let [wx, wy] = s.grid.width;
+        let along = |v: f64, p: f64, c: usize, w: f64, plus: u32| -> (f64, u32) {
+            if v > 0.0 {
+                ((((c + 1) as f64 * w - p) / v).max(0.0), plus)
+            } else if v < 0.0 {
+                (((c as f64 * w - p) / v).max(0.0), plus + 1)
+            } else {
+                (f64::INFINITY, plus)
+            }
+        };
+        let tx = along(d.vx, d.x, cx, wx, 0);
+        let ty = along(d.vy, d.y, cy, wy, 2);
+        if ty.0 < tx.0 {
+            ty
+        } else {
+            tx
+        }
+    }
+
+    /// Full prediction for disk i (its clock is brought to `now` first): all partners in the
+    /// 3 × 3 block and the next crossing; updates its queue key.
+    fn predict(&mut self, i: usize) {
+        self.advance_disk(i);
+        let mut best = (f64::INFINITY, NONE);
+        let cell = self.state.grid.cell_of[i];
+        let grid = &self.state.grid;
+        let (cx, cy) = grid.coords(cell);
+        for &oy in CellGrid::offsets(grid.cells[1]) {
+            let y = CellGrid::wrap(cy, oy, grid.cells[1]);
+            for &ox in CellGrid::offsets(grid.cells[0]) {
+                let c = grid.index(CellGrid::wrap(cx, ox, grid.cells[0]), y);
+                best = self.scan_cell(i, c, best);
+            }
+        }
+        self.store_collision(i, best);
+        self.store_crossing(i);
+    }
+
+    #[inline(always)]
+    fn store_collision(&mut self, i: usize, best: (f64, u32)) {
+        let now = self.state.now;
+        let slot = &mut self.slots[i];
+        if best.1 == NONE {
+            slot.collision = f64::INFINITY;
+            slot.partner = NONE;
+        } else {
+            slot.collision = now + best.0;
+            slot.partner = best.1;
+            slot.partner_count = self.state.counts[best.1 as usize];
+        }
+    }
+
+    #[inline(always)]
+    fn store_crossing(&mut self, i: usize) {
+        let (dt, direction) = self.crossing_time(i);
+        let slot = &mut self.slots[i];
+        slot.crossing = self.state.now + dt;
+        slot.direction = direction;
+        self.queue.set(i as u32, slot.time());
+    }
+
+    /// Disk i moves into the neighbouring cell. Only the three cells that newly border it can
+    /// hold partners not yet considered; the stored collision stays (a stale one is re-checked
+    /// when it comes due).
+    fn cross(&mut self, i: usize) {
+        self.advance_disk(i);
+        let direction = self.slots[i].direction;
+        let grid = &self.state.grid;
+        let [nx, ny] = grid.cells;
+        let (cx, cy) = grid.coords(grid.cell_of[i]);
+        let (axis, step): (usize, isize) = match direction {
+            0 => (0, 1),
+            1 => (0, -1),
+            2 => (1, 1),
+            _ => (1, -1),
+        };
+        let count = grid.cells[axis];
+        let old = if axis == 0 { cx } else { cy };
+        let new = CellGrid::wrap(old, step, count);
+        // leaving the last cell for the first (or back) means crossing the box edge: fold
+        let wrapped = if step > 0 { new <= old } else { new >= old };
+        if wrapped {
+            self.fold(i, axis, step as i32);
+        }
+        let (ncx, ncy) = if axis == 0 { (new, cy) } else { (cx, new) };
+        let grid = &mut self.state.grid;
+        let new_cell = grid.index(ncx, ncy);
+        grid.remove(i as u32);
+        grid.insert(i as u32, new_cell);
+        if nx >= 3 && ny >= 3 {
+            let mut best = (f64::INFINITY, NONE);
+            let grid = &self.state.grid;
+            for o in [-1isize, 0, 1] {
+                let c = if axis == 0 {
+                    grid.index(CellGrid::wrap(ncx, step, nx), CellGrid::wrap(ncy, o, ny))
+                } else {
+                    grid.index(CellGrid::wrap(ncx, o, nx), CellGrid::wrap(ncy, step, ny))
+                };
+                best = self.scan_cell(i, c, best);
+            }
+            // a fresh prediction replaces the stored one only if earlier; the stored one keeps its
+            // partner's count, so if it went stale it is re-checked when due
+            if self.state.now + best.0 < self.slots[i].collision {
+                self.store_collision(i, best);
+            }
+            self.store_crossing(i);
+        } else {
+            self.predict(i);
+        }
+    }
+
+    fn fold(&mut self, i: usize, axis: usize, direction: i32) {
+        let l = self.state.box_size[axis];
+        let d = &mut self.state.disks[i];
+        let p = if axis == 0 { &mut d.x } else { &mut d.y };
+        *p -= direction as f64 * l;
+        self.state.images[i][axis] += direction;
+    }
+
+    fn collide<O: Observer>(
+        &mut self,
+        i: usize,
+        j: usize,
+        observer: &mut O,
+    ) -> Result<Control, EngineError> {
+        self.advance_disk(i);
+        self.advance_disk(j);
+        let s = &mut self.state;
+        let (a, b) = (s.disks[i], s.disks[j]);
+        let mut rx = a.x - b.x;
+        let mut ry = a.y - b.y;
+        if rx > s.half_box[0] {
+            rx -= s.box_size[0];
+        } else if rx < -s.half_box[0] {
+            rx += s.box_size[0];
+        }
+        if ry > s.half_box[1] {
+            ry -= s.box_size[1];
+        } else if ry < -s.half_box[1] {
+            ry += s.box_size[1];
+        }
+        let r2 = rx * rx + ry * ry;
+        if r2 < (1.0 - OVERLAP_TOLERANCE) * (1.0 - OVERLAP_TOLERANCE) {
+            return Err(EngineError::Overlap {
+                i: i as u32,
+                j: j as u32,
+                time: s.time(),
+                overlap: 1.0 - r2.sqrt(),
+            });
+        }
+        if r2 > (1.0 + CONTACT_TOLERANCE) * (1.0 + CONTACT_TOLERANCE) {
+            return Err(EngineError::NotInContact {
+                i: i as u32,
+                j: j as u32,
+                time: s.time(),
+                distance: r2.sqrt(),
+            });
+        }
+        let bdot = rx * (a.vx - b.vx) + ry * (a.vy - b.vy);
+        if bdot >= 0.0 {
+            // a grazing pair that round-off turned into a miss: nothing happens
+            self.predict(i);
+            return Ok(Control::Continue);
+        }
+        // δv_i = −(v_ij · r̂) r̂, with |r|² from the actual separation so energy is conserved
+        // to round-off even if |r| differs from σ by round-off.
+        let f = bdot / r2;
+        let dv = [-f * rx, -f * ry];
+        s.disks[i].vx += dv[0];
+        s.disks[i].vy += dv[1];
+        s.disks[j].vx -= dv[0];
+        s.disks[j].vy -= dv[1];
+        s.counts[i] = s.counts[i].wrapping_add(1);
+        s.counts[j] = s.counts[j].wrapping_add(1);
+        s.collisions += 1;
+        self.predict(i);
+        self.predict(j);
+        let event = Collision {
+            time: self.state.time(),
+            i: i as u32,
+            j: j as u32,
+            r_ij: [rx, ry],
+            dv_i: dv,
+        };
+        observer
+            .collision(&event, &self.state)
+            .map_err(EngineError::Observer)
+    }
+
+    /// Brings every clock to now and restarts internal time at zero. All stored times shift by
+    /// the same amount; for times up to twice `now` the subtraction is exact (Sterbenz).
+    fn rebase(&mut self) {
+        let now = self.state.now;
+        for i in 0..self.state.n() {
+            self.advance_disk(i);
+            self.state.disks[i].t = 0.0;
+        }
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            slot.collision -= now;
+            slot.crossing -= now;
+            self.queue.set(i as u32, slot.time());
+        }
+        self.stall.0 -= now;
+        self.state.epoch += now;
+        self.state.now = 0.0;
+    }
+}

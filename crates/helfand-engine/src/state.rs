@@ -1,0 +1,288 @@
+//! The dynamical state: disks with their own clocks (delayed states), periodic image counters and
+//! the cell grid. Observers see it read-only; every position they ask for is computed on demand at
+//! the current time, so observing never changes the trajectory.
+
+use crate::observer::Phase;
+
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// A disk as stored: position at its own clock `t` (internal time), and its velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub(crate) struct Disk {
+    pub x: f64,
+    pub y: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub t: f64,
+}
+
+/// Uniform grid of cells no narrower than σ, each a doubly linked list of the disks inside.
+#[derive(Debug, Clone)]
+pub(crate) struct CellGrid {
+    pub cells: [usize; 2],
+    pub width: [f64; 2],
+    pub head: Vec<u32>,
+    pub next: Vec<u32>,
+    pub prev: Vec<u32>,
+    pub cell_of: Vec<u32>,
+}
+
+impl CellGrid {
+    /// Cells of side ≥ max(σ, √(occupancy / n)): never narrower than a disk, so only the 3 × 3
+    /// block around a disk can hold a partner, and at low density not so many that empty cells
+    /// and cell crossings dominate.
+    pub fn new(box_size: [f64; 2], n: usize, occupancy: f64) -> Self {
+        let density = n as f64 / (box_size[0] * box_size[1]);
+        let side = (occupancy / density).sqrt().max(1.0 + 1e-9);
+        let cells = [
+            ((box_size[0] / side).floor() as usize).max(1),
+            ((box_size[1] / side).floor() as usize).max(1),
+        ];
+        CellGrid {
+            cells,
+            width: [box_size[0] / cells[0] as f64, box_size[1] / cells[1] as f64],
+            head: vec![NONE; cells[0] * cells[1]],
+            next: vec![NONE; n],
+            prev: vec![NONE; n],
+            cell_of: vec![0; n],
+        }
+    }
+
+    #[inline(always)]
+    pub fn coords(&self, cell: u32) -> (usize, usize) {
+        let c = cell as usize;
+        (c % self.cells[0], c / self.cells[0])
+    }
+
+    #[inline(always)]
+    pub fn index(&self, cx: usize, cy: usize) -> u32 {
+        (cy * self.cells[0] + cx) as u32
+    }
+
+    /// The cell holding a folded position (clamped, so round-off at the box edge stays inside).
+    pub fn cell_at(&self, x: f64, y: f64) -> u32 {
+        let cx = ((x / self.width[0]).floor().max(0.0) as usize).min(self.cells[0] - 1);
+        let cy = ((y / self.width[1]).floor().max(0.0) as usize).min(self.cells[1] - 1);
+        self.index(cx, cy)
+    }
+
+    pub fn insert(&mut self, i: u32, cell: u32) {
+        let h = self.head[cell as usize];
+        self.next[i as usize] = h;
+        self.prev[i as usize] = NONE;
+        if h != NONE {
+            self.prev[h as usize] = i;
+        }
+        self.head[cell as usize] = i;
+        self.cell_of[i as usize] = cell;
+    }
+
+    pub fn remove(&mut self, i: u32) {
+        let (p, nx) = (self.prev[i as usize], self.next[i as usize]);
+        if p == NONE {
+            self.head[self.cell_of[i as usize] as usize] = nx;
+        } else {
+            self.next[p as usize] = nx;
+        }
+        if nx != NONE {
+            self.prev[nx as usize] = p;
+        }
+    }
+
+    /// Offsets of the distinct neighbour columns (or rows) of a grid with `count` cells: −1, 0, +1,
+    /// fewer when the grid is too small for three distinct ones.
+    #[inline(always)]
+    pub fn offsets(count: usize) -> &'static [isize] {
+        match count {
+            1 => &[0],
+            2 => &[0, 1],
+            _ => &[-1, 0, 1],
+        }
+    }
+
+    #[inline(always)]
+    pub fn wrap(c: usize, offset: isize, count: usize) -> usize {
+        (c as isize + offset).rem_euclid(count as isize) as usize
+    }
+
+    /// Calls `f` with every cell of the 3 × 3 block around `cell`, each distinct cell once.
+    #[inline(always)]
+    pub fn for_each_neighbour_cell(&self, cell: u32, mut f: impl FnMut(u32)) {
+        let (cx, cy) = self.coords(cell);
+        for &oy in Self::offsets(self.cells[1]) {
+            let y = Self::wrap(cy, oy, self.cells[1]);
+            for &ox in Self::offsets(self.cells[0]) {
+                f(self.index(Self::wrap(cx, ox, self.cells[0]), y));
+            }
+        }
+    }
+}
+
+/// The state of the system at the current time.
+#[derive(Debug, Clone)]
+pub struct State {
+    pub(crate) box_size: [f64; 2],
+    pub(crate) half_box: [f64; 2],
+    pub(crate) disks: Vec<Disk>,
+    pub(crate) images: Vec<[i32; 2]>,
+    /// Collisions of each disk (wrapping); a prediction stays valid while its partner's count is
+    /// unchanged.
+    pub(crate) counts: Vec<u32>,
+    /// Internal clocks run from `epoch`; rebasing keeps them small so round-off stays bounded.
+    pub(crate) epoch: f64,
+    pub(crate) now: f64,
+    pub(crate) collisions: u64,
+    pub(crate) grid: CellGrid,
+    pub(crate) phase: Phase,
+}
+
+impl State {
+    pub fn n(&self) -> usize {
+        self.disks.len()
+    }
+
+    pub fn box_size(&self) -> [f64; 2] {
+        self.box_size
+    }
+
+    /// Packing fraction ν = N π σ²/(4 V).
+    pub fn packing_fraction(&self) -> f64 {
+        self.n() as f64 * std::f64::consts::PI / 4.0 / (self.box_size[0] * self.box_size[1])
+    }
+
+    /// Simulated time now.
+    pub fn time(&self) -> f64 {
+        self.epoch + self.now
+    }
+
+    /// Collisions executed since the start of the run (both phases).
+    pub fn collisions(&self) -> u64 {
+        self.collisions
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    pub fn velocity(&self, i: usize) -> [f64; 2] {
+        let d = &self.disks[i];
+        [d.vx, d.vy]
+    }
+
+    /// Position folded into [0, L) and its periodic image counter, at the current time;
+    /// the unfolded position is `folded + image · L`.
+    pub fn position(&self, i: usize) -> ([f64; 2], [i32; 2]) {
+        let d = &self.disks[i];
+        let dt = self.now - d.t;
+        let raw = [d.x + d.vx * dt, d.y + d.vy * dt];
+        let mut image = self.images[i];
+        let mut folded = [0.0; 2];
+        for a in 0..2 {
+            let l = self.box_size[a];
+            let p = raw[a];
+            folded[a] = if p >= l {
+                image[a] += 1;
+                p - l
+            } else if p < 0.0 {
+                let q = p + l;
+                if q < l {
+                    image[a] -= 1;
+                    q
+                } else {
+                    0.0 // −tiny + L rounds to L: report the edge of this image instead
+                }
+            } else {
+                p
+            };
+        }
+        (folded, image)
+    }
+
+    /// Unfolded position (folded + image · L), for diffusion.
+    pub fn unfolded_position(&self, i: usize) -> [f64; 2] {
+        let (p, image) = self.position(i);
+        [
+            p[0] + image[0] as f64 * self.box_size[0],
+            p[1] + image[1] as f64 * self.box_size[1],
+        ]
+    }
+
+    /// Total kinetic energy Σ m|v|²/2, compensated summation.
+    pub fn kinetic_energy(&self) -> f64 {
+        let mut sum = Neumaier::default();
+        for d in &self.disks {
+            sum.add(0.5 * (d.vx * d.vx + d.vy * d.vy));
+        }
+        sum.total()
+    }
+
+    /// Total momentum Σ m v, compensated summation.
+    pub fn momentum(&self) -> [f64; 2] {
+        let (mut px, mut py) = (Neumaier::default(), Neumaier::default());
+        for d in &self.disks {
+            px.add(d.vx);
+            py.add(d.vy);
+        }
+        [px.total(), py.total()]
+    }
+
+    /// Minimum-image separation r_i − r_j at the current time.
+    pub fn separation(&self, i: usize, j: usize) -> [f64; 2] {
+        let (a, b) = (&self.disks[i], &self.disks[j]);
+        let mut r = [
+            a.x + a.vx * (self.now - a.t) - (b.x + b.vx * (self.now - b.t)),
+            a.y + a.vy * (self.now - a.t) - (b.y + b.vy * (self.now - b.t)),
+        ];
+        for (k, c) in r.iter_mut().enumerate() {
+            *c -= self.box_size[k] * (*c / self.box_size[k]).round();
+        }
+        r
+    }
+
+    /// The closest pair among disks in neighbouring cells (every pair closer than σ is among
+    /// them), as (distance, i, j); distance is +∞ when no two disks share a neighbourhood.
+    pub fn closest_pair(&self) -> (f64, u32, u32) {
+        let mut best = (f64::INFINITY, NONE, NONE);
+        for i in 0..self.n() {
+            self.grid
+                .for_each_neighbour_cell(self.grid.cell_of[i], |cell| {
+                    let mut k = self.grid.head[cell as usize];
+                    while k != NONE {
+                        if (k as usize) > i {
+                            let r = self.separation(i, k as usize);
+                            let d = (r[0] * r[0] + r[1] * r[1]).sqrt();
+                            if d < best.0 {
+                                best = (d, i as u32, k);
+                            }
+                        }
+                        k = self.grid.next[k as usize];
+                    }
+                });
+        }
+        best
+    }
+}
+
+/// Neumaier's compensated sum: exact to a few ulps for the sums of N terms used in checks.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Neumaier {
+    sum: f64,
+    compensation: f64,
+}
+
+impl Neumaier {
+    pub fn add(&mut self, x: f64) {
+        let t = self.sum + x;
+        if self.sum.abs() >= x.abs() {
+            self.compensation += (self.sum - t) + x;
+        } else {
+            self.compensation += (x - t) + self.sum;
+        }
+        self.sum = t;
+    }
+
+    pub fn total(&self) -> f64 {
+        self.sum + self.compensation
+    }
+}

@@ -1,0 +1,59 @@
+//! Argument parsing helpers: value checks with messages naming the argument, and one-line errors.
+
+use clap::error::ErrorKind;
+use std::process::ExitCode;
+
+/// A finite number > 0.
+pub fn positive(s: &str) -> Result<f64, String> {
+    let x: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if !x.is_finite() || x <= 0.0 {
+        return Err(format!("must be a finite number > 0, got {s}"));
+    }
+    Ok(x)
+}
+
+/// A finite number ≥ 0.
+pub fn non_negative(s: &str) -> Result<f64, String> {
+    let x: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if !x.is_finite() || x < 0.0 {
+        return Err(format!("must be a finite number >= 0, got {s}"));
+    }
+    Ok(x)
+}
+
+/// Prints help and version as clap does; prints any real error as one line and exits with 2.
+pub fn report_clap_error(e: clap::Error) -> ExitCode {
+    match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        _ => {
+            let rendered = e.render().to_string();
+            let line = rendered
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("invalid arguments");
+            eprintln!("{}", line.trim_end());
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// An error and its causes on one line.
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        if !parts.iter().any(|p| p.contains(&s)) {
+            parts.push(s);
+        }
+    }
+    parts.join(": ").replace('\n', " ")
+}

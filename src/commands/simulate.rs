@@ -1,0 +1,217 @@
+//! `helfand simulate`: one run, online measurements, a table or JSON on stdout.
+
+use crate::args::{non_negative, positive};
+use crate::progress::{Goal, Progress};
+use anyhow::Result;
+use clap::Args;
+use helfand_engine::measure::{Measurements, OnlineMeasurements};
+use helfand_engine::{
+    collisions_for, theory::Enskog, Lattice, Measure, RunPlan, Simulation, SystemConfig,
+};
+use serde_json::json;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Args, Debug, Clone)]
+pub struct SimulateArgs {
+    /// Number of disks.
+    #[arg(long, default_value_t = 1024)]
+    pub n: usize,
+    /// Packing fraction ν = N π σ² / (4 V).
+    #[arg(long, default_value_t = 0.5, value_parser = positive)]
+    pub nu: f64,
+    /// Initial lattice: square (ν < π/4) or triangular (ν < π/(2√3)).
+    #[arg(long, default_value = "square")]
+    pub lattice: Lattice,
+    /// Seed of the velocity generator.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Equilibration length in collisions per disk (each collision counts for both disks).
+    #[arg(long, default_value_t = 100.0, value_parser = non_negative)]
+    pub equilibrate: f64,
+    /// Measurement length in collisions per disk [default: 1000].
+    #[arg(long, value_parser = positive, conflicts_with = "time")]
+    pub collisions_per_disk: Option<f64>,
+    /// Measurement length in simulated time (units of σ √(m / k_BT)).
+    #[arg(long, value_parser = positive)]
+    pub time: Option<f64>,
+    /// Sample interval of the measurement phase, in Enskog mean free times t_E.
+    #[arg(long, default_value_t = 1.0, value_parser = positive)]
+    pub sample_dt: f64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl SimulateArgs {
+    pub fn config(&self) -> SystemConfig {
+        SystemConfig {
+            n: self.n,
+            nu: self.nu,
+            lattice: self.lattice,
+            seed: self.seed,
+        }
+    }
+
+    pub fn plan(&self) -> RunPlan {
+        let measure = match self.time {
+            Some(t) => Measure::Time(t),
+            None => Measure::Collisions(collisions_for(
+                self.collisions_per_disk.unwrap_or(1000.0),
+                self.n,
+            )),
+        };
+        RunPlan {
+            equilibrate_collisions: collisions_for(self.equilibrate, self.n),
+            measure,
+            sample_dt: Some(self.sample_dt * Enskog::henderson(self.nu).mean_free_time),
+        }
+    }
+}
+
+pub fn run(args: SimulateArgs) -> Result<ExitCode> {
+    let config = args.config();
+    let plan = args.plan();
+    let mut sim = Simulation::new(&config)?;
+    let goal = match plan.measure {
+        Measure::Collisions(c) => Goal::Collisions(c + plan.equilibrate_collisions),
+        Measure::Time(t) => Goal::Time(t),
+    };
+    let mut progress = Progress::new(goal, sim.state());
+    let mut measurements = OnlineMeasurements::new(config.nu);
+    let started = Instant::now();
+    let outcome = helfand_engine::run(&mut sim, &plan, &mut (&mut measurements, &mut progress))?;
+    let wall = started.elapsed().as_secs_f64();
+    let m = measurements.report(sim.state());
+    let total_collisions = sim.state().collisions();
+    let speed = total_collisions as f64 / wall;
+    if args.json {
+        let value = json!({
+            "n": config.n,
+            "nu": config.nu,
+            "seed": config.seed,
+            "lattice": config.lattice.name(),
+            "box": sim.state().box_size(),
+            "equilibration_collisions": plan.equilibrate_collisions,
+            "collisions": m.collisions,
+            "time": m.duration,
+            "measurement_start": outcome.measurement_start,
+            "collision_rate_per_disk": m.collision_rate_per_disk,
+            "z_virial": m.z_virial,
+            "z_virial_stderr": m.z_virial_stderr,
+            "z_from_collision_rate": m.z_from_collision_rate,
+            "z_from_collision_rate_stderr": m.z_from_collision_rate_stderr,
+            "z_difference_stderr": m.z_difference_stderr,
+            "pressure_tensor": tensor(m.pressure_tensor),
+            "pressure_tensor_kinetic": tensor(m.pressure_tensor_kinetic),
+            "pressure_tensor_collisional": tensor(m.pressure_tensor_collisional),
+            "temperature": m.temperature,
+            "momentum": m.momentum,
+            "energy_drift_relative": m.energy_drift_relative,
+            "enskog": {
+                "z": m.enskog.z,
+                "g2": m.enskog.g2,
+                "collision_rate_per_disk": m.enskog.collision_rate_per_disk,
+                "mean_free_time": m.enskog.mean_free_time,
+            },
+            "block_time": m.block_time,
+            "wall_seconds": wall,
+            "collisions_per_second": speed,
+        });
+        println!("{value}");
+    } else {
+        print_table(
+            &config,
+            &plan,
+            &m,
+            sim.state().box_size(),
+            wall,
+            speed,
+            total_collisions,
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn tensor(p: [f64; 3]) -> serde_json::Value {
+    json!({ "xx": p[0], "yy": p[1], "xy": p[2] })
+}
+
+fn pm(value: f64, err: Option<f64>) -> String {
+    match err {
+        Some(e) => format!("{value:.5} ± {e:.5}"),
+        None => format!("{value:.5} (too short for an error bar)"),
+    }
+}
+
+fn print_table(
+    config: &SystemConfig,
+    plan: &RunPlan,
+    m: &Measurements,
+    box_size: [f64; 2],
+    wall: f64,
+    speed: f64,
+    total_collisions: u64,
+) {
+    let e = &m.enskog;
+    println!(
+        "helfand simulate: N = {}, nu = {}, {} lattice, seed {}",
+        config.n, config.nu, config.lattice, config.seed
+    );
+    println!(
+        "box {:.4} x {:.4}, equilibration {} collisions, sample interval {:.4}",
+        box_size[0],
+        box_size[1],
+        plan.equilibrate_collisions,
+        plan.sample_dt.unwrap_or(f64::NAN)
+    );
+    println!();
+    println!(
+        "{:<28} {:<34} Enskog (Henderson g2)",
+        "quantity", "measured"
+    );
+    let row = |name: &str, measured: String, theory: String| {
+        println!("{name:<28} {measured:<34} {theory}");
+    };
+    row("collisions", m.collisions.to_string(), String::new());
+    row("time", format!("{:.5}", m.duration), String::new());
+    row(
+        "collision rate per disk",
+        format!("{:.5}", m.collision_rate_per_disk),
+        format!("{:.5}", e.collision_rate_per_disk),
+    );
+    row(
+        "Z (virial)",
+        pm(m.z_virial, m.z_virial_stderr),
+        format!("{:.5}", e.z),
+    );
+    row(
+        "Z (collision rate)",
+        pm(m.z_from_collision_rate, m.z_from_collision_rate_stderr),
+        format!("{:.5}", e.z),
+    );
+    let p = m.pressure_tensor;
+    row(
+        "pressure P_xx P_yy P_xy",
+        format!("{:.5} {:.5} {:.2e}", p[0], p[1], p[2]),
+        format!("{:.5}", e.z * 4.0 * config.nu / std::f64::consts::PI),
+    );
+    row("temperature", format!("{:.12}", m.temperature), "1".into());
+    row(
+        "momentum",
+        format!("{:.1e} {:.1e}", m.momentum[0], m.momentum[1]),
+        "0".into(),
+    );
+    row(
+        "relative energy drift",
+        format!("{:.1e}", m.energy_drift_relative),
+        "0".into(),
+    );
+    println!();
+    println!(
+        "{} collisions in {:.3} s: {:.3} M collisions/s",
+        total_collisions,
+        wall,
+        speed / 1e6
+    );
+}

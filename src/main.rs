@@ -1,0 +1,48 @@
+//! `helfand`: event-driven hard-disk simulations and Einstein–Helfand transport analysis.
+
+mod alloc_count;
+mod args;
+mod commands;
+mod progress;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[global_allocator]
+static ALLOCATOR: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
+
+#[derive(Parser)]
+#[command(name = "helfand", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run an event-driven simulation of elastic hard disks and report online measurements.
+    Simulate(commands::simulate::SimulateArgs),
+    /// Print Enskog-theory predictions for a packing fraction.
+    Theory(commands::theory::TheoryArgs),
+    /// Measure engine speed and memory on the standard benchmark states.
+    Bench(commands::bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return args::report_clap_error(e),
+    };
+    let result = match cli.command {
+        Command::Simulate(a) => commands::simulate::run(a),
+        Command::Theory(a) => commands::theory::run(a),
+        Command::Bench(a) => commands::bench::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {}", args::one_line(&e));
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,76 @@
+//! A progress bar on stderr for runs longer than about a second; hidden when stderr is not a
+//! terminal (indicatif's stderr target checks that itself).
+
+use helfand_engine::{Collision, Control, Observer, ObserverResult, State};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::time::{Duration, Instant};
+
+/// What the bar counts towards.
+pub enum Goal {
+    Collisions(u64),
+    Time(f64),
+}
+
+pub struct Progress {
+    goal: Goal,
+    start_collisions: u64,
+    start_time: f64,
+    started: Instant,
+    bar: Option<ProgressBar>,
+    since_check: u32,
+}
+
+impl Progress {
+    /// `goal` counts from the state's current collisions and time.
+    pub fn new(goal: Goal, state: &State) -> Self {
+        Progress {
+            goal,
+            start_collisions: state.collisions(),
+            start_time: state.time(),
+            started: Instant::now(),
+            bar: None,
+            since_check: 0,
+        }
+    }
+
+    fn update(&mut self, state: &State) {
+        if self.bar.is_none() && self.started.elapsed() > Duration::from_secs(1) {
+            let bar = ProgressBar::new(1000);
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} [{elapsed_precise}] {wide_bar} {percent}% eta {eta}",
+                )
+                .expect("valid template"),
+            );
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            let fraction = match self.goal {
+                Goal::Collisions(c) => {
+                    (state.collisions() - self.start_collisions) as f64 / c as f64
+                }
+                Goal::Time(t) => (state.time() - self.start_time) / t,
+            };
+            bar.set_position((fraction.clamp(0.0, 1.0) * 1000.0) as u64);
+        }
+    }
+}
+
+impl Observer for Progress {
+    #[inline]
+    fn collision(&mut self, _: &Collision, state: &State) -> ObserverResult {
+        self.since_check += 1;
+        if self.since_check >= 1 << 16 {
+            self.since_check = 0;
+            self.update(state);
+        }
+        Ok(Control::Continue)
+    }
+
+    fn finished(&mut self, _: &State) -> Result<(), helfand_engine::ObserverError> {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+        Ok(())
+    }
+}
