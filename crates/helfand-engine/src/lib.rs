@@ -29,4 +29,4 @@ pub use observer::{Collision, Control, Observer, ObserverResult, Phase};
 pub use queue::{EventQueue, HeapQueue, ReferenceQueue};
 pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
 pub use sim::{pair_collision_time, Advanced, EngineOptions, Limit, SampleClock, Simulation};
-pub use state::{Neumaier, State};
+pub use state::{Neumaier, Snapshot, State};

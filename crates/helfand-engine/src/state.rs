@@ -119,6 +119,20 @@ impl CellGrid {
     }
 }
 
+/// A full copy of the state at one instant: what a recording stores to make a replay exact.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    pub time: f64,
+    /// Collisions executed before this instant (the index of the next collision event).
+    pub collisions: u64,
+    pub box_size: [f64; 2],
+    /// Positions folded into [0, L).
+    pub positions: Vec<[f64; 2]>,
+    /// Periodic image counters: unfolded = folded + image · L.
+    pub images: Vec<[i32; 2]>,
+    pub velocities: Vec<[f64; 2]>,
+}
+
 /// The state of the system at the current time.
 #[derive(Debug, Clone)]
 pub struct State {
@@ -197,6 +211,19 @@ impl State {
             };
         }
         (folded, image)
+    }
+
+    /// A copy of the whole state now.
+    pub fn snapshot(&self) -> Snapshot {
+        let (positions, images) = (0..self.n()).map(|i| self.position(i)).unzip();
+        Snapshot {
+            time: self.time(),
+            collisions: self.collisions,
+            box_size: self.box_size,
+            positions,
+            images,
+            velocities: (0..self.n()).map(|i| self.velocity(i)).collect(),
+        }
     }
 
     /// Unfolded position (folded + image · L), for diffusion.
