@@ -28,5 +28,7 @@ pub use error::{EngineError, ObserverError};
 pub use observer::{Collision, Control, Observer, ObserverResult, Phase};
 pub use queue::{EventQueue, HeapQueue, ReferenceQueue};
 pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
-pub use sim::{pair_collision_time, Advanced, EngineOptions, Limit, SampleClock, Simulation};
+pub use sim::{
+    pair_collision_time, Advanced, EngineOptions, EventCounters, Limit, SampleClock, Simulation,
+};
 pub use state::{Neumaier, Snapshot, State};

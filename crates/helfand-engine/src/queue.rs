@@ -59,8 +59,8 @@ impl EventQueue for ReferenceQueue {
     }
 }
 
-/// Fast implementation: an indexed binary min-heap of (time, id) with a position table, so a key
-/// change is one sift of O(log N) steps over a compact array.
+/// Fast implementation: an indexed 4-ary min-heap of (time, id) with a position table, so a key
+/// change is one sift of O(log₄ N) steps over a compact array (four children share a cache line).
 #[derive(Debug, Clone)]
 pub struct HeapQueue {
     heap: Vec<(f64, u32)>,
@@ -76,7 +76,7 @@ impl HeapQueue {
 
     fn sift_up(&mut self, mut slot: usize, entry: (f64, u32)) -> usize {
         while slot > 0 {
-            let parent = (slot - 1) / 2;
+            let parent = (slot - 1) / 4;
             let p = self.heap[parent];
             if !earlier(entry, p) {
                 break;
@@ -90,16 +90,16 @@ impl HeapQueue {
     fn sift_down(&mut self, mut slot: usize, entry: (f64, u32)) -> usize {
         let len = self.heap.len();
         loop {
-            let left = 2 * slot + 1;
-            if left >= len {
+            let first = 4 * slot + 1;
+            if first >= len {
                 break;
             }
-            let right = left + 1;
-            let child = if right < len && earlier(self.heap[right], self.heap[left]) {
-                right
-            } else {
-                left
-            };
+            let mut child = first;
+            for c in first + 1..(first + 4).min(len) {
+                if earlier(self.heap[c], self.heap[child]) {
+                    child = c;
+                }
+            }
             let c = self.heap[child];
             if !earlier(c, entry) {
                 break;

@@ -25,7 +25,8 @@ pub struct EngineOptions {
 impl Default for EngineOptions {
     fn default() -> Self {
         EngineOptions {
-            cell_occupancy: 1.0,
+            // measured: cells of side σ beat 1.25 σ by ~7 % at ν = 0.5 (BENCHMARKS.md)
+            cell_occupancy: 0.5,
         }
     }
 }
@@ -88,20 +89,19 @@ impl EventSlot {
 /// collides immediately. Uses the cancellation-free root c / (−b + √(b² − v²c)).
 #[inline(always)]
 pub fn pair_collision_time(r: [f64; 2], v: [f64; 2]) -> f64 {
+    // Written without early returns: whether a pair is approaching or misses is random, so
+    // branches on it mispredict; selects compile to conditional moves.
     let b = r[0] * v[0] + r[1] * v[1];
-    if b >= 0.0 {
-        return f64::INFINITY;
-    }
     let c = r[0] * r[0] + r[1] * r[1] - 1.0;
-    if c <= 0.0 {
-        return 0.0;
-    }
     let v2 = v[0] * v[0] + v[1] * v[1];
     let disc = b * b - v2 * c;
-    if disc <= 0.0 {
-        return f64::INFINITY;
+    let t = c / (disc.max(0.0).sqrt() - b);
+    let t = if c <= 0.0 { 0.0 } else { t };
+    if b < 0.0 && disc > 0.0 {
+        t
+    } else {
+        f64::INFINITY
     }
-    c / (disc.sqrt() - b)
 }
 
 /// An event-driven simulation of elastic hard disks (σ = m = 1) in a periodic box.
@@ -112,6 +112,15 @@ pub struct Simulation<Q: EventQueue = HeapQueue> {
     queue: Q,
     /// Internal time of the last event and how many events happened at exactly that time.
     stall: (f64, u64),
+    counters: EventCounters,
+}
+
+/// How many events of each kind the loop processed (collisions are counted in the state).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EventCounters {
+    pub cell_crossings: u64,
+    /// Predictions found stale (partner collided since) and redone.
+    pub stale_predictions: u64,
 }
 
 impl Simulation<HeapQueue> {
@@ -167,7 +176,8 @@ impl<Q: EventQueue> Simulation<Q> {
                 vy: v[1],
                 t: 0.0,
             });
-            grid.insert(i as u32, grid.cell_at(x, y));
+            let (cx, cy) = grid.cell_at(x, y);
+            grid.insert(i as u32, cx, cy);
         }
         let state = State {
             box_size,
@@ -204,6 +214,7 @@ impl<Q: EventQueue> Simulation<Q> {
             ],
             queue: Q::new(n),
             stall: (0.0, 0),
+            counters: EventCounters::default(),
         };
         for i in 0..n {
             sim.predict(i);
@@ -213,6 +224,10 @@ impl<Q: EventQueue> Simulation<Q> {
 
     pub fn state(&self) -> &State {
         &self.state
+    }
+
+    pub fn event_counters(&self) -> EventCounters {
+        self.counters
     }
 
     pub(crate) fn set_phase(&mut self, phase: Phase) {
@@ -276,10 +291,12 @@ impl<Q: EventQueue> Simulation<Q> {
             self.state.now = t;
             let slot = self.slots[i as usize];
             let control = if slot.crossing <= slot.collision {
+                self.counters.cell_crossings += 1;
                 self.cross(i as usize);
                 Control::Continue
             } else if self.state.counts[slot.partner as usize] != slot.partner_count {
                 // the partner collided since this was predicted: look again
+                self.counters.stale_predictions += 1;
                 self.predict(i as usize);
                 Control::Continue
             } else {
@@ -329,13 +346,12 @@ impl<Q: EventQueue> Simulation<Q> {
     /// Earliest collision of disk i (already at `now`) with a disk of the given cell, as
     /// (time from now, partner).
     #[inline(always)]
-    fn scan_cell(&self, i: usize, cell: u32, mut best: (f64, u32)) -> (f64, u32) {
+    fn scan_cell(&self, i: usize, cell: usize, mut best: (f64, u32)) -> (f64, u32) {
         let s = &self.state;
         let di = s.disks[i];
         let [lx, ly] = s.box_size;
         let [hx, hy] = s.half_box;
-        let mut k = s.grid.head[cell as usize];
-        while k != NONE {
+        for &k in s.grid.members(cell) {
             if k as usize != i {
                 let dk = &s.disks[k as usize];
                 let dt = s.now - dk.t;
@@ -356,7 +372,6 @@ impl<Q: EventQueue> Simulation<Q> {
                     best = (t, k);
                 }
             }
-            k = s.grid.next[k as usize];
         }
         best
     }
@@ -366,7 +381,7 @@ impl<Q: EventQueue> Simulation<Q> {
     fn crossing_time(&self, i: usize) -> (f64, u32) {
         let s = &self.state;
         let d = &s.disks[i];
-        let (cx, cy) = s.grid.coords(s.grid.cell_of[i]);
+        let (cx, cy) = CellGrid::coords(s.grid.cell_of[i]);
         let [wx, wy] = s.grid.width;
         let along = |v: f64, p: f64, c: usize, w: f64, plus: u32| -> (f64, u32) {
             if v > 0.0 {
@@ -391,9 +406,8 @@ impl<Q: EventQueue> Simulation<Q> {
     fn predict(&mut self, i: usize) {
         self.advance_disk(i);
         let mut best = (f64::INFINITY, NONE);
-        let cell = self.state.grid.cell_of[i];
         let grid = &self.state.grid;
-        let (cx, cy) = grid.coords(cell);
+        let (cx, cy) = CellGrid::coords(grid.cell_of[i]);
         for &oy in CellGrid::offsets(grid.cells[1]) {
             let y = CellGrid::wrap(cy, oy, grid.cells[1]);
             for &ox in CellGrid::offsets(grid.cells[0]) {
@@ -436,7 +450,7 @@ impl<Q: EventQueue> Simulation<Q> {
         let direction = self.slots[i].direction;
         let grid = &self.state.grid;
         let [nx, ny] = grid.cells;
-        let (cx, cy) = grid.coords(grid.cell_of[i]);
+        let (cx, cy) = CellGrid::coords(grid.cell_of[i]);
         let (axis, step): (usize, isize) = match direction {
             0 => (0, 1),
             1 => (0, -1),
@@ -453,9 +467,8 @@ impl<Q: EventQueue> Simulation<Q> {
         }
         let (ncx, ncy) = if axis == 0 { (new, cy) } else { (cx, new) };
         let grid = &mut self.state.grid;
-        let new_cell = grid.index(ncx, ncy);
         grid.remove(i as u32);
-        grid.insert(i as u32, new_cell);
+        grid.insert(i as u32, ncx, ncy);
         if nx >= 3 && ny >= 3 {
             let mut best = (f64::INFINITY, NONE);
             let grid = &self.state.grid;

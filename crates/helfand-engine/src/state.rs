@@ -17,16 +17,24 @@ pub(crate) struct Disk {
     pub t: f64,
 }
 
-/// Uniform grid of cells no narrower than σ, each a doubly linked list of the disks inside.
+/// Uniform grid of cells no narrower than σ, each a short array of the disks inside. Disk ids of a
+/// cell are contiguous, so the loads of a neighbourhood are independent of each other (no pointer
+/// chasing) and the processor can overlap them.
 #[derive(Debug, Clone)]
 pub(crate) struct CellGrid {
     pub cells: [usize; 2],
     pub width: [f64; 2],
-    pub head: Vec<u32>,
-    pub next: Vec<u32>,
-    pub prev: Vec<u32>,
+    /// Slots per cell. Cells narrower than √2 σ can never hold more than four disks; wider
+    /// (dilute) cells start with eight slots and the grid grows if one ever fills.
+    pub capacity: usize,
+    pub members: Vec<u32>,
+    pub len: Vec<u32>,
+    /// Cell of each disk, packed as (cy << 16) | cx.
     pub cell_of: Vec<u32>,
 }
+
+/// Cells per side are capped so coordinates pack into 16 bits.
+const MAX_CELLS_PER_SIDE: usize = 1 << 15;
 
 impl CellGrid {
     /// Cells of side ≥ max(σ, √(occupancy / n)): never narrower than a disk, so only the 3 × 3
@@ -36,58 +44,86 @@ impl CellGrid {
         let density = n as f64 / (box_size[0] * box_size[1]);
         let side = (occupancy / density).sqrt().max(1.0 + 1e-9);
         let cells = [
-            ((box_size[0] / side).floor() as usize).max(1),
-            ((box_size[1] / side).floor() as usize).max(1),
+            ((box_size[0] / side).floor() as usize).clamp(1, MAX_CELLS_PER_SIDE),
+            ((box_size[1] / side).floor() as usize).clamp(1, MAX_CELLS_PER_SIDE),
         ];
+        let width = [box_size[0] / cells[0] as f64, box_size[1] / cells[1] as f64];
+        let narrow = width[0].max(width[1]) < std::f64::consts::SQRT_2 * (1.0 - 1e-6);
+        let capacity = if narrow { 4 } else { 8 };
         CellGrid {
             cells,
-            width: [box_size[0] / cells[0] as f64, box_size[1] / cells[1] as f64],
-            head: vec![NONE; cells[0] * cells[1]],
-            next: vec![NONE; n],
-            prev: vec![NONE; n],
+            width,
+            capacity,
+            members: vec![NONE; cells[0] * cells[1] * capacity],
+            len: vec![0; cells[0] * cells[1]],
             cell_of: vec![0; n],
         }
     }
 
     #[inline(always)]
-    pub fn coords(&self, cell: u32) -> (usize, usize) {
-        let c = cell as usize;
-        (c % self.cells[0], c / self.cells[0])
+    pub fn coords(packed: u32) -> (usize, usize) {
+        ((packed & 0xffff) as usize, (packed >> 16) as usize)
     }
 
     #[inline(always)]
-    pub fn index(&self, cx: usize, cy: usize) -> u32 {
-        (cy * self.cells[0] + cx) as u32
+    pub fn pack(cx: usize, cy: usize) -> u32 {
+        ((cy as u32) << 16) | cx as u32
+    }
+
+    #[inline(always)]
+    pub fn index(&self, cx: usize, cy: usize) -> usize {
+        cy * self.cells[0] + cx
     }
 
     /// The cell holding a folded position (clamped, so round-off at the box edge stays inside).
-    pub fn cell_at(&self, x: f64, y: f64) -> u32 {
+    pub fn cell_at(&self, x: f64, y: f64) -> (usize, usize) {
         let cx = ((x / self.width[0]).floor().max(0.0) as usize).min(self.cells[0] - 1);
         let cy = ((y / self.width[1]).floor().max(0.0) as usize).min(self.cells[1] - 1);
-        self.index(cx, cy)
+        (cx, cy)
     }
 
-    pub fn insert(&mut self, i: u32, cell: u32) {
-        let h = self.head[cell as usize];
-        self.next[i as usize] = h;
-        self.prev[i as usize] = NONE;
-        if h != NONE {
-            self.prev[h as usize] = i;
+    /// The disks in cell `index`.
+    #[inline(always)]
+    pub fn members(&self, index: usize) -> &[u32] {
+        let start = index * self.capacity;
+        &self.members[start..start + self.len[index] as usize]
+    }
+
+    /// Puts disk i into cell (cx, cy), growing every cell's capacity if that one is full.
+    pub fn insert(&mut self, i: u32, cx: usize, cy: usize) {
+        let index = self.index(cx, cy);
+        if self.len[index] as usize == self.capacity {
+            self.grow();
         }
-        self.head[cell as usize] = i;
-        self.cell_of[i as usize] = cell;
+        let slot = index * self.capacity + self.len[index] as usize;
+        self.members[slot] = i;
+        self.len[index] += 1;
+        self.cell_of[i as usize] = Self::pack(cx, cy);
     }
 
     pub fn remove(&mut self, i: u32) {
-        let (p, nx) = (self.prev[i as usize], self.next[i as usize]);
-        if p == NONE {
-            self.head[self.cell_of[i as usize] as usize] = nx;
-        } else {
-            self.next[p as usize] = nx;
+        let (cx, cy) = Self::coords(self.cell_of[i as usize]);
+        let index = self.index(cx, cy);
+        let start = index * self.capacity;
+        let last = start + self.len[index] as usize - 1;
+        let at = (start..=last)
+            .find(|&s| self.members[s] == i)
+            .expect("a disk is in the cell it is recorded in");
+        self.members[at] = self.members[last];
+        self.members[last] = NONE;
+        self.len[index] -= 1;
+    }
+
+    fn grow(&mut self) {
+        let capacity = self.capacity * 2;
+        let mut members = vec![NONE; self.len.len() * capacity];
+        for (index, &len) in self.len.iter().enumerate() {
+            let from = index * self.capacity;
+            members[index * capacity..index * capacity + len as usize]
+                .copy_from_slice(&self.members[from..from + len as usize]);
         }
-        if nx != NONE {
-            self.prev[nx as usize] = p;
-        }
+        self.members = members;
+        self.capacity = capacity;
     }
 
     /// Offsets of the distinct neighbour columns (or rows) of a grid with `count` cells: −1, 0, +1,
@@ -101,15 +137,24 @@ impl CellGrid {
         }
     }
 
+    /// (c + offset) mod count for offsets −1, 0, +1, without a division.
     #[inline(always)]
     pub fn wrap(c: usize, offset: isize, count: usize) -> usize {
-        (c as isize + offset).rem_euclid(count as isize) as usize
+        let x = c as isize + offset;
+        if x < 0 {
+            count - 1
+        } else if x as usize >= count {
+            x as usize - count
+        } else {
+            x as usize
+        }
     }
 
-    /// Calls `f` with every cell of the 3 × 3 block around `cell`, each distinct cell once.
+    /// Calls `f` with every cell of the 3 × 3 block around the packed cell, each distinct cell
+    /// once.
     #[inline(always)]
-    pub fn for_each_neighbour_cell(&self, cell: u32, mut f: impl FnMut(u32)) {
-        let (cx, cy) = self.coords(cell);
+    pub fn for_each_neighbour_cell(&self, packed: u32, mut f: impl FnMut(usize)) {
+        let (cx, cy) = Self::coords(packed);
         for &oy in Self::offsets(self.cells[1]) {
             let y = Self::wrap(cy, oy, self.cells[1]);
             for &ox in Self::offsets(self.cells[0]) {
@@ -274,8 +319,7 @@ impl State {
         for i in 0..self.n() {
             self.grid
                 .for_each_neighbour_cell(self.grid.cell_of[i], |cell| {
-                    let mut k = self.grid.head[cell as usize];
-                    while k != NONE {
+                    for &k in self.grid.members(cell) {
                         if (k as usize) > i {
                             let r = self.separation(i, k as usize);
                             let d = (r[0] * r[0] + r[1] * r[1]).sqrt();
@@ -283,7 +327,6 @@ impl State {
                                 best = (d, i as u32, k);
                             }
                         }
-                        k = self.grid.next[k as usize];
                     }
                 });
         }
