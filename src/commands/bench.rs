@@ -43,6 +43,7 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             &config.initial_state()?,
             EngineOptions {
                 cell_occupancy: args.cell_occupancy,
+                ..EngineOptions::default()
             },
         )?;
         let bytes = live_bytes().saturating_sub(before);

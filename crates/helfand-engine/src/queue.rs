@@ -16,7 +16,7 @@ pub trait EventQueue {
     /// Sets the key of `id` to `time`.
     fn set(&mut self, id: u32, time: f64);
     /// The id with the earliest (time, id), and its time.
-    fn min(&self) -> (u32, f64);
+    fn min(&mut self) -> (u32, f64);
 }
 
 #[inline(always)]
@@ -53,7 +53,7 @@ impl EventQueue for ReferenceQueue {
         self.keys[id as usize] = time;
     }
 
-    fn min(&self) -> (u32, f64) {
+    fn min(&mut self) -> (u32, f64) {
         let &(_, id) = self.set.first().expect("queue holds one key per disk");
         (id, self.keys[id as usize])
     }
@@ -134,9 +134,225 @@ impl EventQueue for HeapQueue {
     }
 
     #[inline]
-    fn min(&self) -> (u32, f64) {
+    fn min(&mut self) -> (u32, f64) {
         let (t, id) = self.heap[0];
         (id, t)
+    }
+}
+
+const NIL: u32 = u32::MAX;
+const OVERFLOW: u32 = u32::MAX;
+
+/// Fast implementation: a calendar queue (R. Brown 1988; for EDMD, G. Paul, J. Comput. Phys.
+/// 2007). Time is cut into buckets of width Δ; a key goes into the bucket `⌊t/Δ⌋` of the current
+/// "year" of B buckets (a doubly linked list, O(1) insert and remove), or into an overflow list
+/// when it lies beyond the year. The minimum is found by scanning the first non-empty bucket (about
+/// one key on average) and cached until a key in that bucket changes. Δ is tuned from the keys
+/// themselves when the queue is first read: two keys per bucket on average over the mean
+/// time-to-next-event, and 2N buckets. The order returned is exactly (time, id), like every queue here.
+#[derive(Debug, Clone)]
+pub struct CalendarQueue {
+    keys: Vec<f64>,
+    /// Bucket slot (bucket mod B) of each id, or OVERFLOW.
+    slot_of: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    heads: Vec<u32>,
+    overflow: u32,
+    /// B − 1 (B a power of two).
+    mask: u64,
+    inv_width: f64,
+    tuned: bool,
+    /// Absolute index of the bucket being read, and the first bucket of the next year.
+    current: u64,
+    year_end: u64,
+    cached: Option<(u32, f64)>,
+}
+
+impl CalendarQueue {
+    #[inline(always)]
+    fn bucket(&self, time: f64) -> u64 {
+        // saturating float→int cast: +∞ and huge times land beyond any year
+        ((time * self.inv_width) as u64).max(self.current)
+    }
+
+    #[inline(always)]
+    fn unlink(&mut self, id: u32) {
+        let (p, n) = (self.prev[id as usize], self.next[id as usize]);
+        if p == NIL {
+            let slot = self.slot_of[id as usize];
+            if slot == OVERFLOW {
+                self.overflow = n;
+            } else {
+                self.heads[slot as usize] = n;
+            }
+        } else {
+            self.next[p as usize] = n;
+        }
+        if n != NIL {
+            self.prev[n as usize] = p;
+        }
+    }
+
+    #[inline(always)]
+    fn link(&mut self, id: u32) {
+        let b = self.bucket(self.keys[id as usize]);
+        let head = if b < self.year_end {
+            let slot = (b & self.mask) as u32;
+            self.slot_of[id as usize] = slot;
+            &mut self.heads[slot as usize]
+        } else {
+            self.slot_of[id as usize] = OVERFLOW;
+            &mut self.overflow
+        };
+        let h = *head;
+        *head = id;
+        self.prev[id as usize] = NIL;
+        self.next[id as usize] = h;
+        if h != NIL {
+            self.prev[h as usize] = id;
+        }
+    }
+
+    /// Chooses Δ from the keys and files every key anew.
+    fn tune(&mut self) {
+        let n = self.keys.len();
+        let earliest = self.keys.iter().copied().fold(f64::INFINITY, f64::min);
+        let (sum, count) = self
+            .keys
+            .iter()
+            .filter(|t| t.is_finite())
+            .fold((0.0, 0usize), |(s, c), &t| (s + (t - earliest), c + 1));
+        let mean_ahead = if count > 0 { sum / count as f64 } else { 0.0 };
+        // two keys per bucket on average; with 2N buckets a year spans ~4 mean times ahead
+        let width = if mean_ahead > 0.0 {
+            2.0 * mean_ahead / n as f64
+        } else {
+            1.0
+        };
+        self.inv_width = 1.0 / width;
+        let start = if earliest.is_finite() { earliest } else { 0.0 };
+        self.current = (start * self.inv_width) as u64;
+        self.year_end = (self.current | self.mask) + 1;
+        self.heads.fill(NIL);
+        self.overflow = NIL;
+        for id in 0..n as u32 {
+            self.link(id);
+        }
+        self.tuned = true;
+        self.cached = None;
+    }
+
+    /// Moves the overflow keys that fall in the year now starting into their buckets.
+    fn start_next_year(&mut self) {
+        self.year_end += self.mask + 1;
+        let mut id = self.overflow;
+        self.overflow = NIL;
+        let mut keep = Vec::new();
+        while id != NIL {
+            let next = self.next[id as usize];
+            keep.push(id);
+            id = next;
+        }
+        // re-link in reverse so the overflow list keeps its order (determinism of the scans
+        // does not depend on it, but it is cheap to keep)
+        for &id in keep.iter().rev() {
+            self.link(id);
+        }
+    }
+
+    /// The earliest (time, id) in the list starting at `head`.
+    fn scan(&self, mut id: u32) -> Option<(u32, f64)> {
+        let mut best: Option<(u32, f64)> = None;
+        while id != NIL {
+            let t = self.keys[id as usize];
+            if best.is_none_or(|(bi, bt)| earlier((t, id), (bt, bi))) {
+                best = Some((id, t));
+            }
+            id = self.next[id as usize];
+        }
+        best
+    }
+}
+
+impl EventQueue for CalendarQueue {
+    fn new(n: usize) -> Self {
+        let buckets = (2 * n).next_power_of_two().max(16);
+        let mut q = CalendarQueue {
+            keys: vec![f64::INFINITY; n],
+            slot_of: vec![OVERFLOW; n],
+            next: vec![NIL; n],
+            prev: vec![NIL; n],
+            heads: vec![NIL; buckets],
+            overflow: NIL,
+            mask: buckets as u64 - 1,
+            inv_width: 1.0,
+            tuned: false,
+            current: 0,
+            year_end: buckets as u64,
+            cached: None,
+        };
+        for id in 0..n as u32 {
+            q.link(id);
+        }
+        q
+    }
+
+    #[inline]
+    fn set(&mut self, id: u32, time: f64) {
+        debug_assert!(time >= 0.0, "negative or NaN event time {time}");
+        if !self.tuned {
+            self.keys[id as usize] = time;
+            return;
+        }
+        self.unlink(id);
+        self.keys[id as usize] = time;
+        self.link(id);
+        if let Some((cid, ct)) = self.cached {
+            if cid == id || earlier((time, id), (ct, cid)) {
+                self.cached = None;
+            }
+        }
+    }
+
+    #[inline]
+    fn min(&mut self) -> (u32, f64) {
+        if !self.tuned {
+            self.tune();
+        }
+        if let Some(m) = self.cached {
+            return m;
+        }
+        let buckets = self.mask + 1;
+        let mut empty = 0;
+        loop {
+            let head = self.heads[(self.current & self.mask) as usize];
+            if head != NIL {
+                let m = self.scan(head).expect("non-empty bucket");
+                self.cached = Some(m);
+                return m;
+            }
+            empty += 1;
+            if empty > buckets {
+                // a whole year without keys: jump to the earliest overflow key
+                let Some((id, t)) = self.scan(self.overflow) else {
+                    unreachable!("the queue always holds one key per id")
+                };
+                if !t.is_finite() {
+                    self.cached = Some((id, t));
+                    return (id, t);
+                }
+                self.current = (t * self.inv_width) as u64;
+                self.year_end = self.current & !self.mask;
+                self.start_next_year();
+                empty = 0;
+                continue;
+            }
+            self.current += 1;
+            if self.current == self.year_end {
+                self.start_next_year();
+            }
+        }
     }
 }
 
@@ -146,23 +362,49 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha20Rng;
 
-    #[test]
-    fn heap_and_reference_agree_on_random_updates_with_ties() {
-        let seed = 11;
+    /// Drives a queue like the engine does: the minimum's key moves to a later time, other keys
+    /// move anywhere not before the current time; coarse times make ties frequent, and some
+    /// keys go to +∞ and back.
+    fn agrees_with_reference<Q: EventQueue>(seed: u64) {
         let mut rng = ChaCha20Rng::seed_from_u64(seed);
         let n = 257;
-        let mut fast = HeapQueue::new(n);
+        let mut fast = Q::new(n);
         let mut reference = ReferenceQueue::new(n);
+        for id in 0..n as u32 {
+            let t = (rng.next_u32() % 64) as f64 * 0.125;
+            fast.set(id, t);
+            reference.set(id, t);
+        }
         for step in 0..200_000 {
-            let id = rng.next_u32() % n as u32;
-            // coarse times make ties frequent; some keys go back to +∞
-            let time = match rng.next_u32() % 10 {
+            let (now_id, now) = reference.min();
+            assert_eq!(fast.min(), (now_id, now), "seed {seed}, step {step}");
+            if !now.is_finite() {
+                break;
+            }
+            let ahead = |rng: &mut ChaCha20Rng| match rng.next_u32() % 50 {
                 0 => f64::INFINITY,
-                _ => (rng.next_u32() % 64) as f64 * 0.125,
+                1 => now + 1000.0 * (rng.next_u32() % 64) as f64,
+                _ => now + (rng.next_u32() % 64) as f64 * 0.125,
             };
-            fast.set(id, time);
-            reference.set(id, time);
-            assert_eq!(fast.min(), reference.min(), "seed {seed}, step {step}");
+            let t = ahead(&mut rng);
+            fast.set(now_id, t);
+            reference.set(now_id, t);
+            let other = rng.next_u32() % n as u32;
+            let t = ahead(&mut rng);
+            fast.set(other, t);
+            reference.set(other, t);
+        }
+    }
+
+    #[test]
+    fn heap_agrees_with_reference() {
+        agrees_with_reference::<HeapQueue>(11);
+    }
+
+    #[test]
+    fn calendar_agrees_with_reference() {
+        for seed in 12..16 {
+            agrees_with_reference::<CalendarQueue>(seed);
         }
     }
 }

@@ -4,7 +4,7 @@
 use crate::config::{InitialState, SystemConfig};
 use crate::error::EngineError;
 use crate::observer::{Collision, Control, Observer, Phase};
-use crate::queue::{EventQueue, HeapQueue};
+use crate::queue::{CalendarQueue, EventQueue};
 use crate::state::{CellGrid, Disk, State, NONE};
 
 /// Overlap allowed before the state is declared inconsistent: distance < σ(1 − 1e-9).
@@ -20,6 +20,9 @@ const REBASE_AFTER: f64 = 64.0;
 pub struct EngineOptions {
     /// Target mean number of disks per cell (cells are never narrower than σ).
     pub cell_occupancy: f64,
+    /// Disks are re-sorted in memory by cell every this many collisions per disk (0: never), so
+    /// that neighbours stay near each other in memory.
+    pub resort_every: u32,
 }
 
 impl Default for EngineOptions {
@@ -27,6 +30,7 @@ impl Default for EngineOptions {
         EngineOptions {
             // measured: cells of side σ beat 1.25 σ by ~7 % at ν = 0.5 (BENCHMARKS.md)
             cell_occupancy: 0.5,
+            resort_every: 10,
         }
     }
 }
@@ -106,13 +110,16 @@ pub fn pair_collision_time(r: [f64; 2], v: [f64; 2]) -> f64 {
 
 /// An event-driven simulation of elastic hard disks (σ = m = 1) in a periodic box.
 #[derive(Debug, Clone)]
-pub struct Simulation<Q: EventQueue = HeapQueue> {
+pub struct Simulation<Q: EventQueue = CalendarQueue> {
     state: State,
     slots: Vec<EventSlot>,
     queue: Q,
     /// Internal time of the last event and how many events happened at exactly that time.
     stall: (f64, u64),
     counters: EventCounters,
+    /// Collision count at which the next spatial re-sort happens, and the interval.
+    next_resort: u64,
+    resort_interval: u64,
 }
 
 /// How many events of each kind the loop processed (collisions are counted in the state).
@@ -123,7 +130,7 @@ pub struct EventCounters {
     pub stale_predictions: u64,
 }
 
-impl Simulation<HeapQueue> {
+impl Simulation<CalendarQueue> {
     /// The simulation of a configuration's initial state, with the fast queue.
     pub fn new(config: &SystemConfig) -> Result<Self, EngineError> {
         Self::from_state(&config.initial_state()?, EngineOptions::default())
@@ -190,6 +197,8 @@ impl<Q: EventQueue> Simulation<Q> {
             collisions: 0,
             grid,
             phase: Phase::Equilibration,
+            id_of_slot: (0..n as u32).collect(),
+            slot_of_id: (0..n as u32).collect(),
         };
         let (distance, i, j) = state.closest_pair();
         if distance < 1.0 - OVERLAP_TOLERANCE {
@@ -215,7 +224,12 @@ impl<Q: EventQueue> Simulation<Q> {
             queue: Q::new(n),
             stall: (0.0, 0),
             counters: EventCounters::default(),
+            next_resort: u64::MAX,
+            resort_interval: options.resort_every as u64 * n as u64 / 2,
         };
+        if sim.resort_interval > 0 {
+            sim.resort();
+        }
         for i in 0..n {
             sim.predict(i);
         }
@@ -282,7 +296,7 @@ impl<Q: EventQueue> Simulation<Q> {
             // also catches NaN, for which every comparison is false
             if t.partial_cmp(&self.state.now).is_none_or(|o| o.is_lt()) {
                 return Err(EngineError::BadEventTime {
-                    i,
+                    i: self.state.id_of_slot[i as usize],
                     time: self.state.time(),
                     event_time: t,
                 });
@@ -305,6 +319,9 @@ impl<Q: EventQueue> Simulation<Q> {
             if self.state.now > REBASE_AFTER {
                 self.rebase();
             }
+            if self.state.collisions >= self.next_resort {
+                self.resort();
+            }
             if control == Control::Stop {
                 return Ok(Advanced::StoppedByObserver);
             }
@@ -319,11 +336,17 @@ impl<Q: EventQueue> Simulation<Q> {
             self.stall.1 += 1;
             let limit = 1_000_000 + 100 * self.state.n() as u64;
             if self.stall.1 > limit {
+                let partner = self.slots[i as usize].partner;
                 return Err(EngineError::Stalled {
                     events: self.stall.1,
                     time: self.state.time(),
-                    i,
-                    j: self.slots[i as usize].partner,
+                    i: self.state.id_of_slot[i as usize],
+                    j: self
+                        .state
+                        .id_of_slot
+                        .get(partner as usize)
+                        .copied()
+                        .unwrap_or(partner),
                 });
             }
         } else {
@@ -524,16 +547,16 @@ impl<Q: EventQueue> Simulation<Q> {
         let r2 = rx * rx + ry * ry;
         if r2 < (1.0 - OVERLAP_TOLERANCE) * (1.0 - OVERLAP_TOLERANCE) {
             return Err(EngineError::Overlap {
-                i: i as u32,
-                j: j as u32,
+                i: s.id_of_slot[i],
+                j: s.id_of_slot[j],
                 time: s.time(),
                 overlap: 1.0 - r2.sqrt(),
             });
         }
         if r2 > (1.0 + CONTACT_TOLERANCE) * (1.0 + CONTACT_TOLERANCE) {
             return Err(EngineError::NotInContact {
-                i: i as u32,
-                j: j as u32,
+                i: s.id_of_slot[i],
+                j: s.id_of_slot[j],
                 time: s.time(),
                 distance: r2.sqrt(),
             });
@@ -559,14 +582,62 @@ impl<Q: EventQueue> Simulation<Q> {
         self.predict(j);
         let event = Collision {
             time: self.state.time(),
-            i: i as u32,
-            j: j as u32,
+            i: self.state.id_of_slot[i],
+            j: self.state.id_of_slot[j],
             r_ij: [rx, ry],
             dv_i: dv,
         };
         observer
             .collision(&event, &self.state)
             .map_err(EngineError::Observer)
+    }
+
+    /// Renumbers the storage slots in cell order (row by row), so the disks of neighbouring cells
+    /// sit near each other in memory. Permanent ids are unchanged; only storage moves.
+    fn resort(&mut self) {
+        let n = self.state.n();
+        let grid = &self.state.grid;
+        // new slot → old slot
+        let mut order = Vec::with_capacity(n);
+        for cell in 0..grid.len.len() {
+            order.extend_from_slice(grid.members(cell));
+        }
+        let mut new_slot = vec![0u32; n];
+        for (new, &old) in order.iter().enumerate() {
+            new_slot[old as usize] = new as u32;
+        }
+        fn permute<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            let old = std::mem::take(v);
+            *v = order.iter().map(|&o| old[o as usize]).collect();
+        }
+        let s = &mut self.state;
+        permute(&mut s.disks, &order);
+        permute(&mut s.images, &order);
+        permute(&mut s.counts, &order);
+        permute(&mut s.grid.cell_of, &order);
+        permute(&mut s.id_of_slot, &order);
+        permute(&mut self.slots, &order);
+        for (slot, &id) in s.id_of_slot.iter().enumerate() {
+            s.slot_of_id[id as usize] = slot as u32;
+        }
+        for m in s.grid.members.iter_mut().filter(|m| **m != NONE) {
+            *m = new_slot[*m as usize];
+        }
+        for slot in &mut self.slots {
+            if slot.partner != NONE {
+                slot.partner = new_slot[slot.partner as usize];
+            }
+        }
+        self.rebuild_queue();
+        self.next_resort = self.state.collisions.saturating_add(self.resort_interval);
+    }
+
+    /// A fresh queue holding every disk's event (after renumbering or rebasing).
+    fn rebuild_queue(&mut self) {
+        self.queue = Q::new(self.state.n());
+        for (i, slot) in self.slots.iter().enumerate() {
+            self.queue.set(i as u32, slot.time());
+        }
     }
 
     /// Brings every clock to now and restarts internal time at zero. All stored times shift by
@@ -577,11 +648,11 @@ impl<Q: EventQueue> Simulation<Q> {
             self.advance_disk(i);
             self.state.disks[i].t = 0.0;
         }
-        for (i, slot) in self.slots.iter_mut().enumerate() {
+        for slot in &mut self.slots {
             slot.collision -= now;
             slot.crossing -= now;
-            self.queue.set(i as u32, slot.time());
         }
+        self.rebuild_queue();
         self.stall.0 -= now;
         self.state.epoch += now;
         self.state.now = 0.0;

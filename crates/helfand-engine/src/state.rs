@@ -194,6 +194,11 @@ pub struct State {
     pub(crate) collisions: u64,
     pub(crate) grid: CellGrid,
     pub(crate) phase: Phase,
+    /// Disks are stored in a spatial order that the engine refreshes now and then (locality);
+    /// these map storage slots to the disks' permanent ids and back. Every id seen outside the
+    /// engine is a permanent id.
+    pub(crate) id_of_slot: Vec<u32>,
+    pub(crate) slot_of_id: Vec<u32>,
 }
 
 impl State {
@@ -224,14 +229,22 @@ impl State {
         self.phase
     }
 
-    pub fn velocity(&self, i: usize) -> [f64; 2] {
-        let d = &self.disks[i];
+    #[inline(always)]
+    fn slot(&self, id: usize) -> usize {
+        self.slot_of_id[id] as usize
+    }
+
+    /// Velocity of disk `id`.
+    #[inline]
+    pub fn velocity(&self, id: usize) -> [f64; 2] {
+        let d = &self.disks[self.slot(id)];
         [d.vx, d.vy]
     }
 
     /// Position folded into [0, L) and its periodic image counter, at the current time;
     /// the unfolded position is `folded + image · L`.
-    pub fn position(&self, i: usize) -> ([f64; 2], [i32; 2]) {
+    pub fn position(&self, id: usize) -> ([f64; 2], [i32; 2]) {
+        let i = self.slot(id);
         let d = &self.disks[i];
         let dt = self.now - d.t;
         let raw = [d.x + d.vx * dt, d.y + d.vy * dt];
@@ -283,8 +296,9 @@ impl State {
     /// Total kinetic energy Σ m|v|²/2, compensated summation.
     pub fn kinetic_energy(&self) -> f64 {
         let mut sum = Neumaier::default();
-        for d in &self.disks {
-            sum.add(0.5 * (d.vx * d.vx + d.vy * d.vy));
+        for id in 0..self.n() {
+            let [vx, vy] = self.velocity(id);
+            sum.add(0.5 * (vx * vx + vy * vy));
         }
         sum.total()
     }
@@ -292,15 +306,20 @@ impl State {
     /// Total momentum Σ m v, compensated summation.
     pub fn momentum(&self) -> [f64; 2] {
         let (mut px, mut py) = (Neumaier::default(), Neumaier::default());
-        for d in &self.disks {
-            px.add(d.vx);
-            py.add(d.vy);
+        for id in 0..self.n() {
+            let [vx, vy] = self.velocity(id);
+            px.add(vx);
+            py.add(vy);
         }
         [px.total(), py.total()]
     }
 
-    /// Minimum-image separation r_i − r_j at the current time.
+    /// Minimum-image separation r_i − r_j of disks `i` and `j` at the current time.
     pub fn separation(&self, i: usize, j: usize) -> [f64; 2] {
+        self.slot_separation(self.slot(i), self.slot(j))
+    }
+
+    fn slot_separation(&self, i: usize, j: usize) -> [f64; 2] {
         let (a, b) = (&self.disks[i], &self.disks[j]);
         let mut r = [
             a.x + a.vx * (self.now - a.t) - (b.x + b.vx * (self.now - b.t)),
@@ -321,10 +340,10 @@ impl State {
                 .for_each_neighbour_cell(self.grid.cell_of[i], |cell| {
                     for &k in self.grid.members(cell) {
                         if (k as usize) > i {
-                            let r = self.separation(i, k as usize);
+                            let r = self.slot_separation(i, k as usize);
                             let d = (r[0] * r[0] + r[1] * r[1]).sqrt();
                             if d < best.0 {
-                                best = (d, i as u32, k);
+                                best = (d, self.id_of_slot[i], self.id_of_slot[k as usize]);
                             }
                         }
                     }

@@ -5,8 +5,8 @@ mod common;
 
 use common::Log;
 use helfand_engine::{
-    run, Collision, EngineOptions, Lattice, Limit, Measure, ReferenceQueue, RunPlan, SampleClock,
-    Simulation, SystemConfig,
+    run, Collision, EngineOptions, HeapQueue, Lattice, Limit, Measure, ReferenceQueue, RunPlan,
+    SampleClock, Simulation, SystemConfig,
 };
 
 fn bits(log: &[Collision]) -> Vec<(u64, u32, u32, [u64; 4])> {
