@@ -92,11 +92,23 @@ fn fast_and_reference_queues_give_the_same_event_sequence() {
     reference
         .advance(Limit::Collisions(200_000), None, &mut lr)
         .unwrap();
-    assert!(bits(&lf.0) == bits(&lr.0), "seed {seed}: queues disagree");
+    assert!(
+        bits(&lf.0) == bits(&lr.0),
+        "seed {seed}: calendar and reference queues disagree"
+    );
     assert_eq!(
         fast.event_counters(),
         reference.event_counters(),
         "seed {seed}"
+    );
+    let mut heap: Simulation<HeapQueue> =
+        Simulation::from_state(&init, EngineOptions::default()).unwrap();
+    let mut lh = Log::default();
+    heap.advance(Limit::Collisions(200_000), None, &mut lh)
+        .unwrap();
+    assert!(
+        bits(&lh.0) == bits(&lr.0),
+        "seed {seed}: heap and reference queues disagree"
     );
 }
 
