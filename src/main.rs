@@ -26,6 +26,14 @@ enum Command {
     Theory(commands::theory::TheoryArgs),
     /// Measure engine speed and memory on the standard benchmark states.
     Bench(commands::bench::BenchArgs),
+    /// Describe a recording: run parameters, collisions, snapshots, time span, size.
+    Info(commands::info::InfoArgs),
+    /// Replay a recording from its first snapshot and check every collision.
+    Verify(commands::verify::VerifyArgs),
+    /// Write a valid recording holding every complete event of a truncated one.
+    Recover(commands::recover::RecoverArgs),
+    /// Measure what recording costs: throughput with and without it, bytes/collision, read rate.
+    BenchRecord(commands::bench_record::BenchRecordArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +45,10 @@ fn main() -> ExitCode {
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Theory(a) => commands::theory::run(a),
         Command::Bench(a) => commands::bench::run(a),
+        Command::Info(a) => commands::info::run(a),
+        Command::Verify(a) => commands::verify::run(a),
+        Command::Recover(a) => commands::recover::run(a),
+        Command::BenchRecord(a) => commands::bench_record::run(a),
     };
     match result {
         Ok(code) => code,

@@ -15,10 +15,10 @@ use std::time::Instant;
 #[derive(Args, Debug, Clone)]
 pub struct SimulateArgs {
     /// Number of disks.
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, default_value_t = 1024, allow_negative_numbers = true)]
     pub n: usize,
     /// Packing fraction ν = N π σ² / (4 V).
-    #[arg(long, default_value_t = 0.5, value_parser = positive)]
+    #[arg(long, default_value_t = 0.5, value_parser = positive, allow_negative_numbers = true)]
     pub nu: f64,
     /// Initial lattice: square (ν < π/4) or triangular (ν < π/(2√3)).
     #[arg(long, default_value = "square")]
@@ -27,20 +27,29 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Equilibration length in collisions per disk (each collision counts for both disks).
-    #[arg(long, default_value_t = 100.0, value_parser = non_negative)]
+    #[arg(long, default_value_t = 100.0, value_parser = non_negative, allow_negative_numbers = true)]
     pub equilibrate: f64,
     /// Measurement length in collisions per disk [default: 1000].
-    #[arg(long, value_parser = positive, conflicts_with = "time")]
+    #[arg(long, value_parser = positive, conflicts_with = "time", allow_negative_numbers = true)]
     pub collisions_per_disk: Option<f64>,
     /// Measurement length in simulated time (units of σ √(m / k_BT)).
-    #[arg(long, value_parser = positive)]
+    #[arg(long, value_parser = positive, allow_negative_numbers = true)]
     pub time: Option<f64>,
     /// Sample interval of the measurement phase, in Enskog mean free times t_E.
-    #[arg(long, default_value_t = 1.0, value_parser = positive)]
+    #[arg(long, default_value_t = 1.0, value_parser = positive, allow_negative_numbers = true)]
     pub sample_dt: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Record every collision into this MCAP file (a bare file name goes into recordings/).
+    #[arg(long, value_name = "PATH.mcap")]
+    pub record: Option<std::path::PathBuf>,
+    /// With --record: also a full snapshot every T of simulated time.
+    #[arg(long, value_name = "T", value_parser = positive, requires = "record", allow_negative_numbers = true)]
+    pub snapshot_every: Option<f64>,
+    /// With --record: record the equilibration phase too.
+    #[arg(long, requires = "record")]
+    pub record_equilibration: bool,
 }
 
 impl SimulateArgs {
@@ -79,8 +88,25 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
     };
     let mut progress = Progress::new(goal, sim.state());
     let mut measurements = OnlineMeasurements::new(config.nu);
+    let mut recorder = match &args.record {
+        Some(path) => Some(super::record::start(
+            path,
+            &config,
+            &plan,
+            sim.state().box_size(),
+            args.snapshot_every,
+            args.record_equilibration,
+        )?),
+        None => None,
+    };
     let started = Instant::now();
-    let outcome = helfand_engine::run(&mut sim, &plan, &mut (&mut measurements, &mut progress))?;
+    let outcome = helfand_engine::run(
+        &mut sim,
+        &plan,
+        &mut ((&mut measurements, &mut progress), &mut recorder),
+    )?;
+    let interrupted = recorder.as_ref().is_some_and(|r| r.interrupted());
+    let recording = recorder.map(|r| r.finish()).transpose()?;
     let wall = started.elapsed().as_secs_f64();
     let m = measurements.report(sim.state());
     let total_collisions = sim.state().collisions();
@@ -117,6 +143,7 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
             "block_time": m.block_time,
             "wall_seconds": wall,
             "collisions_per_second": speed,
+            "recording": recording.as_ref().map(super::record::summary_json),
         });
         println!("{value}");
     } else {
@@ -129,6 +156,19 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
             speed,
             total_collisions,
         );
+        if let Some(r) = &recording {
+            println!(
+                "recorded {} collisions into {} ({} bytes, {:.2} bytes/collision)",
+                r.end.events,
+                r.path.display(),
+                r.bytes,
+                r.bytes_per_collision()
+            );
+        }
+    }
+    if interrupted {
+        eprintln!("interrupted: the run stopped early; the recording has a final snapshot");
+        return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
 }

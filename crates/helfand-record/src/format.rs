@@ -1,0 +1,643 @@
+//! The recording format: topics, schema texts, the CDR byte layouts of the binary messages and the
+//! JSON documents. `recordings/FORMAT.md` describes the same thing for readers in other languages;
+//! the two must agree (the tests check the layouts against the offsets written there).
+
+use helfand_engine::Collision;
+use serde::{Deserialize, Serialize};
+
+/// Format version written into every recording. Readers accept every version up to this one.
+pub const FORMAT_VERSION: u32 = 1;
+/// The MCAP header's `profile` field: marks a helfand recording.
+pub const PROFILE: &str = "helfand";
+/// The `format` field of the run description.
+pub const FORMAT_NAME: &str = "helfand-recording";
+
+pub const TOPIC_RUN: &str = "/helfand/run";
+pub const TOPIC_SNAPSHOT: &str = "/helfand/snapshot";
+pub const TOPIC_COLLISIONS: &str = "/helfand/collisions";
+pub const TOPIC_MEASUREMENT: &str = "/helfand/measurement";
+pub const TOPIC_RUN_END: &str = "/helfand/run_end";
+
+/// Metadata record names: the run description (before the first message) and the run end
+/// (after the last message).
+pub const METADATA_RUN: &str = "helfand.run";
+pub const METADATA_RUN_END: &str = "helfand.run_end";
+
+pub const SNAPSHOT_SCHEMA_NAME: &str = "helfand_msgs/msg/Snapshot";
+pub const SNAPSHOT_SCHEMA: &str = "\
+# Full state of all N disks at one instant (reduced units: sigma = m = k_BT = 1).
+float64 time          # simulated time
+uint64 event_index    # collisions executed before this instant = index of the next event
+float64 box_x         # box side L_x
+float64 box_y         # box side L_y
+float64[] x           # folded positions in [0, L_x)
+float64[] y           # folded positions in [0, L_y)
+int32[] image_x       # periodic image counters: unfolded x = x + image_x * L_x
+int32[] image_y
+float64[] vx          # velocities
+float64[] vy
+uint8 kind            # 0 recording start, 1 measurement start, 2 periodic, 3 end
+";
+
+pub const BATCH_SCHEMA_NAME: &str = "helfand_msgs/msg/CollisionBatch";
+pub const BATCH_SCHEMA: &str = "\
+# A contiguous run of collision events (structure of arrays, all arrays of equal length).
+uint64 first_event    # index of the first event in this batch (0 = first collision of the run)
+float64[] time        # simulated time of contact
+uint32[] i            # first disk
+uint32[] j            # second disk
+float64[] r_x         # r_ij = r_i - r_j at contact, minimum image (points from j to i)
+float64[] r_y
+float64[] dv_factor   # velocity change of i: dv_i = dv_factor * r_ij (product in float64); j gets -dv_i
+";
+
+/// Kinds of snapshot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SnapshotKind {
+    RecordingStart = 0,
+    MeasurementStart = 1,
+    Periodic = 2,
+    End = 3,
+}
+
+impl SnapshotKind {
+    pub fn from_u8(k: u8) -> Option<Self> {
+        Some(match k {
+            0 => SnapshotKind::RecordingStart,
+            1 => SnapshotKind::MeasurementStart,
+            2 => SnapshotKind::Periodic,
+            3 => SnapshotKind::End,
+            _ => return None,
+        })
+    }
+}
+
+/// Simulated time to MCAP `log_time`: 1 time unit = 1 s, rounded to the nanosecond. The exact
+/// time is in the payload.
+pub fn log_time(t: f64) -> u64 {
+    if t <= 0.0 {
+        0
+    } else {
+        (t * 1e9).round() as u64
+    }
+}
+
+/// The factor s with s·r = dv exactly in f64 (the engine computes dv_i = −(b/r²)·r), found by
+/// trying the nearest doubles of dv_k/r_k. Returns the factor and whether it is exact; an inexact
+/// factor still reproduces dv to about one ulp.
+pub fn dv_factor(r: [f64; 2], dv: [f64; 2]) -> (f64, bool) {
+    let k = if r[0].abs() >= r[1].abs() { 0 } else { 1 };
+    let s0 = dv[k] / r[k];
+    let exact = |s: f64| s * r[0] == dv[0] && s * r[1] == dv[1];
+    if exact(s0) {
+        return (s0, true);
+    }
+    if s0.is_finite() && s0 != 0.0 {
+        let bits = s0.to_bits();
+        for step in 1..=4u64 {
+            for candidate in [bits.wrapping_add(step), bits.wrapping_sub(step)] {
+                let s = f64::from_bits(candidate);
+                if exact(s) {
+                    return (s, true);
+                }
+            }
+        }
+    }
+    (s0, false)
+}
+
+/// Little-endian CDR writer (encapsulation 00 01 00 00; alignment relative to the byte after it).
+pub(crate) struct Cdr<'a> {
+    buf: &'a mut Vec<u8>,
+}
+
+impl<'a> Cdr<'a> {
+    pub fn new(buf: &'a mut Vec<u8>) -> Self {
+        buf.clear();
+        buf.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+        Cdr { buf }
+    }
+    fn align(&mut self, n: usize) {
+        while (self.buf.len() - 4) % n != 0 {
+            self.buf.push(0);
+        }
+    }
+    pub fn u8(&mut self, x: u8) {
+        self.buf.push(x);
+    }
+    pub fn u64(&mut self, x: u64) {
+        self.align(8);
+        self.buf.extend_from_slice(&x.to_le_bytes());
+    }
+    pub fn f64(&mut self, x: f64) {
+        self.align(8);
+        self.buf.extend_from_slice(&x.to_le_bytes());
+    }
+    fn len(&mut self, n: usize) {
+        self.align(4);
+        self.buf.extend_from_slice(&(n as u32).to_le_bytes());
+    }
+    pub fn f64s(&mut self, xs: impl ExactSizeIterator<Item = f64>) {
+        self.len(xs.len());
+        self.align(8);
+        for x in xs {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    pub fn u32s(&mut self, xs: impl ExactSizeIterator<Item = u32>) {
+        self.len(xs.len());
+        for x in xs {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    pub fn i32s(&mut self, xs: impl ExactSizeIterator<Item = i32>) {
+        self.len(xs.len());
+        for x in xs {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+}
+
+/// Little-endian CDR reader, the mirror of [`Cdr`].
+pub(crate) struct CdrReader<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+pub(crate) type CdrResult<T> = Result<T, String>;
+
+impl<'a> CdrReader<'a> {
+    pub fn new(data: &'a [u8]) -> CdrResult<Self> {
+        if data.len() < 4 || data[..2] != [0x00, 0x01] {
+            return Err("payload is not little-endian CDR (encapsulation 00 01)".into());
+        }
+        Ok(CdrReader { data, pos: 4 })
+    }
+    fn align(&mut self, n: usize) {
+        let rel = self.pos - 4;
+        self.pos += (n - rel % n) % n;
+    }
+    fn take(&mut self, n: usize) -> CdrResult<&'a [u8]> {
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.data.len());
+        match end {
+            Some(end) => {
+                let s = &self.data[self.pos..end];
+                self.pos = end;
+                Ok(s)
+            }
+            None => Err(format!(
+                "payload ends at byte {} but a field needs bytes {}..{}",
+                self.data.len(),
+                self.pos,
+                self.pos.saturating_add(n)
+            )),
+        }
+    }
+    pub fn u8(&mut self) -> CdrResult<u8> {
+        Ok(self.take(1)?[0])
+    }
+    pub fn u64(&mut self) -> CdrResult<u64> {
+        self.align(8);
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
+    }
+    pub fn f64(&mut self) -> CdrResult<f64> {
+        self.align(8);
+        Ok(f64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
+    }
+    fn len(&mut self) -> CdrResult<usize> {
+        self.align(4);
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")) as usize)
+    }
+    pub fn f64s(&mut self) -> CdrResult<Vec<f64>> {
+        let n = self.len()?;
+        self.align(8);
+        let bytes = self.take(n.checked_mul(8).ok_or("sequence too long")?)?;
+        Ok(bytes
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+            .collect())
+    }
+    pub fn u32s(&mut self) -> CdrResult<Vec<u32>> {
+        let n = self.len()?;
+        let bytes = self.take(n.checked_mul(4).ok_or("sequence too long")?)?;
+        Ok(bytes
+            .chunks_exact(4)
+            .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
+            .collect())
+    }
+    pub fn i32s(&mut self) -> CdrResult<Vec<i32>> {
+        Ok(self.u32s()?.into_iter().map(|x| x as i32).collect())
+    }
+}
+
+/// One batch of collision events as stored (structure of arrays).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CollisionBatch {
+    pub first_event: u64,
+    pub time: Vec<f64>,
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    pub r_x: Vec<f64>,
+    pub r_y: Vec<f64>,
+    pub dv_factor: Vec<f64>,
+}
+
+impl CollisionBatch {
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+    /// r_ij of event k of the batch.
+    pub fn r_ij(&self, k: usize) -> [f64; 2] {
+        [self.r_x[k], self.r_y[k]]
+    }
+    /// Velocity change of disk i in event k: dv_factor · r_ij.
+    pub fn dv_i(&self, k: usize) -> [f64; 2] {
+        let s = self.dv_factor[k];
+        [s * self.r_x[k], s * self.r_y[k]]
+    }
+    /// Event k as the engine reported it (dv_i reconstructed).
+    pub fn collision(&self, k: usize) -> Collision {
+        Collision {
+            time: self.time[k],
+            i: self.i[k],
+            j: self.j[k],
+            r_ij: self.r_ij(k),
+            dv_i: self.dv_i(k),
+        }
+    }
+
+    /// Encodes events (as the engine reported them) into a CDR payload. Returns the number of
+    /// events whose dv factor is not bit-exact.
+    pub fn encode_events(first_event: u64, events: &[Collision], buf: &mut Vec<u8>) -> u64 {
+        let mut inexact = 0;
+        let mut cdr = Cdr::new(buf);
+        cdr.u64(first_event);
+        cdr.f64s(events.iter().map(|c| c.time));
+        cdr.u32s(events.iter().map(|c| c.i));
+        cdr.u32s(events.iter().map(|c| c.j));
+        cdr.f64s(events.iter().map(|c| c.r_ij[0]));
+        cdr.f64s(events.iter().map(|c| c.r_ij[1]));
+        cdr.f64s(events.iter().map(|c| {
+            let (s, exact) = dv_factor(c.r_ij, c.dv_i);
+            inexact += u64::from(!exact);
+            s
+        }));
+        inexact
+    }
+
+    pub fn decode(data: &[u8]) -> CdrResult<Self> {
+        let mut r = CdrReader::new(data)?;
+        let b = CollisionBatch {
+            first_event: r.u64()?,
+            time: r.f64s()?,
+            i: r.u32s()?,
+            j: r.u32s()?,
+            r_x: r.f64s()?,
+            r_y: r.f64s()?,
+            dv_factor: r.f64s()?,
+        };
+        let n = b.time.len();
+        if [
+            b.i.len(),
+            b.j.len(),
+            b.r_x.len(),
+            b.r_y.len(),
+            b.dv_factor.len(),
+        ]
+        .iter()
+        .any(|&l| l != n)
+        {
+            return Err("collision batch arrays have different lengths".into());
+        }
+        Ok(b)
+    }
+
+    /// `first_event` and the event count read from a payload without decoding the arrays.
+    pub fn peek(data: &[u8]) -> CdrResult<(u64, u64)> {
+        let mut r = CdrReader::new(data)?;
+        let first = r.u64()?;
+        let n = r.len()? as u64;
+        Ok((first, n))
+    }
+}
+
+/// A recorded full state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedSnapshot {
+    pub kind: SnapshotKind,
+    pub snapshot: helfand_engine::Snapshot,
+}
+
+impl RecordedSnapshot {
+    pub fn encode(s: &helfand_engine::Snapshot, kind: SnapshotKind, buf: &mut Vec<u8>) {
+        let mut cdr = Cdr::new(buf);
+        cdr.f64(s.time);
+        cdr.u64(s.collisions);
+        cdr.f64(s.box_size[0]);
+        cdr.f64(s.box_size[1]);
+        cdr.f64s(s.positions.iter().map(|p| p[0]));
+        cdr.f64s(s.positions.iter().map(|p| p[1]));
+        cdr.i32s(s.images.iter().map(|p| p[0]));
+        cdr.i32s(s.images.iter().map(|p| p[1]));
+        cdr.f64s(s.velocities.iter().map(|p| p[0]));
+        cdr.f64s(s.velocities.iter().map(|p| p[1]));
+        cdr.u8(kind as u8);
+    }
+
+    pub fn decode(data: &[u8]) -> CdrResult<Self> {
+        let mut r = CdrReader::new(data)?;
+        let time = r.f64()?;
+        let collisions = r.u64()?;
+        let box_size = [r.f64()?, r.f64()?];
+        let (x, y) = (r.f64s()?, r.f64s()?);
+        let (ix, iy) = (r.i32s()?, r.i32s()?);
+        let (vx, vy) = (r.f64s()?, r.f64s()?);
+        let kind = r.u8()?;
+        let kind = SnapshotKind::from_u8(kind).ok_or(format!("unknown snapshot kind {kind}"))?;
+        let n = x.len();
+        if [y.len(), ix.len(), iy.len(), vx.len(), vy.len()]
+            .iter()
+            .any(|&l| l != n)
+        {
+            return Err("snapshot arrays have different lengths".into());
+        }
+        let zip = |a: Vec<f64>, b: Vec<f64>| a.into_iter().zip(b).map(|(a, b)| [a, b]).collect();
+        Ok(RecordedSnapshot {
+            kind,
+            snapshot: helfand_engine::Snapshot {
+                time,
+                collisions,
+                box_size,
+                positions: zip(x, y),
+                images: ix.into_iter().zip(iy).map(|(a, b)| [a, b]).collect(),
+                velocities: zip(vx, vy),
+            },
+        })
+    }
+}
+
+/// Enskog predictions (Henderson g₂) stored with the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnskogPredictions {
+    pub g2: f64,
+    pub z: f64,
+    pub collision_rate_per_disk: f64,
+    pub mean_free_time: f64,
+    pub diffusion: f64,
+    pub shear_viscosity: f64,
+    pub bulk_viscosity: f64,
+    pub heat_conductivity: f64,
+}
+
+impl From<helfand_engine::theory::Enskog> for EnskogPredictions {
+    fn from(e: helfand_engine::theory::Enskog) -> Self {
+        EnskogPredictions {
+            g2: e.g2,
+            z: e.z,
+            collision_rate_per_disk: e.collision_rate_per_disk,
+            mean_free_time: e.mean_free_time,
+            diffusion: e.diffusion,
+            shear_viscosity: e.shear_viscosity,
+            bulk_viscosity: e.bulk_viscosity,
+            heat_conductivity: e.heat_conductivity,
+        }
+    }
+}
+
+/// The run description: everything needed to re-run or re-analyse the recording.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunDescription {
+    pub format: String,
+    pub format_version: u32,
+    pub helfand_version: String,
+    pub n: usize,
+    pub nu: f64,
+    pub lattice: String,
+    pub seed: u64,
+    pub rng: String,
+    pub box_size: [f64; 2],
+    pub sigma: f64,
+    pub mass: f64,
+    #[serde(rename = "k_B_T")]
+    pub k_b_t: f64,
+    /// Interval of the periodic measurements (simulated time), if any.
+    pub sample_dt: Option<f64>,
+    pub equilibration_collisions: u64,
+    /// Length of the measurement phase: a number of collisions or a simulated time.
+    pub measure_collisions: Option<u64>,
+    pub measure_time: Option<f64>,
+    pub record_equilibration: bool,
+    pub snapshot_every: Option<f64>,
+    /// Largest number of events in one collision batch.
+    pub batch_size: u32,
+    pub enskog: EnskogPredictions,
+}
+
+/// One periodic measurement (JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Measurement {
+    pub time: f64,
+    /// Collisions since the start of the run (both phases).
+    pub collisions: u64,
+    /// Collisions since the start of the measurement phase.
+    pub measurement_collisions: u64,
+    pub kinetic_energy: f64,
+    pub momentum: XY,
+    /// Z = P/(n k_BT) from the virial since the start of the measurement phase (null at its start).
+    pub z_running: Option<f64>,
+    pub helfand: HelfandMoments,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct XY {
+    pub x: f64,
+    pub y: f64,
+}
+
+/// Kinetic part (time integral of the rate) and collisional part (sum of jumps) of one moment,
+/// both zero at the start of the measurement phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Parts {
+    pub kinetic: f64,
+    pub collisional: f64,
+}
+
+/// The Helfand moments of the physics notes (m = 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HelfandMoments {
+    /// rate Σ v_x v_y, jump y_ij δv_x,i
+    pub shear_xy: Parts,
+    /// rate Σ (v_x² − v_y²)/2, jump (x_ij δv_x,i − y_ij δv_y,i)/2
+    pub shear_xx_yy: Parts,
+    /// raw trace: rate Σ |v|²/2, jump r_ij·δv_i/2 (the analyser subtracts the mean P V t)
+    pub bulk_trace: Parts,
+    /// rate Σ v_x e, jump x_ij δe_i (e = |v|²/2)
+    pub heat_x: Parts,
+    /// rate Σ v_y e, jump y_ij δe_i
+    pub heat_y: Parts,
+}
+
+/// Why a recording ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// The run plan was completed.
+    Completed,
+    /// Stopped by SIGINT/SIGTERM (or an observer) before the plan was complete.
+    Interrupted,
+    /// The simulation failed or the recorder was dropped without a final state.
+    Aborted,
+    /// Written by `helfand recover` from a truncated recording.
+    Recovered,
+}
+
+/// What the recording holds, written at its end (JSON, also as metadata).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunEnd {
+    pub reason: EndReason,
+    /// Collision events in the file.
+    pub events: u64,
+    /// Index of the first recorded event and one past the last (events = end − first).
+    pub first_event: Option<u64>,
+    pub end_event: Option<u64>,
+    pub first_event_time: Option<f64>,
+    pub last_event_time: Option<f64>,
+    /// Time of the first and last snapshot.
+    pub start_time: Option<f64>,
+    pub end_time: Option<f64>,
+    pub batches: u64,
+    pub snapshots: u64,
+    pub measurements: u64,
+    /// Events whose dv_factor reproduces the engine's dv_i only to about one ulp.
+    pub dv_inexact: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn batch_layout_matches_format_md_offsets() {
+        let events: Vec<Collision> = (0..3)
+            .map(|k| Collision {
+                time: k as f64,
+                i: k,
+                j: k + 10,
+                r_ij: [0.6, 0.8],
+                dv_i: [0.6 * 0.5, 0.8 * 0.5],
+            })
+            .collect();
+        let mut buf = Vec::new();
+        CollisionBatch::encode_events(7, &events, &mut buf);
+        let n = 3usize;
+        // FORMAT.md: 4-byte header, payload 48 + 40 n bytes
+        assert_eq!(buf.len(), 4 + 48 + 40 * n);
+        let at = |o: usize| &buf[4 + o..];
+        assert_eq!(u64::from_le_bytes(at(0)[..8].try_into().unwrap()), 7);
+        assert_eq!(u32::from_le_bytes(at(8)[..4].try_into().unwrap()), 3);
+        assert_eq!(f64::from_le_bytes(at(16 + 8)[..8].try_into().unwrap()), 1.0);
+        assert_eq!(
+            u32::from_le_bytes(at(20 + 8 * n + 4)[..4].try_into().unwrap()),
+            1
+        );
+        assert_eq!(
+            u32::from_le_bytes(at(24 + 12 * n)[..4].try_into().unwrap()),
+            10
+        );
+        assert_eq!(
+            f64::from_le_bytes(at(32 + 16 * n)[..8].try_into().unwrap()),
+            0.6
+        );
+        assert_eq!(
+            f64::from_le_bytes(at(40 + 24 * n)[..8].try_into().unwrap()),
+            0.8
+        );
+        assert_eq!(
+            f64::from_le_bytes(at(48 + 32 * n)[..8].try_into().unwrap()),
+            0.5
+        );
+        let b = CollisionBatch::decode(&buf).unwrap();
+        assert_eq!(b.first_event, 7);
+        for (k, e) in events.iter().enumerate() {
+            assert_eq!(&b.collision(k), e);
+        }
+        assert_eq!(CollisionBatch::peek(&buf).unwrap(), (7, 3));
+    }
+
+    #[test]
+    fn snapshot_layout_matches_format_md_offsets() {
+        let s = helfand_engine::Snapshot {
+            time: 1.5,
+            collisions: 42,
+            box_size: [3.0, 4.0],
+            positions: vec![[0.1, 0.2], [0.3, 0.4]],
+            images: vec![[-1, 2], [3, -4]],
+            velocities: vec![[1.0, 2.0], [-1.0, -2.0]],
+        };
+        let mut buf = Vec::new();
+        RecordedSnapshot::encode(&s, SnapshotKind::Periodic, &mut buf);
+        let n = 2;
+        assert_eq!(buf.len(), 4 + 72 + 40 * n + 1);
+        let at = |o: usize| &buf[4 + o..];
+        assert_eq!(f64::from_le_bytes(at(40)[..8].try_into().unwrap()), 0.1);
+        assert_eq!(
+            f64::from_le_bytes(at(48 + 8 * n)[..8].try_into().unwrap()),
+            0.2
+        );
+        assert_eq!(
+            i32::from_le_bytes(at(52 + 16 * n)[..4].try_into().unwrap()),
+            -1
+        );
+        assert_eq!(
+            i32::from_le_bytes(at(56 + 20 * n)[..4].try_into().unwrap()),
+            2
+        );
+        assert_eq!(
+            f64::from_le_bytes(at(64 + 24 * n)[..8].try_into().unwrap()),
+            1.0
+        );
+        assert_eq!(
+            f64::from_le_bytes(at(72 + 32 * n)[..8].try_into().unwrap()),
+            2.0
+        );
+        assert_eq!(buf[4 + 72 + 40 * n], 2);
+        let d = RecordedSnapshot::decode(&buf).unwrap();
+        assert_eq!(d.snapshot, s);
+        assert_eq!(d.kind, SnapshotKind::Periodic);
+    }
+
+    #[test]
+    fn dv_factor_is_exact_for_engine_style_products() {
+        // the engine computes dv = [-f·rx, -f·ry] with f = b / r²
+        let mut x: u64 = 0x9E3779B97F4A7C15;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut inexact = 0;
+        for _ in 0..100_000 {
+            let a = next() * std::f64::consts::TAU;
+            let r = [a.cos(), a.sin()];
+            let r2 = r[0] * r[0] + r[1] * r[1];
+            let b = -(next() * 5.0 + 1e-6);
+            let f = b / r2;
+            let dv = [-f * r[0], -f * r[1]];
+            let (s, exact) = dv_factor(r, dv);
+            inexact += u64::from(!exact);
+            for k in 0..2 {
+                assert!((s * r[k] - dv[k]).abs() <= 1e-15 * dv[k].abs().max(1.0));
+            }
+        }
+        assert_eq!(inexact, 0);
+    }
+}

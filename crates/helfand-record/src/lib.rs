@@ -1,0 +1,28 @@
+//! MCAP recordings of helfand runs: every collision event, full-state snapshots, periodic
+//! measurements and the run description, in the format of `recordings/FORMAT.md`.
+//!
+//! * [`Recorder`] is an engine [`helfand_engine::Observer`] that writes a recording; encoding and
+//!   compression run on a writer thread.
+//! * [`Recording::open`] reads one back, streaming batches of events with flat memory.
+//! * [`verify()`] replays a recording from its first snapshot and checks every event.
+//! * [`recover()`] rewrites a truncated recording as a valid one.
+
+mod error;
+pub mod format;
+mod moments;
+mod reader;
+mod recover;
+pub mod schemas;
+mod verify;
+mod writer;
+
+pub use error::RecordError;
+pub use format::{
+    CollisionBatch, EndReason, HelfandMoments, Measurement, Parts, RecordedSnapshot,
+    RunDescription, RunEnd, SnapshotKind, FORMAT_VERSION,
+};
+pub use moments::MomentAccumulator;
+pub use reader::{Item, Items, Recording, Select};
+pub use recover::{recover, RecoverReport};
+pub use verify::{verify, VerifyError, VerifyReport, TOLERANCE};
+pub use writer::{describe, McapSink, RecordOptions, Recorder, RecordingStats, SinkOptions};

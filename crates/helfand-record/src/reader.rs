@@ -1,0 +1,562 @@
+//! Reading recordings: [`Recording::open`] checks the file and reads the run description and the
+//! run end from the start and the summary; [`Recording::items`] and friends stream the messages in
+//! file order with memory that does not grow with the file (one chunk at a time).
+
+use crate::error::RecordError;
+use crate::format::*;
+use crate::writer::Topic;
+use mcap::records::{op, Metadata, Record};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::McapError;
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
+
+/// Bytes of the footer record plus the closing magic.
+const FOOTER_AND_MAGIC: u64 = 1 + 8 + 20 + 8;
+
+/// A raw item of the record stream.
+pub(crate) enum Raw<'a> {
+    Header {
+        profile: String,
+    },
+    Metadata(Metadata),
+    Message {
+        topic: Option<Topic>,
+        log_time: u64,
+        data: &'a [u8],
+    },
+}
+
+/// Streams the records of a file from its start: one chunk in memory at a time, chunk CRCs
+/// checked before any message of the chunk is handed out (so every message seen is complete).
+pub(crate) struct RawStream {
+    path: PathBuf,
+    file: File,
+    reader: LinearReader,
+    topics: HashMap<u16, Topic>,
+    done: bool,
+    /// Collision events handed out so far (all from complete, checked chunks).
+    pub events: u64,
+}
+
+impl RawStream {
+    pub fn open(path: &Path) -> Result<Self, RecordError> {
+        let file = File::open(path).map_err(|e| RecordError::io(path, e))?;
+        let options = LinearReaderOptions::default()
+            .with_prevalidate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true)
+            .with_record_length_limit(1 << 31);
+        Ok(RawStream {
+            path: path.to_path_buf(),
+            file,
+            reader: LinearReader::new_with_options(options),
+            topics: HashMap::new(),
+            done: false,
+            events: 0,
+        })
+    }
+
+    fn convert(&self, e: McapError) -> RecordError {
+        let path = self.path.clone();
+        match e {
+            McapError::UnexpectedEof | McapError::UnexpectedEoc => RecordError::Truncated {
+                path,
+                reason: "the file ends in the middle of a record".into(),
+                recoverable_events: self.events,
+                recoverable_bytes: 0,
+            },
+            McapError::BadChunkCrc { saved, calculated } => RecordError::ChecksumMismatch {
+                path,
+                what: format!("a chunk after event {}", self.events),
+                stored: saved,
+                computed: calculated,
+            },
+            McapError::BadDataCrc { saved, calculated } => RecordError::ChecksumMismatch {
+                path,
+                what: "the data section".into(),
+                stored: saved,
+                computed: calculated,
+            },
+            McapError::BadSummaryCrc { saved, calculated } => RecordError::ChecksumMismatch {
+                path,
+                what: "the summary section".into(),
+                stored: saved,
+                computed: calculated,
+            },
+            other => RecordError::malformed(&self.path, other.to_string()),
+        }
+    }
+
+    /// Calls `f` with the next header, metadata or message record; `None` at the end of the file.
+    pub fn next_with<R>(
+        &mut self,
+        f: &mut impl FnMut(Raw<'_>) -> Result<R, RecordError>,
+    ) -> Option<Result<R, RecordError>> {
+        if self.done {
+            return None;
+        }
+        loop {
+            let event = match self.reader.next_event() {
+                None => {
+                    self.done = true;
+                    return None;
+                }
+                Some(Err(e)) => {
+                    self.done = true;
+                    // the reader is borrowed by `e` only through its value
+                    let e = self.convert(e);
+                    return Some(Err(e));
+                }
+                Some(Ok(event)) => event,
+            };
+            match event {
+                LinearReadEvent::ReadRequest(need) => {
+                    let buf = self.reader.insert(need);
+                    let read = loop {
+                        match self.file.read(buf) {
+                            Ok(n) => break n,
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                            Err(e) => {
+                                self.done = true;
+                                return Some(Err(RecordError::io(&self.path, e)));
+                            }
+                        }
+                    };
+                    self.reader.notify_read(read);
+                }
+                LinearReadEvent::Record { opcode, data } => match opcode {
+                    op::MESSAGE => {
+                        if data.len() < 22 {
+                            self.done = true;
+                            return Some(Err(RecordError::malformed(
+                                &self.path,
+                                "message record shorter than its header",
+                            )));
+                        }
+                        let channel = u16::from_le_bytes([data[0], data[1]]);
+                        let log_time = u64::from_le_bytes(data[6..14].try_into().expect("8 bytes"));
+                        let topic = self.topics.get(&channel).copied();
+                        let payload = &data[22..];
+                        if topic == Some(Topic::Collisions) {
+                            if let Ok((_, n)) = CollisionBatch::peek(payload) {
+                                self.events += n;
+                            }
+                        }
+                        return Some(f(Raw::Message {
+                            topic,
+                            log_time,
+                            data: payload,
+                        }));
+                    }
+                    op::CHANNEL | op::HEADER | op::METADATA => {
+                        let record = match mcap::parse_record(opcode, data) {
+                            Ok(r) => r,
+                            Err(e) => {
+                                self.done = true;
+                                let e = RecordError::malformed(&self.path, e.to_string());
+                                return Some(Err(e));
+                            }
+                        };
+                        match record {
+                            Record::Channel(c) => {
+                                if let Some(t) = Topic::from_name(&c.topic) {
+                                    self.topics.insert(c.id, t);
+                                }
+                            }
+                            Record::Header(h) => {
+                                return Some(f(Raw::Header { profile: h.profile }))
+                            }
+                            Record::Metadata(m) => return Some(f(Raw::Metadata(m))),
+                            _ => {}
+                        }
+                    }
+                    _ => {}
+                },
+            }
+        }
+    }
+}
+
+/// A decoded message of a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Item {
+    Snapshot(RecordedSnapshot),
+    Batch(CollisionBatch),
+    Measurement(Measurement),
+    RunEnd(RunEnd),
+}
+
+/// Which topics an [`Items`] stream decodes (the others are skipped without decoding).
+#[derive(Debug, Clone, Copy)]
+pub struct Select {
+    pub snapshots: bool,
+    pub batches: bool,
+    pub measurements: bool,
+    pub run_end: bool,
+}
+
+impl Select {
+    pub const ALL: Select = Select {
+        snapshots: true,
+        batches: true,
+        measurements: true,
+        run_end: true,
+    };
+}
+
+/// Streaming iterator over the decoded messages of a recording, in file order (= simulation order).
+pub struct Items {
+    stream: RawStream,
+    select: Select,
+}
+
+impl Items {
+    /// Collision events handed out so far.
+    pub fn events_read(&self) -> u64 {
+        self.stream.events
+    }
+}
+
+impl Iterator for Items {
+    type Item = Result<Item, RecordError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let select = self.select;
+        let path = self.stream.path.clone();
+        let bad = |what: &str, e: String| RecordError::malformed(&path, format!("{what}: {e}"));
+        loop {
+            let r = self.stream.next_with(&mut |raw| {
+                let Raw::Message {
+                    topic: Some(topic),
+                    data,
+                    ..
+                } = raw
+                else {
+                    return Ok(None);
+                };
+                Ok(match topic {
+                    Topic::Collisions if select.batches => Some(Item::Batch(
+                        CollisionBatch::decode(data).map_err(|e| bad("collision batch", e))?,
+                    )),
+                    Topic::Snapshot if select.snapshots => Some(Item::Snapshot(
+                        RecordedSnapshot::decode(data).map_err(|e| bad("snapshot", e))?,
+                    )),
+                    Topic::Measurement if select.measurements => Some(Item::Measurement(
+                        serde_json::from_slice(data)
+                            .map_err(|e| bad("measurement", e.to_string()))?,
+                    )),
+                    Topic::RunEnd if select.run_end => Some(Item::RunEnd(
+                        serde_json::from_slice(data).map_err(|e| bad("run end", e.to_string()))?,
+                    )),
+                    _ => None,
+                })
+            })?;
+            match r {
+                Ok(Some(item)) => return Some(Ok(item)),
+                Ok(None) => continue,
+                Err(e) => return Some(Err(e)),
+            }
+        }
+    }
+}
+
+/// An opened, complete recording.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    path: PathBuf,
+    file_bytes: u64,
+    description: RunDescription,
+    description_json: String,
+    end: RunEnd,
+    chunks: u32,
+    message_counts: HashMap<String, u64>,
+}
+
+/// Reads the start of a file up to the run description: checks the magic, the profile and the
+/// format version. Returns the description (parsed and as stored) and the stream positioned after it.
+pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStream), RecordError> {
+    let mut file = File::open(path).map_err(|e| RecordError::io(path, e))?;
+    let mut magic = [0u8; 8];
+    let mut got = 0;
+    while got < 8 {
+        match file.read(&mut magic[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) => return Err(RecordError::io(path, e)),
+        }
+    }
+    if got < 8 || magic != mcap::MAGIC {
+        return Err(RecordError::NotMcap {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut stream = RawStream::open(path)?;
+    let not_helfand = |reason: String| RecordError::NotHelfand {
+        path: path.to_path_buf(),
+        reason,
+    };
+    // the header record comes first
+    match stream.next_with(&mut |raw| {
+        Ok(match raw {
+            Raw::Header { profile } => Some(profile),
+            _ => None,
+        })
+    }) {
+        Some(Ok(Some(profile))) if profile == PROFILE => {}
+        Some(Ok(Some(profile))) => return Err(not_helfand(format!("its profile is '{profile}'"))),
+        Some(Ok(None)) => return Err(not_helfand("it has no header record".into())),
+        Some(Err(e)) => return Err(e),
+        None => return Err(not_helfand("it is empty".into())),
+    }
+    // then the run description metadata, before any message
+    let json = match stream.next_with(&mut |raw| {
+        Ok(match raw {
+            Raw::Metadata(m) if m.name == METADATA_RUN => m.metadata.get("json").cloned(),
+            _ => None,
+        })
+    }) {
+        Some(Ok(Some(json))) => json,
+        Some(Ok(None)) | None => {
+            return Err(not_helfand(format!(
+                "no '{METADATA_RUN}' metadata record before the first message"
+            )))
+        }
+        Some(Err(RecordError::Truncated { .. })) => {
+            return Err(RecordError::Truncated {
+                path: path.to_path_buf(),
+                reason: "the file ends before the run description".into(),
+                recoverable_events: 0,
+                recoverable_bytes: 0,
+            })
+        }
+        Some(Err(e)) => return Err(e),
+    };
+    let description = parse_description(path, &json)?;
+    Ok((description, json, stream))
+}
+
+fn parse_description(path: &Path, json: &str) -> Result<RunDescription, RecordError> {
+    let value: serde_json::Value = serde_json::from_str(json)
+        .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))?;
+    if value.get("format").and_then(|f| f.as_str()) != Some(FORMAT_NAME) {
+        return Err(RecordError::NotHelfand {
+            path: path.to_path_buf(),
+            reason: format!("its run description has no \"format\": \"{FORMAT_NAME}\""),
+        });
+    }
+    let version = value
+        .get("format_version")
+        .and_then(|v| v.as_u64())
+        .ok_or_else(|| RecordError::malformed(path, "run description has no format_version"))?;
+    if version > FORMAT_VERSION as u64 || version == 0 {
+        return Err(RecordError::UnsupportedVersion {
+            path: path.to_path_buf(),
+            found: version.min(u32::MAX as u64) as u32,
+            supported: FORMAT_VERSION,
+        });
+    }
+    serde_json::from_value(value)
+        .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))
+}
+
+fn read_exact_at(
+    file: &mut File,
+    path: &Path,
+    offset: u64,
+    len: u64,
+) -> Result<Vec<u8>, RecordError> {
+    let mut buf = vec![0u8; len as usize];
+    file.seek(SeekFrom::Start(offset))
+        .and_then(|_| file.read_exact(&mut buf))
+        .map_err(|e| RecordError::io(path, e))?;
+    Ok(buf)
+}
+
+impl Recording {
+    /// Opens a complete recording. A file without its footer gives [`RecordError::Truncated`]
+    /// (after counting the complete events in it); a corrupt summary gives
+    /// [`RecordError::ChecksumMismatch`]. Chunk checksums are checked while streaming.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, RecordError> {
+        let path = path.as_ref();
+        let (description, description_json, mut stream) = read_start(path)?;
+        let mut file = File::open(path).map_err(|e| RecordError::io(path, e))?;
+        let file_bytes = file.metadata().map_err(|e| RecordError::io(path, e))?.len();
+        let truncated = |stream: &mut RawStream, reason: &str| -> RecordError {
+            // count every complete event: stream to the first error
+            while let Some(Ok(())) = stream.next_with(&mut |_| Ok(())) {}
+            RecordError::Truncated {
+                path: path.to_path_buf(),
+                reason: reason.to_string(),
+                recoverable_events: stream.events,
+                recoverable_bytes: file_bytes,
+            }
+        };
+        if file_bytes < 8 + FOOTER_AND_MAGIC {
+            return Err(truncated(&mut stream, "no footer"));
+        }
+        let tail = read_exact_at(
+            &mut file,
+            path,
+            file_bytes - FOOTER_AND_MAGIC,
+            FOOTER_AND_MAGIC,
+        )?;
+        if tail[29..] != *mcap::MAGIC
+            || tail[0] != op::FOOTER
+            || u64::from_le_bytes(tail[1..9].try_into().expect("8")) != 20
+        {
+            return Err(truncated(&mut stream, "no footer"));
+        }
+        let summary_start = u64::from_le_bytes(tail[9..17].try_into().expect("8"));
+        let summary_crc = u32::from_le_bytes(tail[25..29].try_into().expect("4"));
+        let footer_start = file_bytes - FOOTER_AND_MAGIC;
+        if summary_start == 0 || summary_start > footer_start {
+            return Err(RecordError::malformed(
+                path,
+                "the footer points to no summary section",
+            ));
+        }
+        // summary section + footer record (so the record reader ends cleanly at the footer)
+        let summary = read_exact_at(
+            &mut file,
+            path,
+            summary_start,
+            file_bytes - 8 - summary_start,
+        )?;
+        if summary_crc != 0 {
+            let computed = crc32fast::hash(&summary[..summary.len() - 4]);
+            if computed != summary_crc {
+                return Err(RecordError::ChecksumMismatch {
+                    path: path.to_path_buf(),
+                    what: "the summary section".into(),
+                    stored: summary_crc,
+                    computed,
+                });
+            }
+        }
+        let mut topics: HashMap<u16, String> = HashMap::new();
+        let mut counts = None;
+        let mut chunks = 0;
+        let mut end_index = None;
+        for record in mcap::read::LinearReader::sans_magic(&summary) {
+            match record.map_err(|e| RecordError::malformed(path, format!("summary: {e}")))? {
+                Record::Channel(c) => {
+                    topics.insert(c.id, c.topic);
+                }
+                Record::Statistics(s) => {
+                    chunks = s.chunk_count;
+                    counts = Some(s.channel_message_counts);
+                }
+                Record::MetadataIndex(m) if m.name == METADATA_RUN_END => end_index = Some(m),
+                Record::Footer(_) => break,
+                _ => {}
+            }
+        }
+        let end_index = end_index.ok_or_else(|| {
+            RecordError::malformed(
+                path,
+                format!("no '{METADATA_RUN_END}' metadata in the summary"),
+            )
+        })?;
+        let record = read_exact_at(&mut file, path, end_index.offset, end_index.length)?;
+        if record.len() < 9 || record[0] != op::METADATA {
+            return Err(RecordError::malformed(
+                path,
+                "run end metadata index points elsewhere",
+            ));
+        }
+        let end_json = match mcap::parse_record(op::METADATA, &record[9..]) {
+            Ok(Record::Metadata(m)) => m.metadata.get("json").cloned(),
+            _ => None,
+        }
+        .ok_or_else(|| RecordError::malformed(path, "unreadable run end metadata"))?;
+        let end: RunEnd = serde_json::from_str(&end_json)
+            .map_err(|e| RecordError::malformed(path, format!("run end: {e}")))?;
+        let message_counts = counts
+            .unwrap_or_default()
+            .into_iter()
+            .filter_map(|(id, n)| topics.get(&id).map(|t| (t.clone(), n)))
+            .collect();
+        Ok(Recording {
+            path: path.to_path_buf(),
+            file_bytes,
+            description,
+            description_json,
+            end,
+            chunks,
+            message_counts,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+    pub fn file_bytes(&self) -> u64 {
+        self.file_bytes
+    }
+    pub fn description(&self) -> &RunDescription {
+        &self.description
+    }
+    /// The run description exactly as stored.
+    pub fn description_json(&self) -> &str {
+        &self.description_json
+    }
+    pub fn end(&self) -> &RunEnd {
+        &self.end
+    }
+    pub fn events(&self) -> u64 {
+        self.end.events
+    }
+    pub fn chunks(&self) -> u32 {
+        self.chunks
+    }
+    /// Messages on a topic, from the summary statistics.
+    pub fn message_count(&self, topic: &str) -> u64 {
+        self.message_counts.get(topic).copied().unwrap_or(0)
+    }
+    pub fn bytes_per_collision(&self) -> f64 {
+        self.file_bytes as f64 / self.end.events.max(1) as f64
+    }
+
+    /// The decoded messages of the chosen topics, streamed in file order.
+    pub fn items(&self, select: Select) -> Result<Items, RecordError> {
+        let (_, _, stream) = read_start(&self.path)?;
+        Ok(Items { stream, select })
+    }
+
+    /// Every collision batch, streamed.
+    pub fn batches(
+        &self,
+    ) -> Result<impl Iterator<Item = Result<CollisionBatch, RecordError>>, RecordError> {
+        let items = self.items(Select {
+            snapshots: false,
+            batches: true,
+            measurements: false,
+            run_end: false,
+        })?;
+        Ok(items.filter_map(|r| match r {
+            Ok(Item::Batch(b)) => Some(Ok(b)),
+            Ok(_) => None,
+            Err(e) => Some(Err(e)),
+        }))
+    }
+
+    /// Every snapshot, streamed.
+    pub fn snapshots(
+        &self,
+    ) -> Result<impl Iterator<Item = Result<RecordedSnapshot, RecordError>>, RecordError> {
+        let items = self.items(Select {
+            snapshots: true,
+            batches: false,
+            measurements: false,
+            run_end: false,
+        })?;
+        Ok(items.filter_map(|r| match r {
+            Ok(Item::Snapshot(s)) => Some(Ok(s)),
+            Ok(_) => None,
+            Err(e) => Some(Err(e)),
+        }))
+    }
+}

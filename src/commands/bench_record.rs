@@ -1,0 +1,106 @@
+//! `helfand bench-record`: what recording every collision costs (simulation throughput with and
+//! without the recorder), bytes per collision on disk, and the streamed read rate.
+
+use crate::commands::record::resolve_path;
+use anyhow::Result;
+use clap::Args;
+use helfand_engine::{theory::Enskog, Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
+use helfand_record::{RecordOptions, Recorder, Recording};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct BenchRecordArgs {
+    #[arg(long, default_value_t = 10_000)]
+    pub n: usize,
+    #[arg(long, default_value_t = 0.5)]
+    pub nu: f64,
+    /// Collisions per disk to time (after 20 per disk of warm-up).
+    #[arg(long, default_value_t = 200.0)]
+    pub collisions_per_disk: f64,
+    /// Timed repetitions of each variant (the best is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Where the benchmark recording goes (deleted afterwards unless --keep).
+    #[arg(long, default_value = "bench-record.mcap")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub keep: bool,
+}
+
+pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
+    let config = SystemConfig {
+        n: args.n,
+        nu: args.nu,
+        lattice: Lattice::Triangular,
+        seed: 1,
+    };
+    let timed = (args.collisions_per_disk * args.n as f64 / 2.0) as u64;
+    let plan = RunPlan {
+        equilibrate_collisions: 0,
+        measure: Measure::Collisions(timed),
+        sample_dt: Some(Enskog::henderson(args.nu).mean_free_time),
+    };
+    let path = resolve_path(&args.out)?;
+    let fresh = || -> Result<Simulation> {
+        let mut sim = Simulation::new(&config)?;
+        sim.advance(Limit::Collisions(20 * args.n as u64 / 2), None, &mut ())?;
+        Ok(sim)
+    };
+    let (mut base, mut with) = (f64::INFINITY, f64::INFINITY);
+    let mut stats = None;
+    for _ in 0..args.repeat.max(1) {
+        let mut sim = fresh()?;
+        let t = Instant::now();
+        helfand_engine::run(&mut sim, &plan, &mut ())?;
+        base = base.min(t.elapsed().as_secs_f64());
+
+        let mut sim = fresh()?;
+        let t = Instant::now();
+        let mut rec = Recorder::create(
+            &path,
+            &config,
+            &plan,
+            sim.state().box_size(),
+            RecordOptions::default(),
+        )?;
+        helfand_engine::run(&mut sim, &plan, &mut rec)?;
+        let s = rec.finish()?;
+        with = with.min(t.elapsed().as_secs_f64());
+        stats = Some(s);
+    }
+    let stats = stats.expect("at least one repetition");
+    // streamed read: every batch decoded, every event touched
+    let t = Instant::now();
+    let recording = Recording::open(&path)?;
+    let (mut events, mut checksum) = (0u64, 0.0f64);
+    for b in recording.batches()? {
+        let b = b?;
+        events += b.len() as u64;
+        checksum += b.time.last().copied().unwrap_or(0.0) + b.dv_factor[0];
+    }
+    let read = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let report = helfand_record::verify(&recording)?;
+    let verify_secs = t.elapsed().as_secs_f64();
+    std::hint::black_box(checksum);
+    println!("| N | nu | collisions | sim only M/s | recording M/s | overhead | bytes/collision | read M collisions/s | verify M collisions/s |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!(
+        "| {} | {} | {} | {:.3} | {:.3} | {:.1} % | {:.2} | {:.1} | {:.1} |",
+        args.n,
+        args.nu,
+        timed,
+        timed as f64 / base / 1e6,
+        timed as f64 / with / 1e6,
+        100.0 * (with / base - 1.0),
+        stats.bytes_per_collision(),
+        events as f64 / read / 1e6,
+        report.events as f64 / verify_secs / 1e6,
+    );
+    if !args.keep {
+        let _ = std::fs::remove_file(&path);
+    }
+    Ok(ExitCode::SUCCESS)
+}

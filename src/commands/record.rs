@@ -1,0 +1,69 @@
+//! `--record` support for `helfand simulate`: where the file goes, the recorder, and SIGINT/SIGTERM.
+
+use anyhow::{Context, Result};
+use helfand_engine::{RunPlan, SystemConfig};
+use helfand_record::{RecordOptions, Recorder, RecordingStats};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+
+/// Folder that bare recording file names go into.
+pub const RECORDINGS_DIR: &str = "recordings";
+
+/// A bare file name goes into `recordings/` (created if needed); any path with a folder is used as
+/// given.
+pub fn resolve_path(path: &Path) -> Result<PathBuf> {
+    let bare = path.parent().is_none_or(|p| p.as_os_str().is_empty());
+    let path = if bare {
+        Path::new(RECORDINGS_DIR).join(path)
+    } else {
+        path.to_path_buf()
+    };
+    if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create folder {}", dir.display()))?;
+    }
+    Ok(path)
+}
+
+/// The flag set by SIGINT/SIGTERM/SIGHUP (installed once per process).
+pub fn stop_flag() -> Result<Arc<AtomicBool>> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    if let Some(f) = FLAG.get() {
+        return Ok(f.clone());
+    }
+    let flag = Arc::new(AtomicBool::new(false));
+    let handler_flag = flag.clone();
+    ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
+        .context("cannot install the SIGINT/SIGTERM handler")?;
+    Ok(FLAG.get_or_init(|| flag).clone())
+}
+
+pub fn start(
+    path: &Path,
+    config: &SystemConfig,
+    plan: &RunPlan,
+    box_size: [f64; 2],
+    snapshot_every: Option<f64>,
+    record_equilibration: bool,
+) -> Result<Recorder> {
+    let path = resolve_path(path)?;
+    let options = RecordOptions {
+        record_equilibration,
+        snapshot_every,
+        stop: Some(stop_flag()?),
+        ..RecordOptions::default()
+    };
+    Ok(Recorder::create(&path, config, plan, box_size, options)?)
+}
+
+pub fn summary_json(stats: &RecordingStats) -> serde_json::Value {
+    serde_json::json!({
+        "path": stats.path.display().to_string(),
+        "bytes": stats.bytes,
+        "collisions": stats.end.events,
+        "snapshots": stats.end.snapshots,
+        "bytes_per_collision": stats.bytes_per_collision(),
+        "end_reason": stats.end.reason,
+    })
+}
