@@ -1,0 +1,163 @@
+//! End-to-end tests of the `helfand` binary: what a user types, what they get.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn helfand(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = helfand(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+#[test]
+fn simulate_json_has_the_documented_keys_and_sane_physics() {
+    let v = json(&[
+        "simulate",
+        "--n",
+        "400",
+        "--nu",
+        "0.3",
+        "--seed",
+        "3",
+        "--collisions-per-disk",
+        "300",
+        "--json",
+    ]);
+    for key in [
+        "n",
+        "nu",
+        "seed",
+        "lattice",
+        "collisions",
+        "time",
+        "collision_rate_per_disk",
+        "z_virial",
+        "z_virial_stderr",
+        "z_from_collision_rate",
+        "pressure_tensor",
+        "enskog",
+        "energy_drift_relative",
+        "momentum",
+        "wall_seconds",
+        "collisions_per_second",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key} in {v}");
+    }
+    for key in ["xx", "yy", "xy"] {
+        assert!(v["pressure_tensor"][key].is_f64(), "{key}");
+    }
+    for key in ["z", "g2", "collision_rate_per_disk"] {
+        assert!(v["enskog"][key].is_f64(), "{key}");
+    }
+    assert_eq!(v["n"], 400);
+    assert_eq!(v["lattice"], "square");
+    // 300 collisions per disk = 300 · N / 2 collisions
+    assert_eq!(v["collisions"], 60_000);
+    let z = v["z_virial"].as_f64().unwrap();
+    assert!((z - 2.0633).abs() < 0.05 * 2.0633, "Z = {z}");
+    assert!(v["energy_drift_relative"].as_f64().unwrap() < 1e-12);
+    // P_xx + P_yy over 2 is Z n kT
+    let p = &v["pressure_tensor"];
+    let n_density = 4.0 * 0.3 / std::f64::consts::PI;
+    let trace = (p["xx"].as_f64().unwrap() + p["yy"].as_f64().unwrap()) / 2.0;
+    assert!((trace / n_density - z).abs() < 1e-9);
+}
+
+#[test]
+fn done_when_check_z_at_nu_03() {
+    // the acceptance command: Z within 0.5 % of 2.0633
+    let v = json(&[
+        "simulate",
+        "--n",
+        "4096",
+        "--nu",
+        "0.3",
+        "--collisions-per-disk",
+        "300",
+        "--json",
+    ]);
+    let z = v["z_virial"].as_f64().unwrap();
+    assert!((z / 2.0633 - 1.0).abs() < 0.005, "Z = {z}");
+}
+
+#[test]
+fn simulate_without_arguments_prints_a_table() {
+    let out = helfand(&["simulate"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("N = 1024, nu = 0.5"), "{text}");
+    assert!(text.contains("Z (virial)"), "{text}");
+    assert!(text.contains("M collisions/s"), "{text}");
+}
+
+#[test]
+fn time_limited_runs_stop_at_the_requested_time() {
+    let v = json(&[
+        "simulate", "--n", "200", "--nu", "0.5", "--time", "3.5", "--json",
+    ]);
+    assert!((v["time"].as_f64().unwrap() - 3.5).abs() < 1e-9, "{v}");
+}
+
+#[test]
+fn theory_json_matches_henderson_at_half_packing() {
+    let v = json(&["theory", "--nu", "0.5", "--json"]);
+    let h = &v["henderson"];
+    assert!((h["g2"].as_f64().unwrap() - 3.125).abs() < 1e-12);
+    assert!((h["z"].as_f64().unwrap() - 4.125).abs() < 1e-12);
+    // well below nu_c, Luding's contact value is Henderson's
+    assert!((v["luding"]["g2"].as_f64().unwrap() / 3.125 - 1.0).abs() < 1e-6);
+    let out = helfand(&["theory", "--nu", "0.3"]);
+    assert!(String::from_utf8(out.stdout)
+        .unwrap()
+        .contains("heat conductivity"));
+}
+
+#[test]
+fn bad_arguments_give_one_line_naming_the_argument() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["simulate", "--nu", "-1"], "--nu"),
+        (&["simulate", "--nu", "0"], "--nu"),
+        (&["simulate", "--nu", "0.8"], "--nu"),
+        (
+            &["simulate", "--nu", "0.95", "--lattice", "triangular"],
+            "--nu",
+        ),
+        (&["simulate", "--n", "1"], "--n"),
+        (&["simulate", "--n", "-4"], "--n"),
+        (&["simulate", "--n", "2", "--nu", "0.5"], "--n"),
+        (&["simulate", "--time", "nan"], "--time"),
+        (&["simulate", "--time", "-2"], "--time"),
+        (
+            &["simulate", "--collisions-per-disk", "-5"],
+            "--collisions-per-disk",
+        ),
+        (&["simulate", "--equilibrate", "inf"], "--equilibrate"),
+        (&["simulate", "--sample-dt", "0"], "--sample-dt"),
+        (&["simulate", "--lattice", "hex"], "--lattice"),
+        (
+            &["simulate", "--time", "1", "--collisions-per-disk", "3"],
+            "--time",
+        ),
+        (&["theory", "--nu", "0.95"], "--nu"),
+        (&["theory", "--nu", "abc"], "--nu"),
+    ];
+    for (args, name) in cases {
+        let out = helfand(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(name), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
