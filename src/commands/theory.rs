@@ -10,13 +10,13 @@ use std::process::ExitCode;
 #[derive(Args, Debug)]
 pub struct TheoryArgs {
     /// Packing fraction ν (0 < ν < π/(2√3)).
-    #[arg(long, value_parser = positive)]
+    #[arg(long, value_parser = positive, allow_negative_numbers = true)]
     pub nu: f64,
     /// Crossover density ν_c of Luding's g₂ᴸ.
-    #[arg(long, default_value_t = LudingParams::default().nu_c, value_parser = positive)]
+    #[arg(long, default_value_t = LudingParams::default().nu_c, value_parser = positive, allow_negative_numbers = true)]
     pub nu_c: f64,
     /// Width m₀ of Luding's merging function.
-    #[arg(long, default_value_t = LudingParams::default().m0, value_parser = positive)]
+    #[arg(long, default_value_t = LudingParams::default().m0, value_parser = positive, allow_negative_numbers = true)]
     pub m0: f64,
     /// Print JSON instead of a table.
     #[arg(long)]
