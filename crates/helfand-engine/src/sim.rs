@@ -366,37 +366,77 @@ impl<Q: EventQueue> Simulation<Q> {
         d.t = now;
     }
 
-    /// Earliest collision of disk i (already at `now`) with a disk of the given cell, as
-    /// (time from now, partner).
+    /// Earliest collision of disk i (already at `now`) with any of `candidates`, as (time from
+    /// now, partner), or `best` if none is earlier. Disk i itself may be among the candidates: a
+    /// disk seen from itself has r = v = 0, which is never an approaching pair.
     #[inline(always)]
-    fn scan_cell(&self, i: usize, cell: usize, mut best: (f64, u32)) -> (f64, u32) {
+    fn scan(&self, i: usize, candidates: &[u32], best: (f64, u32)) -> (f64, u32) {
         let s = &self.state;
         let di = s.disks[i];
         let [lx, ly] = s.box_size;
         let [hx, hy] = s.half_box;
-        for &k in s.grid.members(cell) {
-            if k as usize != i {
-                let dk = &s.disks[k as usize];
-                let dt = s.now - dk.t;
-                let mut rx = di.x - (dk.x + dk.vx * dt);
-                let mut ry = di.y - (dk.y + dk.vy * dt);
-                if rx > hx {
-                    rx -= lx;
-                } else if rx < -hx {
-                    rx += lx;
-                }
-                if ry > hy {
-                    ry -= ly;
-                } else if ry < -hy {
-                    ry += ly;
-                }
-                let t = pair_collision_time([rx, ry], [di.vx - dk.vx, di.vy - dk.vy]);
-                if t < best.0 {
-                    best = (t, k);
-                }
+        // Each candidate's time is a fraction c/q with q > 0 (q = 0 means never); fractions are
+        // compared by cross-multiplication so the loop needs no division, and the winner's time
+        // is divided out once at the end (the same c/q as `pair_collision_time`).
+        let (mut best_c, mut best_q, mut best_k) = if best.0.is_finite() {
+            (best.0, 1.0, best.1)
+        } else {
+            (1.0, 0.0, best.1)
+        };
+        for &k in candidates {
+            let dk = &s.disks[k as usize];
+            let dt = s.now - dk.t;
+            let mut rx = di.x - (dk.x + dk.vx * dt);
+            let mut ry = di.y - (dk.y + dk.vy * dt);
+            if rx > hx {
+                rx -= lx;
+            } else if rx < -hx {
+                rx += lx;
             }
+            if ry > hy {
+                ry -= ly;
+            } else if ry < -hy {
+                ry += ly;
+            }
+            let (vx, vy) = (di.vx - dk.vx, di.vy - dk.vy);
+            let b = rx * vx + ry * vy;
+            let c = rx * rx + ry * ry - 1.0;
+            let disc = b * b - (vx * vx + vy * vy) * c;
+            let hits = b < 0.0 && disc > 0.0;
+            let q = if hits { disc.max(0.0).sqrt() - b } else { 0.0 };
+            let c = if c <= 0.0 { 0.0 } else { c };
+            // selects, not a branch: which candidate wins is unpredictable
+            let better = c * best_q < best_c * q;
+            best_c = if better { c } else { best_c };
+            best_q = if better { q } else { best_q };
+            best_k = if better { k } else { best_k };
         }
-        best
+        if best_q == 0.0 {
+            (f64::INFINITY, best_k)
+        } else {
+            (best_c / best_q, best_k)
+        }
+    }
+
+    /// Earliest collision of disk i with the disks of the given cells. With four-slot cells the
+    /// members are first copied into one list (four slots per cell, unconditionally), so the pair
+    /// loop runs once with one exit instead of once per cell with an unpredictable trip count.
+    #[inline(always)]
+    fn scan_cells(&self, i: usize, cells: &[usize], best: (f64, u32)) -> (f64, u32) {
+        let grid = &self.state.grid;
+        if grid.capacity == 4 {
+            let mut ids = [0u32; 4 * 9];
+            let mut len = 0;
+            for &c in cells {
+                ids[len..len + 4].copy_from_slice(&grid.members[4 * c..4 * c + 4]);
+                len += grid.len[c] as usize;
+            }
+            self.scan(i, &ids[..len], best)
+        } else {
+            cells
+                .iter()
+                .fold(best, |b, &c| self.scan(i, grid.members(c), b))
+        }
     }
 
     /// Time from now until disk i (at `now`) leaves its cell, and the direction.
@@ -428,16 +468,18 @@ impl<Q: EventQueue> Simulation<Q> {
     /// 3 × 3 block and the next crossing; updates its queue key.
     fn predict(&mut self, i: usize) {
         self.advance_disk(i);
-        let mut best = (f64::INFINITY, NONE);
         let grid = &self.state.grid;
         let (cx, cy) = CellGrid::coords(grid.cell_of[i]);
+        let mut cells = [0usize; 9];
+        let mut count = 0;
         for &oy in CellGrid::offsets(grid.cells[1]) {
             let y = CellGrid::wrap(cy, oy, grid.cells[1]);
             for &ox in CellGrid::offsets(grid.cells[0]) {
-                let c = grid.index(CellGrid::wrap(cx, ox, grid.cells[0]), y);
-                best = self.scan_cell(i, c, best);
+                cells[count] = grid.index(CellGrid::wrap(cx, ox, grid.cells[0]), y);
+                count += 1;
             }
         }
+        let best = self.scan_cells(i, &cells[..count], (f64::INFINITY, NONE));
         self.store_collision(i, best);
         self.store_crossing(i);
     }
@@ -493,16 +535,15 @@ impl<Q: EventQueue> Simulation<Q> {
         grid.remove(i as u32);
         grid.insert(i as u32, ncx, ncy);
         if nx >= 3 && ny >= 3 {
-            let mut best = (f64::INFINITY, NONE);
             let grid = &self.state.grid;
-            for o in [-1isize, 0, 1] {
-                let c = if axis == 0 {
+            let cells = [-1isize, 0, 1].map(|o| {
+                if axis == 0 {
                     grid.index(CellGrid::wrap(ncx, step, nx), CellGrid::wrap(ncy, o, ny))
                 } else {
                     grid.index(CellGrid::wrap(ncx, o, nx), CellGrid::wrap(ncy, step, ny))
-                };
-                best = self.scan_cell(i, c, best);
-            }
+                }
+            });
+            let best = self.scan_cells(i, &cells, (f64::INFINITY, NONE));
             // a fresh prediction replaces the stored one only if earlier; the stored one keeps its
             // partner's count, so if it went stale it is re-checked when due
             if self.state.now + best.0 < self.slots[i].collision {
