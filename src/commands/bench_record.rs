@@ -27,9 +27,43 @@ pub struct BenchRecordArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub keep: bool,
+    /// Only measure the streamed read rate of this existing recording.
+    #[arg(long, value_name = "FILE")]
+    pub read: Option<PathBuf>,
+    /// zstd level of the chunks.
+    #[arg(long, default_value_t = 3)]
+    pub level: u32,
+}
+
+/// Streams every batch of a recording, touching every event; returns (events, seconds).
+fn read_rate(path: &std::path::Path) -> Result<(u64, f64)> {
+    let t = Instant::now();
+    let recording = Recording::open(path)?;
+    let (mut events, mut checksum) = (0u64, 0.0f64);
+    for b in recording.batches()? {
+        let b = b?;
+        events += b.len() as u64;
+        checksum += b.time.last().copied().unwrap_or(0.0) + b.dv_factor[0];
+    }
+    std::hint::black_box(checksum);
+    Ok((events, t.elapsed().as_secs_f64()))
 }
 
 pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
+    if let Some(path) = &args.read {
+        let mut best = f64::INFINITY;
+        let mut events = 0;
+        for _ in 0..args.repeat.max(1) {
+            let (e, secs) = read_rate(path)?;
+            events = e;
+            best = best.min(secs);
+        }
+        println!(
+            "read {events} collisions in {best:.3} s: {:.1} M collisions/s",
+            events as f64 / best / 1e6
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let config = SystemConfig {
         n: args.n,
         nu: args.nu,
@@ -63,7 +97,13 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
             &config,
             &plan,
             sim.state().box_size(),
-            RecordOptions::default(),
+            RecordOptions {
+                sink: helfand_record::SinkOptions {
+                    compression_level: args.level,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
         )?;
         helfand_engine::run(&mut sim, &plan, &mut rec)?;
         let s = rec.finish()?;
@@ -72,19 +112,11 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     }
     let stats = stats.expect("at least one repetition");
     // streamed read: every batch decoded, every event touched
-    let t = Instant::now();
+    let (events, read) = read_rate(&path)?;
     let recording = Recording::open(&path)?;
-    let (mut events, mut checksum) = (0u64, 0.0f64);
-    for b in recording.batches()? {
-        let b = b?;
-        events += b.len() as u64;
-        checksum += b.time.last().copied().unwrap_or(0.0) + b.dv_factor[0];
-    }
-    let read = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let report = helfand_record::verify(&recording)?;
     let verify_secs = t.elapsed().as_secs_f64();
-    std::hint::black_box(checksum);
     println!("| N | nu | collisions | sim only M/s | recording M/s | overhead | bytes/collision | read M collisions/s | verify M collisions/s |");
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     println!(

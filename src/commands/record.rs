@@ -46,12 +46,17 @@ pub fn start(
     box_size: [f64; 2],
     snapshot_every: Option<f64>,
     record_equilibration: bool,
+    chunk_size: u64,
 ) -> Result<Recorder> {
     let path = resolve_path(path)?;
     let options = RecordOptions {
         record_equilibration,
         snapshot_every,
         stop: Some(stop_flag()?),
+        sink: helfand_record::SinkOptions {
+            chunk_size: chunk_size.max(1024),
+            ..Default::default()
+        },
         ..RecordOptions::default()
     };
     Ok(Recorder::create(&path, config, plan, box_size, options)?)

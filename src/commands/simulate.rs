@@ -50,6 +50,9 @@ pub struct SimulateArgs {
     /// With --record: record the equilibration phase too.
     #[arg(long, requires = "record")]
     pub record_equilibration: bool,
+    /// With --record: target uncompressed size of the file's chunks, in bytes.
+    #[arg(long, value_name = "BYTES", default_value_t = 1 << 20, requires = "record")]
+    pub chunk_size: u64,
 }
 
 impl SimulateArgs {
@@ -96,6 +99,7 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
             sim.state().box_size(),
             args.snapshot_every,
             args.record_equilibration,
+            args.chunk_size,
         )?),
         None => None,
     };

@@ -20,12 +20,12 @@ pub enum RecordError {
         found: u32,
         supported: u32,
     },
-    #[error("{path} is truncated ({reason}): {recoverable_events} complete collision events in {recoverable_bytes} bytes are recoverable with `helfand recover`")]
+    #[error("{path} is truncated ({reason}; {file_bytes} bytes): {recoverable_events} complete collision events are recoverable with `helfand recover`")]
     Truncated {
         path: PathBuf,
         reason: String,
         recoverable_events: u64,
-        recoverable_bytes: u64,
+        file_bytes: u64,
     },
     #[error("{path}: checksum mismatch in {what} (stored {stored:08x}, computed {computed:08x}); the file is corrupt")]
     ChecksumMismatch {

@@ -37,6 +37,7 @@ pub(crate) struct RawStream {
     reader: LinearReader,
     topics: HashMap<u16, Topic>,
     done: bool,
+    file_bytes: u64,
     /// Collision events handed out so far (all from complete, checked chunks).
     pub events: u64,
 }
@@ -44,6 +45,7 @@ pub(crate) struct RawStream {
 impl RawStream {
     pub fn open(path: &Path) -> Result<Self, RecordError> {
         let file = File::open(path).map_err(|e| RecordError::io(path, e))?;
+        let file_bytes = file.metadata().map_err(|e| RecordError::io(path, e))?.len();
         let options = LinearReaderOptions::default()
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
@@ -55,6 +57,7 @@ impl RawStream {
             reader: LinearReader::new_with_options(options),
             topics: HashMap::new(),
             done: false,
+            file_bytes,
             events: 0,
         })
     }
@@ -66,7 +69,7 @@ impl RawStream {
                 path,
                 reason: "the file ends in the middle of a record".into(),
                 recoverable_events: self.events,
-                recoverable_bytes: 0,
+                file_bytes: self.file_bytes,
             },
             McapError::BadChunkCrc { saved, calculated } => RecordError::ChecksumMismatch {
                 path,
@@ -329,7 +332,7 @@ pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStre
                 path: path.to_path_buf(),
                 reason: "the file ends before the run description".into(),
                 recoverable_events: 0,
-                recoverable_bytes: 0,
+                file_bytes: stream.file_bytes,
             })
         }
         Some(Err(e)) => return Err(e),
@@ -391,7 +394,7 @@ impl Recording {
                 path: path.to_path_buf(),
                 reason: reason.to_string(),
                 recoverable_events: stream.events,
-                recoverable_bytes: file_bytes,
+                file_bytes,
             }
         };
         if file_bytes < 8 + FOOTER_AND_MAGIC {

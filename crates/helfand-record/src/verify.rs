@@ -154,7 +154,7 @@ fn check_snapshot(
         return Ok(());
     };
     if s.collisions != r.next_event {
-        return Err(format!("{what}: the replay is at event {}", r.next_event));
+        return Err(format!("{}: the replay is at event {}", what, r.next_event));
     }
     if s.time < r.last_time {
         return Err(format!(
@@ -173,13 +173,14 @@ fn check_snapshot(
         report.max_snapshot_velocity_error = report.max_snapshot_velocity_error.max(dv);
         if dp > TOLERANCE {
             return Err(format!(
-                "{what}: disk {i} replays to unfolded position {p:?}, recorded {q:?} (off by {dp:.3e})"
+                "{}: disk {i} replays to unfolded position {p:?}, recorded {q:?} (off by {dp:.3e})",
+                what
             ));
         }
         if dv > TOLERANCE {
             return Err(format!(
-                "{what}: disk {i} replays to velocity {:?}, recorded {:?} (off by {dv:.3e})",
-                r.v[i], s.velocities[i]
+                "{}: disk {i} replays to velocity {:?}, recorded {:?} (off by {dv:.3e})",
+                what, r.v[i], s.velocities[i]
             ));
         }
     }
@@ -188,8 +189,8 @@ fn check_snapshot(
     report.max_energy_error = report.max_energy_error.max(de);
     if de > TOLERANCE {
         return Err(format!(
-            "{what}: total energy {e} differs from the start's {} (relative {de:.3e})",
-            r.energy0
+            "{}: total energy {e} differs from the start's {} (relative {de:.3e})",
+            what, r.energy0
         ));
     }
     let dp = (p[0] - r.momentum0[0])
@@ -197,8 +198,8 @@ fn check_snapshot(
         .max((p[1] - r.momentum0[1]).abs());
     if dp > TOLERANCE * (n as f64).sqrt().max(1.0) {
         return Err(format!(
-            "{what}: total momentum {p:?} differs from the start's {:?}",
-            r.momentum0
+            "{}: total momentum {p:?} differs from the start's {:?}",
+            what, r.momentum0
         ));
     }
     report.snapshots_compared += 1;
@@ -221,19 +222,20 @@ fn check_batch(
     for k in 0..b.len() {
         let e = b.first_event + k as u64;
         let (t, i, j) = (b.time[k], b.i[k] as usize, b.j[k] as usize);
-        let what = format!("event {e} (t = {t}, disks {i} and {j})");
+        let what = || format!("event {e} (t = {t}, disks {i} and {j})");
         if i >= n || j >= n || i == j {
-            return Err(format!("{what}: bad disk indices for N = {n}"));
+            return Err(format!("{}: bad disk indices for N = {n}", what()));
         }
         if t.is_nan() || t < r.last_time {
-            return Err(format!("{what}: time goes back from {}", r.last_time));
+            return Err(format!("{}: time goes back from {}", what(), r.last_time));
         }
         let rij = b.r_ij(k);
         let dist = (rij[0] * rij[0] + rij[1] * rij[1]).sqrt();
         report.max_contact_error = report.max_contact_error.max((dist - 1.0).abs());
         if (dist - 1.0).abs() > TOLERANCE {
             return Err(format!(
-                "{what}: |r_ij| = {dist}, not sigma = 1 within {TOLERANCE:e}"
+                "{}: |r_ij| = {dist}, not sigma = 1 within {TOLERANCE:e}",
+                what()
             ));
         }
         let (pi, pj) = (r.at(i, t), r.at(j, t));
@@ -244,14 +246,16 @@ fn check_batch(
         report.max_separation_error = report.max_separation_error.max(sep);
         if sep > TOLERANCE {
             return Err(format!(
-                "{what}: replayed separation {d:?} differs from the recorded r_ij {rij:?} by {sep:.3e}"
+                "{}: replayed separation {d:?} differs from the recorded r_ij {rij:?} by {sep:.3e}",
+                what()
             ));
         }
         let (vi, vj) = (r.v[i], r.v[j]);
         let bdot = (vi[0] - vj[0]) * rij[0] + (vi[1] - vj[1]) * rij[1];
         if bdot.is_nan() || bdot >= 0.0 {
             return Err(format!(
-                "{what}: the pair was not approaching (v_ij . r_ij = {bdot:e})"
+                "{}: the pair was not approaching (v_ij . r_ij = {bdot:e})",
+                what()
             ));
         }
         let s = b.dv_factor[k];
@@ -260,7 +264,7 @@ fn check_batch(
         let elastic = -bdot / (dist * dist);
         if s.is_nan() || s <= 0.0 || (s - elastic).abs() > TOLERANCE * elastic.max(1.0) {
             return Err(format!(
-                "{what}: velocity change {dv:?} along r_ij is not the elastic one (factor {s}, elastic {elastic})"
+                "{}: velocity change {dv:?} along r_ij is not the elastic one (factor {s}, elastic {elastic})", what()
             ));
         }
         let ui = [vi[0] + dv[0], vi[1] + dv[1]];
@@ -269,7 +273,8 @@ fn check_batch(
         let (before, after) = (sq(vi) + sq(vj), sq(ui) + sq(uj));
         if (after - before).abs() > TOLERANCE * before.max(1.0) {
             return Err(format!(
-                "{what}: pair energy changes from {before} to {after}"
+                "{}: pair energy changes from {before} to {after}",
+                what()
             ));
         }
         r.pos[i] = pi;

@@ -385,11 +385,9 @@ impl McapSink {
             .write_metadata(&json_metadata(METADATA_RUN_END, &json))
             .map_err(w)?;
         self.writer.finish().map_err(w)?;
-        let inner = self.writer.into_inner().into_inner();
-        inner
-            .file
-            .sync_all()
-            .map_err(|e| RecordError::io(&self.path, e))?;
+        // everything is with the OS now (the file is unbuffered), which is what survives a crash
+        // of the process; no fsync, which would only add power-loss safety at a price
+        drop(self.writer.into_inner());
         Ok(RecordingStats {
             path: self.path,
             bytes: self.written.load(Ordering::Relaxed),

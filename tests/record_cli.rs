@@ -1,0 +1,292 @@
+//! End-to-end tests of recording: `simulate --record`, `info`, `verify`, `recover`, the committed
+//! fixture, and stopping a recording run with SIGINT.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const FIXTURE: &str = "recordings/fixtures/n64-nu0.5-seed7.mcap";
+/// The command of recordings/fixtures/README.md, without the output path.
+const FIXTURE_ARGS: &[&str] = &[
+    "simulate",
+    "--n",
+    "64",
+    "--nu",
+    "0.5",
+    "--seed",
+    "7",
+    "--equilibrate",
+    "10",
+    "--collisions-per-disk",
+    "300",
+    "--sample-dt",
+    "1",
+    "--snapshot-every",
+    "2",
+    "--record-equilibration",
+    "--chunk-size",
+    "65536",
+];
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("helfand-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn helfand_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let out = helfand_in(dir, args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// A failing command: non-zero exit and exactly one line on stderr, which is returned.
+fn fails(dir: &Path, args: &[&str]) -> String {
+    let out = helfand_in(dir, args);
+    assert!(!out.status.success(), "{args:?} should fail");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: one line, got {err}"
+    );
+    err
+}
+
+fn info(dir: &Path, file: &str) -> Value {
+    serde_json::from_str(&ok(dir, &["info", file, "--json"])).expect("JSON")
+}
+
+#[test]
+fn a_bare_file_name_goes_into_recordings_and_info_matches_simulate() {
+    let dir = temp_dir("bare");
+    let out = ok(
+        &dir,
+        &[
+            "simulate",
+            "--n",
+            "100",
+            "--seed",
+            "3",
+            "--collisions-per-disk",
+            "100",
+            "--record",
+            "run.mcap",
+            "--json",
+        ],
+    );
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert!(dir.join("recordings/run.mcap").is_file());
+    assert_eq!(v["recording"]["collisions"], 5000, "seed 3: {v}");
+    let i = info(&dir, "recordings/run.mcap");
+    assert_eq!(i["collisions"], 5000);
+    assert_eq!(i["n"], 100);
+    assert_eq!(i["seed"], 3);
+    assert_eq!(i["end_reason"], "completed");
+    assert_eq!(i["snapshots"], 2, "measurement start and end");
+    assert!(i["bytes_per_collision"].as_f64().unwrap() > 10.0);
+    assert!(i["time_span"].as_f64().unwrap() > 0.0);
+    assert!(ok(&dir, &["info", "recordings/run.mcap"]).contains("collisions: 5000"));
+}
+
+#[test]
+fn verify_passes_at_three_densities() {
+    let dir = temp_dir("densities");
+    for (nu, lattice, seed) in [
+        ("0.1", "square", "1"),
+        ("0.5", "square", "2"),
+        ("0.85", "triangular", "3"),
+    ] {
+        let file = format!("nu{nu}.mcap");
+        ok(
+            &dir,
+            &[
+                "simulate",
+                "--n",
+                "100",
+                "--nu",
+                nu,
+                "--lattice",
+                lattice,
+                "--seed",
+                seed,
+                "--equilibrate",
+                "20",
+                "--collisions-per-disk",
+                "200",
+                "--snapshot-every",
+                "0.5",
+                "--record-equilibration",
+                "--record",
+                &file,
+            ],
+        );
+        let path = format!("recordings/{file}");
+        let out = ok(&dir, &["verify", &path]);
+        assert!(
+            out.starts_with("ok: 11000 collisions"),
+            "nu {nu} seed {seed}: {out}"
+        );
+    }
+}
+
+#[test]
+fn todays_code_recreates_the_fixture_byte_for_byte() {
+    let dir = temp_dir("fixture");
+    let mut args: Vec<&str> = FIXTURE_ARGS.to_vec();
+    args.extend(["--record", "again.mcap"]);
+    ok(&dir, &args);
+    let committed = std::fs::read(root().join(FIXTURE)).expect("the committed fixture");
+    let fresh = std::fs::read(dir.join("recordings/again.mcap")).unwrap();
+    assert!(
+        committed == fresh,
+        "{FIXTURE} is not re-created byte for byte ({} vs {} bytes): if the engine's trajectory or the \
+         format changed on purpose, regenerate it with the command in recordings/fixtures/README.md",
+        committed.len(),
+        fresh.len()
+    );
+    assert!(committed.len() <= 1 << 20, "fixtures stay under 1 MB");
+}
+
+#[test]
+fn the_fixture_reads_and_verifies() {
+    let dir = root();
+    let i = info(&dir, FIXTURE);
+    assert_eq!(i["collisions"], 9920);
+    assert_eq!(i["first_event"], 0);
+    assert_eq!(i["n"], 64);
+    assert_eq!(i["format_version"], 1);
+    assert_eq!(i["description"]["record_equilibration"], true);
+    let out = ok(&dir, &["verify", FIXTURE]);
+    assert!(out.starts_with("ok: 9920 collisions"), "{out}");
+}
+
+#[test]
+fn cut_copies_of_the_fixture_are_truncated_and_recover() {
+    let dir = temp_dir("cut");
+    let bytes = std::fs::read(root().join(FIXTURE)).unwrap();
+    let len = bytes.len();
+    let mut recovered_counts = Vec::new();
+    for (k, at) in [len / 5, len / 2, len * 4 / 5, len - 100, len - 1]
+        .into_iter()
+        .enumerate()
+    {
+        let broken = format!("cut{k}.mcap");
+        std::fs::write(dir.join(&broken), &bytes[..at]).unwrap();
+        let err = fails(&dir, &["info", &broken]);
+        assert!(err.contains("truncated"), "cut at {at}: {err}");
+        assert!(err.contains("recoverable"), "cut at {at}: {err}");
+        let fixed = format!("fixed{k}.mcap");
+        ok(&dir, &["recover", &broken, &fixed]);
+        let i = info(&dir, &fixed);
+        assert_eq!(i["end_reason"], "recovered");
+        let n = i["collisions"].as_u64().unwrap();
+        // the error's count is the recovered count
+        assert!(
+            err.contains(&format!(": {n} complete collision events")),
+            "{err} vs {n}"
+        );
+        assert!(ok(&dir, &["verify", &fixed]).starts_with(&format!("ok: {n} collisions")));
+        recovered_counts.push(n);
+    }
+    assert!(
+        recovered_counts.windows(2).all(|w| w[0] <= w[1]),
+        "{recovered_counts:?}"
+    );
+    assert!(
+        recovered_counts[0] > 0,
+        "64 KiB chunks: a cut at 20 % keeps some events"
+    );
+    assert!(
+        *recovered_counts.last().unwrap() > 9000,
+        "{recovered_counts:?}"
+    );
+}
+
+#[test]
+fn recording_errors_are_one_line() {
+    let dir = temp_dir("errors");
+    let err = fails(&dir, &["info", "missing.mcap"]);
+    assert!(err.contains("missing.mcap"), "{err}");
+    std::fs::write(dir.join("text.mcap"), "just text\n").unwrap();
+    let err = fails(&dir, &["verify", "text.mcap"]);
+    assert!(err.contains("not an MCAP file"), "{err}");
+    let err = fails(&dir, &["simulate", "--snapshot-every", "1"]);
+    assert!(err.contains("required"), "{err}");
+    let err = fails(
+        &dir,
+        &["simulate", "--n", "50", "--record", "text.mcap/x.mcap"],
+    );
+    assert!(err.contains("text.mcap"), "{err}");
+}
+
+#[test]
+fn sigint_stops_the_run_with_a_final_snapshot_and_a_non_zero_exit() {
+    let dir = temp_dir("sigint");
+    let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args([
+            "simulate",
+            "--n",
+            "2000",
+            "--seed",
+            "9",
+            "--collisions-per-disk",
+            "1000000",
+            "--record",
+            "int.mcap",
+        ])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait until the measurement phase is being recorded
+    let path = dir.join("recordings/int.mcap");
+    let start = Instant::now();
+    while std::fs::metadata(&path).map_or(0, |m| m.len()) < 200_000 {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no recording appeared"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    let i = info(&dir, "recordings/int.mcap");
+    assert_eq!(i["end_reason"], "interrupted");
+    assert_eq!(i["snapshots"], 2, "start and final snapshot");
+    let n = i["collisions"].as_u64().unwrap();
+    assert!(n > 0);
+    assert!(
+        ok(&dir, &["verify", "recordings/int.mcap"]).starts_with(&format!("ok: {n} collisions"))
+    );
+}
