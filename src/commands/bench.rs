@@ -1,4 +1,4 @@
-//! `helfand bench`: collisions per second and heap bytes per disk on the standard states.
+//! `helfand bench`: collisions per CPU-second and heap bytes per disk on the standard states.
 
 use crate::alloc_count::live_bytes;
 use anyhow::Result;
@@ -15,6 +15,9 @@ pub struct BenchArgs {
     /// Collisions per disk to time on each state (after 20 per disk of warm-up).
     #[arg(long, default_value_t = 100.0)]
     pub collisions_per_disk: f64,
+    /// Timed repetitions per state; the best is reported (other load on the machine only slows).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
     /// Target disks per cell (tuning; cells are never narrower than sigma).
     #[arg(long, default_value_t = EngineOptions::default().cell_occupancy)]
     pub cell_occupancy: f64,
@@ -28,9 +31,25 @@ pub const STATES: [(usize, f64); 5] = [
     (1_000_000, 0.5),
 ];
 
+/// CPU time of this thread (Linux schedstat), so other processes on the machine do not count;
+/// wall time where that is unavailable.
+pub fn thread_cpu_seconds(fallback: Instant) -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .map(|ns| ns * 1e-9)
+        .unwrap_or_else(|| fallback.elapsed().as_secs_f64())
+}
+
 pub fn run(args: BenchArgs) -> Result<ExitCode> {
-    println!("| N | nu | collisions timed | seconds | M collisions/s | heap bytes/disk | crossings/collision | stale/collision |");
+    let options = EngineOptions {
+        cell_occupancy: args.cell_occupancy,
+    };
+    println!(
+        "| N | nu | collisions timed | CPU s | M collisions / CPU s | heap bytes/disk | crossings/collision | stale/collision |"
+    );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let origin = Instant::now();
     for &(n, nu) in STATES.iter().filter(|s| s.0 <= args.max_n) {
         let config = SystemConfig {
             n,
@@ -39,29 +58,30 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             seed: 1,
         };
         let before = live_bytes();
-        let mut sim: Simulation = Simulation::from_state(
-            &config.initial_state()?,
-            EngineOptions {
-                cell_occupancy: args.cell_occupancy,
-                ..EngineOptions::default()
-            },
-        )?;
+        let mut sim: Simulation = Simulation::from_state(&config.initial_state()?, options)?;
         let bytes = live_bytes().saturating_sub(before);
-        let warm = (20.0 * n as f64 / 2.0) as u64;
-        sim.advance(Limit::Collisions(warm), None, &mut ())?;
+        sim.advance(Limit::Collisions(10 * n as u64), None, &mut ())?;
         let timed = (args.collisions_per_disk * n as f64 / 2.0) as u64;
-        let before_counts = sim.event_counters();
-        let start = Instant::now();
-        sim.advance(Limit::Collisions(timed), None, &mut ())?;
-        let secs = start.elapsed().as_secs_f64();
-        let counts = sim.event_counters();
-        let per = |a: u64, b: u64| (a - b) as f64 / timed as f64;
+        let mut best = f64::INFINITY;
+        let mut per_collision = (0.0, 0.0);
+        for _ in 0..args.repeat.max(1) {
+            let counts = sim.event_counters();
+            let start = thread_cpu_seconds(origin);
+            sim.advance(Limit::Collisions(timed), None, &mut ())?;
+            let secs = thread_cpu_seconds(origin) - start;
+            let after = sim.event_counters();
+            per_collision = (
+                (after.cell_crossings - counts.cell_crossings) as f64 / timed as f64,
+                (after.stale_predictions - counts.stale_predictions) as f64 / timed as f64,
+            );
+            best = best.min(secs);
+        }
         println!(
-            "| {n} | {nu} | {timed} | {secs:.3} | {:.3} | {:.1} | {:.3} | {:.3} |",
-            timed as f64 / secs / 1e6,
+            "| {n} | {nu} | {timed} | {best:.3} | {:.3} | {:.1} | {:.3} | {:.3} |",
+            timed as f64 / best / 1e6,
             bytes as f64 / n as f64,
-            per(counts.cell_crossings, before_counts.cell_crossings),
-            per(counts.stale_predictions, before_counts.stale_predictions),
+            per_collision.0,
+            per_collision.1,
         );
     }
     Ok(ExitCode::SUCCESS)

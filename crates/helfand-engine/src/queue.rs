@@ -149,7 +149,7 @@ const OVERFLOW: u32 = u32::MAX;
 /// when it lies beyond the year. The minimum is found by scanning the first non-empty bucket (about
 /// one key on average) and cached until a key in that bucket changes. Δ is tuned from the keys
 /// themselves when the queue is first read: two keys per bucket on average over the mean
-/// time-to-next-event, and 2N buckets. The order returned is exactly (time, id), like every queue here.
+/// time-to-next-event, with N to 2N buckets (the next power of two). The order returned is exactly (time, id), like every queue here.
 #[derive(Debug, Clone)]
 pub struct CalendarQueue {
     keys: Vec<f64>,
@@ -224,7 +224,7 @@ impl CalendarQueue {
             .filter(|t| t.is_finite())
             .fold((0.0, 0usize), |(s, c), &t| (s + (t - earliest), c + 1));
         let mean_ahead = if count > 0 { sum / count as f64 } else { 0.0 };
-        // two keys per bucket on average; with 2N buckets a year spans ~4 mean times ahead
+        // two keys per bucket on average; with N to 2N buckets a year spans 2 to 4 mean times
         let width = if mean_ahead > 0.0 {
             2.0 * mean_ahead / n as f64
         } else {
@@ -277,7 +277,7 @@ impl CalendarQueue {
 
 impl EventQueue for CalendarQueue {
     fn new(n: usize) -> Self {
-        let buckets = (2 * n).next_power_of_two().max(16);
+        let buckets = n.next_power_of_two().max(16);
         let mut q = CalendarQueue {
             keys: vec![f64::INFINITY; n],
             slot_of: vec![OVERFLOW; n],

@@ -20,9 +20,6 @@ const REBASE_AFTER: f64 = 64.0;
 pub struct EngineOptions {
     /// Target mean number of disks per cell (cells are never narrower than σ).
     pub cell_occupancy: f64,
-    /// Disks are re-sorted in memory by cell every this many collisions per disk (0: never), so
-    /// that neighbours stay near each other in memory.
-    pub resort_every: u32,
 }
 
 impl Default for EngineOptions {
@@ -30,7 +27,6 @@ impl Default for EngineOptions {
         EngineOptions {
             // measured: cells of side σ beat 1.25 σ by ~7 % at ν = 0.5 (BENCHMARKS.md)
             cell_occupancy: 0.5,
-            resort_every: 10,
         }
     }
 }
@@ -117,9 +113,6 @@ pub struct Simulation<Q: EventQueue = CalendarQueue> {
     /// Internal time of the last event and how many events happened at exactly that time.
     stall: (f64, u64),
     counters: EventCounters,
-    /// Collision count at which the next spatial re-sort happens, and the interval.
-    next_resort: u64,
-    resort_interval: u64,
 }
 
 /// How many events of each kind the loop processed (collisions are counted in the state).
@@ -197,8 +190,6 @@ impl<Q: EventQueue> Simulation<Q> {
             collisions: 0,
             grid,
             phase: Phase::Equilibration,
-            id_of_slot: (0..n as u32).collect(),
-            slot_of_id: (0..n as u32).collect(),
         };
         let (distance, i, j) = state.closest_pair();
         if distance < 1.0 - OVERLAP_TOLERANCE {
@@ -224,12 +215,7 @@ impl<Q: EventQueue> Simulation<Q> {
             queue: Q::new(n),
             stall: (0.0, 0),
             counters: EventCounters::default(),
-            next_resort: u64::MAX,
-            resort_interval: options.resort_every as u64 * n as u64 / 2,
         };
-        if sim.resort_interval > 0 {
-            sim.resort();
-        }
         for i in 0..n {
             sim.predict(i);
         }
@@ -296,7 +282,7 @@ impl<Q: EventQueue> Simulation<Q> {
             // also catches NaN, for which every comparison is false
             if t.partial_cmp(&self.state.now).is_none_or(|o| o.is_lt()) {
                 return Err(EngineError::BadEventTime {
-                    i: self.state.id_of_slot[i as usize],
+                    i,
                     time: self.state.time(),
                     event_time: t,
                 });
@@ -319,9 +305,6 @@ impl<Q: EventQueue> Simulation<Q> {
             if self.state.now > REBASE_AFTER {
                 self.rebase();
             }
-            if self.state.collisions >= self.next_resort {
-                self.resort();
-            }
             if control == Control::Stop {
                 return Ok(Advanced::StoppedByObserver);
             }
@@ -336,17 +319,11 @@ impl<Q: EventQueue> Simulation<Q> {
             self.stall.1 += 1;
             let limit = 1_000_000 + 100 * self.state.n() as u64;
             if self.stall.1 > limit {
-                let partner = self.slots[i as usize].partner;
                 return Err(EngineError::Stalled {
                     events: self.stall.1,
                     time: self.state.time(),
-                    i: self.state.id_of_slot[i as usize],
-                    j: self
-                        .state
-                        .id_of_slot
-                        .get(partner as usize)
-                        .copied()
-                        .unwrap_or(partner),
+                    i,
+                    j: self.slots[i as usize].partner,
                 });
             }
         } else {
@@ -588,16 +565,16 @@ impl<Q: EventQueue> Simulation<Q> {
         let r2 = rx * rx + ry * ry;
         if r2 < (1.0 - OVERLAP_TOLERANCE) * (1.0 - OVERLAP_TOLERANCE) {
             return Err(EngineError::Overlap {
-                i: s.id_of_slot[i],
-                j: s.id_of_slot[j],
+                i: i as u32,
+                j: j as u32,
                 time: s.time(),
                 overlap: 1.0 - r2.sqrt(),
             });
         }
         if r2 > (1.0 + CONTACT_TOLERANCE) * (1.0 + CONTACT_TOLERANCE) {
             return Err(EngineError::NotInContact {
-                i: s.id_of_slot[i],
-                j: s.id_of_slot[j],
+                i: i as u32,
+                j: j as u32,
                 time: s.time(),
                 distance: r2.sqrt(),
             });
@@ -623,8 +600,8 @@ impl<Q: EventQueue> Simulation<Q> {
         self.predict(j);
         let event = Collision {
             time: self.state.time(),
-            i: self.state.id_of_slot[i],
-            j: self.state.id_of_slot[j],
+            i: i as u32,
+            j: j as u32,
             r_ij: [rx, ry],
             dv_i: dv,
         };
@@ -633,47 +610,7 @@ impl<Q: EventQueue> Simulation<Q> {
             .map_err(EngineError::Observer)
     }
 
-    /// Renumbers the storage slots in cell order (row by row), so the disks of neighbouring cells
-    /// sit near each other in memory. Permanent ids are unchanged; only storage moves.
-    fn resort(&mut self) {
-        let n = self.state.n();
-        let grid = &self.state.grid;
-        // new slot → old slot
-        let mut order = Vec::with_capacity(n);
-        for cell in 0..grid.len.len() {
-            order.extend_from_slice(grid.members(cell));
-        }
-        let mut new_slot = vec![0u32; n];
-        for (new, &old) in order.iter().enumerate() {
-            new_slot[old as usize] = new as u32;
-        }
-        fn permute<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
-            let old = std::mem::take(v);
-            *v = order.iter().map(|&o| old[o as usize]).collect();
-        }
-        let s = &mut self.state;
-        permute(&mut s.disks, &order);
-        permute(&mut s.images, &order);
-        permute(&mut s.counts, &order);
-        permute(&mut s.grid.cell_of, &order);
-        permute(&mut s.id_of_slot, &order);
-        permute(&mut self.slots, &order);
-        for (slot, &id) in s.id_of_slot.iter().enumerate() {
-            s.slot_of_id[id as usize] = slot as u32;
-        }
-        for m in s.grid.members.iter_mut().filter(|m| **m != NONE) {
-            *m = new_slot[*m as usize];
-        }
-        for slot in &mut self.slots {
-            if slot.partner != NONE {
-                slot.partner = new_slot[slot.partner as usize];
-            }
-        }
-        self.rebuild_queue();
-        self.next_resort = self.state.collisions.saturating_add(self.resort_interval);
-    }
-
-    /// A fresh queue holding every disk's event (after renumbering or rebasing).
+    /// A fresh queue holding every disk's event (after rebasing).
     fn rebuild_queue(&mut self) {
         self.queue = Q::new(self.state.n());
         for (i, slot) in self.slots.iter().enumerate() {

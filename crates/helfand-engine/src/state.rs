@@ -28,7 +28,7 @@ pub(crate) struct CellGrid {
     /// (dilute) cells start with eight slots and the grid grows if one ever fills.
     pub capacity: usize,
     pub members: Vec<u32>,
-    pub len: Vec<u32>,
+    pub len: Vec<u16>,
     /// Cell of each disk, packed as (cy << 16) | cx.
     pub cell_of: Vec<u32>,
 }
@@ -194,11 +194,6 @@ pub struct State {
     pub(crate) collisions: u64,
     pub(crate) grid: CellGrid,
     pub(crate) phase: Phase,
-    /// Disks are stored in a spatial order that the engine refreshes now and then (locality);
-    /// these map storage slots to the disks' permanent ids and back. Every id seen outside the
-    /// engine is a permanent id.
-    pub(crate) id_of_slot: Vec<u32>,
-    pub(crate) slot_of_id: Vec<u32>,
 }
 
 impl State {
@@ -229,26 +224,20 @@ impl State {
         self.phase
     }
 
-    #[inline(always)]
-    fn slot(&self, id: usize) -> usize {
-        self.slot_of_id[id] as usize
-    }
-
     /// Velocity of disk `id`.
     #[inline]
     pub fn velocity(&self, id: usize) -> [f64; 2] {
-        let d = &self.disks[self.slot(id)];
+        let d = &self.disks[id];
         [d.vx, d.vy]
     }
 
     /// Position folded into [0, L) and its periodic image counter, at the current time;
     /// the unfolded position is `folded + image · L`.
     pub fn position(&self, id: usize) -> ([f64; 2], [i32; 2]) {
-        let i = self.slot(id);
-        let d = &self.disks[i];
+        let d = &self.disks[id];
         let dt = self.now - d.t;
         let raw = [d.x + d.vx * dt, d.y + d.vy * dt];
-        let mut image = self.images[i];
+        let mut image = self.images[id];
         let mut folded = [0.0; 2];
         for a in 0..2 {
             let l = self.box_size[a];
@@ -316,10 +305,6 @@ impl State {
 
     /// Minimum-image separation r_i − r_j of disks `i` and `j` at the current time.
     pub fn separation(&self, i: usize, j: usize) -> [f64; 2] {
-        self.slot_separation(self.slot(i), self.slot(j))
-    }
-
-    fn slot_separation(&self, i: usize, j: usize) -> [f64; 2] {
         let (a, b) = (&self.disks[i], &self.disks[j]);
         let mut r = [
             a.x + a.vx * (self.now - a.t) - (b.x + b.vx * (self.now - b.t)),
@@ -340,10 +325,10 @@ impl State {
                 .for_each_neighbour_cell(self.grid.cell_of[i], |cell| {
                     for &k in self.grid.members(cell) {
                         if (k as usize) > i {
-                            let r = self.slot_separation(i, k as usize);
+                            let r = self.separation(i, k as usize);
                             let d = (r[0] * r[0] + r[1] * r[1]).sqrt();
                             if d < best.0 {
-                                best = (d, self.id_of_slot[i], self.id_of_slot[k as usize]);
+                                best = (d, i as u32, k);
                             }
                         }
                     }
