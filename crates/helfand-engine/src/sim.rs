@@ -395,6 +395,82 @@ impl<Q: EventQueue> Simulation<Q> {
         }
     }
 
+    /// [`Self::scan`] two candidates at a time in SSE2 lanes (part of every x86-64 processor):
+    /// the same arithmetic, each lane keeping its own best, merged at the end. `candidates` has
+    /// even length.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn scan_pairs_sse2(&self, i: usize, candidates: &[u32], best: (f64, u32)) -> (f64, u32) {
+        use std::arch::x86_64::*;
+        debug_assert!(candidates.len() % 2 == 0);
+        let s = &self.state;
+        let di = s.disks[i];
+        // SAFETY: SSE2 is part of the x86-64 baseline; all loads are from in-bounds references.
+        unsafe {
+            let splat = |x: f64| _mm_set1_pd(x);
+            let (xi, yi, vxi, vyi) = (splat(di.x), splat(di.y), splat(di.vx), splat(di.vy));
+            let now = splat(s.now);
+            let (lx, ly) = (splat(s.box_size[0]), splat(s.box_size[1]));
+            let (hx, hy) = (splat(s.half_box[0]), splat(s.half_box[1]));
+            let (nhx, nhy) = (splat(-s.half_box[0]), splat(-s.half_box[1]));
+            let zero = _mm_setzero_pd();
+            let one = splat(1.0);
+            let (init_c, init_q) = if best.0.is_finite() {
+                (best.0, 1.0)
+            } else {
+                (1.0, 0.0)
+            };
+            let mut best_c = splat(init_c);
+            let mut best_q = splat(init_q);
+            let mut best_k = [best.1; 2];
+            for pair in candidates.chunks_exact(2) {
+                let (d0, d1) = (&s.disks[pair[0] as usize], &s.disks[pair[1] as usize]);
+                let p0 = _mm_loadu_pd(&d0.x);
+                let p1 = _mm_loadu_pd(&d1.x);
+                let v0 = _mm_loadu_pd(&d0.vx);
+                let v1 = _mm_loadu_pd(&d1.vx);
+                let xk = _mm_unpacklo_pd(p0, p1);
+                let yk = _mm_unpackhi_pd(p0, p1);
+                let vxk = _mm_unpacklo_pd(v0, v1);
+                let vyk = _mm_unpackhi_pd(v0, v1);
+                let dt = _mm_sub_pd(now, _mm_set_pd(d1.t, d0.t));
+                let mut rx = _mm_sub_pd(xi, _mm_add_pd(xk, _mm_mul_pd(vxk, dt)));
+                let mut ry = _mm_sub_pd(yi, _mm_add_pd(yk, _mm_mul_pd(vyk, dt)));
+                // minimum image: subtract L where r > L/2, add L where r < −L/2
+                rx = _mm_sub_pd(rx, _mm_and_pd(_mm_cmpgt_pd(rx, hx), lx));
+                rx = _mm_add_pd(rx, _mm_and_pd(_mm_cmplt_pd(rx, nhx), lx));
+                ry = _mm_sub_pd(ry, _mm_and_pd(_mm_cmpgt_pd(ry, hy), ly));
+                ry = _mm_add_pd(ry, _mm_and_pd(_mm_cmplt_pd(ry, nhy), ly));
+                let vx = _mm_sub_pd(vxi, vxk);
+                let vy = _mm_sub_pd(vyi, vyk);
+                let b = _mm_add_pd(_mm_mul_pd(rx, vx), _mm_mul_pd(ry, vy));
+                let c = _mm_sub_pd(_mm_add_pd(_mm_mul_pd(rx, rx), _mm_mul_pd(ry, ry)), one);
+                let v2 = _mm_add_pd(_mm_mul_pd(vx, vx), _mm_mul_pd(vy, vy));
+                let disc = _mm_sub_pd(_mm_mul_pd(b, b), _mm_mul_pd(v2, c));
+                let hits = _mm_and_pd(_mm_cmplt_pd(b, zero), _mm_cmpgt_pd(disc, zero));
+                let q = _mm_and_pd(hits, _mm_sub_pd(_mm_sqrt_pd(_mm_max_pd(disc, zero)), b));
+                let c = _mm_max_pd(c, zero);
+                let better = _mm_cmplt_pd(_mm_mul_pd(c, best_q), _mm_mul_pd(best_c, q));
+                best_c = _mm_or_pd(_mm_and_pd(better, c), _mm_andnot_pd(better, best_c));
+                best_q = _mm_or_pd(_mm_and_pd(better, q), _mm_andnot_pd(better, best_q));
+                let mask = _mm_movemask_pd(better);
+                best_k[0] = if mask & 1 != 0 { pair[0] } else { best_k[0] };
+                best_k[1] = if mask & 2 != 0 { pair[1] } else { best_k[1] };
+            }
+            let mut cs = [0.0; 2];
+            let mut qs = [0.0; 2];
+            _mm_storeu_pd(cs.as_mut_ptr(), best_c);
+            _mm_storeu_pd(qs.as_mut_ptr(), best_q);
+            // lane 1 wins only if strictly earlier, like a later candidate in the scalar loop
+            let lane = usize::from(cs[1] * qs[0] < cs[0] * qs[1]);
+            if qs[lane] == 0.0 {
+                (f64::INFINITY, best_k[lane])
+            } else {
+                (cs[lane] / qs[lane], best_k[lane])
+            }
+        }
+    }
+
     /// Earliest collision of disk i with the disks of the given cells. With four-slot cells the
     /// members are first copied into one list (four slots per cell, unconditionally), so the pair
     /// loop runs once with one exit instead of once per cell with an unpredictable trip count.
@@ -402,13 +478,22 @@ impl<Q: EventQueue> Simulation<Q> {
     fn scan_cells(&self, i: usize, cells: &[usize], best: (f64, u32)) -> (f64, u32) {
         let grid = &self.state.grid;
         if grid.capacity == 4 {
-            let mut ids = [0u32; 4 * 9];
+            let mut ids = [0u32; 4 * 9 + 1];
             let mut len = 0;
             for &c in cells {
                 ids[len..len + 4].copy_from_slice(&grid.members[4 * c..4 * c + 4]);
                 len += grid.len[c] as usize;
             }
-            self.scan(i, &ids[..len], best)
+            #[cfg(target_arch = "x86_64")]
+            {
+                // pad to an even count with disk i itself, which never collides with itself
+                ids[len] = i as u32;
+                self.scan_pairs_sse2(i, &ids[..len + (len & 1)], best)
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                self.scan(i, &ids[..len], best)
+            }
         } else {
             cells
                 .iter()
