@@ -11,9 +11,31 @@ byte offsets FORMAT.md gives.
 import json
 import struct
 import sys
+from array import array
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+
+
+def decode_batch(payload):
+    """A /helfand/collisions payload (CDR) -> (first_event, arrays), at the offsets of FORMAT.md.
+    Offsets count from the byte after the 4-byte CDR header; n is the number of events."""
+    first_event, n = struct.unpack_from("<QI", payload, 4)
+
+    def column(code, offset, size):
+        a = array(code)  # native little-endian on x86 and ARM
+        a.frombytes(payload[4 + offset: 4 + offset + size * n])
+        return a
+
+    return first_event, {
+        "time": column("d", 16, 8),
+        "i": column("I", 20 + 8 * n, 4),
+        "j": column("I", 24 + 12 * n, 4),
+        "r_x": column("d", 32 + 16 * n, 8),
+        "r_y": column("d", 40 + 24 * n, 8),
+        # velocity change of disk i: dv_i = dv_factor * (r_x, r_y); disk j gets -dv_i
+        "dv_factor": column("d", 48 + 32 * n, 8),
+    }
 
 
 def main():
@@ -43,11 +65,11 @@ def main():
                     decoders[channel.id] = ros2.decoder_for(channel.message_encoding, schema)
                 decoded = decoders[channel.id](message.data)
                 n = len(decoded.time)
-                # by hand, FORMAT.md: 4-byte CDR header, uint64 first_event, uint32 length
-                first_event, length = struct.unpack_from("<QI", message.data, 4)
-                assert first_event == decoded.first_event and length == n
-                time0 = struct.unpack_from("<d", message.data, 4 + 16)[0]
-                assert time0 == decoded.time[0]
+                # by hand, at the offsets of FORMAT.md: must agree with the generic decoder
+                first_event, columns = decode_batch(message.data)
+                assert first_event == decoded.first_event
+                for name, values in columns.items():
+                    assert list(values) == list(getattr(decoded, name)), name
                 if next_event is not None and first_event != next_event:
                     sys.exit(f"events {next_event}..{first_event} are missing")
                 next_event = first_event + n

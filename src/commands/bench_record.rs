@@ -5,7 +5,7 @@ use crate::commands::record::resolve_path;
 use anyhow::Result;
 use clap::Args;
 use helfand_engine::{theory::Enskog, Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
-use helfand_record::{RecordOptions, Recorder, Recording};
+use helfand_record::{thread_cpu_seconds, RecordOptions, Recorder, Recording};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -31,7 +31,7 @@ pub struct BenchRecordArgs {
     #[arg(long, value_name = "FILE")]
     pub read: Option<PathBuf>,
     /// zstd level of the chunks.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 1)]
     pub level: u32,
 }
 
@@ -82,16 +82,23 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
         sim.advance(Limit::Collisions(20 * args.n as u64 / 2), None, &mut ())?;
         Ok(sim)
     };
-    let (mut base, mut with) = (f64::INFINITY, f64::INFINITY);
+    // best of `repeat` for each: wall time and the simulation thread's CPU time
+    let (mut base, mut with) = (
+        (f64::INFINITY, f64::INFINITY),
+        (f64::INFINITY, f64::INFINITY),
+    );
+    let mut writer_cpu = f64::INFINITY;
     let mut stats = None;
+    let cpu = || thread_cpu_seconds().unwrap_or(f64::NAN);
     for _ in 0..args.repeat.max(1) {
         let mut sim = fresh()?;
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), cpu());
         helfand_engine::run(&mut sim, &plan, &mut ())?;
-        base = base.min(t.elapsed().as_secs_f64());
+        base.0 = base.0.min(t.elapsed().as_secs_f64());
+        base.1 = base.1.min(cpu() - c);
 
         let mut sim = fresh()?;
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), cpu());
         let mut rec = Recorder::create(
             &path,
             &config,
@@ -107,7 +114,9 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
         )?;
         helfand_engine::run(&mut sim, &plan, &mut rec)?;
         let s = rec.finish()?;
-        with = with.min(t.elapsed().as_secs_f64());
+        with.0 = with.0.min(t.elapsed().as_secs_f64());
+        with.1 = with.1.min(cpu() - c);
+        writer_cpu = writer_cpu.min(s.writer_cpu_seconds.unwrap_or(f64::NAN));
         stats = Some(s);
     }
     let stats = stats.expect("at least one repetition");
@@ -117,16 +126,21 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     let t = Instant::now();
     let report = helfand_record::verify(&recording)?;
     let verify_secs = t.elapsed().as_secs_f64();
-    println!("| N | nu | collisions | sim only M/s | recording M/s | overhead | bytes/collision | read M collisions/s | verify M collisions/s |");
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let ns = |secs: f64| secs / timed as f64 * 1e9;
+    println!("| N | nu | collisions | sim only M/s | recording M/s | throughput loss | sim thread ns/collision (alone, recording) | writer thread ns/collision | bytes/collision | read M collisions/s | verify M collisions/s |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     println!(
-        "| {} | {} | {} | {:.3} | {:.3} | {:.1} % | {:.2} | {:.1} | {:.1} |",
+        "| {} | {} | {} | {:.3} | {:.3} | {:.1} % | {:.0}, {:.0} (+{:.1} %) | {:.0} | {:.2} | {:.1} | {:.1} |",
         args.n,
         args.nu,
         timed,
-        timed as f64 / base / 1e6,
-        timed as f64 / with / 1e6,
-        100.0 * (with / base - 1.0),
+        timed as f64 / base.0 / 1e6,
+        timed as f64 / with.0 / 1e6,
+        100.0 * (1.0 - base.0 / with.0),
+        ns(base.1),
+        ns(with.1),
+        100.0 * (with.1 / base.1 - 1.0),
+        ns(writer_cpu),
         stats.bytes_per_collision(),
         events as f64 / read / 1e6,
         report.events as f64 / verify_secs / 1e6,

@@ -25,4 +25,6 @@ pub use moments::MomentAccumulator;
 pub use reader::{Item, Items, Recording, Select};
 pub use recover::{recover, RecoverReport};
 pub use verify::{verify, VerifyError, VerifyReport, TOLERANCE};
-pub use writer::{describe, McapSink, RecordOptions, Recorder, RecordingStats, SinkOptions};
+pub use writer::{
+    describe, thread_cpu_seconds, McapSink, RecordOptions, Recorder, RecordingStats, SinkOptions,
+};

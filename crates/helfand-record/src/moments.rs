@@ -29,6 +29,8 @@ pub struct MomentAccumulator {
     collisional: [f64; K],
     /// Σ r_ij·δv_i since the start.
     virial: f64,
+    /// Total momentum at the last re-sum.
+    momentum: [f64; 2],
     collisions: u64,
 }
 
@@ -56,13 +58,18 @@ impl MomentAccumulator {
     pub fn resum(&mut self, state: &State) {
         self.integrate_to(state.time());
         let mut rate = [0.0; K];
+        let mut p = [0.0; 2];
         for i in 0..state.n() {
-            let r = rates(state.velocity(i));
+            let v = state.velocity(i);
+            let r = rates(v);
             for k in 0..K {
                 rate[k] += r[k];
             }
+            p[0] += v[0];
+            p[1] += v[1];
         }
         self.rate = rate;
+        self.momentum = p;
     }
 
     /// A collision with the post-collision velocities of its two disks.
@@ -86,6 +93,15 @@ impl MomentAccumulator {
         self.collisional[4] += r[1] * de;
         self.virial += rdv;
         self.collisions += 1;
+    }
+
+    /// Kinetic energy Σ|v|²/2 and momentum Σv as of the last [`resum`](Self::resum) (one pass
+    /// over the disks serves all three).
+    pub fn kinetic_energy(&self) -> f64 {
+        self.rate[2]
+    }
+    pub fn momentum(&self) -> [f64; 2] {
+        self.momentum
     }
 
     /// Collisions since the start.

@@ -38,7 +38,7 @@ impl Default for SinkOptions {
     fn default() -> Self {
         SinkOptions {
             chunk_size: 1 << 20,
-            compression_level: 3,
+            compression_level: 1,
             max_flush_interval: Some(Duration::from_secs(1)),
         }
     }
@@ -392,8 +392,17 @@ impl McapSink {
             path: self.path,
             bytes: self.written.load(Ordering::Relaxed),
             end: self.end,
+            writer_cpu_seconds: None,
         })
     }
+}
+
+/// CPU time the calling thread has used, in seconds (Linux: /proc/thread-self/schedstat; `None`
+/// elsewhere). Used to report what the writer thread costs.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }
 
 /// What a finished recording holds.
@@ -402,6 +411,8 @@ pub struct RecordingStats {
     pub path: PathBuf,
     pub bytes: u64,
     pub end: RunEnd,
+    /// CPU seconds the writer thread used (encoding, compression, I/O), where measurable.
+    pub writer_cpu_seconds: Option<f64>,
 }
 
 impl RecordingStats {
@@ -479,6 +490,17 @@ enum ToWriter {
 }
 
 fn writer_thread(
+    sink: McapSink,
+    rx: Receiver<ToWriter>,
+    recycle: mpsc::Sender<Vec<Collision>>,
+) -> Result<RecordingStats, RecordError> {
+    let cpu = thread_cpu_seconds();
+    let mut stats = writer_loop(sink, rx, recycle)?;
+    stats.writer_cpu_seconds = cpu.zip(thread_cpu_seconds()).map(|(a, b)| b - a);
+    Ok(stats)
+}
+
+fn writer_loop(
     mut sink: McapSink,
     rx: Receiver<ToWriter>,
     recycle: mpsc::Sender<Vec<Collision>>,
@@ -728,8 +750,8 @@ impl Observer for Recorder {
         self.flush_batch()?;
         self.moments.resum(state);
         let t = state.time();
-        let ke = state.kinetic_energy();
-        let p = state.momentum();
+        let ke = self.moments.kinetic_energy();
+        let p = self.moments.momentum();
         let m = Measurement {
             time: t,
             collisions: state.collisions(),
