@@ -64,25 +64,6 @@ pub enum Advanced {
     StoppedByObserver,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct EventSlot {
-    /// Earliest predicted collision (internal time) and its partner, with the partner's
-    /// collision count when predicted.
-    collision: f64,
-    partner: u32,
-    partner_count: u32,
-    /// Next cell crossing (internal time) and its direction: 0 +x, 1 −x, 2 +y, 3 −y.
-    crossing: f64,
-    direction: u32,
-}
-
-impl EventSlot {
-    #[inline(always)]
-    fn time(&self) -> f64 {
-        self.collision.min(self.crossing)
-    }
-}
-
 /// Time until two disks at separation `r` (= r_i − r_k) with relative velocity `v` touch, or +∞.
 /// Only approaching pairs (r·v < 0) collide, so a pair that just collided (and may sit a hair
 /// inside σ by round-off) never collides again at once; an approaching pair found overlapping
@@ -108,7 +89,8 @@ pub fn pair_collision_time(r: [f64; 2], v: [f64; 2]) -> f64 {
 #[derive(Debug, Clone)]
 pub struct Simulation<Q: EventQueue = CalendarQueue> {
     state: State,
-    slots: Vec<EventSlot>,
+    /// Direction of each disk's next cell crossing: 0 +x, 1 −x, 2 +y, 3 −y.
+    directions: Vec<u8>,
     queue: Q,
     /// Internal time of the last event and how many events happened at exactly that time.
     stall: (f64, u64),
@@ -175,6 +157,10 @@ impl<Q: EventQueue> Simulation<Q> {
                 vx: v[0],
                 vy: v[1],
                 t: 0.0,
+                collision: f64::INFINITY,
+                crossing: f64::INFINITY,
+                partner: NONE,
+                partner_count: 0,
             });
             let (cx, cy) = grid.cell_at(x, y);
             grid.insert(i as u32, cx, cy);
@@ -202,16 +188,7 @@ impl<Q: EventQueue> Simulation<Q> {
         }
         let mut sim = Simulation {
             state,
-            slots: vec![
-                EventSlot {
-                    collision: f64::INFINITY,
-                    partner: NONE,
-                    partner_count: 0,
-                    crossing: f64::INFINITY,
-                    direction: 0,
-                };
-                n
-            ],
+            directions: vec![0; n],
             queue: Q::new(n),
             stall: (0.0, 0),
             counters: EventCounters::default(),
@@ -289,7 +266,7 @@ impl<Q: EventQueue> Simulation<Q> {
             }
             self.note_time(t, i)?;
             self.state.now = t;
-            let slot = self.slots[i as usize];
+            let slot = self.state.disks[i as usize];
             let control = if slot.crossing <= slot.collision {
                 self.counters.cell_crossings += 1;
                 self.cross(i as usize);
@@ -323,7 +300,7 @@ impl<Q: EventQueue> Simulation<Q> {
                     events: self.stall.1,
                     time: self.state.time(),
                     i,
-                    j: self.slots[i as usize].partner,
+                    j: self.state.disks[i as usize].partner,
                 });
             }
         } else {
@@ -549,7 +526,7 @@ impl<Q: EventQueue> Simulation<Q> {
     #[inline(always)]
     fn store_collision(&mut self, i: usize, best: (f64, u32)) {
         let now = self.state.now;
-        let slot = &mut self.slots[i];
+        let slot = &mut self.state.disks[i];
         if best.1 == NONE {
             slot.collision = f64::INFINITY;
             slot.partner = NONE;
@@ -563,10 +540,11 @@ impl<Q: EventQueue> Simulation<Q> {
     #[inline(always)]
     fn store_crossing(&mut self, i: usize) {
         let (dt, direction) = self.crossing_time(i);
-        let slot = &mut self.slots[i];
-        slot.crossing = self.state.now + dt;
-        slot.direction = direction;
-        self.queue.set(i as u32, slot.time());
+        let now = self.state.now;
+        let slot = &mut self.state.disks[i];
+        slot.crossing = now + dt;
+        self.directions[i] = direction as u8;
+        self.queue.set(i as u32, slot.event_time());
     }
 
     /// Disk i moves into the neighbouring cell. Only the three cells that newly border it can
@@ -574,7 +552,7 @@ impl<Q: EventQueue> Simulation<Q> {
     /// when it comes due).
     fn cross(&mut self, i: usize) {
         self.advance_disk(i);
-        let direction = self.slots[i].direction;
+        let direction = self.directions[i];
         let grid = &self.state.grid;
         let [nx, ny] = grid.cells;
         let (cx, cy) = CellGrid::coords(grid.cell_of[i]);
@@ -608,7 +586,7 @@ impl<Q: EventQueue> Simulation<Q> {
             let best = self.scan_cells(i, &cells, (f64::INFINITY, NONE));
             // a fresh prediction replaces the stored one only if earlier; the stored one keeps its
             // partner's count, so if it went stale it is re-checked when due
-            if self.state.now + best.0 < self.slots[i].collision {
+            if self.state.now + best.0 < self.state.disks[i].collision {
                 self.store_collision(i, best);
             }
             self.store_crossing(i);
@@ -698,8 +676,8 @@ impl<Q: EventQueue> Simulation<Q> {
     /// A fresh queue holding every disk's event (after rebasing).
     fn rebuild_queue(&mut self) {
         self.queue = Q::new(self.state.n());
-        for (i, slot) in self.slots.iter().enumerate() {
-            self.queue.set(i as u32, slot.time());
+        for (i, d) in self.state.disks.iter().enumerate() {
+            self.queue.set(i as u32, d.event_time());
         }
     }
 
@@ -711,9 +689,9 @@ impl<Q: EventQueue> Simulation<Q> {
             self.advance_disk(i);
             self.state.disks[i].t = 0.0;
         }
-        for slot in &mut self.slots {
-            slot.collision -= now;
-            slot.crossing -= now;
+        for d in &mut self.state.disks {
+            d.collision -= now;
+            d.crossing -= now;
         }
         self.rebuild_queue();
         self.stall.0 -= now;

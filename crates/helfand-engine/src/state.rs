@@ -6,15 +6,32 @@ use crate::observer::Phase;
 
 pub(crate) const NONE: u32 = u32::MAX;
 
-/// A disk as stored: position at its own clock `t` (internal time), and its velocity.
+/// A disk as stored: position at its own clock `t` (internal time), its velocity, and its one
+/// pending event. Exactly one 64-byte cache line, so the scan of a candidate and the handling of
+/// a disk's event each touch one line.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C)]
+#[repr(C, align(64))]
 pub(crate) struct Disk {
     pub x: f64,
     pub y: f64,
     pub vx: f64,
     pub vy: f64,
     pub t: f64,
+    /// Earliest predicted collision (internal time), +∞ if none.
+    pub collision: f64,
+    /// Next cell crossing (internal time); its direction is kept beside the disk array.
+    pub crossing: f64,
+    /// Partner of the predicted collision and the partner's collision count when predicted.
+    pub partner: u32,
+    pub partner_count: u32,
+}
+
+impl Disk {
+    /// Time of the disk's pending event.
+    #[inline(always)]
+    pub fn event_time(&self) -> f64 {
+        self.collision.min(self.crossing)
+    }
 }
 
 /// Uniform grid of cells no narrower than σ, each a short array of the disks inside. Disk ids of a
