@@ -10,6 +10,7 @@
 mod error;
 pub mod format;
 mod moments;
+mod parallel;
 mod reader;
 mod recover;
 pub mod schemas;

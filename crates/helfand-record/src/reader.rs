@@ -4,6 +4,7 @@
 
 use crate::error::RecordError;
 use crate::format::*;
+use crate::parallel::ParallelStream;
 use crate::writer::Topic;
 use mcap::records::{op, Metadata, Record};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -211,9 +212,11 @@ impl Select {
 }
 
 /// Streaming iterator over the decoded messages of a recording, in file order (= simulation order).
+/// Chunks are decompressed on two worker threads.
 pub struct Items {
-    stream: RawStream,
+    stream: ParallelStream,
     select: Select,
+    path: PathBuf,
 }
 
 impl Items {
@@ -228,38 +231,54 @@ impl Iterator for Items {
 
     fn next(&mut self) -> Option<Self::Item> {
         let select = self.select;
-        let path = self.stream.path.clone();
+        let path = self.path.clone();
         let bad = |what: &str, e: String| RecordError::malformed(&path, format!("{what}: {e}"));
         loop {
             let r = self.stream.next_with(&mut |raw| {
-                let Raw::Message {
-                    topic: Some(topic),
-                    data,
-                    ..
-                } = raw
-                else {
-                    return Ok(None);
-                };
-                Ok(match topic {
-                    Topic::Collisions if select.batches => Some(Item::Batch(
-                        CollisionBatch::decode(data).map_err(|e| bad("collision batch", e))?,
-                    )),
-                    Topic::Snapshot if select.snapshots => Some(Item::Snapshot(
-                        RecordedSnapshot::decode(data).map_err(|e| bad("snapshot", e))?,
-                    )),
-                    Topic::Measurement if select.measurements => Some(Item::Measurement(
-                        serde_json::from_slice(data)
-                            .map_err(|e| bad("measurement", e.to_string()))?,
-                    )),
-                    Topic::RunEnd if select.run_end => Some(Item::RunEnd(
-                        serde_json::from_slice(data).map_err(|e| bad("run end", e.to_string()))?,
-                    )),
-                    _ => None,
+                let data = raw.data;
+                Ok(match raw.topic {
+                    Topic::Collisions => {
+                        if select.batches {
+                            let b = CollisionBatch::decode(data)
+                                .map_err(|e| bad("collision batch", e))?;
+                            let n = b.len() as u64;
+                            (Some(Item::Batch(b)), n)
+                        } else {
+                            let (_, n) = CollisionBatch::peek(data)
+                                .map_err(|e| bad("collision batch", e))?;
+                            (None, n)
+                        }
+                    }
+                    Topic::Snapshot if select.snapshots => (
+                        Some(Item::Snapshot(
+                            RecordedSnapshot::decode(data).map_err(|e| bad("snapshot", e))?,
+                        )),
+                        0,
+                    ),
+                    Topic::Measurement if select.measurements => (
+                        Some(Item::Measurement(
+                            serde_json::from_slice(data)
+                                .map_err(|e| bad("measurement", e.to_string()))?,
+                        )),
+                        0,
+                    ),
+                    Topic::RunEnd if select.run_end => (
+                        Some(Item::RunEnd(
+                            serde_json::from_slice(data)
+                                .map_err(|e| bad("run end", e.to_string()))?,
+                        )),
+                        0,
+                    ),
+                    _ => (None, 0),
                 })
             })?;
             match r {
-                Ok(Some(item)) => return Some(Ok(item)),
-                Ok(None) => continue,
+                Ok((item, events)) => {
+                    self.stream.events += events;
+                    if let Some(item) = item {
+                        return Some(Ok(item));
+                    }
+                }
                 Err(e) => return Some(Err(e)),
             }
         }
@@ -525,8 +544,11 @@ impl Recording {
 
     /// The decoded messages of the chosen topics, streamed in file order.
     pub fn items(&self, select: Select) -> Result<Items, RecordError> {
-        let (_, _, stream) = read_start(&self.path)?;
-        Ok(Items { stream, select })
+        Ok(Items {
+            stream: ParallelStream::open(&self.path, self.file_bytes),
+            select,
+            path: self.path.clone(),
+        })
     }
 
     /// Every collision batch, streamed.
