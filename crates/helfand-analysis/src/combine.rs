@@ -1,0 +1,231 @@
+//! Several recordings as independent trajectories: mean ± standard error over them, and a CSV
+//! writer for the curves.
+
+use crate::error::AnalysisError;
+use crate::report::{Analysis, Coefficient, Components, Curve, Pressure, ScanEntry};
+use std::io::{self, Write};
+
+/// Mean and standard error of the mean (None with fewer than 2 values).
+fn mean_se(v: &[f64]) -> (f64, Option<f64>) {
+    let k = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / k;
+    if v.len() < 2 {
+        return (mean, None);
+    }
+    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (k - 1.0);
+    (mean, Some((var / k).sqrt()))
+}
+
+fn combine_coefficient(cs: &[&Coefficient]) -> Coefficient {
+    let get = |f: fn(&Coefficient) -> f64| mean_se(&cs.iter().map(|c| f(c)).collect::<Vec<_>>());
+    let (value, stderr) = get(|c| c.value);
+    let (kinetic, kinetic_stderr) = get(|c| c.kinetic);
+    let (collisional, collisional_stderr) = get(|c| c.collisional);
+    let (cross, cross_stderr) = get(|c| c.cross);
+    let first = cs[0];
+    Coefficient {
+        value,
+        stderr,
+        kinetic,
+        collisional,
+        cross,
+        kinetic_stderr,
+        collisional_stderr,
+        cross_stderr,
+        enskog: first.enskog,
+        ratio_enskog: value / first.enskog,
+        ratio_enskog_stderr: stderr.map(|s| s / first.enskog),
+        enskog_luding: first.enskog_luding,
+        ratio_enskog_luding: value / first.enskog_luding,
+        fit_window: first.fit_window,
+        fit_lags: first.fit_lags,
+    }
+}
+
+fn combine_curves(cs: &[&Curve]) -> Result<Curve, AnalysisError> {
+    let first = cs[0];
+    let k = cs.len() as f64;
+    for c in cs {
+        if c.lag_abs.len() != first.lag_abs.len()
+            || c.lag_abs
+                .iter()
+                .zip(&first.lag_abs)
+                .any(|(a, b)| (a - b).abs() > 1e-9 * b.abs())
+        {
+            return Err(AnalysisError::Combine(format!(
+                "curves of {} (dt {} t_E, {}) have different lags",
+                first.coefficient,
+                first.dt,
+                first.mode.name()
+            )));
+        }
+    }
+    let avg = |f: fn(&Curve) -> &Vec<f64>| -> Vec<f64> {
+        (0..first.lag.len())
+            .map(|i| cs.iter().map(|c| f(c)[i]).sum::<f64>() / k)
+            .collect()
+    };
+    Ok(Curve {
+        coefficient: first.coefficient.clone(),
+        dt: first.dt,
+        mode: first.mode,
+        lag: first.lag.clone(),
+        lag_abs: first.lag_abs.clone(),
+        origins: (0..first.lag.len())
+            .map(|i| cs.iter().map(|c| c.origins[i]).sum())
+            .collect(),
+        total: avg(|c| &c.total),
+        kinetic: avg(|c| &c.kinetic),
+        collisional: avg(|c| &c.collisional),
+        cross: avg(|c| &c.cross),
+        prefactor: first.prefactor,
+    })
+}
+
+/// Combines analyses of independent trajectories of the same system (same N and ν, same Δt,
+/// mode and scan): every value is the mean over trajectories and every standard error the
+/// standard deviation over trajectories / √K. Curves are averaged lag by lag. One analysis is
+/// returned unchanged (its errors are the within-recording jackknife errors).
+pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
+    let Some(first) = analyses.first() else {
+        return Err(AnalysisError::Combine("no analyses".into()));
+    };
+    if analyses.len() == 1 && first.trajectories == 1 {
+        return Ok(first.clone());
+    }
+    for a in analyses {
+        let same = a.n == first.n
+            && (a.nu - first.nu).abs() <= 1e-9 * first.nu
+            && (a.dt_abs - first.dt_abs).abs() <= 1e-9 * first.dt_abs
+            && a.mode == first.mode
+            && a.dt_scan.len() == first.dt_scan.len()
+            && a.curves.len() == first.curves.len();
+        if !same {
+            return Err(AnalysisError::Combine(format!(
+                "trajectories differ: N {} vs {}, nu {} vs {}, dt {} vs {}, mode {} vs {}, or different scans",
+                a.n,
+                first.n,
+                a.nu,
+                first.nu,
+                a.dt_abs,
+                first.dt_abs,
+                a.mode.name(),
+                first.mode.name()
+            )));
+        }
+    }
+    let all = |f: fn(&Analysis) -> &Coefficient| {
+        combine_coefficient(&analyses.iter().map(f).collect::<Vec<_>>())
+    };
+    let vals = |f: fn(&Analysis) -> f64| analyses.iter().map(f).collect::<Vec<_>>();
+    let mean = |f: fn(&Analysis) -> f64| mean_se(&vals(f)).0;
+    let mean3 = |f: fn(&Analysis) -> [f64; 3]| {
+        let mut m = [0.0; 3];
+        for a in analyses {
+            for (x, y) in m.iter_mut().zip(f(a)) {
+                *x += y / analyses.len() as f64;
+            }
+        }
+        m
+    };
+    let (z, z_stderr) = mean_se(&vals(|a| a.pressure.z));
+    let (zc, zc_stderr) = mean_se(&vals(|a| a.pressure.z_from_collision_rate));
+    let p0 = &first.pressure;
+    let pressure = Pressure {
+        z,
+        z_stderr,
+        z_enskog: p0.z_enskog,
+        ratio_enskog: z / p0.z_enskog,
+        z_enskog_luding: p0.z_enskog_luding,
+        ratio_enskog_luding: z / p0.z_enskog_luding,
+        z_from_collision_rate: zc,
+        z_from_collision_rate_stderr: zc_stderr,
+        collision_rate_per_disk: mean(|a| a.pressure.collision_rate_per_disk),
+        tensor: mean3(|a| a.pressure.tensor),
+        tensor_kinetic: mean3(|a| a.pressure.tensor_kinetic),
+        tensor_collisional: mean3(|a| a.pressure.tensor_collisional),
+    };
+    let mut dt_scan = Vec::new();
+    for (e, e0) in first.dt_scan.iter().enumerate() {
+        let entries: Vec<&ScanEntry> = analyses.iter().map(|a| &a.dt_scan[e]).collect();
+        let coef = |f: fn(&ScanEntry) -> &Coefficient| {
+            combine_coefficient(&entries.iter().map(|s| f(s)).collect::<Vec<_>>())
+        };
+        dt_scan.push(ScanEntry {
+            dt: e0.dt,
+            dt_abs: e0.dt_abs,
+            mode: e0.mode,
+            time_origins: entries.iter().map(|s| s.time_origins).sum(),
+            shear_viscosity: coef(|s| &s.shear_viscosity),
+            bulk_viscosity: coef(|s| &s.bulk_viscosity),
+            heat_conductivity: coef(|s| &s.heat_conductivity),
+        });
+    }
+    let mut curves = Vec::new();
+    for c in 0..first.curves.len() {
+        curves.push(combine_curves(
+            &analyses.iter().map(|a| &a.curves[c]).collect::<Vec<_>>(),
+        )?);
+    }
+    let n_traj: usize = analyses.iter().map(|a| a.trajectories).sum();
+    Ok(Analysis {
+        n: first.n,
+        nu: mean(|a| a.nu),
+        box_size: first.box_size,
+        temperature: mean(|a| a.temperature),
+        mean_free_time: first.mean_free_time,
+        duration: mean(|a| a.duration),
+        duration_te: mean(|a| a.duration_te),
+        collisions: analyses.iter().map(|a| a.collisions).sum(),
+        dt: first.dt,
+        dt_abs: first.dt_abs,
+        mode: first.mode,
+        trajectories: n_traj,
+        time_origins: analyses.iter().map(|a| a.time_origins).sum(),
+        diffusion_dt: first.diffusion_dt,
+        momentum: [mean(|a| a.momentum[0]), mean(|a| a.momentum[1])],
+        diffusion: all(|a| &a.diffusion),
+        shear_viscosity: all(|a| &a.shear_viscosity),
+        bulk_viscosity: all(|a| &a.bulk_viscosity),
+        heat_conductivity: all(|a| &a.heat_conductivity),
+        pressure,
+        components: Components {
+            diffusion_x: mean(|a| a.components.diffusion_x),
+            diffusion_y: mean(|a| a.components.diffusion_y),
+            shear_xy: mean(|a| a.components.shear_xy),
+            shear_diagonal: mean(|a| a.components.shear_diagonal),
+            heat_x: mean(|a| a.components.heat_x),
+            heat_y: mean(|a| a.components.heat_y),
+        },
+        dt_scan,
+        curves,
+    })
+}
+
+/// Writes every curve as CSV rows `coefficient,dt,mode,lag,lag_abs,origins,total,kinetic,
+/// collisional,cross` (lag and dt in t_E; cross = 2⟨ΔG_K ΔG_C⟩; total = the sum of the parts).
+pub fn write_curves_csv(analysis: &Analysis, mut out: impl Write) -> io::Result<()> {
+    writeln!(
+        out,
+        "coefficient,dt,mode,lag,lag_abs,origins,total,kinetic,collisional,cross"
+    )?;
+    for c in &analysis.curves {
+        for i in 0..c.lag.len() {
+            writeln!(
+                out,
+                "{},{},{},{},{},{},{:e},{:e},{:e},{:e}",
+                c.coefficient,
+                c.dt,
+                c.mode.name(),
+                c.lag[i],
+                c.lag_abs[i],
+                c.origins[i],
+                c.total[i],
+                c.kinetic[i],
+                c.collisional[i],
+                c.cross[i]
+            )?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,100 @@
+//! Offline Einstein–Helfand analysis of recorded hard-disk collisions: self-diffusion D, shear
+//! viscosity η, bulk viscosity ζ, heat conductivity λ and the compressibility factor Z, each
+//! transport coefficient split into kinetic–kinetic, collisional–collisional and cross parts, for
+//! any measurement interval Δt chosen after the run. The physics is never re-run: the replay needs
+//! only a first [`Snapshot`](helfand_engine::Snapshot) and the [`Collision`](helfand_engine::Collision)
+//! records that follow it.
+//!
+//! ```
+//! use helfand_analysis::{analyse, AnalysisOptions, ReplayObserver};
+//! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
+//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
+//! let mut sim = Simulation::new(&config).unwrap();
+//! let plan = RunPlan { equilibrate_collisions: 2000, measure: Measure::Collisions(100_000), sample_dt: None };
+//! let options = AnalysisOptions { fit_window: Some([2.0, 8.0]), ..AnalysisOptions::default() };
+//! let mut observer = ReplayObserver::new(options);
+//! run(&mut sim, &plan, &mut observer).unwrap();
+//! let a = observer.into_result().unwrap();
+//! let eta = &a.shear_viscosity;
+//! assert!((eta.kinetic + eta.collisional + eta.cross - eta.value).abs() < 1e-9 * eta.value.abs());
+//! ```
+//!
+//! # Conventions (reduced units σ = m = k_BT = 1, d = 2; `shared/physics-notes.md`)
+//!
+//! * Every Helfand moment G is the sum of a kinetic part G_K (free flight; rate dG_K/dt constant
+//!   between collisions) and a collisional part G_C (the jump at each collision), built from the
+//!   velocities and the recorded minimum-image contact vector r_ij (from j to i) and δv_i only,
+//!   so periodic images never enter. Per component:
+//!
+//!   | component | rate dG_K/dt | jump at a collision |
+//!   |---|---|---|
+//!   | shear xy | Σ v_x v_y | (x_ij δv_y + y_ij δv_x)/2 |
+//!   | shear (xx−yy)/2 | Σ (v_x² − v_y²)/2 | (x_ij δv_x − y_ij δv_y)/2 |
+//!   | bulk (trace/2) | Σ \|v\|²/2 | r_ij·δv_i / 2 |
+//!   | heat x, y | Σ v_x e_i, Σ v_y e_i | x_ij δe_i, y_ij δe_i |
+//!
+//!   The xy jump is written symmetrically (δv ∥ r_ij makes both halves equal); this keeps the
+//!   x ↔ y mirror of a recording an exact symmetry of the analysis.
+//! * Transport coefficients are slopes of the mean-square increment over a lag window:
+//!   η = ζ = slope/(2 V k_BT), λ = slope/(2 V k_BT²), D = slope/(2d) of the per-disk MSD of unfolded
+//!   positions. k_BT = E_kin/N of the recording; Enskog values scale with √(k_BT).
+//! * η averages the mean-square increments of its two independent components, λ those of x and y
+//!   (never the moments themselves).
+//! * The split: with ΔG = ΔG_K + ΔG_C over a lag, ⟨ΔG²⟩ = ⟨ΔG_K²⟩ + ⟨ΔG_C²⟩ + 2⟨ΔG_K ΔG_C⟩; each
+//!   term is fitted separately over the same window, so `kinetic + collisional + cross = value`
+//!   to round-off (the fit is linear).
+//! * Grid: moments are sampled at t₀ + mΔt (t₀ the snapshot's time). A grid point sees every
+//!   collision at or before its time, so a window starting at a collision time starts with the
+//!   post-collision rates. `exact` kinetic increments integrate the piecewise-constant rate
+//!   between collisions; `sampled` ones are the rate at the window start × Δt. The collisional
+//!   moment is the same in both modes. D always uses exact positions (lazily advanced, O(1) per
+//!   collision, O(N) per D grid point of interval `diffusion_dt`).
+//! * Time origins: multiple-tau accumulation (lags Δt·1..P, then every 2Δt up to 2PΔt, every
+//!   4Δt …; see `multitau.rs`): every grid point is an origin at the short lags, and an origin at
+//!   lag τ is never farther than τ/(P/2) from the next. Memory O(P log(max_lag/Δt)), independent
+//!   of the recording length.
+//! * Fit window: `fit_window` A:B in t_E, or automatic, [`fit_window_auto`]:
+//!   B = min(20 t_E, duration/10, max_lag), A = min(5 t_E, B/4). Ordinary least squares over the
+//!   lags inside (they are denser at short lags, where the increments are less noisy).
+//! * Errors: within a recording, the jackknife over 16–32 time blocks (every sum is kept per
+//!   block of the window's end point); over trajectories, [`combine`] gives the standard deviation
+//!   of the per-trajectory values / √K. Z's error is the Flyvbjerg–Petersen blocking error over
+//!   blocks of one t_E, as in the engine's online measurement.
+//!
+//! # Where this differs from the paper's printed equations
+//!
+//! * **Eq. (11)** (kinetic increment = rate at window start × Δt) is the `sampled` mode. It is
+//!   exact only when no collision falls strictly inside a grid window; otherwise each collision at
+//!   t_c in [t_m, t_m + Δt] adds an error Δ(rate)·(t_m + Δt − t_c). That is the Δt sensitivity of
+//!   the paper's Fig. 7. The default `exact` mode has no Δt dependence beyond the lag grid.
+//! * **Eq. (17)** carries the 3D longitudinal combination ζ + 4η/3 for one diagonal component.
+//!   We use the trace (P_xx + P_yy)/2, which gives ζ alone in 2D (one diagonal component would
+//!   give ζ + η). Its kinetic rate Σ|v|²/2 is the conserved kinetic energy, so in 2D the kinetic
+//!   and cross parts of ζ vanish identically and ζ is purely collisional. The mean increment
+//!   (the p V t term) is removed per lag: ⟨ΔG²⟩ − ⟨ΔG⟩² (likewise for each part).
+//! * **Eqs. (29)–(31)** average the x and y heat moments (and Eq. 29 has a sign error, ẋe − ẏe):
+//!   averaging the moments halves the variance and so halves λ. We compute ⟨ΔG_x²⟩ and ⟨ΔG_y²⟩
+//!   separately and average them. The enthalpy term drops out only with zero total momentum,
+//!   which the engine guarantees; the analysis reports the final momentum.
+//! * **Eq. (36)** (Luding's P_dense) is used with the erratum of the notes (ν_max, "− 1"), via
+//!   `helfand_engine::theory::g2_luding`; ν_c and m₀ are settable in [`AnalysisOptions::luding`].
+//! * **Eqs. (8)–(10)** carry m² with G = Σ ẋ y; our moments include the mass (m = 1), so the
+//!   prefactor is 1/(2 V k_BT).
+
+mod combine;
+mod error;
+mod multitau;
+mod observer;
+mod options;
+mod replay;
+mod report;
+
+pub use combine::{combine, write_curves_csv};
+pub use error::AnalysisError;
+pub use observer::ReplayObserver;
+pub use options::{AnalysisOptions, Interval, KineticMode};
+pub use replay::{analyse, Replay};
+pub use report::{
+    fit_window_auto, Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, AUTO_FIT_FROM,
+    AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO,
+};

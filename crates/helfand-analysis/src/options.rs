@@ -1,0 +1,99 @@
+//! What to compute: measurement interval Δt, kinetic mode, lag range, fit window, statistics.
+
+use helfand_engine::theory::LudingParams;
+use serde::{Deserialize, Serialize};
+
+/// A time interval, in units of the Enskog mean free time t_E or absolute (reduced units t₀).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Interval {
+    EnskogTimes(f64),
+    Absolute(f64),
+}
+
+impl Interval {
+    /// The interval in reduced time units, given t_E.
+    pub fn absolute(self, t_e: f64) -> f64 {
+        match self {
+            Interval::EnskogTimes(x) => x * t_e,
+            Interval::Absolute(x) => x,
+        }
+    }
+}
+
+/// How the kinetic increment of a Helfand moment over one grid interval is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KineticMode {
+    /// The time integral of the piecewise-constant rate between collisions (event-resolved).
+    Exact,
+    /// The paper's Eq. (11): the rate at the window start times Δt.
+    Sampled,
+}
+
+impl KineticMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            KineticMode::Exact => "exact",
+            KineticMode::Sampled => "sampled",
+        }
+    }
+}
+
+impl std::str::FromStr for KineticMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "exact" => Ok(KineticMode::Exact),
+            "sampled" => Ok(KineticMode::Sampled),
+            other => Err(format!(
+                "unknown mode '{other}' (expected exact or sampled)"
+            )),
+        }
+    }
+}
+
+/// Options of an analysis. Times in units of t_E unless stated otherwise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalysisOptions {
+    /// Grid interval Δt of the Helfand moments (η, ζ, λ). Default 0.1 t_E.
+    pub dt: Interval,
+    /// Kinetic increments of the headline coefficients. Both modes are always computed on every
+    /// grid; this picks the one reported at top level. Default exact.
+    pub mode: KineticMode,
+    /// Further Δt values, each analysed in both modes (the paper's Fig. 7 study).
+    pub dt_scan: Vec<Interval>,
+    /// Fit window [A, B] in t_E; `None`: automatic (see [`crate::fit_window_auto`]).
+    pub fit_window: Option<[f64; 2]>,
+    /// Longest lag accumulated, in t_E (default 100). Memory grows with log₂ of it.
+    pub max_lag: f64,
+    /// Lags per multiple-tau level of the Helfand moments (default 16: lags Δt·1..16, then
+    /// every 2Δt up to 32Δt, every 4Δt up to 64Δt, …).
+    pub points_per_level: usize,
+    /// Grid interval of the unfolded positions for D, in t_E (default 0.5).
+    pub diffusion_dt: f64,
+    /// Lags per multiple-tau level for D (default 8).
+    pub diffusion_points_per_level: usize,
+    /// Minimum number of time blocks for the jackknife standard error within one recording
+    /// (a long run ends with between this and twice this many). Default 16.
+    pub blocks: usize,
+    /// Parameters of Luding's g₂ᴸ for the second set of Enskog ratios.
+    pub luding: LudingParams,
+}
+
+impl Default for AnalysisOptions {
+    fn default() -> Self {
+        AnalysisOptions {
+            dt: Interval::EnskogTimes(0.1),
+            mode: KineticMode::Exact,
+            dt_scan: Vec::new(),
+            fit_window: None,
+            max_lag: 100.0,
+            points_per_level: 16,
+            diffusion_dt: 0.5,
+            diffusion_points_per_level: 8,
+            blocks: 16,
+            luding: LudingParams::default(),
+        }
+    }
+}

@@ -1,0 +1,655 @@
+//! From accumulated mean-square increments to transport coefficients: curves, slope fits,
+//! jackknife errors, Enskog ratios, and the serializable result types.
+
+use crate::error::AnalysisError;
+use crate::multitau::MultiTau;
+use crate::options::{AnalysisOptions, KineticMode};
+use crate::replay::{
+    Finished, Grid, COMPONENTS, C_BULK, C_HEAT_X, C_HEAT_Y, C_SHEAR_DIAG, C_SHEAR_XY, SUMS, S_C,
+    S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS,
+};
+use helfand_engine::theory::{self, Enskog};
+use serde::{Deserialize, Serialize};
+
+/// Lower end of the automatic fit window, in t_E.
+pub const AUTO_FIT_FROM: f64 = 5.0;
+/// Upper end of the automatic fit window, in t_E (before the run-length cap).
+pub const AUTO_FIT_TO: f64 = 20.0;
+/// The automatic window never reaches past this fraction of the recording's duration.
+pub const AUTO_FIT_RUN_FRACTION: f64 = 0.1;
+
+/// The automatic fit window [A, B] in t_E for a recording of `duration_te` t_E and lags up to
+/// `max_lag_te`: B = min(20, duration/10, max_lag), A = min(5, B/4). The Helfand moments are
+/// linear from a few t_E on at fluid densities (paper Sec. II E); the cap at a tenth of the run
+/// keeps ≥ 10 independent windows per lag.
+pub fn fit_window_auto(duration_te: f64, max_lag_te: f64) -> [f64; 2] {
+    let b = AUTO_FIT_TO
+        .min(AUTO_FIT_RUN_FRACTION * duration_te)
+        .min(max_lag_te);
+    [AUTO_FIT_FROM.min(0.25 * b), b]
+}
+
+/// One transport coefficient, split into parts (value = kinetic + collisional + cross).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Coefficient {
+    pub value: f64,
+    /// Jackknife over time blocks (one recording) or standard error over trajectories.
+    pub stderr: Option<f64>,
+    /// Kinetic–kinetic part.
+    pub kinetic: f64,
+    /// Collisional–collisional part.
+    pub collisional: f64,
+    /// Cross part, 2⟨ΔG_K ΔG_C⟩.
+    pub cross: f64,
+    pub kinetic_stderr: Option<f64>,
+    pub collisional_stderr: Option<f64>,
+    pub cross_stderr: Option<f64>,
+    /// Enskog value with Henderson's g₂ (at the measured temperature).
+    pub enskog: f64,
+    pub ratio_enskog: f64,
+    pub ratio_enskog_stderr: Option<f64>,
+    /// Enskog value with Luding's g₂ᴸ.
+    pub enskog_luding: f64,
+    pub ratio_enskog_luding: f64,
+    /// Fit window [A, B] in t_E.
+    pub fit_window: [f64; 2],
+    /// Lags inside the window.
+    pub fit_lags: usize,
+}
+
+/// Pressure from the virial, and the collision-rate check.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pressure {
+    /// Z = P/(n k_BT), kinetic + collisional virial, as the engine's online measurement.
+    pub z: f64,
+    /// Blocking (Flyvbjerg–Petersen) over blocks of one t_E, or over trajectories.
+    pub z_stderr: Option<f64>,
+    pub z_enskog: f64,
+    pub ratio_enskog: f64,
+    pub z_enskog_luding: f64,
+    pub ratio_enskog_luding: f64,
+    /// Z from the collision rate, Z − 1 = (√π/4) ω √(m/k_BT).
+    pub z_from_collision_rate: f64,
+    pub z_from_collision_rate_stderr: Option<f64>,
+    pub collision_rate_per_disk: f64,
+    /// [xx, yy, xy].
+    pub tensor: [f64; 3],
+    pub tensor_kinetic: [f64; 3],
+    pub tensor_collisional: [f64; 3],
+}
+
+/// The coefficients of one (Δt, mode) pair of a dt scan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScanEntry {
+    /// Δt in t_E.
+    pub dt: f64,
+    pub dt_abs: f64,
+    pub mode: KineticMode,
+    pub time_origins: u64,
+    pub shear_viscosity: Coefficient,
+    pub bulk_viscosity: Coefficient,
+    pub heat_conductivity: Coefficient,
+}
+
+/// Per-component values (slope fits of each component's own mean-square increment).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Components {
+    pub diffusion_x: f64,
+    pub diffusion_y: f64,
+    pub shear_xy: f64,
+    /// From the (xx − yy)/2 component.
+    pub shear_diagonal: f64,
+    pub heat_x: f64,
+    pub heat_y: f64,
+}
+
+/// ⟨ΔG²⟩ against lag for one coefficient, grid and mode; `total = kinetic + collisional + cross`
+/// (cross = 2⟨ΔG_K ΔG_C⟩). Components are averaged (shear: xy and (xx−yy)/2; heat: x and y),
+/// the bulk moment has its mean increment removed, and D's curve is the per-disk MSD ⟨|Δr|²⟩.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Curve {
+    /// "diffusion", "shear_viscosity", "bulk_viscosity" or "heat_conductivity".
+    pub coefficient: String,
+    /// Grid interval in t_E.
+    pub dt: f64,
+    pub mode: KineticMode,
+    /// Lag in t_E.
+    pub lag: Vec<f64>,
+    pub lag_abs: Vec<f64>,
+    /// Time origins (windows) averaged at each lag.
+    pub origins: Vec<f64>,
+    pub total: Vec<f64>,
+    pub kinetic: Vec<f64>,
+    pub collisional: Vec<f64>,
+    pub cross: Vec<f64>,
+    /// Multiply a slope of this curve by `prefactor` to get the coefficient.
+    pub prefactor: f64,
+}
+
+/// The analysis of one recording, or the combination of several (see [`combine`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Analysis {
+    pub n: usize,
+    pub nu: f64,
+    pub box_size: [f64; 2],
+    /// k_BT = E_kin/N at the end of the replay.
+    pub temperature: f64,
+    /// Enskog mean free time t_E (Henderson g₂) in reduced time units.
+    pub mean_free_time: f64,
+    /// Replayed duration (per trajectory, mean when combined), reduced units and t_E.
+    pub duration: f64,
+    pub duration_te: f64,
+    pub collisions: u64,
+    /// Δt of the headline coefficients, in t_E, and absolute.
+    pub dt: f64,
+    pub dt_abs: f64,
+    pub mode: KineticMode,
+    pub trajectories: usize,
+    /// Grid points (time origins) of the headline grid, summed over trajectories.
+    pub time_origins: u64,
+    /// Grid interval of D's positions, in t_E.
+    pub diffusion_dt: f64,
+    /// Total momentum at the end (the heat moments assume it is zero).
+    pub momentum: [f64; 2],
+    pub diffusion: Coefficient,
+    pub shear_viscosity: Coefficient,
+    pub bulk_viscosity: Coefficient,
+    pub heat_conductivity: Coefficient,
+    pub pressure: Pressure,
+    pub components: Components,
+    /// Every Δt of the scan (the headline Δt included) in both modes; empty without a scan.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub dt_scan: Vec<ScanEntry>,
+    /// ⟨ΔG²⟩(lag) curves, for a CSV file ([`write_curves_csv`]); clear them before serializing
+    /// if they are not wanted in the JSON.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub curves: Vec<Curve>,
+}
+
+/// The three part-curves of one coefficient from a set of sums.
+struct Parts {
+    tau: Vec<f64>,
+    origins: Vec<f64>,
+    kk: Vec<f64>,
+    cc: Vec<f64>,
+    kc: Vec<f64>,
+}
+
+impl Parts {
+    fn total(&self, i: usize) -> f64 {
+        self.kk[i] + self.cc[i] + 2.0 * self.kc[i]
+    }
+}
+
+/// Which Helfand coefficient, its components, and whether its mean increment is removed.
+#[derive(Clone, Copy)]
+enum Helfand {
+    Shear,
+    Bulk,
+    Heat,
+}
+
+impl Helfand {
+    fn components(self) -> &'static [usize] {
+        match self {
+            Helfand::Shear => &[C_SHEAR_XY, C_SHEAR_DIAG],
+            Helfand::Bulk => &[C_BULK],
+            Helfand::Heat => &[C_HEAT_X, C_HEAT_Y],
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            Helfand::Shear => "shear_viscosity",
+            Helfand::Bulk => "bulk_viscosity",
+            Helfand::Heat => "heat_conductivity",
+        }
+    }
+}
+
+fn helfand_parts(
+    corr: &MultiTau,
+    tot: &[f64],
+    dt: f64,
+    mode: KineticMode,
+    comps: &[usize],
+    subtract_mean: bool,
+) -> Parts {
+    let stride = corr.stride_len();
+    let (skk, skc, sk) = match mode {
+        KineticMode::Exact => (S_KE_KE, S_KE_C, S_KE),
+        KineticMode::Sampled => (S_KS_KS, S_KS_C, S_KS),
+    };
+    let mut p = Parts {
+        tau: vec![],
+        origins: vec![],
+        kk: vec![],
+        cc: vec![],
+        kc: vec![],
+    };
+    let w = 1.0 / comps.len() as f64;
+    for (idx, &lag) in corr.lags().iter().enumerate() {
+        let row = &tot[idx * stride..(idx + 1) * stride];
+        let n = row[stride - 1];
+        if n <= 0.0 {
+            continue;
+        }
+        let (mut kk, mut cc, mut kc) = (0.0, 0.0, 0.0);
+        for &c in comps {
+            let s = &row[SUMS * c..SUMS * (c + 1)];
+            let (mut a, mut b, mut x) = (s[skk] / n, s[S_C_C] / n, s[skc] / n);
+            if subtract_mean {
+                let (mk, mc) = (s[sk] / n, s[S_C] / n);
+                a -= mk * mk;
+                b -= mc * mc;
+                x -= mk * mc;
+            }
+            kk += w * a;
+            cc += w * b;
+            kc += w * x;
+        }
+        p.tau.push(lag as f64 * dt);
+        p.origins.push(n);
+        p.kk.push(kk);
+        p.cc.push(cc);
+        p.kc.push(kc);
+    }
+    p
+}
+
+/// Per-disk MSD from the diffusion sums; `axes` selects x (0), y (1) or both.
+fn diffusion_parts(corr: &MultiTau, tot: &[f64], dt: f64, n_disks: usize, axes: &[usize]) -> Parts {
+    let stride = corr.stride_len();
+    let mut p = Parts {
+        tau: vec![],
+        origins: vec![],
+        kk: vec![],
+        cc: vec![],
+        kc: vec![],
+    };
+    for (idx, &lag) in corr.lags().iter().enumerate() {
+        let row = &tot[idx * stride..(idx + 1) * stride];
+        let n = row[stride - 1];
+        if n <= 0.0 {
+            continue;
+        }
+        let s: f64 = axes.iter().map(|&a| row[a]).sum();
+        p.tau.push(lag as f64 * dt);
+        p.origins.push(n);
+        p.kk.push(s / (n * n_disks as f64));
+        p.cc.push(0.0);
+        p.kc.push(0.0);
+    }
+    p
+}
+
+/// Least-squares slope of y against τ over the points with τ in [from, to].
+fn slope(tau: &[f64], y: impl Fn(usize) -> f64, from: f64, to: f64) -> (f64, usize) {
+    let lo = from * (1.0 - 1e-9);
+    let hi = to * (1.0 + 1e-9);
+    let idx: Vec<usize> = (0..tau.len())
+        .filter(|&i| tau[i] >= lo && tau[i] <= hi)
+        .collect();
+    let m = idx.len();
+    if m < 3 {
+        return (f64::NAN, m);
+    }
+    let tm = idx.iter().map(|&i| tau[i]).sum::<f64>() / m as f64;
+    let ym = idx.iter().map(|&i| y(i)).sum::<f64>() / m as f64;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for &i in &idx {
+        let dx = tau[i] - tm;
+        sxy += dx * (y(i) - ym);
+        sxx += dx * dx;
+    }
+    (sxy / sxx, m)
+}
+
+/// value, kinetic, collisional, cross, lags.
+type Fit = ([f64; 4], usize);
+
+fn fit_parts(p: &Parts, window_abs: [f64; 2], prefactor: f64) -> Fit {
+    let (total, m) = slope(&p.tau, |i| p.total(i), window_abs[0], window_abs[1]);
+    let (kk, _) = slope(&p.tau, |i| p.kk[i], window_abs[0], window_abs[1]);
+    let (cc, _) = slope(&p.tau, |i| p.cc[i], window_abs[0], window_abs[1]);
+    let (kc, _) = slope(&p.tau, |i| p.kc[i], window_abs[0], window_abs[1]);
+    (
+        [
+            prefactor * total,
+            prefactor * kk,
+            prefactor * cc,
+            prefactor * 2.0 * kc,
+        ],
+        m,
+    )
+}
+
+fn jackknife(replicates: &[[f64; 4]]) -> [Option<f64>; 4] {
+    let nb = replicates.len();
+    let mut out = [None; 4];
+    if nb < 2 {
+        return out;
+    }
+    for (k, o) in out.iter_mut().enumerate() {
+        let vals: Vec<f64> = replicates.iter().map(|r| r[k]).collect();
+        if vals.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        let mean = vals.iter().sum::<f64>() / nb as f64;
+        let ss: f64 = vals.iter().map(|v| (v - mean) * (v - mean)).sum();
+        *o = Some(((nb as f64 - 1.0) / nb as f64 * ss).sqrt());
+    }
+    out
+}
+
+struct Context {
+    volume: f64,
+    temperature: f64,
+    t_e: f64,
+    duration_te: f64,
+    window_te: [f64; 2],
+    n: usize,
+}
+
+impl Context {
+    fn window_abs(&self) -> [f64; 2] {
+        [self.window_te[0] * self.t_e, self.window_te[1] * self.t_e]
+    }
+    fn prefactor(&self, h: Option<Helfand>) -> f64 {
+        match h {
+            None => 0.25, // 1/(2d), d = 2
+            Some(Helfand::Heat) => 1.0 / (2.0 * self.volume * self.temperature * self.temperature),
+            Some(_) => 1.0 / (2.0 * self.volume * self.temperature),
+        }
+    }
+}
+
+/// Fits one coefficient on the full sums and on every jackknife replicate.
+fn coefficient(
+    ctx: &Context,
+    name: &'static str,
+    corr: &MultiTau,
+    parts_of: impl Fn(&[f64]) -> Parts,
+    prefactor: f64,
+    enskog: f64,
+    enskog_luding: f64,
+) -> Result<(Coefficient, Parts), AnalysisError> {
+    let w = ctx.window_abs();
+    let full = parts_of(&corr.totals(None));
+    let (v, m) = fit_parts(&full, w, prefactor);
+    if m < 3 || !v[0].is_finite() {
+        return Err(AnalysisError::FitWindow {
+            coefficient: name,
+            from: ctx.window_te[0],
+            to: ctx.window_te[1],
+            points: m,
+            duration_te: ctx.duration_te,
+        });
+    }
+    let replicates: Vec<[f64; 4]> = corr
+        .jackknife_groups()
+        .iter()
+        .map(|g| fit_parts(&parts_of(&corr.totals_without(g)), w, prefactor).0)
+        .collect();
+    let se = jackknife(&replicates);
+    Ok((
+        Coefficient {
+            value: v[0],
+            stderr: se[0],
+            kinetic: v[1],
+            collisional: v[2],
+            cross: v[3],
+            kinetic_stderr: se[1],
+            collisional_stderr: se[2],
+            cross_stderr: se[3],
+            enskog,
+            ratio_enskog: v[0] / enskog,
+            ratio_enskog_stderr: se[0].map(|s| s / enskog),
+            enskog_luding,
+            ratio_enskog_luding: v[0] / enskog_luding,
+            fit_window: ctx.window_te,
+            fit_lags: m,
+        },
+        full,
+    ))
+}
+
+fn curve(name: &str, p: &Parts, dt_te: f64, mode: KineticMode, t_e: f64, prefactor: f64) -> Curve {
+    Curve {
+        coefficient: name.to_string(),
+        dt: dt_te,
+        mode,
+        lag: p.tau.iter().map(|t| t / t_e).collect(),
+        lag_abs: p.tau.clone(),
+        origins: p.origins.clone(),
+        total: (0..p.tau.len()).map(|i| p.total(i)).collect(),
+        kinetic: p.kk.clone(),
+        collisional: p.cc.clone(),
+        cross: p.kc.iter().map(|x| 2.0 * x).collect(),
+        prefactor,
+    }
+}
+
+struct EnskogPair {
+    henderson: Enskog,
+    luding: Enskog,
+    /// √(k_BT): Enskog transport coefficients scale with it.
+    scale: f64,
+}
+
+impl EnskogPair {
+    fn get(&self, f: impl Fn(&Enskog) -> f64) -> (f64, f64) {
+        (
+            f(&self.henderson) * self.scale,
+            f(&self.luding) * self.scale,
+        )
+    }
+}
+
+fn helfand_coefficient(
+    ctx: &Context,
+    grid: &Grid,
+    mode: KineticMode,
+    h: Helfand,
+    enskog: &EnskogPair,
+) -> Result<(Coefficient, Parts), AnalysisError> {
+    let (e, el) = match h {
+        Helfand::Shear => enskog.get(|e| e.shear_viscosity),
+        Helfand::Bulk => enskog.get(|e| e.bulk_viscosity),
+        Helfand::Heat => enskog.get(|e| e.heat_conductivity),
+    };
+    let subtract = matches!(h, Helfand::Bulk);
+    coefficient(
+        ctx,
+        h.name(),
+        &grid.corr,
+        |tot| helfand_parts(&grid.corr, tot, grid.dt, mode, h.components(), subtract),
+        ctx.prefactor(Some(h)),
+        e,
+        el,
+    )
+}
+
+fn component_value(ctx: &Context, p: &Parts, prefactor: f64) -> f64 {
+    fit_parts(p, ctx.window_abs(), prefactor).0[0]
+}
+
+pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, AnalysisError> {
+    let duration = f.end - f.start;
+    let duration_te = duration / f.t_e;
+    let window_te = o
+        .fit_window
+        .unwrap_or_else(|| fit_window_auto(duration_te, o.max_lag));
+    let ctx = Context {
+        volume: f.volume,
+        temperature: f.temperature,
+        t_e: f.t_e,
+        duration_te,
+        window_te,
+        n: f.n,
+    };
+    let enskog = EnskogPair {
+        henderson: Enskog::henderson(f.nu),
+        luding: Enskog::luding(f.nu, o.luding),
+        scale: f.temperature.sqrt(),
+    };
+    let primary = &f.grids[0];
+    let mut curves = Vec::new();
+
+    // D from the unfolded positions
+    let d = &f.diffusion;
+    let (de, del) = enskog.get(|e| e.diffusion);
+    let (diffusion, dparts) = coefficient(
+        &ctx,
+        "diffusion",
+        &d.corr,
+        |tot| diffusion_parts(&d.corr, tot, d.dt, ctx.n, &[0, 1]),
+        ctx.prefactor(None),
+        de,
+        del,
+    )?;
+    curves.push(curve(
+        "diffusion",
+        &dparts,
+        d.dt / f.t_e,
+        KineticMode::Exact,
+        f.t_e,
+        ctx.prefactor(None),
+    ));
+
+    let mut headline = Vec::new();
+    for h in [Helfand::Shear, Helfand::Bulk, Helfand::Heat] {
+        let (c, p) = helfand_coefficient(&ctx, primary, o.mode, h, &enskog)?;
+        curves.push(curve(
+            h.name(),
+            &p,
+            primary.dt / f.t_e,
+            o.mode,
+            f.t_e,
+            ctx.prefactor(Some(h)),
+        ));
+        headline.push(c);
+    }
+    let heat = headline.pop().expect("three coefficients");
+    let bulk = headline.pop().expect("three coefficients");
+    let shear = headline.pop().expect("three coefficients");
+
+    // per-component values
+    let tot = primary.corr.totals(None);
+    let comp = |c: usize, h: Helfand| {
+        let p = helfand_parts(&primary.corr, &tot, primary.dt, o.mode, &[c], false);
+        component_value(&ctx, &p, ctx.prefactor(Some(h)))
+    };
+    let dtot = d.corr.totals(None);
+    let daxis = |a: usize| {
+        // one axis: the MSD of one Cartesian component grows as 2Dt
+        let p = diffusion_parts(&d.corr, &dtot, d.dt, ctx.n, &[a]);
+        component_value(&ctx, &p, 0.5)
+    };
+    let components = Components {
+        diffusion_x: daxis(0),
+        diffusion_y: daxis(1),
+        shear_xy: comp(C_SHEAR_XY, Helfand::Shear),
+        shear_diagonal: comp(C_SHEAR_DIAG, Helfand::Shear),
+        heat_x: comp(C_HEAT_X, Helfand::Heat),
+        heat_y: comp(C_HEAT_Y, Helfand::Heat),
+    };
+    debug_assert_eq!(COMPONENTS, 5);
+
+    // dt scan: every grid in both modes
+    let mut dt_scan = Vec::new();
+    if !o.dt_scan.is_empty() {
+        let mut order: Vec<usize> = (0..f.grids.len()).collect();
+        order.sort_by(|&a, &b| f.grids[a].dt.total_cmp(&f.grids[b].dt));
+        for g in order {
+            let grid = &f.grids[g];
+            for mode in [KineticMode::Exact, KineticMode::Sampled] {
+                let mut cs = Vec::new();
+                for h in [Helfand::Shear, Helfand::Bulk, Helfand::Heat] {
+                    let (c, p) = helfand_coefficient(&ctx, grid, mode, h, &enskog)?;
+                    if !(g == 0 && mode == o.mode) {
+                        curves.push(curve(
+                            h.name(),
+                            &p,
+                            grid.dt / f.t_e,
+                            mode,
+                            f.t_e,
+                            ctx.prefactor(Some(h)),
+                        ));
+                    }
+                    cs.push(c);
+                }
+                let heat_conductivity = cs.pop().expect("three");
+                let bulk_viscosity = cs.pop().expect("three");
+                let shear_viscosity = cs.pop().expect("three");
+                dt_scan.push(ScanEntry {
+                    dt: grid.dt / f.t_e,
+                    dt_abs: grid.dt,
+                    mode,
+                    time_origins: grid.corr.points(),
+                    shear_viscosity,
+                    bulk_viscosity,
+                    heat_conductivity,
+                });
+            }
+        }
+    }
+
+    // pressure, as the engine's OnlineMeasurements
+    let per = |x: f64| {
+        if duration > 0.0 {
+            x / (duration * f.volume)
+        } else {
+            f64::NAN
+        }
+    };
+    let kinetic = f.pressure_kinetic.map(per);
+    let collisional = f.pressure_collisional.map(per);
+    let tensor = [
+        kinetic[0] + collisional[0],
+        kinetic[1] + collisional[1],
+        kinetic[2] + collisional[2],
+    ];
+    let density = f.n as f64 / f.volume;
+    let z = 0.5 * (tensor[0] + tensor[1]) / (density * f.temperature);
+    let rate = 2.0 * f.collisions as f64 / (f.n as f64 * duration);
+    let pressure = Pressure {
+        z,
+        z_stderr: f.z_blocks.standard_error(),
+        z_enskog: enskog.henderson.z,
+        ratio_enskog: z / enskog.henderson.z,
+        z_enskog_luding: enskog.luding.z,
+        ratio_enskog_luding: z / enskog.luding.z,
+        z_from_collision_rate: theory::z_from_collision_rate(rate, f.temperature),
+        z_from_collision_rate_stderr: f.z_rate_blocks.standard_error(),
+        collision_rate_per_disk: rate,
+        tensor,
+        tensor_kinetic: kinetic,
+        tensor_collisional: collisional,
+    };
+
+    Ok(Analysis {
+        n: f.n,
+        nu: f.nu,
+        box_size: f.box_size,
+        temperature: f.temperature,
+        mean_free_time: f.t_e,
+        duration,
+        duration_te,
+        collisions: f.collisions,
+        dt: primary.dt / f.t_e,
+        dt_abs: primary.dt,
+        mode: o.mode,
+        trajectories: 1,
+        time_origins: primary.corr.points(),
+        diffusion_dt: d.dt / f.t_e,
+        momentum: f.momentum,
+        diffusion,
+        shear_viscosity: shear,
+        bulk_viscosity: bulk,
+        heat_conductivity: heat,
+        pressure,
+        components,
+        dt_scan,
+        curves,
+    })
+}

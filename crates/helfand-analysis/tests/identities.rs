@@ -1,0 +1,611 @@
+//! Exact identities of the analysis (seeded; every failure message names its seed).
+
+mod common;
+
+use common::{record, rel, Recording};
+use helfand_analysis::{
+    analyse, combine, write_curves_csv, Analysis, AnalysisOptions, Coefficient, Interval,
+    KineticMode, Replay, ReplayObserver,
+};
+use helfand_engine::measure::OnlineMeasurements;
+use helfand_engine::{
+    run, Collision, Lattice, Measure, RunPlan, Simulation, Snapshot, SystemConfig,
+};
+
+fn options() -> AnalysisOptions {
+    AnalysisOptions {
+        fit_window: Some([2.0, 8.0]),
+        dt_scan: vec![Interval::EnskogTimes(0.5), Interval::EnskogTimes(2.0)],
+        ..AnalysisOptions::default()
+    }
+}
+
+fn analyse_recording(r: &Recording, o: &AnalysisOptions) -> Analysis {
+    let mut replay = Replay::new(&r.snapshot, o).unwrap();
+    for c in &r.collisions {
+        replay.push(c).unwrap();
+    }
+    replay.finish(r.end).unwrap()
+}
+
+fn check_parts(name: &str, c: &Coefficient, seed: u64) {
+    let sum = c.kinetic + c.collisional + c.cross;
+    let scale = c.kinetic.abs() + c.collisional.abs() + c.cross.abs();
+    assert!(
+        (sum - c.value).abs() <= 1e-10 * scale,
+        "seed {seed}: {name}: {} + {} + {} = {sum} != {}",
+        c.kinetic,
+        c.collisional,
+        c.cross,
+        c.value
+    );
+}
+
+#[test]
+fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
+    let seed = 11;
+    let r = record(100, 0.3, Lattice::Square, seed, 5_000, 200_000);
+    let a = analyse_recording(&r, &options());
+    for (name, c) in [
+        ("D", &a.diffusion),
+        ("eta", &a.shear_viscosity),
+        ("zeta", &a.bulk_viscosity),
+        ("lambda", &a.heat_conductivity),
+    ] {
+        check_parts(name, c, seed);
+        assert!(
+            c.value.is_finite() && c.value > 0.0,
+            "seed {seed}: {name} {c:?}"
+        );
+        assert!(c.stderr.is_some(), "seed {seed}: {name} has no error bar");
+    }
+    assert_eq!(a.dt_scan.len(), 6, "three dt values in two modes");
+    for e in &a.dt_scan {
+        check_parts("eta scan", &e.shear_viscosity, seed);
+        check_parts("zeta scan", &e.bulk_viscosity, seed);
+        check_parts("lambda scan", &e.heat_conductivity, seed);
+    }
+    // the curves too, lag by lag
+    for c in &a.curves {
+        for i in 0..c.lag.len() {
+            let s = c.kinetic[i] + c.collisional[i] + c.cross[i];
+            assert!(
+                (s - c.total[i]).abs()
+                    <= 1e-12 * (c.kinetic[i].abs() + c.collisional[i].abs() + c.cross[i].abs()),
+                "seed {seed}: curve {} lag {}",
+                c.coefficient,
+                c.lag[i]
+            );
+        }
+    }
+    // in 2D the trace moment's kinetic rate is the conserved kinetic energy: zeta is collisional
+    let z = &a.bulk_viscosity;
+    assert!(
+        z.kinetic.abs() < 1e-9 * z.value && z.cross.abs() < 1e-6 * z.value,
+        "seed {seed}: {z:?}"
+    );
+    // the headline is the dt-scan entry of the same dt and mode
+    let head = a
+        .dt_scan
+        .iter()
+        .find(|e| (e.dt - a.dt).abs() < 1e-12 && e.mode == KineticMode::Exact)
+        .unwrap();
+    assert_eq!(head.shear_viscosity, a.shear_viscosity);
+    // CSV: one header plus one row per lag per curve
+    let mut csv = Vec::new();
+    write_curves_csv(&a, &mut csv).unwrap();
+    let rows = String::from_utf8(csv).unwrap().lines().count();
+    assert_eq!(
+        rows,
+        1 + a.curves.iter().map(|c| c.lag.len()).sum::<usize>()
+    );
+    // the JSON has the fields the issue names
+    let json = serde_json::to_value(&a).unwrap();
+    for key in ["dt", "mode", "n", "nu", "trajectories", "time_origins"] {
+        assert!(json.get(key).is_some(), "{key}");
+    }
+    for key in [
+        "value",
+        "stderr",
+        "kinetic",
+        "collisional",
+        "cross",
+        "enskog",
+        "ratio_enskog",
+        "fit_window",
+    ] {
+        assert!(json["shear_viscosity"].get(key).is_some(), "{key}");
+    }
+    let back: Analysis = serde_json::from_value(json).unwrap();
+    assert_eq!(back.heat_conductivity, a.heat_conductivity);
+}
+
+#[test]
+fn z_equals_the_engines_online_measurement() {
+    for (seed, nu) in [(3u64, 0.3), (4, 0.6)] {
+        let config = SystemConfig {
+            n: 144,
+            nu,
+            lattice: Lattice::Triangular,
+            seed,
+        };
+        let mut sim = Simulation::new(&config).unwrap();
+        let plan = RunPlan {
+            equilibrate_collisions: 3_000,
+            measure: Measure::Collisions(100_000),
+            sample_dt: None,
+        };
+        let mut obs = (
+            OnlineMeasurements::new(nu),
+            ReplayObserver::new(AnalysisOptions {
+                fit_window: Some([1.0, 4.0]),
+                ..AnalysisOptions::default()
+            }),
+        );
+        run(&mut sim, &plan, &mut obs).unwrap();
+        let online = obs.0.report(sim.state());
+        let a = obs.1.into_result().unwrap();
+        assert!(
+            rel(a.pressure.z, online.z_virial) < 1e-12,
+            "seed {seed}: Z {} vs online {}",
+            a.pressure.z,
+            online.z_virial
+        );
+        for k in 0..3 {
+            let scale = online.pressure_tensor[0];
+            assert!(
+                (a.pressure.tensor[k] - online.pressure_tensor[k]).abs() < 1e-12 * scale,
+                "seed {seed}: tensor[{k}]"
+            );
+        }
+        assert!(
+            rel(
+                a.pressure.z_from_collision_rate,
+                online.z_from_collision_rate
+            ) < 1e-12
+        );
+        assert_eq!(a.collisions, online.collisions);
+        // the exact identity Z_virial ≈ Z_rate holds within statistics
+        let se = a
+            .pressure
+            .z_stderr
+            .unwrap()
+            .hypot(a.pressure.z_from_collision_rate_stderr.unwrap());
+        assert!(
+            (a.pressure.z - a.pressure.z_from_collision_rate).abs() < 5.0 * se,
+            "seed {seed}: {} vs {} ± {se}",
+            a.pressure.z,
+            a.pressure.z_from_collision_rate
+        );
+    }
+}
+
+/// A crafted stream: 6 disks in a 12 × 12 box with random velocities, colliding in random pairs
+/// along random contact directions with momentum- and energy-conserving δv. Collision `k` happens
+/// at `time(k)`.
+fn crafted(seed: u64, count: usize, time: impl Fn(usize) -> f64) -> (Snapshot, Vec<Collision>) {
+    let mut x = seed;
+    let mut uniform = move || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let n = 6;
+    let mut v: Vec<[f64; 2]> = (0..n).map(|_| [uniform() - 0.5, uniform() - 0.5]).collect();
+    let mean = v.iter().fold([0.0, 0.0], |a, w| {
+        [a[0] + w[0] / n as f64, a[1] + w[1] / n as f64]
+    });
+    for w in &mut v {
+        w[0] -= mean[0];
+        w[1] -= mean[1];
+    }
+    let snapshot = Snapshot {
+        time: 0.0,
+        collisions: 0,
+        box_size: [12.0, 12.0],
+        positions: (0..n)
+            .map(|i| [2.0 * i as f64 + 0.5, 1.0 + i as f64])
+            .collect(),
+        images: vec![[0, 0]; n],
+        velocities: v.clone(),
+    };
+    let mut out = Vec::new();
+    for k in 0..count {
+        let i = (uniform() * n as f64) as usize % n;
+        let j = (i + 1 + (uniform() * (n - 1) as f64) as usize % (n - 1)) % n;
+        let a = 2.0 * std::f64::consts::PI * uniform();
+        let mut s = [a.cos(), a.sin()];
+        let vij = [v[i][0] - v[j][0], v[i][1] - v[j][1]];
+        let mut b = vij[0] * s[0] + vij[1] * s[1];
+        if b > 0.0 {
+            // the contact is on the other side: approaching pairs only, energy conserved
+            s = [-s[0], -s[1]];
+            b = -b;
+        }
+        let dv = [-b * s[0], -b * s[1]];
+        v[i] = [v[i][0] + dv[0], v[i][1] + dv[1]];
+        v[j] = [v[j][0] - dv[0], v[j][1] - dv[1]];
+        out.push(Collision {
+            time: time(k),
+            i: i as u32,
+            j: j as u32,
+            r_ij: s,
+            dv_i: dv,
+        });
+    }
+    (snapshot, out)
+}
+
+fn crafted_options(dt: f64) -> AnalysisOptions {
+    AnalysisOptions {
+        dt: Interval::Absolute(dt),
+        fit_window: Some([0.5, 5.0]),
+        dt_scan: vec![Interval::Absolute(dt)],
+        ..AnalysisOptions::default()
+    }
+}
+
+fn entry(a: &Analysis, mode: KineticMode) -> &helfand_analysis::ScanEntry {
+    a.dt_scan.iter().find(|e| e.mode == mode).unwrap()
+}
+
+#[test]
+fn sampled_equals_exact_when_no_collision_falls_inside_a_window() {
+    // Every collision sits on a grid point (multiples of 2 Δt, exactly representable), so Δt is
+    // shorter than the interval between any disk's collisions and no window holds one inside.
+    let seed = 21;
+    let dt = 0.125;
+    let (snap, cols) = crafted(seed, 4000, |k| 0.25 * (k + 1) as f64);
+    let a = analyse(&snap, cols, &crafted_options(dt)).unwrap();
+    let (e, s) = (
+        entry(&a, KineticMode::Exact),
+        entry(&a, KineticMode::Sampled),
+    );
+    for (name, x, y) in [
+        ("eta", &e.shear_viscosity, &s.shear_viscosity),
+        ("zeta", &e.bulk_viscosity, &s.bulk_viscosity),
+        ("lambda", &e.heat_conductivity, &s.heat_conductivity),
+    ] {
+        for (part, p, q) in [
+            ("value", x.value, y.value),
+            ("kinetic", x.kinetic, y.kinetic),
+            ("collisional", x.collisional, y.collisional),
+            ("cross", x.cross, y.cross),
+        ] {
+            let scale = x.kinetic.abs() + x.collisional.abs();
+            assert!(
+                (p - q).abs() <= 1e-10 * scale,
+                "seed {seed}: {name} {part}: exact {p} sampled {q}"
+            );
+        }
+    }
+    // Control: the same collisions moved off the grid (one per window, mid-window) differ.
+    let (snap, cols) = crafted(seed, 4000, |k| 0.25 * (k + 1) as f64 - 0.0625);
+    let a = analyse(&snap, cols, &crafted_options(dt)).unwrap();
+    let (e, s) = (
+        entry(&a, KineticMode::Exact),
+        entry(&a, KineticMode::Sampled),
+    );
+    assert!(
+        rel(e.heat_conductivity.kinetic, s.heat_conductivity.kinetic) > 1e-6,
+        "seed {seed}: mid-window collisions should make sampled differ from exact"
+    );
+}
+
+fn swap(s: &Snapshot, cols: &[Collision]) -> (Snapshot, Vec<Collision>) {
+    let sw = |p: [f64; 2]| [p[1], p[0]];
+    (
+        Snapshot {
+            time: s.time,
+            collisions: s.collisions,
+            box_size: sw(s.box_size),
+            positions: s.positions.iter().map(|&p| sw(p)).collect(),
+            images: s.images.iter().map(|&p| [p[1], p[0]]).collect(),
+            velocities: s.velocities.iter().map(|&p| sw(p)).collect(),
+        },
+        cols.iter()
+            .map(|c| Collision {
+                r_ij: sw(c.r_ij),
+                dv_i: sw(c.dv_i),
+                ..*c
+            })
+            .collect(),
+    )
+}
+
+#[test]
+fn swapping_x_and_y_swaps_components_and_keeps_averages() {
+    let seed = 5;
+    // triangular start: a non-square box
+    let r = record(120, 0.4, Lattice::Triangular, seed, 5_000, 120_000);
+    assert!(r.snapshot.box_size[0] != r.snapshot.box_size[1]);
+    let o = options();
+    let a = analyse_recording(&r, &o);
+    let (s2, c2) = swap(&r.snapshot, &r.collisions);
+    let b = analyse_recording(
+        &Recording {
+            snapshot: s2,
+            collisions: c2,
+            end: r.end,
+        },
+        &o,
+    );
+    let close = |what: &str, x: f64, y: f64| {
+        assert!(rel(x, y) < 1e-12, "seed {seed}: {what}: {x} vs {y}");
+    };
+    close("heat x<->y", a.components.heat_x, b.components.heat_y);
+    close("heat y<->x", a.components.heat_y, b.components.heat_x);
+    close(
+        "D x<->y",
+        a.components.diffusion_x,
+        b.components.diffusion_y,
+    );
+    close("shear xy", a.components.shear_xy, b.components.shear_xy);
+    close(
+        "shear diag",
+        a.components.shear_diagonal,
+        b.components.shear_diagonal,
+    );
+    for (name, x, y) in [
+        ("D", &a.diffusion, &b.diffusion),
+        ("eta", &a.shear_viscosity, &b.shear_viscosity),
+        ("zeta", &a.bulk_viscosity, &b.bulk_viscosity),
+        ("lambda", &a.heat_conductivity, &b.heat_conductivity),
+    ] {
+        close(name, x.value, y.value);
+        close(name, x.collisional, y.collisional);
+    }
+    close("Z", a.pressure.z, b.pressure.z);
+    close("Pxx<->Pyy", a.pressure.tensor[0], b.pressure.tensor[1]);
+    // the components are distinct measurements (not trivially equal)
+    assert!(rel(a.components.heat_x, a.components.heat_y) > 1e-6);
+}
+
+#[test]
+fn free_flight_has_closed_form_curves() {
+    // No collisions: r_i(t) = r_i + v_i t, G_K(τ) = R τ with constant rates R, G_C = 0.
+    let n = 5;
+    let v: Vec<[f64; 2]> = vec![
+        [0.3, -0.2],
+        [-0.7, 0.1],
+        [0.2, 0.9],
+        [0.4, -0.5],
+        [-0.2, -0.3],
+    ];
+    let snap = Snapshot {
+        time: 10.0,
+        collisions: 0,
+        box_size: [8.0, 6.0],
+        positions: (0..n).map(|i| [1.0 + i as f64, 0.5 + i as f64]).collect(),
+        images: vec![[1, -2]; n],
+        velocities: v.clone(),
+    };
+    let o = AnalysisOptions {
+        dt: Interval::Absolute(0.25),
+        diffusion_dt: 0.1,
+        fit_window: Some([0.5, 3.0]),
+        dt_scan: vec![Interval::Absolute(0.25)],
+        ..AnalysisOptions::default()
+    };
+    let mut replay = Replay::new(&snap, &o).unwrap();
+    let t_e = replay.mean_free_time();
+    let end = 10.0 + 40.0 * t_e;
+    let a = {
+        replay
+            .push(&Collision {
+                time: 10.0,
+                i: 0,
+                j: 1,
+                r_ij: [1.0, 0.0],
+                dv_i: [0.0, 0.0],
+            })
+            .unwrap();
+        replay.finish(end).unwrap()
+    };
+    let sum = |f: &dyn Fn([f64; 2]) -> f64| v.iter().map(|&w| f(w)).sum::<f64>();
+    let e = |w: [f64; 2]| 0.5 * (w[0] * w[0] + w[1] * w[1]);
+    let v2 = sum(&|w| w[0] * w[0] + w[1] * w[1]) / n as f64;
+    let rxy = sum(&|w| w[0] * w[1]);
+    let rd = sum(&|w| 0.5 * (w[0] * w[0] - w[1] * w[1]));
+    let rx = sum(&|w| w[0] * e(w));
+    let ry = sum(&|w| w[1] * e(w));
+    let expect = |name: &str| match name {
+        "diffusion" => v2,
+        "shear_viscosity" => 0.5 * (rxy * rxy + rd * rd),
+        "heat_conductivity" => 0.5 * (rx * rx + ry * ry),
+        "bulk_viscosity" => 0.0,
+        _ => unreachable!(),
+    };
+    assert!(!a.curves.is_empty());
+    for c in &a.curves {
+        let k = expect(&c.coefficient);
+        for i in 0..c.lag.len() {
+            let tau = c.lag_abs[i];
+            let want = k * tau * tau;
+            // the bulk moment is identically zero up to the round-off of its mean offset
+            let tol = if c.coefficient == "bulk_viscosity" {
+                1e-9
+            } else {
+                1e-12 * want
+            };
+            assert!(
+                (c.total[i] - want).abs() <= tol,
+                "{} ({}) lag {tau}: {} vs {want}",
+                c.coefficient,
+                c.mode.name(),
+                c.total[i]
+            );
+            if c.coefficient != "bulk_viscosity" {
+                assert!(c.collisional[i].abs() < 1e-20 && c.cross[i].abs() < 1e-20);
+            }
+        }
+        // level 0 uses every grid point as an origin
+        let points = if c.coefficient == "diffusion" {
+            ((end - 10.0) / (0.1 * t_e)).floor() as u64 + 1
+        } else {
+            ((end - 10.0) / 0.25).floor() as u64 + 1
+        };
+        assert_eq!(c.origins[0] as u64, points - 1, "{}", c.coefficient);
+    }
+    // the fitted value is the prefactor times the least-squares slope of k τ² over the window
+    let c = a
+        .curves
+        .iter()
+        .find(|c| c.coefficient == "heat_conductivity")
+        .unwrap();
+    let pts: Vec<f64> = c
+        .lag
+        .iter()
+        .zip(&c.lag_abs)
+        .filter(|(l, _)| **l >= 0.5 - 1e-9 && **l <= 3.0 + 1e-9)
+        .map(|(_, t)| *t)
+        .collect();
+    let m = pts.len() as f64;
+    let tm = pts.iter().sum::<f64>() / m;
+    let ym = pts.iter().map(|t| t * t).sum::<f64>() / m;
+    let s = pts.iter().map(|t| (t - tm) * (t * t - ym)).sum::<f64>()
+        / pts.iter().map(|t| (t - tm) * (t - tm)).sum::<f64>();
+    let want = c.prefactor * expect("heat_conductivity") * s;
+    assert!(
+        rel(a.heat_conductivity.value, want) < 1e-12,
+        "{} vs {want}",
+        a.heat_conductivity.value
+    );
+    assert_eq!(
+        c.prefactor,
+        1.0 / (2.0 * 48.0 * a.temperature * a.temperature)
+    );
+    // free flight: sampled is exact
+    let (x, y) = (
+        entry(&a, KineticMode::Exact),
+        entry(&a, KineticMode::Sampled),
+    );
+    assert!(rel(x.shear_viscosity.value, y.shear_viscosity.value) < 1e-12);
+}
+
+#[test]
+fn two_disks_bouncing_head_on() {
+    // Two disks on the x axis of a 4 × 4 box approach at ±u, collide head-on (swapping their
+    // velocities), separate, and meet again through the periodic boundary: first contact after
+    // (2 − 1)/(2u), then one every (L − 2σ)/(2u). Built by hand, the way the engine records it.
+    let (u, l) = (0.5, 4.0);
+    let snap = Snapshot {
+        time: 0.0,
+        collisions: 0,
+        box_size: [l, l],
+        positions: vec![[1.0, 2.0], [3.0, 2.0]],
+        images: vec![[0, 0]; 2],
+        velocities: vec![[u, 0.0], [-u, 0.0]],
+    };
+    let count = 2000;
+    let period = (l - 2.0) / (2.0 * u);
+    let cols: Vec<Collision> = (0..count)
+        .map(|k| {
+            // disk 0 moves +x before even-numbered contacts (it is on the left: r_01 = −x̂)
+            let s = if k % 2 == 0 { -1.0 } else { 1.0 };
+            Collision {
+                time: 1.0 / (2.0 * u) + k as f64 * period,
+                i: 0,
+                j: 1,
+                r_ij: [s, 0.0],
+                dv_i: [2.0 * u * s, 0.0],
+            }
+        })
+        .collect();
+    let end = cols.last().unwrap().time + 0.5 * period;
+    let o = AnalysisOptions {
+        fit_window: Some([2.0, 20.0]),
+        ..AnalysisOptions::default()
+    };
+    let mut replay = Replay::new(&snap, &o).unwrap();
+    for c in &cols {
+        replay.push(c).unwrap();
+    }
+    let a = replay.finish(end).unwrap();
+    // virial: Z = 1 + Σ r·δv / (2 t N k_BT) with r·δv = 2u, k_BT = E_kin/N = u²/2
+    let kt = u * u / 2.0;
+    let z_expect = 1.0 + count as f64 * 2.0 * u / (2.0 * end * 2.0 * kt);
+    assert!(
+        rel(a.pressure.z, z_expect) < 1e-12,
+        "Z {} vs {z_expect}",
+        a.pressure.z
+    );
+    assert!(rel(a.temperature, kt) < 1e-15);
+    // v_y = 0 and y_ij = 0 throughout: the xy shear moment never moves; the heat rates
+    // Σ v_x e = ±(u³/2 − u³/2) vanish and head-on swaps carry no energy (δe = 0)
+    assert!(a.components.shear_xy.abs() < 1e-20);
+    assert!(a.components.heat_x.abs() < 1e-20 && a.components.heat_y.abs() < 1e-20);
+    // the (xx−yy)/2 moment: kinetic rate u² constant, jumps x_ij δv_x/2 = u every period:
+    // G(t) = u² t + u · (number of collisions), a staircase around slope u² + u/period, whose
+    // fluctuation is bounded: its slope-of-variance vanishes (no transport with two disks)
+    let c = a
+        .curves
+        .iter()
+        .find(|c| c.coefficient == "bulk_viscosity")
+        .unwrap();
+    // bulk: jumps r·δv/2 = u at every collision, variance of a bounded staircase
+    assert!(c.total.iter().all(|&x| x <= u * u + 1e-9), "{:?}", c.total);
+    // D: each disk oscillates: bounded MSD, so D ≈ 0
+    assert!(a.diffusion.value.abs() < 1e-3, "{}", a.diffusion.value);
+}
+
+#[test]
+fn combining_trajectories_gives_mean_and_standard_error() {
+    let o = AnalysisOptions {
+        fit_window: Some([2.0, 8.0]),
+        ..AnalysisOptions::default()
+    };
+    let runs: Vec<Analysis> = (0..3u64)
+        .map(|seed| {
+            analyse_recording(
+                &record(64, 0.2, Lattice::Square, 100 + seed, 2_000, 40_000),
+                &o,
+            )
+        })
+        .collect();
+    let c = combine(&runs).unwrap();
+    assert_eq!(c.trajectories, 3);
+    let vals: Vec<f64> = runs.iter().map(|a| a.shear_viscosity.value).collect();
+    let mean = vals.iter().sum::<f64>() / 3.0;
+    let sd = (vals.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / 2.0).sqrt();
+    assert!(rel(c.shear_viscosity.value, mean) < 1e-14);
+    assert!(rel(c.shear_viscosity.stderr.unwrap(), sd / 3f64.sqrt()) < 1e-12);
+    assert_eq!(
+        c.time_origins,
+        runs.iter().map(|a| a.time_origins).sum::<u64>()
+    );
+    let k = &c.heat_conductivity;
+    assert!((k.kinetic + k.collisional + k.cross - k.value).abs() < 1e-10 * k.value);
+    // mismatched systems are refused
+    let other = analyse_recording(&record(100, 0.2, Lattice::Square, 9, 2_000, 40_000), &o);
+    assert!(combine(&[runs[0].clone(), other]).is_err());
+}
+
+#[test]
+fn bad_streams_are_reported_with_the_collision_index() {
+    let r = record(36, 0.2, Lattice::Square, 2, 500, 1_000);
+    let o = AnalysisOptions::default();
+    let mut replay = Replay::new(&r.snapshot, &o).unwrap();
+    replay.push(&r.collisions[0]).unwrap();
+    replay.push(&r.collisions[1]).unwrap();
+    let mut late = r.collisions[2];
+    late.time = r.collisions[0].time - 1.0;
+    let e = replay.push(&late).unwrap_err().to_string();
+    assert!(e.contains("collision #2"), "{e}");
+    let mut bad = r.collisions[2];
+    bad.j = 36;
+    assert!(replay.push(&bad).is_err());
+    bad.j = bad.i;
+    assert!(replay.push(&bad).is_err());
+    assert!(replay.clone().finish(r.collisions[1].time - 1.0).is_err());
+    // a window the recording cannot fill is an error that names the coefficient
+    let short = AnalysisOptions {
+        fit_window: Some([50.0, 90.0]),
+        ..AnalysisOptions::default()
+    };
+    let e = analyse(&r.snapshot, r.collisions.iter().copied(), &short)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("fit window"), "{e}");
+}
