@@ -440,3 +440,45 @@ fn writer_refuses_bad_options_with_clear_errors() {
     .unwrap();
     assert!(e.to_string().contains("/nonexistent-dir/x.mcap"), "{e}");
 }
+
+#[test]
+fn an_idle_open_chunk_is_flushed_within_the_interval() {
+    let cfg = config(50, 0.3, Lattice::Square, 51);
+    let plan = plan(0.3, 0, 1000);
+    let d = helfand_record::describe(&cfg, &plan, [10.0, 10.0], &RecordOptions::default());
+    let path = temp("durable.mcap");
+    let options = SinkOptions {
+        max_flush_interval: Some(std::time::Duration::from_millis(50)),
+        ..SinkOptions::default()
+    };
+    let mut sink = helfand_record::McapSink::create(&path, &d, options).unwrap();
+    let events: Vec<Collision> = (0..100)
+        .map(|k| Collision {
+            time: k as f64 * 0.01,
+            i: k % 50,
+            j: (k + 1) % 50,
+            r_ij: [0.6, 0.8],
+            dv_i: [0.3, 0.4],
+        })
+        .collect();
+    sink.write_events(0, &events).unwrap();
+    sink.tick().unwrap();
+    let before = std::fs::metadata(&path).unwrap().len();
+    std::thread::sleep(std::time::Duration::from_millis(120));
+    sink.tick().unwrap();
+    let after = std::fs::metadata(&path).unwrap().len();
+    assert!(
+        after > before,
+        "the open chunk reached the file: {before} -> {after}"
+    );
+    // a crash now (the file as it is on disk) keeps those 100 events
+    let snapshot = cut(&path, after, "durable-copy.mcap");
+    match Recording::open(&snapshot) {
+        Err(RecordError::Truncated {
+            recoverable_events, ..
+        }) => assert_eq!(recoverable_events, 100),
+        other => panic!("expected Truncated, got {other:?}"),
+    }
+    sink.finish(EndReason::Completed).unwrap();
+    assert_eq!(Recording::open(&path).unwrap().events(), 100);
+}
