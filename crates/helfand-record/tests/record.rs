@@ -482,3 +482,79 @@ fn an_idle_open_chunk_is_flushed_within_the_interval() {
     sink.finish(EndReason::Completed).unwrap();
     assert_eq!(Recording::open(&path).unwrap().events(), 100);
 }
+
+/// Rewrites a recording through the public writer API with one event changed.
+fn tampered(src: &Path, name: &str, event: u64, change: impl Fn(&mut Collision)) -> PathBuf {
+    let rec = Recording::open(src).unwrap();
+    let out = temp(name);
+    let options = SinkOptions {
+        max_flush_interval: None,
+        ..SinkOptions::default()
+    };
+    let mut sink = helfand_record::McapSink::create(&out, rec.description(), options).unwrap();
+    for item in rec.items(Select::ALL).unwrap() {
+        match item.unwrap() {
+            Item::Snapshot(s) => sink.write_snapshot(&s.snapshot, s.kind).unwrap(),
+            Item::Batch(b) => {
+                let mut events: Vec<Collision> = (0..b.len()).map(|k| b.collision(k)).collect();
+                for (k, e) in events.iter_mut().enumerate() {
+                    if b.first_event + k as u64 == event {
+                        change(e);
+                    }
+                }
+                sink.write_events(b.first_event, &events).unwrap();
+            }
+            Item::Measurement(m) => sink.write_measurement(&m).unwrap(),
+            Item::RunEnd(_) => {}
+        }
+    }
+    sink.finish(EndReason::Completed).unwrap();
+    out
+}
+
+#[test]
+fn verify_names_the_first_violation() {
+    let seed = 61;
+    let cfg = config(80, 0.4, Lattice::Square, seed);
+    let plan = plan(0.4, 0, 4000);
+    let good = temp("tamper-src.mcap");
+    let options = RecordOptions {
+        snapshot_every: Some(0.5),
+        ..RecordOptions::default()
+    };
+    record(&good, &cfg, &plan, options);
+    // an untouched copy passes
+    let copy = tampered(&good, "tamper-none.mcap", u64::MAX, |_| {});
+    verify(&Recording::open(&copy).unwrap()).unwrap();
+    let cases: [(&str, Box<dyn Fn(&mut Collision)>, &str); 4] = [
+        (
+            "moved",
+            Box::new(|e: &mut Collision| e.r_ij[0] += 1e-6),
+            "sigma",
+        ),
+        (
+            "wrong pair",
+            Box::new(|e: &mut Collision| e.j = (e.j + 1) % 80),
+            "event 1234",
+        ),
+        (
+            "inelastic",
+            Box::new(|e: &mut Collision| e.dv_i = [e.dv_i[0] * 1.01, e.dv_i[1] * 1.01]),
+            "elastic",
+        ),
+        (
+            "late",
+            Box::new(|e: &mut Collision| e.time += 1e-3),
+            "event 1234",
+        ),
+    ];
+    for (k, (what, change, expect)) in cases.into_iter().enumerate() {
+        let bad = tampered(&good, &format!("tamper-{k}.mcap"), 1234, change);
+        let err = verify(&Recording::open(&bad).unwrap())
+            .err()
+            .unwrap_or_else(|| panic!("seed {seed}: a {what} event passed verify"));
+        let text = err.to_string();
+        assert!(text.contains(expect), "{what}: {text}");
+        assert!(text.contains("event 1234"), "{what}: {text}");
+    }
+}
