@@ -170,8 +170,12 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
             );
         }
     }
-    if interrupted {
-        eprintln!("interrupted: the run stopped early; the recording has a final snapshot");
+    if let (true, Some(r)) = (interrupted, &recording) {
+        eprintln!(
+            "interrupted: the run stopped early; {} is complete with {} collisions",
+            r.path.display(),
+            r.end.events
+        );
         return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)

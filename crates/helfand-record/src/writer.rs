@@ -547,6 +547,8 @@ pub struct Recorder {
     record_equilibration: bool,
     stop: Option<Arc<AtomicBool>>,
     interrupted: bool,
+    /// Collisions seen while not recording.
+    idle: u32,
 }
 
 impl Recorder {
@@ -594,6 +596,7 @@ impl Recorder {
             record_equilibration: options.record_equilibration,
             stop: options.stop,
             interrupted: false,
+            idle: 0,
         })
     }
 
@@ -715,6 +718,11 @@ impl Observer for Recorder {
     #[inline]
     fn collision(&mut self, c: &Collision, state: &State) -> ObserverResult {
         if !self.active {
+            // an unrecorded equilibration still stops on SIGINT/SIGTERM
+            self.idle = self.idle.wrapping_add(1);
+            if self.idle % 4096 == 0 {
+                return Ok(self.check_stop());
+            }
             return Ok(Control::Continue);
         }
         if self.measuring {

@@ -526,7 +526,8 @@ fn verify_names_the_first_violation() {
     // an untouched copy passes
     let copy = tampered(&good, "tamper-none.mcap", u64::MAX, |_| {});
     verify(&Recording::open(&copy).unwrap()).unwrap();
-    let cases: [(&str, Box<dyn Fn(&mut Collision)>, &str); 4] = [
+    type Change = Box<dyn Fn(&mut Collision)>;
+    let cases: [(&str, Change, &str); 4] = [
         (
             "moved",
             Box::new(|e: &mut Collision| e.r_ij[0] += 1e-6),
