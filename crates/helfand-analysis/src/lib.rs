@@ -53,9 +53,11 @@
 //!   4Δt …; see `multitau.rs`): every grid point is an origin at the short lags, and an origin at
 //!   lag τ is never farther than τ/(P/2) from the next. Memory O(P log(max_lag/Δt)), independent
 //!   of the recording length.
-//! * Fit window: `fit_window` A:B in t_E, or automatic, [`fit_window_auto`]:
-//!   B = min(20 t_E, duration/10, max_lag), A = min(5 t_E, B/4). Ordinary least squares over the
-//!   lags inside (they are denser at short lags, where the increments are less noisy).
+//! * Fit window: `fit_window` A:B in t_E (all coefficients), or automatic, [`fit_window_auto`]:
+//!   η, ζ, λ: B = min(20 t_E, duration/10, max_lag), A = min(5 t_E, B/4); D: B = min(200 t_E,
+//!   duration/10, max_lag), A = B/4 (the 2D velocity tail makes the MSD slope grow until the box
+//!   cuts it off). Ordinary least squares over the lags inside (denser at short lags, where the
+//!   increments are less noisy). The window used is reported with every coefficient.
 //! * Errors: within a recording, the jackknife over 16–32 time blocks (every sum is kept per
 //!   block of the window's end point); over trajectories, [`combine`] gives the standard deviation
 //!   of the per-trajectory values / √K. Z's error is the Flyvbjerg–Petersen blocking error over
@@ -92,9 +94,9 @@ mod report;
 pub use combine::{combine, write_curves_csv};
 pub use error::AnalysisError;
 pub use observer::ReplayObserver;
-pub use options::{AnalysisOptions, Interval, KineticMode};
+pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT};
 pub use replay::{analyse, Replay};
 pub use report::{
     fit_window_auto, Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, AUTO_FIT_FROM,
-    AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO,
+    AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO, AUTO_FIT_TO_DIFFUSION,
 };

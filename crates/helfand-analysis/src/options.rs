@@ -65,13 +65,15 @@ pub struct AnalysisOptions {
     pub dt_scan: Vec<Interval>,
     /// Fit window [A, B] in t_E; `None`: automatic (see [`crate::fit_window_auto`]).
     pub fit_window: Option<[f64; 2]>,
-    /// Longest lag accumulated, in t_E (default 100). Memory grows with log₂ of it.
+    /// Longest lag accumulated, in t_E (default 200). Memory grows with log₂ of it.
     pub max_lag: f64,
     /// Lags per multiple-tau level of the Helfand moments (default 16: lags Δt·1..16, then
     /// every 2Δt up to 32Δt, every 4Δt up to 64Δt, …).
     pub points_per_level: usize,
-    /// Grid interval of the unfolded positions for D, in t_E (default 0.5).
-    pub diffusion_dt: f64,
+    /// Grid interval of the unfolded positions for D, in t_E. `None` (default): 2 t_E, or
+    /// A/2 when an explicit fit window [A, B] starts earlier than 4 t_E (at least B/8). D averages
+    /// over N disks, so few origins suffice, and each D grid point costs O(N · lags).
+    pub diffusion_dt: Option<f64>,
     /// Lags per multiple-tau level for D (default 8).
     pub diffusion_points_per_level: usize,
     /// Minimum number of time blocks for the jackknife standard error within one recording
@@ -81,6 +83,23 @@ pub struct AnalysisOptions {
     pub luding: LudingParams,
 }
 
+/// Default grid interval of D's positions, in t_E.
+pub const DIFFUSION_DT: f64 = 2.0;
+
+impl AnalysisOptions {
+    /// The grid interval of D's positions in t_E (see [`AnalysisOptions::diffusion_dt`]).
+    pub fn diffusion_dt_te(&self) -> f64 {
+        match (self.diffusion_dt, self.fit_window) {
+            (Some(d), _) => d,
+            (None, Some([a, b])) => {
+                let d = if a > 0.0 { 0.5 * a } else { b / 8.0 };
+                d.max(b / 8.0).min(DIFFUSION_DT)
+            }
+            (None, None) => DIFFUSION_DT,
+        }
+    }
+}
+
 impl Default for AnalysisOptions {
     fn default() -> Self {
         AnalysisOptions {
@@ -88,9 +107,9 @@ impl Default for AnalysisOptions {
             mode: KineticMode::Exact,
             dt_scan: Vec::new(),
             fit_window: None,
-            max_lag: 100.0,
+            max_lag: 200.0,
             points_per_level: 16,
-            diffusion_dt: 0.5,
+            diffusion_dt: None,
             diffusion_points_per_level: 8,
             blocks: 16,
             luding: LudingParams::default(),

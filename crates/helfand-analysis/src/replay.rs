@@ -220,7 +220,7 @@ impl Replay {
                 ),
             })
             .collect();
-        let ddt = options.diffusion_dt * t_e;
+        let ddt = options.diffusion_dt_te() * t_e;
         let diffusion = DiffusionGrid {
             dt: ddt,
             start: snapshot.time,
@@ -309,6 +309,20 @@ impl Replay {
     /// Time of the last event pushed (the snapshot's time before any).
     pub fn time(&self) -> f64 {
         self.last
+    }
+
+    /// Unfolded positions (folded + image · L at the snapshot, then free flight between the
+    /// recorded collisions) at time `t` ≥ the last collision pushed.
+    pub fn unfolded_positions(&self, t: f64) -> Vec<[f64; 2]> {
+        self.disks
+            .iter()
+            .map(|d| [d.x + d.vx * (t - d.t), d.y + d.vy * (t - d.t)])
+            .collect()
+    }
+
+    /// Velocities now.
+    pub fn velocities(&self) -> Vec<[f64; 2]> {
+        self.disks.iter().map(|d| [d.vx, d.vy]).collect()
     }
 
     /// Emits every grid point strictly before `t` (points at exactly `t` wait until the
@@ -557,7 +571,9 @@ fn check_options(o: &AnalysisOptions) -> Result<(), AnalysisError> {
         interval("dt_scan", d)?;
     }
     positive("max_lag", o.max_lag)?;
-    positive("diffusion_dt", o.diffusion_dt)?;
+    if let Some(d) = o.diffusion_dt {
+        positive("diffusion_dt", d)?;
+    }
     if let Some([a, b]) = o.fit_window {
         if !(a >= 0.0 && b > a && b.is_finite()) {
             return Err(AnalysisError::Option {

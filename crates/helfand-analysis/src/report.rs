@@ -11,22 +11,49 @@ use crate::replay::{
 use helfand_engine::theory::{self, Enskog};
 use serde::{Deserialize, Serialize};
 
-/// Lower end of the automatic fit window, in t_E.
+/// Lower end of the automatic fit window of η, ζ, λ, in t_E.
 pub const AUTO_FIT_FROM: f64 = 5.0;
-/// Upper end of the automatic fit window, in t_E (before the run-length cap).
+/// Upper end of the automatic fit window of η, ζ, λ, in t_E (before the run-length cap).
 pub const AUTO_FIT_TO: f64 = 20.0;
+/// Upper end of the automatic fit window of D, in t_E (before the run-length cap).
+pub const AUTO_FIT_TO_DIFFUSION: f64 = 200.0;
 /// The automatic window never reaches past this fraction of the recording's duration.
 pub const AUTO_FIT_RUN_FRACTION: f64 = 0.1;
 
 /// The automatic fit window [A, B] in t_E for a recording of `duration_te` t_E and lags up to
-/// `max_lag_te`: B = min(20, duration/10, max_lag), A = min(5, B/4). The Helfand moments are
-/// linear from a few t_E on at fluid densities (paper Sec. II E); the cap at a tenth of the run
-/// keeps ≥ 10 independent windows per lag.
-pub fn fit_window_auto(duration_te: f64, max_lag_te: f64) -> [f64; 2] {
-    let b = AUTO_FIT_TO
+/// `max_lag_te`.
+///
+/// * η, ζ, λ (`diffusion == false`): B = min(20, duration/10, max_lag), A = min(5, B/4). The
+///   Helfand moments are linear from a few t_E on at fluid densities (paper Sec. II E), and the
+///   noise of ⟨ΔG²⟩ grows as lag^{3/2}, so the window stays short.
+/// * D: B = min(200, duration/10, max_lag), A = B/4. In 2D the velocity autocorrelation has a
+///   1/t tail cut off only by the box (sound crossing ≈ 50–100 t_E at N = 625, ν = 0.3), so the
+///   MSD slope keeps growing to ≈ 200 t_E; the MSD averages over N disks and stays precise there.
+///
+/// The cap at a tenth of the run keeps ≥ 10 independent windows per lag.
+///
+/// `grid_te` is the grid interval of the coefficient's moments: B is never below 3 intervals
+/// (so that a short recording still gets a fit, of a window it can fill).
+pub fn fit_window_auto(
+    diffusion: bool,
+    duration_te: f64,
+    max_lag_te: f64,
+    grid_te: f64,
+) -> [f64; 2] {
+    let to = if diffusion {
+        AUTO_FIT_TO_DIFFUSION
+    } else {
+        AUTO_FIT_TO
+    };
+    let b = to
         .min(AUTO_FIT_RUN_FRACTION * duration_te)
-        .min(max_lag_te);
-    [AUTO_FIT_FROM.min(0.25 * b), b]
+        .min(max_lag_te)
+        .max(3.0 * grid_te);
+    if diffusion {
+        [0.25 * b, b]
+    } else {
+        [AUTO_FIT_FROM.min(0.25 * b), b]
+    }
 }
 
 /// One transport coefficient, split into parts (value = kinetic + collisional + cross).
@@ -346,13 +373,23 @@ struct Context {
     temperature: f64,
     t_e: f64,
     duration_te: f64,
+    /// Windows in t_E: Helfand moments, D.
     window_te: [f64; 2],
+    diffusion_window_te: [f64; 2],
     n: usize,
 }
 
 impl Context {
-    fn window_abs(&self) -> [f64; 2] {
-        [self.window_te[0] * self.t_e, self.window_te[1] * self.t_e]
+    fn window(&self, diffusion: bool) -> [f64; 2] {
+        if diffusion {
+            self.diffusion_window_te
+        } else {
+            self.window_te
+        }
+    }
+    fn window_abs(&self, diffusion: bool) -> [f64; 2] {
+        let w = self.window(diffusion);
+        [w[0] * self.t_e, w[1] * self.t_e]
     }
     fn prefactor(&self, h: Option<Helfand>) -> f64 {
         match h {
@@ -373,14 +410,16 @@ fn coefficient(
     enskog: f64,
     enskog_luding: f64,
 ) -> Result<(Coefficient, Parts), AnalysisError> {
-    let w = ctx.window_abs();
+    let diffusion = name == "diffusion";
+    let w = ctx.window_abs(diffusion);
+    let window_te = ctx.window(diffusion);
     let full = parts_of(&corr.totals(None));
     let (v, m) = fit_parts(&full, w, prefactor);
     if m < 3 || !v[0].is_finite() {
         return Err(AnalysisError::FitWindow {
             coefficient: name,
-            from: ctx.window_te[0],
-            to: ctx.window_te[1],
+            from: window_te[0],
+            to: window_te[1],
             points: m,
             duration_te: ctx.duration_te,
         });
@@ -406,7 +445,7 @@ fn coefficient(
             ratio_enskog_stderr: se[0].map(|s| s / enskog),
             enskog_luding,
             ratio_enskog_luding: v[0] / enskog_luding,
-            fit_window: ctx.window_te,
+            fit_window: window_te,
             fit_lags: m,
         },
         full,
@@ -469,22 +508,27 @@ fn helfand_coefficient(
     )
 }
 
-fn component_value(ctx: &Context, p: &Parts, prefactor: f64) -> f64 {
-    fit_parts(p, ctx.window_abs(), prefactor).0[0]
+fn component_value(ctx: &Context, p: &Parts, prefactor: f64, diffusion: bool) -> f64 {
+    fit_parts(p, ctx.window_abs(diffusion), prefactor).0[0]
 }
 
 pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, AnalysisError> {
     let duration = f.end - f.start;
     let duration_te = duration / f.t_e;
+    let primary_dt_te = f.grids[0].dt / f.t_e;
     let window_te = o
         .fit_window
-        .unwrap_or_else(|| fit_window_auto(duration_te, o.max_lag));
+        .unwrap_or_else(|| fit_window_auto(false, duration_te, o.max_lag, primary_dt_te));
+    let diffusion_window_te = o
+        .fit_window
+        .unwrap_or_else(|| fit_window_auto(true, duration_te, o.max_lag, f.diffusion.dt / f.t_e));
     let ctx = Context {
         volume: f.volume,
         temperature: f.temperature,
         t_e: f.t_e,
         duration_te,
         window_te,
+        diffusion_window_te,
         n: f.n,
     };
     let enskog = EnskogPair {
@@ -537,13 +581,13 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
     let tot = primary.corr.totals(None);
     let comp = |c: usize, h: Helfand| {
         let p = helfand_parts(&primary.corr, &tot, primary.dt, o.mode, &[c], false);
-        component_value(&ctx, &p, ctx.prefactor(Some(h)))
+        component_value(&ctx, &p, ctx.prefactor(Some(h)), false)
     };
     let dtot = d.corr.totals(None);
     let daxis = |a: usize| {
         // one axis: the MSD of one Cartesian component grows as 2Dt
         let p = diffusion_parts(&d.corr, &dtot, d.dt, ctx.n, &[a]);
-        component_value(&ctx, &p, 0.5)
+        component_value(&ctx, &p, 0.5, true)
     };
     let components = Components {
         diffusion_x: daxis(0),

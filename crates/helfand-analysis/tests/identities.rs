@@ -383,7 +383,7 @@ fn free_flight_has_closed_form_curves() {
     };
     let o = AnalysisOptions {
         dt: Interval::Absolute(0.25),
-        diffusion_dt: 0.1,
+        diffusion_dt: Some(0.1),
         fit_window: Some([0.5, 3.0]),
         dt_scan: vec![Interval::Absolute(0.25)],
         ..AnalysisOptions::default()
@@ -608,4 +608,49 @@ fn bad_streams_are_reported_with_the_collision_index() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("fit window"), "{e}");
+}
+
+#[test]
+fn replayed_positions_and_velocities_follow_the_engine() {
+    let seed = 8;
+    let config = SystemConfig {
+        n: 200,
+        nu: 0.35,
+        lattice: Lattice::Square,
+        seed,
+    };
+    let mut sim = Simulation::new(&config).unwrap();
+    let plan = RunPlan {
+        equilibrate_collisions: 2_000,
+        measure: Measure::Collisions(300_000),
+        sample_dt: None,
+    };
+    let mut rec = common::Recorder::default();
+    run(&mut sim, &plan, &mut rec).unwrap();
+    let mut replay =
+        Replay::new(rec.snapshot.as_ref().unwrap(), &AnalysisOptions::default()).unwrap();
+    for c in &rec.collisions {
+        replay.push(c).unwrap();
+    }
+    let t = sim.state().time();
+    let pos = replay.unfolded_positions(t);
+    let vel = replay.velocities();
+    let mut worst = 0.0f64;
+    for i in 0..200 {
+        let p = sim.state().unfolded_position(i);
+        let v = sim.state().velocity(i);
+        worst = worst
+            .max((p[0] - pos[i][0]).abs())
+            .max((p[1] - pos[i][1]).abs());
+        assert!(
+            (v[0] - vel[i][0]).abs() < 1e-12 && (v[1] - vel[i][1]).abs() < 1e-12,
+            "seed {seed}: disk {i} velocity {v:?} vs {:?}",
+            vel[i]
+        );
+    }
+    // the engine rebases its clocks; the replay integrates from the snapshot: round-off only
+    assert!(
+        worst < 1e-8,
+        "seed {seed}: unfolded positions differ by {worst}"
+    );
 }
