@@ -35,15 +35,24 @@ pub fn report_clap_error(e: clap::Error) -> ExitCode {
             }
         }
         _ => {
-            let rendered = e.render().to_string();
-            let line = rendered
-                .lines()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("invalid arguments");
-            eprintln!("{}", line.trim_end());
+            eprintln!("{}", clap_one_line(&e.render().to_string()));
             ExitCode::from(2)
         }
     }
+}
+
+/// Clap's multi-line error as one line: the message and any indented details (such as the
+/// missing arguments), without the usage and help hints.
+pub fn clap_one_line(rendered: &str) -> String {
+    rendered
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:"))
+        .filter(|l| {
+            !l.is_empty() && !l.starts_with("For more information") && !l.starts_with("tip:")
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// An error and its causes on one line.

@@ -151,6 +151,7 @@ fn bad_arguments_give_one_line_naming_the_argument() {
         ),
         (&["theory", "--nu", "0.95"], "--nu"),
         (&["theory", "--nu", "abc"], "--nu"),
+        (&["simulate", "--snapshot-every", "3"], "--record"),
     ];
     for (args, name) in cases {
         let out = helfand(args);
