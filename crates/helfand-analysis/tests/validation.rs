@@ -138,13 +138,30 @@ fn mean_se(v: &[f64]) -> (f64, f64) {
     (m, (var / k).sqrt())
 }
 
-fn within(name: &str, c: &Coefficient, target: f64, tol: f64) {
+/// Checks ratio/target − 1 within tol; returns a failure message instead of panicking so that
+/// every criterion is reported.
+fn within(name: &str, c: &Coefficient, target: f64, tol: f64) -> Option<String> {
     let r = c.ratio_enskog;
-    assert!(
-        (r / target - 1.0).abs() <= tol,
-        "{name}/{name}_E = {r} ± {:?}, expected {target} within {tol}",
-        c.ratio_enskog_stderr
+    let ok = (r / target - 1.0).abs() <= tol;
+    let msg = format!(
+        "{name}/{name}_E = {r:.4} ± {:.4}, expected {target:.4} within {:.0} %",
+        c.ratio_enskog_stderr.unwrap_or(f64::NAN),
+        100.0 * tol
     );
+    println!("{} {msg}", if ok { "PASS" } else { "FAIL" });
+    (!ok).then_some(msg)
+}
+
+fn range(name: &str, x: f64, lo: f64, hi: f64) -> Option<String> {
+    let ok = (lo..=hi).contains(&x);
+    let msg = format!("{name} = {x:.4}, expected in [{lo}, {hi}]");
+    println!("{} {msg}", if ok { "PASS" } else { "FAIL" });
+    (!ok).then_some(msg)
+}
+
+fn report(failures: Vec<Option<String>>) {
+    let f: Vec<String> = failures.into_iter().flatten().collect();
+    assert!(f.is_empty(), "failed: {f:#?}");
 }
 
 #[test]
@@ -156,12 +173,13 @@ fn validation_nu_0_30_n_625() {
     // paper Table I, N = 625: 1.0299 + 0.3367ν + 9.775ν² − 12.39ν³
     let nu: f64 = 0.3;
     let d_fit = 1.0299 + 0.3367 * nu + 9.775 * nu * nu - 12.39 * nu * nu * nu;
-    within("D", &a.diffusion, d_fit, 0.05);
-    within("η", &a.shear_viscosity, 1.0, 0.10);
-    let l = a.heat_conductivity.ratio_enskog;
-    assert!((0.95..=1.25).contains(&l), "λ/λ_E = {l}");
     let kk = a.heat_conductivity.kinetic / a.heat_conductivity.collisional;
-    assert!((0.8..=1.5).contains(&kk), "λ_kk/λ_cc = {kk}");
+    report(vec![
+        within("D", &a.diffusion, d_fit, 0.05),
+        within("η", &a.shear_viscosity, 1.0, 0.10),
+        range("λ/λ_E", a.heat_conductivity.ratio_enskog, 0.95, 1.25),
+        range("λ_kk/λ_cc", kk, 0.8, 1.5),
+    ]);
 }
 
 #[test]
@@ -172,9 +190,11 @@ fn validation_nu_0_05_n_625() {
     let a = ensemble(625, 0.05, 2000, k, per_disk);
     let nu: f64 = 0.05;
     let d_fit = 1.0299 + 0.3367 * nu + 9.775 * nu * nu - 12.39 * nu * nu * nu;
-    within("D", &a.diffusion, d_fit, 0.05);
-    within("η", &a.shear_viscosity, 1.0, 0.05);
-    within("λ", &a.heat_conductivity, 1.0, 0.05);
+    report(vec![
+        within("D", &a.diffusion, d_fit, 0.05),
+        within("η", &a.shear_viscosity, 1.0, 0.05),
+        within("λ", &a.heat_conductivity, 1.0, 0.05),
+    ]);
 }
 
 /// Local slopes of the curves (diagnostic): `HELFAND_PROBE_NU=0.3 ... probe_local_slopes`.
@@ -227,4 +247,78 @@ fn probe_local_slopes() {
             }
         }
     }
+}
+
+/// The paper's Fig. 7 study: every coefficient for several Δt in both modes, from one pass.
+#[test]
+#[ignore]
+fn dt_scan_nu_0_30_n_625() {
+    let k = env_or("HELFAND_VALIDATION_TRAJECTORIES", 4);
+    let per_disk = env_or("HELFAND_VALIDATION_PER_DISK", 20_000);
+    let o = AnalysisOptions {
+        dt_scan: [0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0]
+            .map(helfand_analysis::Interval::EnskogTimes)
+            .to_vec(),
+        ..AnalysisOptions::default()
+    };
+    let runs: Vec<Analysis> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..2u64)
+            .map(|t| {
+                let o = o.clone();
+                s.spawn(move || {
+                    (0..k)
+                        .filter(|i| i % 2 == t)
+                        .map(|i| trajectory(625, 0.3, 3000 + i, per_disk, &o))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    });
+    let a = combine(&runs).unwrap();
+    println!(
+        "\nnu = 0.3, N = 625: {k} trajectories (seeds 3000..{}), {per_disk} collisions per disk each; fit window {:?} t_E",
+        3000 + k - 1,
+        a.shear_viscosity.fit_window
+    );
+    println!("| Δt (t_E) | mode | η/η_E | ζ/ζ_E | λ/λ_E | λ_kk/λ_cc |");
+    println!("|---|---|---|---|---|---|");
+    for e in &a.dt_scan {
+        println!(
+            "| {} | {} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.3} |",
+            e.dt,
+            e.mode.name(),
+            e.shear_viscosity.ratio_enskog,
+            e.shear_viscosity.ratio_enskog_stderr.unwrap_or(f64::NAN),
+            e.bulk_viscosity.ratio_enskog,
+            e.bulk_viscosity.ratio_enskog_stderr.unwrap_or(f64::NAN),
+            e.heat_conductivity.ratio_enskog,
+            e.heat_conductivity.ratio_enskog_stderr.unwrap_or(f64::NAN),
+            e.heat_conductivity.kinetic / e.heat_conductivity.collisional
+        );
+    }
+    // exact mode does not depend on Δt beyond statistics; sampled drifts once Δt ≳ t_E
+    let exact: Vec<f64> = a
+        .dt_scan
+        .iter()
+        .filter(|e| e.mode == helfand_analysis::KineticMode::Exact)
+        .map(|e| e.shear_viscosity.ratio_enskog)
+        .collect();
+    let spread = exact.iter().cloned().fold(f64::MIN, f64::max)
+        - exact.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(spread < 0.05, "exact-mode η/η_E varies with Δt by {spread}");
+}
+
+/// Any state point, no assertions: `HELFAND_NU=0.3 HELFAND_N=169 ... validation_custom`.
+#[test]
+#[ignore]
+fn validation_custom() {
+    let nu = std::env::var("HELFAND_NU")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.3);
+    let n = env_or("HELFAND_N", 625) as usize;
+    let k = env_or("HELFAND_VALIDATION_TRAJECTORIES", 8);
+    let per_disk = env_or("HELFAND_VALIDATION_PER_DISK", 10_000);
+    ensemble(n, nu, 4000, k, per_disk);
 }
