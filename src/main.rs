@@ -28,6 +28,9 @@ enum Command {
     Bench(commands::bench::BenchArgs),
     /// Describe a recording: run parameters, collisions, snapshots, time span, size.
     Info(commands::info::InfoArgs),
+    /// Transport coefficients (D, eta, zeta, lambda, Z) from recordings, by Einstein-Helfand.
+    #[command(alias = "analyze")]
+    Analyse(commands::analyse::AnalyseArgs),
     /// Replay a recording from its first snapshot and check every collision.
     Verify(commands::verify::VerifyArgs),
     /// Write a valid recording holding every complete event of a truncated one.
@@ -44,6 +47,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Theory(a) => commands::theory::run(a),
+        Command::Analyse(a) => commands::analyse::run(a),
         Command::Bench(a) => commands::bench::run(a),
         Command::Info(a) => commands::info::run(a),
         Command::Verify(a) => commands::verify::run(a),

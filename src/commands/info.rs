@@ -18,7 +18,7 @@ pub struct InfoArgs {
 }
 
 pub fn run(args: InfoArgs) -> Result<ExitCode> {
-    let rec = Recording::open(&args.file)?;
+    let rec = Recording::open(super::record::find_recording(&args.file))?;
     let d = rec.description();
     let e = rec.end();
     let span = match (e.start_time, e.end_time.or(e.last_event_time)) {

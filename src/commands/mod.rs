@@ -1,3 +1,4 @@
+pub mod analyse;
 pub mod bench;
 pub mod bench_record;
 pub mod info;

@@ -26,6 +26,25 @@ pub fn resolve_path(path: &Path) -> Result<PathBuf> {
     Ok(path)
 }
 
+/// A folder for several recordings, used as given (unlike a bare file name), created if needed.
+pub fn resolve_dir(dir: &Path) -> Result<PathBuf> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create folder {}", dir.display()))?;
+    Ok(dir.to_path_buf())
+}
+
+/// Where a recording named on the command line is: as given, or for a bare file name that is not
+/// in the current folder, in `recordings/` (where `simulate --record NAME` puts it).
+pub fn find_recording(path: &Path) -> PathBuf {
+    let bare = path.parent().is_none_or(|p| p.as_os_str().is_empty());
+    let in_recordings = Path::new(RECORDINGS_DIR).join(path);
+    if bare && !path.exists() && in_recordings.exists() {
+        in_recordings
+    } else {
+        path.to_path_buf()
+    }
+}
+
 /// The flag set by SIGINT/SIGTERM/SIGHUP (installed once per process).
 pub fn stop_flag() -> Result<Arc<AtomicBool>> {
     static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();

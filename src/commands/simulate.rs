@@ -2,13 +2,16 @@
 
 use crate::args::{non_negative, positive};
 use crate::progress::{Goal, Progress};
-use anyhow::Result;
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use helfand_engine::measure::{Measurements, OnlineMeasurements};
 use helfand_engine::{
     collisions_for, theory::Enskog, Lattice, Measure, RunPlan, Simulation, SystemConfig,
 };
+use helfand_record::RecordingStats;
+use rayon::prelude::*;
 use serde_json::json;
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -50,6 +53,10 @@ pub struct SimulateArgs {
     /// With --record: record the equilibration phase too.
     #[arg(long, requires = "record")]
     pub record_equilibration: bool,
+    /// Run this many independent trajectories (seeds S … S+K−1) in parallel, one recording each
+    /// in the --record folder.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub trajectories: u32,
     /// With --record: target uncompressed size of the file's chunks, in bytes.
     #[arg(long, value_name = "BYTES", default_value_t = 1 << 20, requires = "record")]
     pub chunk_size: u64,
@@ -81,51 +88,36 @@ impl SimulateArgs {
     }
 }
 
-pub fn run(args: SimulateArgs) -> Result<ExitCode> {
-    let config = args.config();
-    let plan = args.plan();
-    let mut sim = Simulation::new(&config)?;
-    let goal = match plan.measure {
-        Measure::Collisions(c) => Goal::Collisions(c + plan.equilibrate_collisions),
-        Measure::Time(t) => Goal::Time(t),
-    };
-    let mut progress = Progress::new(goal, sim.state());
-    let mut measurements = OnlineMeasurements::new(config.nu);
-    let mut recorder = match &args.record {
-        Some(path) => Some(super::record::start(
-            path,
-            &config,
-            &plan,
-            sim.state().box_size(),
-            args.snapshot_every,
-            args.record_equilibration,
-            args.chunk_size,
-        )?),
-        None => None,
-    };
-    let started = Instant::now();
-    let outcome = helfand_engine::run(
-        &mut sim,
-        &plan,
-        &mut ((&mut measurements, &mut progress), &mut recorder),
-    )?;
-    let interrupted = recorder.as_ref().is_some_and(|r| r.interrupted());
-    let recording = recorder.map(|r| r.finish()).transpose()?;
-    let wall = started.elapsed().as_secs_f64();
-    let m = measurements.report(sim.state());
-    let total_collisions = sim.state().collisions();
-    let speed = total_collisions as f64 / wall;
-    if args.json {
-        let value = json!({
+/// One finished run.
+struct Finished {
+    config: SystemConfig,
+    plan: RunPlan,
+    box_size: [f64; 2],
+    measurement_start: f64,
+    m: Measurements,
+    recording: Option<RecordingStats>,
+    interrupted: bool,
+    wall: f64,
+    total_collisions: u64,
+}
+
+impl Finished {
+    fn speed(&self) -> f64 {
+        self.total_collisions as f64 / self.wall
+    }
+
+    fn json(&self) -> serde_json::Value {
+        let (config, plan, m) = (&self.config, &self.plan, &self.m);
+        json!({
             "n": config.n,
             "nu": config.nu,
             "seed": config.seed,
             "lattice": config.lattice.name(),
-            "box": sim.state().box_size(),
+            "box": self.box_size,
             "equilibration_collisions": plan.equilibrate_collisions,
             "collisions": m.collisions,
             "time": m.duration,
-            "measurement_start": outcome.measurement_start,
+            "measurement_start": self.measurement_start,
             "collision_rate_per_disk": m.collision_rate_per_disk,
             "z_virial": m.z_virial,
             "z_virial_stderr": m.z_virial_stderr,
@@ -145,22 +137,75 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
                 "mean_free_time": m.enskog.mean_free_time,
             },
             "block_time": m.block_time,
-            "wall_seconds": wall,
-            "collisions_per_second": speed,
-            "recording": recording.as_ref().map(super::record::summary_json),
-        });
-        println!("{value}");
-    } else {
-        print_table(
+            "wall_seconds": self.wall,
+            "collisions_per_second": self.speed(),
+            "recording": self.recording.as_ref().map(super::record::summary_json),
+        })
+    }
+}
+
+/// Runs one trajectory with the given seed, recording into `record` if given.
+fn run_one(
+    args: &SimulateArgs,
+    seed: u64,
+    record: Option<&Path>,
+    show_progress: bool,
+) -> Result<Finished> {
+    let config = SystemConfig {
+        seed,
+        ..args.config()
+    };
+    let plan = args.plan();
+    let mut sim = Simulation::new(&config)?;
+    let goal = match plan.measure {
+        Measure::Collisions(c) => Goal::Collisions(c + plan.equilibrate_collisions),
+        Measure::Time(t) => Goal::Time(t),
+    };
+    let mut progress = show_progress.then(|| Progress::new(goal, sim.state()));
+    let mut measurements = OnlineMeasurements::new(config.nu);
+    let mut recorder = match record {
+        Some(path) => Some(super::record::start(
+            path,
             &config,
             &plan,
-            &m,
             sim.state().box_size(),
-            wall,
-            speed,
-            total_collisions,
-        );
-        if let Some(r) = &recording {
+            args.snapshot_every,
+            args.record_equilibration,
+            args.chunk_size,
+        )?),
+        None => None,
+    };
+    let started = Instant::now();
+    let outcome = helfand_engine::run(
+        &mut sim,
+        &plan,
+        &mut ((&mut measurements, &mut progress), &mut recorder),
+    )?;
+    let interrupted = recorder.as_ref().is_some_and(|r| r.interrupted());
+    let recording = recorder.map(|r| r.finish()).transpose()?;
+    Ok(Finished {
+        m: measurements.report(sim.state()),
+        box_size: sim.state().box_size(),
+        measurement_start: outcome.measurement_start,
+        total_collisions: sim.state().collisions(),
+        wall: started.elapsed().as_secs_f64(),
+        config,
+        plan,
+        recording,
+        interrupted,
+    })
+}
+
+pub fn run(args: SimulateArgs) -> Result<ExitCode> {
+    if args.trajectories > 1 {
+        return run_many(&args);
+    }
+    let run = run_one(&args, args.seed, args.record.as_deref(), true)?;
+    if args.json {
+        println!("{}", run.json());
+    } else {
+        print_table(&run);
+        if let Some(r) = &run.recording {
             println!(
                 "recorded {} collisions into {} ({} bytes, {:.2} bytes/collision)",
                 r.end.events,
@@ -170,12 +215,75 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
             );
         }
     }
-    if let (true, Some(r)) = (interrupted, &recording) {
+    if let (true, Some(r)) = (run.interrupted, &run.recording) {
         eprintln!(
             "interrupted: the run stopped early; {} is complete with {} collisions",
             r.path.display(),
             r.end.events
         );
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--trajectories K`: seeds S … S+K−1 in parallel over the machine's cores, one recording each
+/// in the `--record` folder.
+fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
+    let Some(dir) = &args.record else {
+        bail!(
+            "--trajectories {} needs --record FOLDER for the recordings",
+            args.trajectories
+        );
+    };
+    let dir = super::record::resolve_dir(dir)?;
+    let seeds: Vec<u64> = (0..args.trajectories as u64)
+        .map(|k| args.seed.checked_add(k))
+        .collect::<Option<_>>()
+        .context("--seed + --trajectories overflows")?;
+    let runs: Vec<Result<Finished>> = seeds
+        .par_iter()
+        .map(|&seed| {
+            let path = dir.join(format!("seed-{seed}.mcap"));
+            let run = run_one(args, seed, Some(&path), false)
+                .with_context(|| format!("trajectory with seed {seed}"))?;
+            if !args.json {
+                eprintln!(
+                    "seed {seed}: {} collisions, Z = {:.5} -> {}",
+                    run.m.collisions,
+                    run.m.z_virial,
+                    path.display()
+                );
+            }
+            Ok(run)
+        })
+        .collect();
+    let runs: Vec<Finished> = runs.into_iter().collect::<Result<_>>()?;
+    let z: Vec<f64> = runs.iter().map(|r| r.m.z_virial).collect();
+    let k = z.len() as f64;
+    let mean = z.iter().sum::<f64>() / k;
+    let se = (z.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (k - 1.0) / k).sqrt();
+    if args.json {
+        let value = json!({
+            "trajectories": runs.len(),
+            "record_dir": dir.display().to_string(),
+            "z_virial_mean": mean,
+            "z_virial_stderr_over_trajectories": se,
+            "runs": runs.iter().map(Finished::json).collect::<Vec<_>>(),
+        });
+        println!("{value}");
+    } else {
+        println!(
+            "{} trajectories of N = {}, nu = {} recorded in {}",
+            runs.len(),
+            args.n,
+            args.nu,
+            dir.display()
+        );
+        println!("Z (virial) over trajectories: {mean:.5} ± {se:.5}");
+        println!("analyse them with: helfand analyse {}", dir.display());
+    }
+    if runs.iter().any(|r| r.interrupted) {
+        eprintln!("interrupted: the runs stopped early; every recording is complete");
         return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
@@ -192,15 +300,8 @@ fn pm(value: f64, err: Option<f64>) -> String {
     }
 }
 
-fn print_table(
-    config: &SystemConfig,
-    plan: &RunPlan,
-    m: &Measurements,
-    box_size: [f64; 2],
-    wall: f64,
-    speed: f64,
-    total_collisions: u64,
-) {
+fn print_table(run: &Finished) {
+    let (config, plan, m, box_size) = (&run.config, &run.plan, &run.m, run.box_size);
     let e = &m.enskog;
     println!(
         "helfand simulate: N = {}, nu = {}, {} lattice, seed {}",
@@ -258,8 +359,8 @@ fn print_table(
     println!();
     println!(
         "{} collisions in {:.3} s: {:.3} M collisions/s",
-        total_collisions,
-        wall,
-        speed / 1e6
+        run.total_collisions,
+        run.wall,
+        run.speed() / 1e6
     );
 }

@@ -1,0 +1,279 @@
+//! `helfand analyse`: transport coefficients from one or more recordings.
+
+use crate::args::positive;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use helfand_analysis::{
+    combine, write_curves_csv, Analysis, AnalysisOptions, Coefficient, Interval, KineticMode,
+    Replay,
+};
+use helfand_engine::theory::LudingParams;
+use helfand_engine::Collision;
+use helfand_record::{Item, Recording, Select, SnapshotKind};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct AnalyseArgs {
+    /// Recordings (.mcap) or folders of them; several recordings are independent trajectories.
+    #[arg(required = true, value_name = "RECORDING")]
+    pub inputs: Vec<PathBuf>,
+    /// Grid interval Δt of the Helfand moments, in Enskog mean free times t_E [default: 0.1].
+    #[arg(long, value_parser = positive, allow_negative_numbers = true, conflicts_with = "dt_abs")]
+    pub dt: Option<f64>,
+    /// Grid interval Δt in absolute reduced time units instead.
+    #[arg(long, value_parser = positive, allow_negative_numbers = true)]
+    pub dt_abs: Option<f64>,
+    /// Kinetic increments: exact (event-resolved time integral) or sampled (paper Eq. 11).
+    #[arg(long, default_value = "exact")]
+    pub mode: KineticMode,
+    /// Also report every coefficient for each of these Δt (in t_E, comma-separated), both modes.
+    #[arg(long, value_delimiter = ',', value_parser = positive, allow_negative_numbers = true)]
+    pub dt_scan: Vec<f64>,
+    /// Fit window A:B of the slope fits, in t_E [default: automatic, see the docs].
+    #[arg(long, value_parser = parse_window, value_name = "A:B")]
+    pub fit_window: Option<[f64; 2]>,
+    /// Longest lag accumulated, in t_E.
+    #[arg(long, default_value_t = AnalysisOptions::default().max_lag, value_parser = positive, allow_negative_numbers = true)]
+    pub max_lag: f64,
+    /// ν_c of Luding's g₂ᴸ for the second set of Enskog ratios.
+    #[arg(long, default_value_t = LudingParams::default().nu_c, value_parser = positive, allow_negative_numbers = true)]
+    pub nu_c: f64,
+    /// m₀ of Luding's g₂ᴸ.
+    #[arg(long, default_value_t = LudingParams::default().m0, value_parser = positive, allow_negative_numbers = true)]
+    pub m0: f64,
+    /// Write ⟨ΔG²⟩(lag) of every coefficient and part to this CSV file.
+    #[arg(long, value_name = "FILE.csv")]
+    pub curves: Option<PathBuf>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_window(s: &str) -> Result<[f64; 2], String> {
+    let (a, b) = s
+        .split_once(':')
+        .ok_or_else(|| format!("'{s}' is not of the form A:B"))?;
+    let a: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{a}' is not a number"))?;
+    let b: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{b}' is not a number"))?;
+    if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
+        return Err(format!("need 0 <= A < B, got {s}"));
+    }
+    Ok([a, b])
+}
+
+impl AnalyseArgs {
+    fn options(&self) -> AnalysisOptions {
+        let dt = match self.dt_abs {
+            Some(x) => Interval::Absolute(x),
+            None => Interval::EnskogTimes(self.dt.unwrap_or(0.1)),
+        };
+        AnalysisOptions {
+            dt,
+            mode: self.mode,
+            dt_scan: self
+                .dt_scan
+                .iter()
+                .map(|&x| Interval::EnskogTimes(x))
+                .collect(),
+            fit_window: self.fit_window,
+            max_lag: self.max_lag,
+            luding: LudingParams {
+                nu_c: self.nu_c,
+                m0: self.m0,
+            },
+            ..AnalysisOptions::default()
+        }
+    }
+}
+
+/// The recordings named: files as given, folders by their `*.mcap` files in name order.
+fn recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for input in inputs {
+        let input = &super::record::find_recording(input);
+        if input.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(input)
+                .with_context(|| format!("cannot read folder {}", input.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "mcap") && p.is_file())
+                .collect();
+            if found.is_empty() {
+                bail!("folder {} holds no .mcap recordings", input.display());
+            }
+            found.sort();
+            files.extend(found);
+        } else {
+            files.push(input.clone());
+        }
+    }
+    Ok(files)
+}
+
+/// Replays one recording from its measurement-start snapshot to its end.
+pub fn analyse_recording(path: &Path, options: &AnalysisOptions) -> Result<Analysis> {
+    let recording = Recording::open(path)?;
+    let select = Select {
+        snapshots: true,
+        batches: true,
+        measurements: false,
+        run_end: false,
+    };
+    let mut replay: Option<Replay> = None;
+    let mut first_event = 0;
+    for item in recording.items(select)? {
+        match item? {
+            Item::Snapshot(s) if replay.is_none() && s.kind == SnapshotKind::MeasurementStart => {
+                first_event = s.snapshot.collisions;
+                replay = Some(Replay::new(&s.snapshot, options)?);
+            }
+            Item::Batch(b) => {
+                let Some(r) = replay.as_mut() else { continue };
+                for k in 0..b.len() {
+                    if b.first_event + (k as u64) < first_event {
+                        continue;
+                    }
+                    r.push(&Collision {
+                        time: b.time[k],
+                        i: b.i[k],
+                        j: b.j[k],
+                        r_ij: b.r_ij(k),
+                        dv_i: b.dv_i(k),
+                    })?;
+                }
+            }
+            _ => {}
+        }
+    }
+    let Some(replay) = replay else {
+        bail!(
+            "{} has no measurement phase (no measurement-start snapshot)",
+            path.display()
+        );
+    };
+    let end = recording
+        .end()
+        .end_time
+        .unwrap_or(replay.time())
+        .max(replay.time());
+    Ok(replay.finish(end)?)
+}
+
+pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
+    let options = args.options();
+    let files = recordings(&args.inputs)?;
+    let mut analyses = Vec::with_capacity(files.len());
+    for f in &files {
+        let a = analyse_recording(f, &options).with_context(|| format!("{}", f.display()))?;
+        analyses.push(a);
+    }
+    let mut result = combine(&analyses)?;
+    if let Some(path) = &args.curves {
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        write_curves_csv(&result, std::io::BufWriter::new(file))
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    result.curves.clear();
+    if args.json {
+        let mut value = serde_json::to_value(&result)?;
+        value["recordings"] = serde_json::json!(files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>());
+        println!("{value}");
+    } else {
+        print_table(&result, &files);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn fmt_err(x: Option<f64>) -> String {
+    x.map_or("-".into(), |e| format!("{e:.4}"))
+}
+
+fn row(name: &str, c: &Coefficient) {
+    println!(
+        "{name:<22} {:>10.5} {:>9} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>8.4} {:>8.4}  {:.1}:{:.1}",
+        c.value,
+        fmt_err(c.stderr),
+        c.kinetic,
+        c.collisional,
+        c.cross,
+        c.enskog,
+        c.ratio_enskog,
+        c.ratio_enskog_luding,
+        c.fit_window[0],
+        c.fit_window[1],
+    );
+}
+
+fn print_table(a: &Analysis, files: &[PathBuf]) {
+    println!(
+        "helfand analyse: {} recording(s), N = {}, nu = {}, {} collisions, duration {:.1} t_E",
+        files.len(),
+        a.n,
+        a.nu,
+        a.collisions,
+        a.duration_te
+    );
+    println!(
+        "dt = {} t_E ({:.5}), mode {}, {} time origins, k_BT = {:.6}",
+        a.dt,
+        a.dt_abs,
+        a.mode.name(),
+        a.time_origins,
+        a.temperature
+    );
+    println!();
+    println!(
+        "{:<22} {:>10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}  fit window (t_E)",
+        "coefficient",
+        "value",
+        "stderr",
+        "kinetic",
+        "collis.",
+        "cross",
+        "Enskog",
+        "/Enskog",
+        "/Luding"
+    );
+    row("self-diffusion D", &a.diffusion);
+    row("shear viscosity eta", &a.shear_viscosity);
+    row("bulk viscosity zeta", &a.bulk_viscosity);
+    row("heat conductivity lam", &a.heat_conductivity);
+    let p = &a.pressure;
+    println!(
+        "{:<22} {:>10.5} {:>9} {:>43} {:>10.5} {:>8.4} {:>8.4}",
+        "Z = P/(n kT)",
+        p.z,
+        fmt_err(p.z_stderr),
+        "",
+        p.z_enskog,
+        p.ratio_enskog,
+        p.ratio_enskog_luding
+    );
+    if !a.dt_scan.is_empty() {
+        println!();
+        println!(
+            "{:>8} {:>8} {:>12} {:>12} {:>12}",
+            "dt/t_E", "mode", "eta/eta_E", "zeta/zeta_E", "lam/lam_E"
+        );
+        for e in &a.dt_scan {
+            println!(
+                "{:>8} {:>8} {:>12.4} {:>12.4} {:>12.4}",
+                e.dt,
+                e.mode.name(),
+                e.shear_viscosity.ratio_enskog,
+                e.bulk_viscosity.ratio_enskog,
+                e.heat_conductivity.ratio_enskog
+            );
+        }
+    }
+}

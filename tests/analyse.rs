@@ -1,0 +1,217 @@
+//! End-to-end: record trajectories, analyse them, as the README shows.
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn helfand(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = helfand(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("helfand-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn trajectories_then_analyse_gives_every_coefficient_with_parts_and_errors() {
+    let dir = scratch("traj");
+    let d = dir.join("runs");
+    let d = d.to_str().unwrap();
+    let sim = json(&[
+        "simulate",
+        "--n",
+        "200",
+        "--nu",
+        "0.3",
+        "--seed",
+        "11",
+        "--trajectories",
+        "3",
+        "--collisions-per-disk",
+        "400",
+        "--record",
+        d,
+        "--json",
+    ]);
+    assert_eq!(sim["trajectories"], 3);
+    let seeds: Vec<u64> = sim["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["seed"].as_u64().unwrap())
+        .collect();
+    assert_eq!(seeds, [11, 12, 13]);
+    for s in &seeds {
+        assert!(dir.join("runs").join(format!("seed-{s}.mcap")).is_file());
+    }
+    let a = json(&["analyse", d, "--json"]);
+    assert_eq!(a["trajectories"], 3);
+    assert_eq!(a["n"], 200);
+    assert_eq!(a["mode"], "exact");
+    assert!(a["time_origins"].as_u64().unwrap() > 1000);
+    assert!(a["dt"].as_f64().unwrap() > 0.0);
+    for name in [
+        "diffusion",
+        "shear_viscosity",
+        "bulk_viscosity",
+        "heat_conductivity",
+    ] {
+        let c = &a[name];
+        for key in [
+            "value",
+            "stderr",
+            "kinetic",
+            "collisional",
+            "cross",
+            "enskog",
+            "ratio_enskog",
+            "fit_window",
+        ] {
+            assert!(!c[key].is_null(), "{name}.{key} missing: {c}");
+        }
+        let parts = c["kinetic"].as_f64().unwrap()
+            + c["collisional"].as_f64().unwrap()
+            + c["cross"].as_f64().unwrap();
+        let value = c["value"].as_f64().unwrap();
+        assert!(
+            (parts - value).abs() <= 1e-9 * value.abs(),
+            "{name}: parts {parts} vs {value}"
+        );
+        assert!(value > 0.0, "{name} = {value}");
+    }
+    // the analyser's Z is the mean of the simulator's online Z of the same runs
+    let z_sim = sim["z_virial_mean"].as_f64().unwrap();
+    let z_an = a["pressure"]["z"].as_f64().unwrap();
+    assert!((z_an / z_sim - 1.0).abs() < 1e-12, "{z_an} vs {z_sim}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn dt_scan_and_curves() {
+    let dir = scratch("scan");
+    let rec = dir.join("a.mcap");
+    let rec = rec.to_str().unwrap();
+    json(&[
+        "simulate",
+        "--n",
+        "256",
+        "--nu",
+        "0.3",
+        "--collisions-per-disk",
+        "600",
+        "--record",
+        rec,
+        "--json",
+    ]);
+    let csv = dir.join("curves.csv");
+    let a = json(&[
+        "analyse",
+        rec,
+        "--dt-scan",
+        "0.1,3",
+        "--curves",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    let scan = a["dt_scan"].as_array().unwrap();
+    let eta = |dt: f64, mode: &str| {
+        scan.iter()
+            .find(|e| (e["dt"].as_f64().unwrap() - dt).abs() < 1e-12 && e["mode"] == mode)
+            .map(|e| e["shear_viscosity"]["value"].as_f64().unwrap())
+            .unwrap_or_else(|| panic!("no scan entry {dt} {mode}"))
+    };
+    // at small dt the paper's sampled increments agree with the exact ones; at 3 t_E they do not
+    assert!((eta(0.1, "sampled") / eta(0.1, "exact") - 1.0).abs() < 0.02);
+    assert!((eta(3.0, "sampled") / eta(3.0, "exact") - 1.0).abs() > 0.05);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(
+        header.contains("lag") && header.contains("kinetic"),
+        "{header}"
+    );
+    assert!(text.lines().count() > 20);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_inputs_give_one_line_errors() {
+    let dir = scratch("bad");
+    let junk = dir.join("junk.mcap");
+    std::fs::write(&junk, b"this is not a recording").unwrap();
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                "analyse".into(),
+                dir.join("missing.mcap").display().to_string(),
+            ],
+            "missing.mcap",
+        ),
+        (
+            vec!["analyse".into(), junk.display().to_string()],
+            "junk.mcap",
+        ),
+        (
+            vec!["analyse".into(), empty.display().to_string()],
+            "no .mcap",
+        ),
+        (
+            vec![
+                "analyse".into(),
+                junk.display().to_string(),
+                "--fit-window".into(),
+                "5:2".into(),
+            ],
+            "--fit-window",
+        ),
+        (
+            vec![
+                "analyse".into(),
+                junk.display().to_string(),
+                "--dt".into(),
+                "-1".into(),
+            ],
+            "--dt",
+        ),
+        (
+            vec![
+                "analyse".into(),
+                junk.display().to_string(),
+                "--mode".into(),
+                "fast".into(),
+            ],
+            "--mode",
+        ),
+        (
+            vec!["simulate".into(), "--trajectories".into(), "2".into()],
+            "--record",
+        ),
+    ];
+    for (args, needle) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = helfand(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
