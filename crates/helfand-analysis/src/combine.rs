@@ -229,3 +229,84 @@ pub fn write_curves_csv(analysis: &Analysis, mut out: impl Write) -> io::Result<
     }
     Ok(())
 }
+
+fn pm(x: f64, se: Option<f64>) -> String {
+    match se {
+        Some(s) => format!("{x:.5} ± {s:.5}"),
+        None => format!("{x:.5}"),
+    }
+}
+
+impl Analysis {
+    /// A readable plain-text report: one row per coefficient with its error, Enskog ratios
+    /// (Henderson and Luding g₂), parts and fit window, then Z, then the dt scan if any.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "N = {}, nu = {:.6}, {} trajectory(ies), {:.0} t_E each (t_E = {:.6}), dt = {} t_E ({}), {} time origins\n",
+            self.n,
+            self.nu,
+            self.trajectories,
+            self.duration_te,
+            self.mean_free_time,
+            self.dt,
+            self.mode.name(),
+            self.time_origins
+        );
+        s += &format!(
+            "{:<8} {:>22} {:>18} {:>9} {:>11} {:>11} {:>11} {:>13}\n",
+            "", "value", "/Enskog", "/Luding", "kinetic", "collisional", "cross", "window (t_E)"
+        );
+        for (name, c) in [
+            ("D", &self.diffusion),
+            ("eta", &self.shear_viscosity),
+            ("zeta", &self.bulk_viscosity),
+            ("lambda", &self.heat_conductivity),
+        ] {
+            s += &format!(
+                "{:<8} {:>22} {:>18} {:>9.4} {:>11.5} {:>11.5} {:>11.5} {:>13}\n",
+                name,
+                pm(c.value, c.stderr),
+                match c.ratio_enskog_stderr {
+                    Some(e) => format!("{:.4} ± {:.4}", c.ratio_enskog, e),
+                    None => format!("{:.4}", c.ratio_enskog),
+                },
+                c.ratio_enskog_luding,
+                c.kinetic,
+                c.collisional,
+                c.cross,
+                format!("{}:{}", c.fit_window[0], c.fit_window[1])
+            );
+        }
+        let p = &self.pressure;
+        s += &format!(
+            "{:<8} {:>22} {:>18.4} {:>9.4}   (from collision rate: {})\n",
+            "Z",
+            pm(p.z, p.z_stderr),
+            p.ratio_enskog,
+            p.ratio_enskog_luding,
+            pm(p.z_from_collision_rate, p.z_from_collision_rate_stderr)
+        );
+        if !self.dt_scan.is_empty() {
+            s += "\ndt scan (ratios to Enskog, Henderson g2):\n";
+            s += &format!(
+                "{:>8} {:>8} {:>18} {:>18} {:>18}\n",
+                "dt(t_E)", "mode", "eta/eta_E", "zeta/zeta_E", "lambda/lambda_E"
+            );
+            for e in &self.dt_scan {
+                let r = |c: &Coefficient| match c.ratio_enskog_stderr {
+                    Some(x) => format!("{:.4} ± {:.4}", c.ratio_enskog, x),
+                    None => format!("{:.4}", c.ratio_enskog),
+                };
+                s += &format!(
+                    "{:>8} {:>8} {:>18} {:>18} {:>18}\n",
+                    e.dt,
+                    e.mode.name(),
+                    r(&e.shear_viscosity),
+                    r(&e.bulk_viscosity),
+                    r(&e.heat_conductivity)
+                );
+            }
+        }
+        s
+    }
+}

@@ -153,7 +153,7 @@ pub struct Curve {
     pub prefactor: f64,
 }
 
-/// The analysis of one recording, or the combination of several (see [`combine`]).
+/// The analysis of one recording, or the combination of several (see [`combine`](crate::combine)).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Analysis {
     pub n: usize,
@@ -187,7 +187,7 @@ pub struct Analysis {
     /// Every Δt of the scan (the headline Δt included) in both modes; empty without a scan.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub dt_scan: Vec<ScanEntry>,
-    /// ⟨ΔG²⟩(lag) curves, for a CSV file ([`write_curves_csv`]); clear them before serializing
+    /// ⟨ΔG²⟩(lag) curves, for a CSV file ([`write_curves_csv`](crate::write_curves_csv)); clear them before serializing
     /// if they are not wanted in the JSON.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub curves: Vec<Curve>,

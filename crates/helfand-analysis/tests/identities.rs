@@ -91,6 +91,12 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
         .find(|e| (e.dt - a.dt).abs() < 1e-12 && e.mode == KineticMode::Exact)
         .unwrap();
     assert_eq!(head.shear_viscosity, a.shear_viscosity);
+    let table = a.table();
+    println!("{table}");
+    assert!(
+        table.contains("lambda") && table.contains("dt scan"),
+        "{table}"
+    );
     // CSV: one header plus one row per lag per curve
     let mut csv = Vec::new();
     write_curves_csv(&a, &mut csv).unwrap();
