@@ -19,6 +19,23 @@
 //! assert!((eta.kinetic + eta.collisional + eta.cross - eta.value).abs() < 1e-9 * eta.value.abs());
 //! ```
 //!
+//! # Feeding it from a recording
+//!
+//! ```text
+//! let mut replay = Replay::new(&first_snapshot, &options)?;     // N, ν, box from the snapshot
+//! for batch in recording.batches()? {                           // collisions after the snapshot
+//!     for c in batch?.collisions() { replay.push(&c)?; }        //   (index ≥ snapshot.collisions)
+//! }
+//! let analysis = replay.finish(end_time)?;                      // the recording's end time
+//! let all = combine(&per_recording_analyses)?;                  // K trajectories: mean ± SE
+//! println!("{}", all.table());                                  // or serde_json (clear
+//! write_curves_csv(&all, file)?;                                //   `curves` if not wanted)
+//! ```
+//!
+//! `--dt X` is `Interval::EnskogTimes(X)`, `--dt-abs X` `Interval::Absolute(X)`, `--mode` parses
+//! into [`KineticMode`], `--dt-scan` fills `dt_scan`, `--fit-window A:B` sets `fit_window`.
+//! Later snapshots of the same recording can be checked with [`Replay::deviation_from`].
+//!
 //! # Conventions (reduced units σ = m = k_BT = 1, d = 2; `shared/physics-notes.md`)
 //!
 //! * Every Helfand moment G is the sum of a kinetic part G_K (free flight; rate dG_K/dt constant

@@ -325,6 +325,33 @@ impl Replay {
         self.disks.iter().map(|d| [d.vx, d.vy]).collect()
     }
 
+    /// How far the replayed state is from a later snapshot of the same run (taken after every
+    /// collision pushed so far and before the next): the largest |Δ| of an unfolded position
+    /// coordinate and of a velocity component. A consistency check for recordings that carry
+    /// more than one snapshot; round-off only, ≈ 1e-12 or less per unit of time.
+    pub fn deviation_from(&self, s: &Snapshot) -> Result<(f64, f64), AnalysisError> {
+        if s.positions.len() != self.n || s.velocities.len() != self.n || s.images.len() != self.n {
+            return Err(AnalysisError::Snapshot(format!(
+                "snapshot has {} disks, replay {}",
+                s.positions.len(),
+                self.n
+            )));
+        }
+        let [lx, ly] = s.box_size;
+        let (mut dp, mut dv) = (0.0f64, 0.0f64);
+        for (k, d) in self.disks.iter().enumerate() {
+            let dt = s.time - d.t;
+            let p = s.positions[k];
+            let im = s.images[k];
+            dp = dp
+                .max((d.x + d.vx * dt - (p[0] + im[0] as f64 * lx)).abs())
+                .max((d.y + d.vy * dt - (p[1] + im[1] as f64 * ly)).abs());
+            let v = s.velocities[k];
+            dv = dv.max((d.vx - v[0]).abs()).max((d.vy - v[1]).abs());
+        }
+        Ok((dp, dv))
+    }
+
     /// Emits every grid point strictly before `t` (points at exactly `t` wait until the
     /// collisions at `t` are applied, so a window starting at `t` sees their rates).
     #[cold]
