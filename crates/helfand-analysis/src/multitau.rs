@@ -24,8 +24,9 @@ pub(crate) struct MultiTau {
     levels: usize,
     /// Ring buffers, one per level, each (p + 1) slots of `width` values.
     rings: Vec<f64>,
-    /// Values pushed per level.
+    /// Values pushed per level, and the ring slot the next one goes to.
     pushed: Vec<u64>,
+    heads: Vec<usize>,
     /// Lags in grid units, in the order of the sum arrays.
     lags: Vec<u64>,
     /// Per block: for each lag, `sums` values then the origin count.
@@ -65,6 +66,7 @@ impl MultiTau {
             levels,
             rings: vec![0.0; levels * (p + 1) * width],
             pushed: vec![0; levels],
+            heads: vec![0; levels],
             lags,
             blocks: Vec::new(),
             block_len: initial_block.max(1),
@@ -116,16 +118,21 @@ impl MultiTau {
             }
             let ring = &mut self.rings[l * slots * w..(l + 1) * slots * w];
             let n = self.pushed[l];
-            let head = (n % slots as u64) as usize;
+            let head = self.heads[l];
             ring[head * w..(head + 1) * w].copy_from_slice(value);
             self.pushed[l] = n + 1;
+            self.heads[l] = if head + 1 == slots { 0 } else { head + 1 };
             let first = if l == 0 { 1 } else { p / 2 + 1 };
             let now = &ring[head * w..(head + 1) * w];
             for k in first..=p {
                 if (k as u64) > n {
                     break;
                 }
-                let back = (head + slots - k) % slots;
+                let back = if head >= k {
+                    head - k
+                } else {
+                    head + slots - k
+                };
                 let then = &ring[back * w..(back + 1) * w];
                 let idx = lag_base + (k - first);
                 let s = &mut sums[idx * stride..(idx + 1) * stride];

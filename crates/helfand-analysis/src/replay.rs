@@ -4,7 +4,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0.0)` deliberately also rejects NaN
 use crate::error::AnalysisError;
 use crate::multitau::MultiTau;
-use crate::options::{AnalysisOptions, Interval};
+use crate::options::{AnalysisOptions, Interval, KineticMode};
 use crate::report::{self, Analysis};
 use helfand_engine::measure::Blocking;
 use helfand_engine::theory::{self, Enskog};
@@ -61,6 +61,9 @@ pub(crate) struct Grid {
     pub next_time: f64,
     /// Cumulative sampled kinetic moments at `next_time`.
     sampled: [f64; COMPONENTS],
+    /// Whether the sampled-mode sums are accumulated (needed for the sampled headline or a
+    /// dt scan; skipping them makes the exact-only replay faster).
+    both_modes: bool,
     pub corr: MultiTau,
 }
 
@@ -202,6 +205,7 @@ impl Replay {
             }
         }
         let max_lag = options.max_lag * t_e;
+        let both_modes = options.mode == KineticMode::Sampled || !options.dt_scan.is_empty();
         let grids = dts
             .iter()
             .map(|&dt| Grid {
@@ -210,6 +214,7 @@ impl Replay {
                 next_index: 0,
                 next_time: snapshot.time,
                 sampled: [0.0; COMPONENTS],
+                both_modes,
                 corr: MultiTau::new(
                     COMPONENTS * SERIES,
                     COMPONENTS * SUMS,
@@ -383,22 +388,40 @@ impl Replay {
             v[SERIES * c + 2] = self.collisional[c];
         }
         v[SERIES * C_BULK + 2] -= self.bulk_offset * (tm - self.start);
-        grid.corr.push(&v, |a, b, s| {
-            for c in 0..COMPONENTS {
-                let ke = a[SERIES * c] - b[SERIES * c];
-                let ks = a[SERIES * c + 1] - b[SERIES * c + 1];
-                let cc = a[SERIES * c + 2] - b[SERIES * c + 2];
-                let s = &mut s[SUMS * c..SUMS * (c + 1)];
-                s[S_KE_KE] += ke * ke;
-                s[S_C_C] += cc * cc;
-                s[S_KE_C] += ke * cc;
-                s[S_KS_KS] += ks * ks;
-                s[S_KS_C] += ks * cc;
-                s[S_KE] += ke;
-                s[S_KS] += ks;
-                s[S_C] += cc;
-            }
-        });
+        if grid.both_modes {
+            grid.corr.push(&v, |a, b, s| {
+                for c in 0..COMPONENTS {
+                    let ke = a[SERIES * c] - b[SERIES * c];
+                    let ks = a[SERIES * c + 1] - b[SERIES * c + 1];
+                    let cc = a[SERIES * c + 2] - b[SERIES * c + 2];
+                    let s = &mut s[SUMS * c..SUMS * (c + 1)];
+                    s[S_KE_KE] += ke * ke;
+                    s[S_C_C] += cc * cc;
+                    s[S_KE_C] += ke * cc;
+                    s[S_KS_KS] += ks * ks;
+                    s[S_KS_C] += ks * cc;
+                    s[S_KE] += ke;
+                    s[S_KS] += ks;
+                    s[S_C] += cc;
+                }
+            });
+        } else {
+            // exact mode only: no sampled sums, and the linear sums only where a mean is removed
+            grid.corr.push(&v, |a, b, s| {
+                for c in 0..COMPONENTS {
+                    let ke = a[SERIES * c] - b[SERIES * c];
+                    let cc = a[SERIES * c + 2] - b[SERIES * c + 2];
+                    let s = &mut s[SUMS * c..SUMS * (c + 1)];
+                    s[S_KE_KE] += ke * ke;
+                    s[S_C_C] += cc * cc;
+                    s[S_KE_C] += ke * cc;
+                    if c == C_BULK {
+                        s[S_KE] += ke;
+                        s[S_C] += cc;
+                    }
+                }
+            });
+        }
         for c in 0..COMPONENTS {
             grid.sampled[c] += self.rate[c] * grid.dt;
         }

@@ -30,7 +30,7 @@ fn replay_throughput() {
         let engine = count as f64 / t.elapsed().as_secs_f64();
         for (label, o) in [
             (
-                "default (dt 0.1 t_E, both modes, D every 2 t_E)",
+                "default (dt 0.1 t_E, exact mode, D every 2 t_E)",
                 AnalysisOptions::default(),
             ),
             (
@@ -42,14 +42,14 @@ fn replay_throughput() {
                 },
             ),
             (
-                "dt 0.02 t_E",
+                "dt 0.02 t_E, exact mode",
                 AnalysisOptions {
                     dt: Interval::EnskogTimes(0.02),
                     ..AnalysisOptions::default()
                 },
             ),
             (
-                "dt-scan 0.05,0.1,0.2,0.5,1,2 t_E",
+                "dt-scan 0.05,0.1,0.2,0.5,1,2 t_E, both modes",
                 AnalysisOptions {
                     dt_scan: [0.05, 0.1, 0.2, 0.5, 1.0, 2.0]
                         .map(Interval::EnskogTimes)

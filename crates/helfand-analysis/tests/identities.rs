@@ -660,3 +660,43 @@ fn replayed_positions_and_velocities_follow_the_engine() {
         "seed {seed}: unfolded positions differ by {worst}"
     );
 }
+
+#[test]
+fn sampled_error_grows_with_dt_and_exact_does_not_depend_on_the_scan() {
+    let seed = 31;
+    let r = record(144, 0.3, Lattice::Square, seed, 5_000, 200_000);
+    let scan = AnalysisOptions {
+        fit_window: Some([2.0, 10.0]),
+        dt: Interval::EnskogTimes(0.02),
+        dt_scan: vec![Interval::EnskogTimes(0.02), Interval::EnskogTimes(2.0)],
+        ..AnalysisOptions::default()
+    };
+    let a = analyse_recording(&r, &scan);
+    let gap = |dt: f64| {
+        let pick = |m: KineticMode| {
+            a.dt_scan
+                .iter()
+                .find(|e| (e.dt - dt).abs() < 1e-9 && e.mode == m)
+                .unwrap()
+                .shear_viscosity
+                .value
+        };
+        (pick(KineticMode::Sampled) - pick(KineticMode::Exact)).abs()
+    };
+    assert!(
+        gap(0.02) * 10.0 < gap(2.0),
+        "seed {seed}: sampled-exact gap {} at 0.02 t_E vs {} at 2 t_E",
+        gap(0.02),
+        gap(2.0)
+    );
+    assert!(gap(0.02) < 0.01 * a.shear_viscosity.value, "seed {seed}");
+    // the exact-only fast path gives the same headline numbers as the two-mode path
+    let plain = AnalysisOptions {
+        dt_scan: vec![],
+        ..scan.clone()
+    };
+    let b = analyse_recording(&r, &plain);
+    assert_eq!(a.shear_viscosity, b.shear_viscosity, "seed {seed}");
+    assert_eq!(a.bulk_viscosity, b.bulk_viscosity, "seed {seed}");
+    assert_eq!(a.heat_conductivity, b.heat_conductivity, "seed {seed}");
+}
