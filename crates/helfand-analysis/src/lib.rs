@@ -6,7 +6,7 @@
 //! records that follow it.
 //!
 //! ```
-//! use helfand_analysis::{analyse, AnalysisOptions, ReplayObserver};
+//! use helfand_analysis::{AnalysisOptions, ReplayObserver};
 //! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
 //! let mut sim = Simulation::new(&config).unwrap();
@@ -53,8 +53,9 @@
 //!   The xy jump is written symmetrically (δv ∥ r_ij makes both halves equal); this keeps the
 //!   x ↔ y mirror of a recording an exact symmetry of the analysis.
 //! * Transport coefficients are slopes of the mean-square increment over a lag window:
-//!   η = ζ = slope/(2 V k_BT), λ = slope/(2 V k_BT²), D = slope/(2d) of the per-disk MSD of unfolded
-//!   positions. k_BT = E_kin/N of the recording; Enskog values scale with √(k_BT).
+//!   η and ζ: slope/(2 V k_BT); λ: slope/(2 V k_BT²); D: slope/(2d) of the per-disk MSD of
+//!   unfolded positions. k_BT = E_kin/N of the recording (not E_kin/(N − 1): an O(1/N)
+//!   convention shared with the engine); Enskog values scale with √(k_BT).
 //! * η averages the mean-square increments of its two independent components, λ those of x and y
 //!   (never the moments themselves).
 //! * The split: with ΔG = ΔG_K + ΔG_C over a lag, ⟨ΔG²⟩ = ⟨ΔG_K²⟩ + ⟨ΔG_C²⟩ + 2⟨ΔG_K ΔG_C⟩; each
