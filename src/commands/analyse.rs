@@ -219,7 +219,7 @@ fn print_table(a: &Analysis, files: &[PathBuf]) {
         "helfand analyse: {} recording(s), N = {}, nu = {}, {} collisions, duration {:.1} t_E",
         files.len(),
         a.n,
-        a.nu,
+        (a.nu * 1e12).round() / 1e12,
         a.collisions,
         a.duration_te
     );
