@@ -159,6 +159,8 @@ pub struct CalendarQueue {
     prev: Vec<u32>,
     heads: Vec<u32>,
     overflow: u32,
+    /// Keys filed in buckets (not in the overflow list).
+    in_buckets: usize,
     /// B − 1 (B a power of two).
     mask: u64,
     inv_width: f64,
@@ -179,8 +181,11 @@ impl CalendarQueue {
     #[inline(always)]
     fn unlink(&mut self, id: u32) {
         let (p, n) = (self.prev[id as usize], self.next[id as usize]);
+        let slot = self.slot_of[id as usize];
+        if slot != OVERFLOW {
+            self.in_buckets -= 1;
+        }
         if p == NIL {
-            let slot = self.slot_of[id as usize];
             if slot == OVERFLOW {
                 self.overflow = n;
             } else {
@@ -200,6 +205,7 @@ impl CalendarQueue {
         let head = if b < self.year_end {
             let slot = (b & self.mask) as u32;
             self.slot_of[id as usize] = slot;
+            self.in_buckets += 1;
             &mut self.heads[slot as usize]
         } else {
             self.slot_of[id as usize] = OVERFLOW;
@@ -236,6 +242,7 @@ impl CalendarQueue {
         self.year_end = (self.current | self.mask) + 1;
         self.heads.fill(NIL);
         self.overflow = NIL;
+        self.in_buckets = 0;
         for id in 0..n as u32 {
             self.link(id);
         }
@@ -243,21 +250,18 @@ impl CalendarQueue {
         self.cached = None;
     }
 
-    /// Moves the overflow keys that fall in the year now starting into their buckets.
-    fn start_next_year(&mut self) {
-        self.year_end += self.mask + 1;
+    /// Starts the year of bucket `first` (every bucket is empty): the overflow keys that fall in
+    /// it move into their buckets.
+    fn start_year_at(&mut self, first: u64) {
+        debug_assert_eq!(self.in_buckets, 0);
+        self.current = first;
+        self.year_end = (first | self.mask) + 1;
         let mut id = self.overflow;
         self.overflow = NIL;
-        let mut keep = Vec::new();
         while id != NIL {
             let next = self.next[id as usize];
-            keep.push(id);
-            id = next;
-        }
-        // re-link in reverse so the overflow list keeps its order (determinism of the scans
-        // does not depend on it, but it is cheap to keep)
-        for &id in keep.iter().rev() {
             self.link(id);
+            id = next;
         }
     }
 
@@ -285,6 +289,7 @@ impl EventQueue for CalendarQueue {
             prev: vec![NIL; n],
             heads: vec![NIL; buckets],
             overflow: NIL,
+            in_buckets: 0,
             mask: buckets as u64 - 1,
             inv_width: 1.0,
             tuned: false,
@@ -323,36 +328,26 @@ impl EventQueue for CalendarQueue {
         if let Some(m) = self.cached {
             return m;
         }
-        let buckets = self.mask + 1;
-        let mut empty = 0;
-        loop {
-            let head = self.heads[(self.current & self.mask) as usize];
-            if head != NIL {
-                let m = self.scan(head).expect("non-empty bucket");
-                self.cached = Some(m);
-                return m;
+        while self.in_buckets == 0 {
+            // the year is used up: jump to the year of the earliest overflow key
+            let Some((id, t)) = self.scan(self.overflow) else {
+                unreachable!("the queue always holds one key per id")
+            };
+            if !t.is_finite() {
+                self.cached = Some((id, t));
+                return (id, t);
             }
-            empty += 1;
-            if empty > buckets {
-                // a whole year without keys: jump to the earliest overflow key
-                let Some((id, t)) = self.scan(self.overflow) else {
-                    unreachable!("the queue always holds one key per id")
-                };
-                if !t.is_finite() {
-                    self.cached = Some((id, t));
-                    return (id, t);
-                }
-                self.current = (t * self.inv_width) as u64;
-                self.year_end = self.current & !self.mask;
-                self.start_next_year();
-                empty = 0;
-                continue;
-            }
-            self.current += 1;
-            if self.current == self.year_end {
-                self.start_next_year();
-            }
+            self.start_year_at(((t * self.inv_width) as u64).max(self.current));
         }
+        // every filed key lies in [current, year_end), so a non-empty bucket comes before the
+        // year ends
+        while self.heads[(self.current & self.mask) as usize] == NIL {
+            self.current += 1;
+        }
+        let head = self.heads[(self.current & self.mask) as usize];
+        let m = self.scan(head).expect("non-empty bucket");
+        self.cached = Some(m);
+        m
     }
 }
 
@@ -365,9 +360,8 @@ mod tests {
     /// Drives a queue like the engine does: the minimum's key moves to a later time, other keys
     /// move anywhere not before the current time; coarse times make ties frequent, and some
     /// keys go to +∞ and back.
-    fn agrees_with_reference<Q: EventQueue>(seed: u64) {
+    fn agrees_with_reference<Q: EventQueue>(seed: u64, n: usize) {
         let mut rng = ChaCha20Rng::seed_from_u64(seed);
-        let n = 257;
         let mut fast = Q::new(n);
         let mut reference = ReferenceQueue::new(n);
         for id in 0..n as u32 {
@@ -377,7 +371,7 @@ mod tests {
         }
         for step in 0..200_000 {
             let (now_id, now) = reference.min();
-            assert_eq!(fast.min(), (now_id, now), "seed {seed}, step {step}");
+            assert_eq!(fast.min(), (now_id, now), "seed {seed}, n {n}, step {step}");
             if !now.is_finite() {
                 break;
             }
@@ -398,13 +392,18 @@ mod tests {
 
     #[test]
     fn heap_agrees_with_reference() {
-        agrees_with_reference::<HeapQueue>(11);
+        for n in [1, 2, 3, 257] {
+            agrees_with_reference::<HeapQueue>(11, n);
+        }
     }
 
     #[test]
     fn calendar_agrees_with_reference() {
+        // few keys leave most buckets and whole years empty; many exercise the buckets
         for seed in 12..16 {
-            agrees_with_reference::<CalendarQueue>(seed);
+            for n in [1, 2, 3, 5, 257] {
+                agrees_with_reference::<CalendarQueue>(seed, n);
+            }
         }
     }
 }

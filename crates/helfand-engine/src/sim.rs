@@ -324,11 +324,9 @@ impl<Q: EventQueue> Simulation<Q> {
     /// now, partner), or `best` if none is earlier. Disk i itself may be among the candidates: a
     /// disk seen from itself has r = v = 0, which is never an approaching pair.
     #[inline(always)]
-    fn scan(&self, i: usize, candidates: &[u32], best: (f64, u32)) -> (f64, u32) {
+    fn scan(&self, i: usize, candidates: &[u32], shift: [f64; 2], best: (f64, u32)) -> (f64, u32) {
         let s = &self.state;
         let di = s.disks[i];
-        let [lx, ly] = s.box_size;
-        let [hx, hy] = s.half_box;
         // Each candidate's time is a fraction c/q with q > 0 (q = 0 means never); fractions are
         // compared by cross-multiplication so the loop needs no division, and the winner's time
         // is divided out once at the end (the same c/q as `pair_collision_time`).
@@ -340,18 +338,8 @@ impl<Q: EventQueue> Simulation<Q> {
         for &k in candidates {
             let dk = &s.disks[k as usize];
             let dt = s.now - dk.t;
-            let mut rx = di.x - (dk.x + dk.vx * dt);
-            let mut ry = di.y - (dk.y + dk.vy * dt);
-            if rx > hx {
-                rx -= lx;
-            } else if rx < -hx {
-                rx += lx;
-            }
-            if ry > hy {
-                ry -= ly;
-            } else if ry < -hy {
-                ry += ly;
-            }
+            let rx = di.x - (dk.x + dk.vx * dt + shift[0]);
+            let ry = di.y - (dk.y + dk.vy * dt + shift[1]);
             let (vx, vy) = (di.vx - dk.vx, di.vy - dk.vy);
             let b = rx * vx + ry * vy;
             let c = rx * rx + ry * ry - 1.0;
@@ -377,9 +365,16 @@ impl<Q: EventQueue> Simulation<Q> {
     /// even length.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn scan_pairs_sse2(&self, i: usize, candidates: &[u32], best: (f64, u32)) -> (f64, u32) {
+    fn scan_pairs_sse2(
+        &self,
+        i: usize,
+        candidates: &[u32],
+        shift_of: &[u8],
+        shifts: &[[f64; 2]; 10],
+        best: (f64, u32),
+    ) -> (f64, u32) {
         use std::arch::x86_64::*;
-        debug_assert!(candidates.len() % 2 == 0);
+        debug_assert!(candidates.len() % 2 == 0 && shift_of.len() >= candidates.len());
         let s = &self.state;
         let di = s.disks[i];
         // SAFETY: SSE2 is part of the x86-64 baseline; all loads are from in-bounds references.
@@ -387,9 +382,6 @@ impl<Q: EventQueue> Simulation<Q> {
             let splat = |x: f64| _mm_set1_pd(x);
             let (xi, yi, vxi, vyi) = (splat(di.x), splat(di.y), splat(di.vx), splat(di.vy));
             let now = splat(s.now);
-            let (lx, ly) = (splat(s.box_size[0]), splat(s.box_size[1]));
-            let (hx, hy) = (splat(s.half_box[0]), splat(s.half_box[1]));
-            let (nhx, nhy) = (splat(-s.half_box[0]), splat(-s.half_box[1]));
             let zero = _mm_setzero_pd();
             let one = splat(1.0);
             let (init_c, init_q) = if best.0.is_finite() {
@@ -400,8 +392,9 @@ impl<Q: EventQueue> Simulation<Q> {
             let mut best_c = splat(init_c);
             let mut best_q = splat(init_q);
             let mut best_k = [best.1; 2];
-            for pair in candidates.chunks_exact(2) {
+            for (pair, sh) in candidates.chunks_exact(2).zip(shift_of.chunks_exact(2)) {
                 let (d0, d1) = (&s.disks[pair[0] as usize], &s.disks[pair[1] as usize]);
+                let (s0, s1) = (shifts[sh[0] as usize], shifts[sh[1] as usize]);
                 let p0 = _mm_loadu_pd(&d0.x);
                 let p1 = _mm_loadu_pd(&d1.x);
                 let v0 = _mm_loadu_pd(&d0.vx);
@@ -411,13 +404,11 @@ impl<Q: EventQueue> Simulation<Q> {
                 let vxk = _mm_unpacklo_pd(v0, v1);
                 let vyk = _mm_unpackhi_pd(v0, v1);
                 let dt = _mm_sub_pd(now, _mm_set_pd(d1.t, d0.t));
-                let mut rx = _mm_sub_pd(xi, _mm_add_pd(xk, _mm_mul_pd(vxk, dt)));
-                let mut ry = _mm_sub_pd(yi, _mm_add_pd(yk, _mm_mul_pd(vyk, dt)));
-                // minimum image: subtract L where r > L/2, add L where r < −L/2
-                rx = _mm_sub_pd(rx, _mm_and_pd(_mm_cmpgt_pd(rx, hx), lx));
-                rx = _mm_add_pd(rx, _mm_and_pd(_mm_cmplt_pd(rx, nhx), lx));
-                ry = _mm_sub_pd(ry, _mm_and_pd(_mm_cmpgt_pd(ry, hy), ly));
-                ry = _mm_add_pd(ry, _mm_and_pd(_mm_cmplt_pd(ry, nhy), ly));
+                // the same sums in the same order as the scalar scan
+                let sx = _mm_set_pd(s1[0], s0[0]);
+                let sy = _mm_set_pd(s1[1], s0[1]);
+                let rx = _mm_sub_pd(xi, _mm_add_pd(_mm_add_pd(xk, _mm_mul_pd(vxk, dt)), sx));
+                let ry = _mm_sub_pd(yi, _mm_add_pd(_mm_add_pd(yk, _mm_mul_pd(vyk, dt)), sy));
                 let vx = _mm_sub_pd(vxi, vxk);
                 let vy = _mm_sub_pd(vyi, vyk);
                 let b = _mm_add_pd(_mm_mul_pd(rx, vx), _mm_mul_pd(ry, vy));
@@ -448,33 +439,68 @@ impl<Q: EventQueue> Simulation<Q> {
         }
     }
 
-    /// Earliest collision of disk i with the disks of the given cells. With four-slot cells the
-    /// members are first copied into one list (four slots per cell, unconditionally), so the pair
-    /// loop runs once with one exit instead of once per cell with an unpredictable trip count.
+    /// The cell at offset (ox, oy) ∈ {−1, 0, 1}² from (cx, cy), and the shift that puts its
+    /// disks at their image next to (cx, cy). Partners are always seen through the image that
+    /// the cell offset gives, never by a minimum-image rule: a pair's minimum image can change
+    /// between events (when its separation passes L/2) and the prediction would then be stale
+    /// with nothing to trigger a new one. On grids of one or two cells per side the same cell
+    /// appears under several offsets, each with its own image, so every image is checked.
     #[inline(always)]
-    fn scan_cells(&self, i: usize, cells: &[usize], best: (f64, u32)) -> (f64, u32) {
+    fn neighbour(&self, cx: usize, cy: usize, ox: isize, oy: isize) -> (usize, [f64; 2]) {
         let grid = &self.state.grid;
-        if grid.capacity == 4 {
+        let along = |c: usize, o: isize, count: usize, l: f64| -> (usize, f64) {
+            let raw = c as isize + o;
+            if raw < 0 {
+                ((raw + count as isize) as usize, -l)
+            } else if raw as usize >= count {
+                (raw as usize - count, l)
+            } else {
+                (raw as usize, 0.0)
+            }
+        };
+        let (x, sx) = along(cx, ox, grid.cells[0], self.state.box_size[0]);
+        let (y, sy) = along(cy, oy, grid.cells[1], self.state.box_size[1]);
+        (grid.index(x, y), [sx, sy])
+    }
+
+    /// Earliest collision of disk i with the disks of the given cells (each with its image
+    /// shift). With four-slot cells the members are first copied into one list (four slots per
+    /// cell, unconditionally), so the pair loop runs once with one exit instead of once per cell
+    /// with an unpredictable trip count.
+    #[inline(always)]
+    fn scan_cells(&self, i: usize, cells: &[(usize, [f64; 2])], best: (f64, u32)) -> (f64, u32) {
+        let grid = &self.state.grid;
+        if grid.capacity == 4 && cells.len() <= 9 {
             let mut ids = [0u32; 4 * 9 + 1];
+            let mut shift_of = [0u8; 4 * 9 + 1];
+            // slot 9 stays a zero shift, for the padding
+            let mut shifts = [[0.0; 2]; 10];
             let mut len = 0;
-            for &c in cells {
+            for (n, &(c, shift)) in cells.iter().enumerate() {
                 ids[len..len + 4].copy_from_slice(&grid.members[4 * c..4 * c + 4]);
+                shift_of[len..len + 4].fill(n as u8);
+                shifts[n] = shift;
                 len += grid.len[c] as usize;
             }
             #[cfg(target_arch = "x86_64")]
             {
-                // pad to an even count with disk i itself, which never collides with itself
+                // pad to an even count with disk i itself (unshifted), which never collides
+                // with itself
                 ids[len] = i as u32;
-                self.scan_pairs_sse2(i, &ids[..len + (len & 1)], best)
+                shift_of[len] = 9;
+                self.scan_pairs_sse2(i, &ids[..len + (len & 1)], &shift_of, &shifts, best)
             }
             #[cfg(not(target_arch = "x86_64"))]
             {
-                self.scan(i, &ids[..len], best)
+                let _ = (&shift_of, &shifts);
+                cells.iter().fold(best, |b, &(c, shift)| {
+                    self.scan(i, grid.members(c), shift, b)
+                })
             }
         } else {
-            cells
-                .iter()
-                .fold(best, |b, &c| self.scan(i, grid.members(c), b))
+            cells.iter().fold(best, |b, &(c, shift)| {
+                self.scan(i, grid.members(c), shift, b)
+            })
         }
     }
 
@@ -507,18 +533,12 @@ impl<Q: EventQueue> Simulation<Q> {
     /// 3 × 3 block and the next crossing; updates its queue key.
     fn predict(&mut self, i: usize) {
         self.advance_disk(i);
-        let grid = &self.state.grid;
-        let (cx, cy) = CellGrid::coords(grid.cell_of[i]);
-        let mut cells = [0usize; 9];
-        let mut count = 0;
-        for &oy in CellGrid::offsets(grid.cells[1]) {
-            let y = CellGrid::wrap(cy, oy, grid.cells[1]);
-            for &ox in CellGrid::offsets(grid.cells[0]) {
-                cells[count] = grid.index(CellGrid::wrap(cx, ox, grid.cells[0]), y);
-                count += 1;
-            }
+        let (cx, cy) = CellGrid::coords(self.state.grid.cell_of[i]);
+        let mut cells = [(0usize, [0.0; 2]); 9];
+        for (k, cell) in cells.iter_mut().enumerate() {
+            *cell = self.neighbour(cx, cy, k as isize % 3 - 1, k as isize / 3 - 1);
         }
-        let best = self.scan_cells(i, &cells[..count], (f64::INFINITY, NONE));
+        let best = self.scan_cells(i, &cells, (f64::INFINITY, NONE));
         self.store_collision(i, best);
         self.store_crossing(i);
     }
@@ -575,12 +595,11 @@ impl<Q: EventQueue> Simulation<Q> {
         grid.remove(i as u32);
         grid.insert(i as u32, ncx, ncy);
         if nx >= 3 && ny >= 3 {
-            let grid = &self.state.grid;
             let cells = [-1isize, 0, 1].map(|o| {
                 if axis == 0 {
-                    grid.index(CellGrid::wrap(ncx, step, nx), CellGrid::wrap(ncy, o, ny))
+                    self.neighbour(ncx, ncy, step, o)
                 } else {
-                    grid.index(CellGrid::wrap(ncx, o, nx), CellGrid::wrap(ncy, step, ny))
+                    self.neighbour(ncx, ncy, o, step)
                 }
             });
             let best = self.scan_cells(i, &cells, (f64::INFINITY, NONE));

@@ -116,3 +116,30 @@ fn oblique_collision_changes_velocity_along_the_line_of_centres_only() {
     let p = s.momentum();
     assert!(close(p[0], 1.0, 1e-15) && close(p[1], 0.0, 1e-15));
 }
+
+#[test]
+fn two_disks_in_a_small_box_meet_directly_and_through_the_boundary() {
+    // 4 × 4 box: grids of one or two cells per side, where a pair's minimum image flips between
+    // events; the disks must meet every 2 time units, alternately head-on and across the edge
+    let init = InitialState {
+        box_size: [4.0, 4.0],
+        positions: vec![[1.0, 2.0], [3.0, 2.0]],
+        velocities: vec![[0.5, 0.0], [-0.5, 0.0]],
+    };
+    for occupancy in [0.1, 0.5, 4.0] {
+        let options = EngineOptions {
+            cell_occupancy: occupancy,
+        };
+        let mut sim: Simulation = Simulation::from_state(&init, options).unwrap();
+        let mut log = Log::default();
+        sim.advance(Limit::Until(50.0), None, &mut log).unwrap();
+        assert_eq!(log.0.len(), 25, "occupancy {occupancy}: {:?}", log.0.last());
+        for (k, c) in log.0.iter().enumerate() {
+            assert!(
+                close(c.time, 1.0 + 2.0 * k as f64, 1e-9),
+                "occupancy {occupancy}: {c:?}"
+            );
+            assert!(close(c.r_ij[0].abs(), 1.0, 1e-12), "{c:?}");
+        }
+    }
+}
