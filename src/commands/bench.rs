@@ -12,7 +12,8 @@ pub struct BenchArgs {
     /// Only the states with at most this many disks.
     #[arg(long, default_value_t = 1_000_000)]
     pub max_n: usize,
-    /// Collisions per disk to time on each state (after 20 per disk of warm-up).
+    /// Collisions per disk to time on each state, at least 2·10⁶ collisions (after 20 per disk
+    /// of warm-up).
     #[arg(long, default_value_t = 100.0)]
     pub collisions_per_disk: f64,
     /// Timed repetitions per state; the best is reported (other load on the machine only slows).
@@ -61,7 +62,8 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
         let mut sim: Simulation = Simulation::from_state(&config.initial_state()?, options)?;
         let bytes = live_bytes().saturating_sub(before);
         sim.advance(Limit::Collisions(10 * n as u64), None, &mut ())?;
-        let timed = (args.collisions_per_disk * n as f64 / 2.0) as u64;
+        // at least 2·10⁶ collisions: the CPU clock advances in scheduler ticks (~4 ms)
+        let timed = ((args.collisions_per_disk * n as f64 / 2.0) as u64).max(2_000_000);
         let mut best = f64::INFINITY;
         let mut per_collision = (0.0, 0.0);
         for _ in 0..args.repeat.max(1) {
