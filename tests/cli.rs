@@ -1,24 +1,8 @@
 //! End-to-end tests of the `helfand` binary: what a user types, what they get.
 
-use serde_json::Value;
-use std::process::{Command, Output};
+mod common;
 
-fn helfand(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_helfand"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = helfand(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
+use common::{assert_one_line_error, helfand, json};
 
 #[test]
 fn simulate_json_has_the_documented_keys_and_sane_physics() {
@@ -154,11 +138,6 @@ fn bad_arguments_give_one_line_naming_the_argument() {
         (&["simulate", "--snapshot-every", "3"], "--record"),
     ];
     for (args, name) in cases {
-        let out = helfand(args);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} succeeded");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(err.contains(name), "{args:?}: {err}");
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_one_line_error(args, name);
     }
 }
