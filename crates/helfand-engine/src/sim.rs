@@ -464,12 +464,13 @@ impl<Q: EventQueue> Simulation<Q> {
     }
 
     /// Earliest collision of disk i with the disks of the given cells (each with its image
-    /// shift). With four-slot cells the members are first copied into one list (four slots per
-    /// cell, unconditionally), so the pair loop runs once with one exit instead of once per cell
-    /// with an unpredictable trip count.
+    /// shift). On x86-64 with four-slot cells the members are first copied into one list (four
+    /// slots per cell, unconditionally), so the pair loop runs once with one exit instead of once
+    /// per cell with an unpredictable trip count, two candidates per step.
     #[inline(always)]
     fn scan_cells(&self, i: usize, cells: &[(usize, [f64; 2])], best: (f64, u32)) -> (f64, u32) {
         let grid = &self.state.grid;
+        #[cfg(target_arch = "x86_64")]
         if grid.capacity == 4 && cells.len() <= 9 {
             let mut ids = [0u32; 4 * 9 + 1];
             let mut shift_of = [0u8; 4 * 9 + 1];
@@ -482,26 +483,15 @@ impl<Q: EventQueue> Simulation<Q> {
                 shifts[n] = shift;
                 len += grid.len[c] as usize;
             }
-            #[cfg(target_arch = "x86_64")]
-            {
-                // pad to an even count with disk i itself (unshifted), which never collides
-                // with itself
-                ids[len] = i as u32;
-                shift_of[len] = 9;
-                self.scan_pairs_sse2(i, &ids[..len + (len & 1)], &shift_of, &shifts, best)
-            }
-            #[cfg(not(target_arch = "x86_64"))]
-            {
-                let _ = (&shift_of, &shifts);
-                cells.iter().fold(best, |b, &(c, shift)| {
-                    self.scan(i, grid.members(c), shift, b)
-                })
-            }
-        } else {
-            cells.iter().fold(best, |b, &(c, shift)| {
-                self.scan(i, grid.members(c), shift, b)
-            })
+            // pad to an even count with disk i itself (unshifted), which never collides with
+            // itself
+            ids[len] = i as u32;
+            shift_of[len] = 9;
+            return self.scan_pairs_sse2(i, &ids[..len + (len & 1)], &shift_of, &shifts, best);
         }
+        cells.iter().fold(best, |b, &(c, shift)| {
+            self.scan(i, grid.members(c), shift, b)
+        })
     }
 
     /// Time from now until disk i (at `now`) leaves its cell, and the direction.
