@@ -45,17 +45,19 @@ pub fn find_recording(path: &Path) -> PathBuf {
     }
 }
 
-/// The flag set by SIGINT/SIGTERM/SIGHUP (installed once per process).
+/// The flag set by SIGINT/SIGTERM/SIGHUP (the handler is installed once per process, also when
+/// several trajectories start recording at the same time).
 pub fn stop_flag() -> Result<Arc<AtomicBool>> {
-    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
-    if let Some(f) = FLAG.get() {
-        return Ok(f.clone());
-    }
-    let flag = Arc::new(AtomicBool::new(false));
-    let handler_flag = flag.clone();
-    ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
-        .context("cannot install the SIGINT/SIGTERM handler")?;
-    Ok(FLAG.get_or_init(|| flag).clone())
+    static FLAG: OnceLock<Result<Arc<AtomicBool>, String>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let handler_flag = flag.clone();
+        ctrlc::set_handler(move || handler_flag.store(true, Ordering::Relaxed))
+            .map(|()| flag)
+            .map_err(|e| format!("cannot install the SIGINT/SIGTERM handler: {e}"))
+    })
+    .clone()
+    .map_err(anyhow::Error::msg)
 }
 
 pub fn start(
