@@ -4,8 +4,7 @@ use crate::args::positive;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use helfand_analysis::{
-    combine, write_curves_csv, Analysis, AnalysisOptions, Coefficient, Interval, KineticMode,
-    Replay,
+    combine, write_curves_csv, Analysis, AnalysisOptions, Interval, KineticMode, Replay,
 };
 use helfand_engine::theory::LudingParams;
 use helfand_engine::Collision;
@@ -194,86 +193,12 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn fmt_err(x: Option<f64>) -> String {
-    x.map_or("-".into(), |e| format!("{e:.4}"))
-}
-
-fn row(name: &str, c: &Coefficient) {
-    println!(
-        "{name:<22} {:>10.5} {:>9} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>8.4} {:>8.4}  {:.1}:{:.1}",
-        c.value,
-        fmt_err(c.stderr),
-        c.kinetic,
-        c.collisional,
-        c.cross,
-        c.enskog,
-        c.ratio_enskog,
-        c.ratio_enskog_luding,
-        c.fit_window[0],
-        c.fit_window[1],
-    );
-}
-
 fn print_table(a: &Analysis, files: &[PathBuf]) {
     println!(
-        "helfand analyse: {} recording(s), N = {}, nu = {}, {} collisions, duration {:.1} t_E",
+        "helfand analyse: {} recording(s), {} collisions, k_BT = {:.6}",
         files.len(),
-        a.n,
-        (a.nu * 1e12).round() / 1e12,
         a.collisions,
-        a.duration_te
-    );
-    println!(
-        "dt = {} t_E ({:.5}), mode {}, {} time origins, k_BT = {:.6}",
-        a.dt,
-        a.dt_abs,
-        a.mode.name(),
-        a.time_origins,
         a.temperature
     );
-    println!();
-    println!(
-        "{:<22} {:>10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}  fit window (t_E)",
-        "coefficient",
-        "value",
-        "stderr",
-        "kinetic",
-        "collis.",
-        "cross",
-        "Enskog",
-        "/Enskog",
-        "/Luding"
-    );
-    row("self-diffusion D", &a.diffusion);
-    row("shear viscosity eta", &a.shear_viscosity);
-    row("bulk viscosity zeta", &a.bulk_viscosity);
-    row("heat conductivity lam", &a.heat_conductivity);
-    let p = &a.pressure;
-    println!(
-        "{:<22} {:>10.5} {:>9} {:>43} {:>10.5} {:>8.4} {:>8.4}",
-        "Z = P/(n kT)",
-        p.z,
-        fmt_err(p.z_stderr),
-        "",
-        p.z_enskog,
-        p.ratio_enskog,
-        p.ratio_enskog_luding
-    );
-    if !a.dt_scan.is_empty() {
-        println!();
-        println!(
-            "{:>8} {:>8} {:>12} {:>12} {:>12}",
-            "dt/t_E", "mode", "eta/eta_E", "zeta/zeta_E", "lam/lam_E"
-        );
-        for e in &a.dt_scan {
-            println!(
-                "{:>8} {:>8} {:>12.4} {:>12.4} {:>12.4}",
-                e.dt,
-                e.mode.name(),
-                e.shear_viscosity.ratio_enskog,
-                e.bulk_viscosity.ratio_enskog,
-                e.heat_conductivity.ratio_enskog
-            );
-        }
-    }
+    print!("{}", a.table());
 }

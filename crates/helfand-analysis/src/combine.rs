@@ -274,7 +274,7 @@ impl Analysis {
                 c.kinetic,
                 c.collisional,
                 c.cross,
-                format!("{}:{}", c.fit_window[0], c.fit_window[1])
+                format!("{:.1}:{:.1}", c.fit_window[0], c.fit_window[1])
             );
         }
         let p = &self.pressure;
