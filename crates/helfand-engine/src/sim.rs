@@ -85,6 +85,34 @@ pub fn pair_collision_time(r: [f64; 2], v: [f64; 2]) -> f64 {
     }
 }
 
+/// Byte offsets of the (x, y) and (vx, vy) pairs in a [`Disk`]: the SSE2 scan loads each pair
+/// with one 16-byte load, which is only right while the two fields of a pair are adjacent in
+/// this order. The assertions below fail the build if the layout ever changes.
+#[cfg(target_arch = "x86_64")]
+const POSITION_OFFSET: usize = std::mem::offset_of!(Disk, x);
+#[cfg(target_arch = "x86_64")]
+const VELOCITY_OFFSET: usize = std::mem::offset_of!(Disk, vx);
+const _: () = {
+    assert!(std::mem::offset_of!(Disk, y) == std::mem::offset_of!(Disk, x) + 8);
+    assert!(std::mem::offset_of!(Disk, vy) == std::mem::offset_of!(Disk, vx) + 8);
+    // one cache line per disk (see `Disk`)
+    assert!(std::mem::size_of::<Disk>() == 64);
+};
+
+/// Loads the two adjacent f64 fields starting `offset` bytes into `disk`. The pointer is derived
+/// from the whole disk, so the 16-byte read stays within the object it points into.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn load_pair(disk: &Disk, offset: usize) -> std::arch::x86_64::__m128d {
+    debug_assert!(offset + 16 <= std::mem::size_of::<Disk>());
+    // SAFETY: `offset + 16 <= size_of::<Disk>()` (the const assertions above), the pointer comes
+    // from a reference to the whole `Disk`, and `_mm_loadu_pd` has no alignment requirement.
+    unsafe {
+        let base = (disk as *const Disk).cast::<u8>();
+        std::arch::x86_64::_mm_loadu_pd(base.add(offset).cast::<f64>())
+    }
+}
+
 /// An event-driven simulation of elastic hard disks (σ = m = 1) in a periodic box.
 #[derive(Debug, Clone)]
 pub struct Simulation<Q: EventQueue = CalendarQueue> {
@@ -377,7 +405,8 @@ impl<Q: EventQueue> Simulation<Q> {
         debug_assert!(candidates.len() % 2 == 0 && shift_of.len() >= candidates.len());
         let s = &self.state;
         let di = s.disks[i];
-        // SAFETY: SSE2 is part of the x86-64 baseline; all loads are from in-bounds references.
+        // SAFETY: SSE2 is part of the x86-64 baseline; every load reads 16 bytes inside one
+        // `Disk` through a pointer derived from a reference to the whole disk (`load_pair`).
         unsafe {
             let splat = |x: f64| _mm_set1_pd(x);
             let (xi, yi, vxi, vyi) = (splat(di.x), splat(di.y), splat(di.vx), splat(di.vy));
@@ -395,10 +424,10 @@ impl<Q: EventQueue> Simulation<Q> {
             for (pair, sh) in candidates.chunks_exact(2).zip(shift_of.chunks_exact(2)) {
                 let (d0, d1) = (&s.disks[pair[0] as usize], &s.disks[pair[1] as usize]);
                 let (s0, s1) = (shifts[sh[0] as usize], shifts[sh[1] as usize]);
-                let p0 = _mm_loadu_pd(&d0.x);
-                let p1 = _mm_loadu_pd(&d1.x);
-                let v0 = _mm_loadu_pd(&d0.vx);
-                let v1 = _mm_loadu_pd(&d1.vx);
+                let p0 = load_pair(d0, POSITION_OFFSET);
+                let p1 = load_pair(d1, POSITION_OFFSET);
+                let v0 = load_pair(d0, VELOCITY_OFFSET);
+                let v1 = load_pair(d1, VELOCITY_OFFSET);
                 let xk = _mm_unpacklo_pd(p0, p1);
                 let yk = _mm_unpackhi_pd(p0, p1);
                 let vxk = _mm_unpacklo_pd(v0, v1);
@@ -706,5 +735,175 @@ impl<Q: EventQueue> Simulation<Q> {
         self.stall.0 -= now;
         self.state.epoch += now;
         self.state.now = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod scan_tests {
+    //! The engine predicts collisions with `scan` (scalar) or `scan_pairs_sse2`, not with the
+    //! public `pair_collision_time` that the prediction tests exercise: all three must agree.
+    use super::*;
+    use crate::config::Lattice;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha20Rng;
+
+    /// Candidates per trial: odd counts are padded like `scan_cells` pads them.
+    const CANDIDATES: usize = 12;
+
+    fn random_in(rng: &mut ChaCha20Rng, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * rng.random::<f64>()
+    }
+
+    /// Disk 0 at the origin at `now`; candidates around it at distances 0.9–3σ (some
+    /// overlapping, most not), on their own clocks, each seen through one of a few image shifts.
+    fn random_neighbourhood(
+        sim: &mut Simulation,
+        rng: &mut ChaCha20Rng,
+    ) -> (Vec<u32>, Vec<u8>, [[f64; 2]; 10]) {
+        let now = random_in(rng, 0.0, 5.0);
+        sim.state.now = now;
+        let mut shifts = [[0.0; 2]; 10];
+        for s in shifts.iter_mut().take(9) {
+            *s = [
+                random_in(rng, -1.0, 1.0).round() * 20.0,
+                random_in(rng, -1.0, 1.0).round() * 20.0,
+            ];
+        }
+        let d0 = &mut sim.state.disks[0];
+        (d0.x, d0.y, d0.t) = (0.0, 0.0, now);
+        (d0.vx, d0.vy) = (random_in(rng, -2.0, 2.0), random_in(rng, -2.0, 2.0));
+        let mut ids = Vec::new();
+        let mut shift_of = Vec::new();
+        for k in 1..=CANDIDATES {
+            let shift = rng.random_range(0..9u8);
+            let s = shifts[shift as usize];
+            let (dist, angle) = (random_in(rng, 0.9, 3.0), random_in(rng, 0.0, 6.3));
+            let (vx, vy) = (random_in(rng, -2.0, 2.0), random_in(rng, -2.0, 2.0));
+            let age = random_in(rng, 0.0, 1.0);
+            let d = &mut sim.state.disks[k];
+            // placed so that at `now`, through its shift, it sits at distance `dist`
+            (d.vx, d.vy, d.t) = (vx, vy, now - age);
+            d.x = dist * angle.cos() - s[0] - vx * age;
+            d.y = dist * angle.sin() - s[1] - vy * age;
+            ids.push(k as u32);
+            shift_of.push(shift);
+        }
+        (ids, shift_of, shifts)
+    }
+
+    /// Each candidate's collision time by `pair_collision_time`.
+    fn reference_times(
+        sim: &Simulation,
+        ids: &[u32],
+        shift_of: &[u8],
+        shifts: &[[f64; 2]; 10],
+    ) -> Vec<(f64, u32)> {
+        let s = &sim.state;
+        let di = s.disks[0];
+        ids.iter()
+            .zip(shift_of)
+            .map(|(&k, &sh)| {
+                let dk = &s.disks[k as usize];
+                let dt = s.now - dk.t;
+                let shift = shifts[sh as usize];
+                let r = [
+                    di.x - (dk.x + dk.vx * dt + shift[0]),
+                    di.y - (dk.y + dk.vy * dt + shift[1]),
+                ];
+                (pair_collision_time(r, [di.vx - dk.vx, di.vy - dk.vy]), k)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn scalar_scan_sse2_scan_and_pair_collision_time_agree_on_random_pairs() {
+        let seed = 20261215;
+        let mut rng = ChaCha20Rng::seed_from_u64(seed);
+        let config = SystemConfig {
+            n: 64,
+            nu: 0.1,
+            lattice: Lattice::Square,
+            seed: 1,
+        };
+        let mut sim = Simulation::new(&config).unwrap();
+        let (mut hits, mut overlaps) = (0, 0);
+        for trial in 0..20_000 {
+            let (ids, shift_of, shifts) = random_neighbourhood(&mut sim, &mut rng);
+            let len = rng.random_range(1..=CANDIDATES);
+            let (ids, shift_of) = (&ids[..len], &shift_of[..len]);
+            let times = reference_times(&sim, ids, shift_of, &shifts);
+            let expected = times.iter().fold(f64::INFINITY, |a, &(t, _)| a.min(t));
+            hits += usize::from(expected.is_finite());
+            overlaps += usize::from(expected == 0.0);
+            let context = || format!("seed {seed}, trial {trial}, {len} candidates");
+
+            // scalar: candidates grouped by shift, one call per group, as `scan_cells` does
+            let mut scalar = (f64::INFINITY, NONE);
+            for sh in 0..9u8 {
+                let group: Vec<u32> = ids
+                    .iter()
+                    .zip(shift_of)
+                    .filter(|&(_, &s)| s == sh)
+                    .map(|(&k, _)| k)
+                    .collect();
+                scalar = sim.scan(0, &group, shifts[sh as usize], scalar);
+            }
+            assert_agrees(scalar, expected, &times, &context);
+
+            #[cfg(target_arch = "x86_64")]
+            {
+                // padded with disk 0 itself through the zero shift in slot 9, like `scan_cells`
+                let mut padded_ids = ids.to_vec();
+                let mut padded_shifts = shift_of.to_vec();
+                if len % 2 == 1 {
+                    padded_ids.push(0);
+                    padded_shifts.push(9);
+                }
+                let sse2 = sim.scan_pairs_sse2(
+                    0,
+                    &padded_ids,
+                    &padded_shifts,
+                    &shifts,
+                    (f64::INFINITY, NONE),
+                );
+                assert_agrees(sse2, expected, &times, &context);
+            }
+        }
+        // the trials must exercise both outcomes and immediate (overlap) collisions
+        assert!(hits > 2_000 && hits < 19_000, "hits {hits} (seed {seed})");
+        assert!(overlaps > 100, "overlapping pairs {overlaps} (seed {seed})");
+    }
+
+    /// The scan's time equals the earliest reference time to a few ulps, and its partner is a
+    /// candidate with that time (two overlapping pairs both collide at 0: either may win,
+    /// depending on the order of the scan).
+    fn assert_agrees(
+        got: (f64, u32),
+        expected: f64,
+        times: &[(f64, u32)],
+        context: &impl Fn() -> String,
+    ) {
+        if expected.is_infinite() {
+            assert!(
+                got.0.is_infinite(),
+                "{}: got {got:?}, expected none",
+                context()
+            );
+            return;
+        }
+        let tolerance = 4.0 * f64::EPSILON * expected;
+        assert!(
+            (got.0 - expected).abs() <= tolerance,
+            "{}: time {} vs {expected}",
+            context(),
+            got.0
+        );
+        let partner_time = times.iter().find(|&&(_, k)| k == got.1).map(|&(t, _)| t);
+        assert!(
+            partner_time.is_some_and(|t| (t - expected).abs() <= tolerance),
+            "{}: partner {} has time {partner_time:?}, the earliest is {expected}",
+            context(),
+            got.1
+        );
     }
 }
