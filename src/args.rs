@@ -21,6 +21,19 @@ pub fn non_negative(s: &str) -> Result<f64, String> {
     Ok(x)
 }
 
+/// A chunk size in bytes, at least [`helfand_record::MIN_CHUNK_SIZE`] (refused, not raised, when
+/// smaller: the file would not have the layout asked for).
+pub fn chunk_size(s: &str) -> Result<u64, String> {
+    let bytes: u64 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number of bytes"))?;
+    let min = helfand_record::MIN_CHUNK_SIZE;
+    if bytes < min {
+        return Err(format!("must be at least {min} bytes, got {bytes}"));
+    }
+    Ok(bytes)
+}
+
 /// Prints help and version as clap does; prints any real error as one line and exits with 2.
 pub fn report_clap_error(e: clap::Error) -> ExitCode {
     match e.kind() {
@@ -53,6 +66,26 @@ pub fn clap_one_line(rendered: &str) -> String {
         })
         .collect::<Vec<_>>()
         .join(" ")
+}
+
+/// The command-line flag of a [`helfand_engine::SystemConfig`] field named in an engine error.
+fn flag_of_field(field: &str) -> &str {
+    match field {
+        "n" => "--n",
+        "nu" => "--nu",
+        other => other,
+    }
+}
+
+/// A library error for the command line: an invalid configuration names the flag to change.
+pub fn cli_error(e: impl Into<helfand::RunError>) -> anyhow::Error {
+    use helfand_engine::EngineError;
+    match e.into() {
+        helfand::RunError::Engine(EngineError::InvalidConfig { field, reason }) => {
+            anyhow::anyhow!("invalid {}: {reason}", flag_of_field(field))
+        }
+        other => other.into(),
+    }
 }
 
 /// An error and its causes on one line.

@@ -24,7 +24,8 @@ enum Command {
     Simulate(commands::simulate::SimulateArgs),
     /// Print Enskog-theory predictions for a packing fraction.
     Theory(commands::theory::TheoryArgs),
-    /// Measure engine speed and memory on the standard benchmark states.
+    /// Measure engine speed and memory on the standard benchmark states (`bench record`: what
+    /// recording costs).
     Bench(commands::bench::BenchArgs),
     /// Describe a recording: run parameters, collisions, snapshots, time span, size.
     Info(commands::info::InfoArgs),
@@ -35,8 +36,6 @@ enum Command {
     Verify(commands::verify::VerifyArgs),
     /// Write a valid recording holding every complete event of a truncated one.
     Recover(commands::recover::RecoverArgs),
-    /// Measure what recording costs: throughput with and without it, bytes/collision, read rate.
-    BenchRecord(commands::bench_record::BenchRecordArgs),
 }
 
 fn main() -> ExitCode {
@@ -52,7 +51,6 @@ fn main() -> ExitCode {
         Command::Info(a) => commands::info::run(a),
         Command::Verify(a) => commands::verify::run(a),
         Command::Recover(a) => commands::recover::run(a),
-        Command::BenchRecord(a) => commands::bench_record::run(a),
     };
     match result {
         Ok(code) => code,

@@ -21,12 +21,12 @@ pub struct Progress {
 }
 
 impl Progress {
-    /// `goal` counts from the state's current collisions and time.
-    pub fn new(goal: Goal, state: &State) -> Self {
+    /// `goal` counts from the start of a fresh simulation (no collisions, time 0).
+    pub fn new(goal: Goal) -> Self {
         Progress {
             goal,
-            start_collisions: state.collisions(),
-            start_time: state.time(),
+            start_collisions: 0,
+            start_time: 0.0,
             started: Instant::now(),
             bar: None,
             since_check: 0,

@@ -21,7 +21,7 @@ fn trajectories_then_analyse_gives_every_coefficient_with_parts_and_errors() {
         "3",
         "--collisions-per-disk",
         "400",
-        "--record",
+        "--record-dir",
         d,
         "--json",
     ]);

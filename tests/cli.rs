@@ -88,9 +88,26 @@ fn simulate_without_arguments_prints_a_table() {
 #[test]
 fn time_limited_runs_stop_at_the_requested_time() {
     let v = json(&[
-        "simulate", "--n", "200", "--nu", "0.5", "--time", "3.5", "--json",
+        "simulate",
+        "--n",
+        "200",
+        "--nu",
+        "0.5",
+        "--time-abs",
+        "3.5",
+        "--json",
     ]);
     assert!((v["time"].as_f64().unwrap() - 3.5).abs() < 1e-9, "{v}");
+    // plain --time is in Enskog mean free times, like --sample-dt
+    let v = json(&[
+        "simulate", "--n", "200", "--nu", "0.5", "--time", "20", "--json",
+    ]);
+    let t_e = v["enskog"]["mean_free_time"].as_f64().unwrap();
+    assert!(
+        (v["time"].as_f64().unwrap() - 20.0 * t_e).abs() < 1e-9,
+        "{v}"
+    );
+    assert!(t_e < 0.5, "t_E at nu = 0.5 is well below 1: {t_e}");
 }
 
 #[test]
@@ -136,6 +153,18 @@ fn bad_arguments_give_one_line_naming_the_argument() {
         (&["theory", "--nu", "0.95"], "--nu"),
         (&["theory", "--nu", "abc"], "--nu"),
         (&["simulate", "--snapshot-every", "3"], "--record"),
+        (&["simulate", "--snapshot-every-abs", "3"], "--record"),
+        (
+            &["simulate", "--time", "1", "--time-abs", "1"],
+            "--time-abs",
+        ),
+        (
+            &["simulate", "--sample-dt", "1", "--sample-dt-abs", "1"],
+            "--sample-dt-abs",
+        ),
+        (&["simulate", "--chunk-size", "4096"], "--record"),
+        (&["bench-record"], "bench-record"),
+        (&["bench", "record", "--n", "1"], "--n"),
     ];
     for (args, name) in cases {
         assert_one_line_error(args, name);

@@ -22,7 +22,7 @@ const FIXTURE_ARGS: &[&str] = &[
     "300",
     "--sample-dt",
     "1",
-    "--snapshot-every",
+    "--snapshot-every-abs",
     "2",
     "--record-equilibration",
     "--chunk-size",
@@ -132,7 +132,7 @@ fn verify_passes_at_three_densities() {
                 "20",
                 "--collisions-per-disk",
                 "200",
-                "--snapshot-every",
+                "--snapshot-every-abs",
                 "0.5",
                 "--record-equilibration",
                 "--record",
@@ -239,6 +239,80 @@ fn recording_errors_are_one_line() {
 }
 
 #[test]
+fn one_run_records_into_a_file_and_trajectories_into_a_folder_and_mixing_them_fails() {
+    let dir = temp_dir("file-or-folder");
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    let short = ["simulate", "--n", "50", "--collisions-per-disk", "10"];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> {
+        short.iter().chain(extra).copied().collect()
+    };
+    let err = fails(&dir, &with(&["--trajectories", "2", "--record", "a.mcap"]));
+    assert!(err.contains("--record-dir"), "{err}");
+    let err = fails(&dir, &with(&["--record-dir", "runs"]));
+    assert!(err.contains("--trajectories"), "{err}");
+    let err = fails(&dir, &with(&["--record", "runs"]));
+    assert!(err.contains("is a folder"), "{err}");
+    let err = fails(&dir, &with(&["--record", "a.mcap", "--record-dir", "runs"]));
+    assert!(err.contains("cannot be used with"), "{err}");
+    // nothing was written by the refused commands
+    assert!(!dir.join("recordings").exists());
+    assert_eq!(std::fs::read_dir(dir.join("runs")).unwrap().count(), 0);
+    // chunks smaller than the minimum are refused, not silently enlarged
+    let err = fails(&dir, &with(&["--record", "a.mcap", "--chunk-size", "1000"]));
+    assert!(
+        err.contains("--chunk-size") && err.contains("at least 1024"),
+        "{err}"
+    );
+    // the right combinations
+    ok(
+        &dir,
+        &with(&["--trajectories", "2", "--record-dir", "runs"]),
+    );
+    for seed in [1, 2] {
+        let i = info(&dir, &format!("runs/seed-{seed}.mcap"));
+        assert_eq!(
+            (i["seed"].as_u64(), i["collisions"].as_u64()),
+            (Some(seed), Some(250))
+        );
+    }
+    ok(&dir, &with(&["--record", "a.mcap", "--chunk-size", "1024"]));
+    assert_eq!(info(&dir, "recordings/a.mcap")["collisions"], 250);
+}
+
+#[test]
+fn snapshot_every_is_in_enskog_times_and_its_abs_twin_in_absolute_time() {
+    let dir = temp_dir("snapshot-units");
+    let base = [
+        "simulate",
+        "--n",
+        "100",
+        "--nu",
+        "0.5",
+        "--collisions-per-disk",
+        "200",
+    ];
+    let described = |name: &str, every: &[&str]| -> Value {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(every);
+        args.extend(["--record", name]);
+        ok(&dir, &args);
+        info(&dir, &format!("recordings/{name}"))["description"].clone()
+    };
+    let te = described("te.mcap", &["--snapshot-every", "3"]);
+    let abs = described("abs.mcap", &["--snapshot-every-abs", "3"]);
+    let t_e = te["enskog"]["mean_free_time"].as_f64().unwrap();
+    assert!(t_e > 0.0 && t_e < 1.0, "t_E at nu = 0.5: {te}");
+    // the run description stores absolute times either way (FORMAT.md)
+    assert_eq!(te["snapshot_every"].as_f64().unwrap(), 3.0 * t_e);
+    assert_eq!(abs["snapshot_every"].as_f64().unwrap(), 3.0);
+    assert_eq!(
+        te["sample_dt"].as_f64().unwrap(),
+        t_e,
+        "--sample-dt defaults to 1 t_E"
+    );
+}
+
+#[test]
 fn sigint_stops_the_run_with_a_final_snapshot_and_a_non_zero_exit() {
     let dir = temp_dir("sigint");
     let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
@@ -288,5 +362,54 @@ fn sigint_stops_the_run_with_a_final_snapshot_and_a_non_zero_exit() {
     assert!(n > 0);
     assert!(
         ok(&dir, &["verify", "recordings/int.mcap"]).starts_with(&format!("ok: {n} collisions"))
+    );
+}
+
+#[test]
+fn sigint_without_a_recording_prints_the_measurements_and_exits_130() {
+    let dir = temp_dir("sigint-bare");
+    let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args([
+            "simulate",
+            "--n",
+            "2000",
+            "--seed",
+            "9",
+            "--equilibrate",
+            "0",
+            "--collisions-per-disk",
+            "1000000",
+            "--json",
+        ])
+        .current_dir(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the handler is installed before the run starts; give the run time to collide
+    std::thread::sleep(Duration::from_millis(800));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    let v: Value = serde_json::from_slice(&out.stdout).expect("the measurements as JSON");
+    assert_eq!(v["interrupted"], true);
+    let collisions = v["collisions"].as_u64().unwrap();
+    assert!(
+        collisions > 0 && collisions < 1_000_000_000,
+        "stopped early: {collisions}"
+    );
+    // what was measured is physics, not garbage: hard disks at nu = 0.5 have Z near 4.1
+    let z = v["z_virial"].as_f64().unwrap();
+    assert!((z / 4.125 - 1.0).abs() < 0.1, "Z = {z}");
+    assert!(v["energy_drift_relative"].as_f64().unwrap() < 1e-10);
+    assert!(
+        !dir.join("recordings").exists(),
+        "no recording was asked for"
     );
 }

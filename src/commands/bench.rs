@@ -1,14 +1,32 @@
-//! `helfand bench`: collisions per CPU-second and heap bytes per disk on the standard states.
+//! `helfand bench`: collisions per CPU-second and heap bytes per disk on the standard states;
+//! `helfand bench record`: what recording costs (`bench_record.rs`).
 
 use crate::alloc_count::live_bytes;
+use crate::args::cli_error;
 use anyhow::Result;
-use clap::Args;
+use clap::{Args, Subcommand};
 use helfand_engine::{EngineOptions, Lattice, Limit, Simulation, SystemConfig};
 use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct BenchArgs {
+    #[command(subcommand)]
+    pub what: Option<BenchCommand>,
+    #[command(flatten)]
+    pub engine: EngineBenchArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// Measure what recording costs: throughput with and without it, bytes/collision, read rate.
+    Record(super::bench_record::BenchRecordArgs),
+}
+
+/// Without a subcommand: the engine on the standard states.
+#[derive(Args, Debug)]
+pub struct EngineBenchArgs {
     /// Only the states with at most this many disks.
     #[arg(long, default_value_t = 1_000_000)]
     pub max_n: usize,
@@ -32,17 +50,20 @@ pub const STATES: [(usize, f64); 5] = [
     (1_000_000, 0.5),
 ];
 
-/// CPU time of this thread (Linux schedstat), so other processes on the machine do not count;
-/// wall time where that is unavailable.
-pub fn thread_cpu_seconds(fallback: Instant) -> f64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
-        .map(|ns| ns * 1e-9)
-        .unwrap_or_else(|| fallback.elapsed().as_secs_f64())
+/// CPU time of this thread, so other processes on the machine do not count; wall time since
+/// `fallback` where that is unavailable.
+fn cpu_seconds(fallback: Instant) -> f64 {
+    helfand_record::thread_cpu_seconds().unwrap_or_else(|| fallback.elapsed().as_secs_f64())
 }
 
 pub fn run(args: BenchArgs) -> Result<ExitCode> {
+    match args.what {
+        Some(BenchCommand::Record(a)) => super::bench_record::run(a),
+        None => run_engine(args.engine),
+    }
+}
+
+fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
     let options = EngineOptions {
         cell_occupancy: args.cell_occupancy,
     };
@@ -59,7 +80,8 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             seed: 1,
         };
         let before = live_bytes();
-        let mut sim: Simulation = Simulation::from_state(&config.initial_state()?, options)?;
+        let mut sim: Simulation =
+            Simulation::from_state(&config.initial_state().map_err(cli_error)?, options)?;
         let bytes = live_bytes().saturating_sub(before);
         sim.advance(Limit::Collisions(10 * n as u64), None, &mut ())?;
         // at least 2·10⁶ collisions: the CPU clock advances in scheduler ticks (~4 ms)
@@ -68,9 +90,9 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
         let mut per_collision = (0.0, 0.0);
         for _ in 0..args.repeat.max(1) {
             let counts = sim.event_counters();
-            let start = thread_cpu_seconds(origin);
+            let start = cpu_seconds(origin);
             sim.advance(Limit::Collisions(timed), None, &mut ())?;
-            let secs = thread_cpu_seconds(origin) - start;
+            let secs = cpu_seconds(origin) - start;
             let after = sim.event_counters();
             per_collision = (
                 (after.cell_crossings - counts.cell_crossings) as f64 / timed as f64,

@@ -1,11 +1,12 @@
-//! `helfand bench-record`: what recording every collision costs (simulation throughput with and
+//! `helfand bench record`: what recording every collision costs (simulation throughput with and
 //! without the recorder), bytes per collision on disk, and the streamed read rate.
 
+use crate::args::cli_error;
 use crate::commands::record::resolve_path;
 use anyhow::Result;
 use clap::Args;
 use helfand_engine::{theory::Enskog, Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
-use helfand_record::{thread_cpu_seconds, RecordOptions, Recorder, Recording};
+use helfand_record::{thread_cpu_seconds, EndReason, RecordOptions, Recorder, Recording};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -78,7 +79,7 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     };
     let path = resolve_path(&args.out)?;
     let fresh = || -> Result<Simulation> {
-        let mut sim = Simulation::new(&config)?;
+        let mut sim = Simulation::new(&config).map_err(cli_error)?;
         sim.advance(Limit::Collisions(20 * args.n as u64 / 2), None, &mut ())?;
         Ok(sim)
     };
@@ -112,8 +113,8 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
                 ..Default::default()
             },
         )?;
-        helfand_engine::run(&mut sim, &plan, &mut rec)?;
-        let s = rec.finish()?;
+        let outcome = helfand_engine::run(&mut sim, &plan, &mut rec)?;
+        let s = rec.finish(EndReason::of_run(&outcome))?;
         with.0 = with.0.min(t.elapsed().as_secs_f64());
         with.1 = with.1.min(cpu() - c);
         writer_cpu = writer_cpu.min(s.writer_cpu_seconds.unwrap_or(f64::NAN));

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use helfand_record::format::{TOPIC_COLLISIONS, TOPIC_MEASUREMENT, TOPIC_SNAPSHOT};
+use helfand_record::format::Topic;
 use helfand_record::Recording;
 use serde_json::json;
 use std::path::PathBuf;
@@ -40,9 +40,9 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
             "collisions": e.events,
             "first_event": e.first_event,
             "end_event": e.end_event,
-            "snapshots": rec.message_count(TOPIC_SNAPSHOT),
-            "measurements": rec.message_count(TOPIC_MEASUREMENT),
-            "batches": rec.message_count(TOPIC_COLLISIONS),
+            "snapshots": rec.message_count(Topic::Snapshot.name()),
+            "measurements": rec.message_count(Topic::Measurement.name()),
+            "batches": rec.message_count(Topic::Collisions.name()),
             "chunks": rec.chunks(),
             "start_time": e.start_time,
             "end_time": e.end_time,
@@ -90,9 +90,9 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
     );
     println!(
         "snapshots: {}, measurements: {}, collision batches: {}, chunks: {}",
-        rec.message_count(TOPIC_SNAPSHOT),
-        rec.message_count(TOPIC_MEASUREMENT),
-        rec.message_count(TOPIC_COLLISIONS),
+        rec.message_count(Topic::Snapshot.name()),
+        rec.message_count(Topic::Measurement.name()),
+        rec.message_count(Topic::Collisions.name()),
         rec.chunks()
     );
     if let (Some(a), Some(s)) = (e.start_time, span) {

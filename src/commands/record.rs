@@ -1,8 +1,8 @@
-//! `--record` support for `helfand simulate`: where the file goes, the recorder, and SIGINT/SIGTERM.
+//! `--record` support for `helfand simulate`: where the file goes, and the SIGINT/SIGTERM flag
+//! (which stops any run, recorded or not, through [`helfand_engine::StopOnFlag`]).
 
-use anyhow::{Context, Result};
-use helfand_engine::{RunPlan, SystemConfig};
-use helfand_record::{RecordOptions, Recorder, RecordingStats};
+use anyhow::{bail, Context, Result};
+use helfand_record::RecordingStats;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
@@ -11,8 +11,14 @@ use std::sync::{Arc, OnceLock};
 pub const RECORDINGS_DIR: &str = "recordings";
 
 /// A bare file name goes into `recordings/` (created if needed); any path with a folder is used as
-/// given.
+/// given. A folder is refused: `--record` names one file (`--record-dir` is for several).
 pub fn resolve_path(path: &Path) -> Result<PathBuf> {
+    if path.is_dir() {
+        bail!(
+            "--record {} is a folder; --record names one FILE.mcap (a folder of trajectories is --record-dir DIR with --trajectories K)",
+            path.display()
+        );
+    }
     let bare = path.parent().is_none_or(|p| p.as_os_str().is_empty());
     let path = if bare {
         Path::new(RECORDINGS_DIR).join(path)
@@ -58,29 +64,6 @@ pub fn stop_flag() -> Result<Arc<AtomicBool>> {
     })
     .clone()
     .map_err(anyhow::Error::msg)
-}
-
-pub fn start(
-    path: &Path,
-    config: &SystemConfig,
-    plan: &RunPlan,
-    box_size: [f64; 2],
-    snapshot_every: Option<f64>,
-    record_equilibration: bool,
-    chunk_size: u64,
-) -> Result<Recorder> {
-    let path = resolve_path(path)?;
-    let options = RecordOptions {
-        record_equilibration,
-        snapshot_every,
-        stop: Some(stop_flag()?),
-        sink: helfand_record::SinkOptions {
-            chunk_size: chunk_size.max(1024),
-            ..Default::default()
-        },
-        ..RecordOptions::default()
-    };
-    Ok(Recorder::create(&path, config, plan, box_size, options)?)
 }
 
 pub fn summary_json(stats: &RecordingStats) -> serde_json::Value {

@@ -1,21 +1,29 @@
-//! `helfand simulate`: one run, online measurements, a table or JSON on stdout.
+//! `helfand simulate`: one run (or K trajectories), online measurements, a table or JSON on
+//! stdout. The run itself is [`helfand::run_one`].
+//!
+//! Time options follow one rule, like `analyse --dt` / `--dt-abs`: a plain option is in Enskog
+//! mean free times t_E, its `-abs` twin in absolute simulated time σ √(m / k_BT).
 
-use crate::args::{non_negative, positive};
+use crate::args::{chunk_size, cli_error, non_negative, positive};
 use crate::progress::{Goal, Progress};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use helfand_engine::measure::{Measurements, OnlineMeasurements};
-use helfand_engine::{
-    collisions_for, theory::Enskog, Lattice, Measure, RunPlan, Simulation, SystemConfig,
+use helfand::{
+    run_one, RunReport, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK, DEFAULT_MEASURE_PER_DISK,
+    DEFAULT_SAMPLE_DT_TE,
 };
-use helfand_record::RecordingStats;
+use helfand_engine::{Lattice, Measure, StopOnFlag, SystemConfig};
+use helfand_record::{RecordOptions, SinkOptions, DEFAULT_CHUNK_SIZE};
 use rayon::prelude::*;
 use serde_json::json;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 #[derive(Args, Debug, Clone)]
+#[command(
+    after_help = "Time options: a plain option (--time, --sample-dt, --snapshot-every) is in Enskog \
+mean free times t_E; its -abs twin is in absolute simulated time σ √(m / k_BT)."
+)]
 pub struct SimulateArgs {
     /// Number of disks.
     #[arg(long, default_value_t = 1024, allow_negative_numbers = true)]
@@ -30,179 +38,181 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Equilibration length in collisions per disk (each collision counts for both disks).
-    #[arg(long, default_value_t = 100.0, value_parser = non_negative, allow_negative_numbers = true)]
-    pub equilibrate: f64,
-    /// Measurement length in collisions per disk [default: 1000].
-    #[arg(long, value_parser = positive, conflicts_with = "time", allow_negative_numbers = true)]
-    pub collisions_per_disk: Option<f64>,
-    /// Measurement length in simulated time (units of σ √(m / k_BT)).
-    #[arg(long, value_parser = positive, allow_negative_numbers = true)]
-    pub time: Option<f64>,
+    #[arg(long = "equilibrate", value_name = "C", default_value_t = DEFAULT_EQUILIBRATE_PER_DISK, value_parser = non_negative, allow_negative_numbers = true)]
+    pub equilibrate_per_disk: f64,
+    /// Measurement length in collisions per disk.
+    #[arg(long = "collisions-per-disk", value_name = "C", default_value_t = DEFAULT_MEASURE_PER_DISK, value_parser = positive, conflicts_with_all = ["time_te", "time_abs"], allow_negative_numbers = true)]
+    pub measure_per_disk: f64,
+    /// Measurement length in Enskog mean free times t_E (instead of --collisions-per-disk).
+    #[arg(long = "time", value_name = "T_E", value_parser = positive, conflicts_with = "time_abs", allow_negative_numbers = true)]
+    pub time_te: Option<f64>,
+    /// Measurement length in absolute simulated time (instead of --collisions-per-disk).
+    #[arg(long = "time-abs", value_name = "T", value_parser = positive, allow_negative_numbers = true)]
+    pub time_abs: Option<f64>,
     /// Sample interval of the measurement phase, in Enskog mean free times t_E.
-    #[arg(long, default_value_t = 1.0, value_parser = positive, allow_negative_numbers = true)]
-    pub sample_dt: f64,
+    #[arg(long = "sample-dt", value_name = "T_E", default_value_t = DEFAULT_SAMPLE_DT_TE, value_parser = positive, conflicts_with = "sample_dt_abs", allow_negative_numbers = true)]
+    pub sample_dt_te: f64,
+    /// Sample interval of the measurement phase, in absolute simulated time.
+    #[arg(long = "sample-dt-abs", value_name = "T", value_parser = positive, allow_negative_numbers = true)]
+    pub sample_dt_abs: Option<f64>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Record every collision into this MCAP file (a bare file name goes into recordings/).
-    #[arg(long, value_name = "PATH.mcap")]
-    pub record: Option<std::path::PathBuf>,
-    /// With --record: also a full snapshot every T of simulated time.
-    #[arg(long, value_name = "T", value_parser = positive, requires = "record", allow_negative_numbers = true)]
-    pub snapshot_every: Option<f64>,
-    /// With --record: record the equilibration phase too.
-    #[arg(long, requires = "record")]
+    /// Record every collision of the run into this MCAP file (a bare file name goes into
+    /// recordings/).
+    #[arg(long, value_name = "FILE.mcap", group = "recording")]
+    pub record: Option<PathBuf>,
+    /// With --trajectories K: record each trajectory into this folder, as seed-S.mcap.
+    #[arg(long, value_name = "DIR", group = "recording")]
+    pub record_dir: Option<PathBuf>,
+    /// When recording: also a full snapshot every this many Enskog mean free times t_E.
+    #[arg(long = "snapshot-every", value_name = "T_E", value_parser = positive, requires = "recording", conflicts_with = "snapshot_every_abs", allow_negative_numbers = true)]
+    pub snapshot_every_te: Option<f64>,
+    /// When recording: also a full snapshot every this much absolute simulated time.
+    #[arg(long = "snapshot-every-abs", value_name = "T", value_parser = positive, requires = "recording", allow_negative_numbers = true)]
+    pub snapshot_every_abs: Option<f64>,
+    /// When recording: record the equilibration phase too.
+    #[arg(long, requires = "recording")]
     pub record_equilibration: bool,
     /// Run this many independent trajectories (seeds S … S+K−1) in parallel, one recording each
-    /// in the --record folder.
+    /// in the --record-dir folder.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub trajectories: u32,
-    /// With --record: target uncompressed size of the file's chunks, in bytes.
-    #[arg(long, value_name = "BYTES", default_value_t = 1 << 20, requires = "record")]
+    /// When recording: target uncompressed size of the file's chunks, in bytes.
+    #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_CHUNK_SIZE, value_parser = chunk_size, requires = "recording")]
     pub chunk_size: u64,
 }
 
 impl SimulateArgs {
-    pub fn config(&self) -> SystemConfig {
+    pub fn config(&self, seed: u64) -> SystemConfig {
         SystemConfig {
             n: self.n,
             nu: self.nu,
             lattice: self.lattice,
-            seed: self.seed,
+            seed,
         }
     }
 
-    pub fn plan(&self) -> RunPlan {
-        let measure = match self.time {
-            Some(t) => Measure::Time(t),
-            None => Measure::Collisions(collisions_for(
-                self.collisions_per_disk.unwrap_or(1000.0),
-                self.n,
-            )),
+    fn measure(&self) -> Span {
+        match (self.time_te, self.time_abs) {
+            (Some(t_te), _) => Span::EnskogTimes(t_te),
+            (None, Some(t)) => Span::Absolute(t),
+            (None, None) => Span::CollisionsPerDisk(self.measure_per_disk),
+        }
+    }
+
+    fn sample_dt(&self) -> Span {
+        match self.sample_dt_abs {
+            Some(dt) => Span::Absolute(dt),
+            None => Span::EnskogTimes(self.sample_dt_te),
+        }
+    }
+
+    fn snapshot_every_abs(&self) -> Option<f64> {
+        let every = match (self.snapshot_every_te, self.snapshot_every_abs) {
+            (Some(t_te), _) => Span::EnskogTimes(t_te),
+            (None, Some(t)) => Span::Absolute(t),
+            (None, None) => return None,
         };
-        RunPlan {
-            equilibrate_collisions: collisions_for(self.equilibrate, self.n),
-            measure,
-            sample_dt: Some(self.sample_dt * Enskog::henderson(self.nu).mean_free_time),
+        every.time_abs(self.nu)
+    }
+
+    /// The run of one seed, recorded into `record` if given (a path used as given).
+    pub fn spec(&self, seed: u64, record: Option<&Path>) -> RunSpec {
+        let spec = RunSpec::new(
+            self.config(seed),
+            self.equilibrate_per_disk,
+            self.measure(),
+            self.sample_dt(),
+        );
+        match record {
+            Some(path) => spec.recorded(
+                path,
+                RecordOptions {
+                    record_equilibration: self.record_equilibration,
+                    snapshot_every: self.snapshot_every_abs(),
+                    sink: SinkOptions {
+                        chunk_size: self.chunk_size,
+                        ..SinkOptions::default()
+                    },
+                    ..RecordOptions::default()
+                },
+            ),
+            None => spec,
         }
     }
 }
 
-/// One finished run.
-struct Finished {
-    config: SystemConfig,
-    plan: RunPlan,
-    box_size: [f64; 2],
-    measurement_start: f64,
-    m: Measurements,
-    recording: Option<RecordingStats>,
-    interrupted: bool,
-    wall: f64,
-    total_collisions: u64,
-}
-
-impl Finished {
-    fn speed(&self) -> f64 {
-        self.total_collisions as f64 / self.wall
-    }
-
-    fn json(&self) -> serde_json::Value {
-        let (config, plan, m) = (&self.config, &self.plan, &self.m);
-        json!({
-            "n": config.n,
-            "nu": config.nu,
-            "seed": config.seed,
-            "lattice": config.lattice.name(),
-            "box": self.box_size,
-            "equilibration_collisions": plan.equilibrate_collisions,
-            "collisions": m.collisions,
-            "time": m.duration,
-            "measurement_start": self.measurement_start,
-            "collision_rate_per_disk": m.collision_rate_per_disk,
-            "z_virial": m.z_virial,
-            "z_virial_stderr": m.z_virial_stderr,
-            "z_from_collision_rate": m.z_from_collision_rate,
-            "z_from_collision_rate_stderr": m.z_from_collision_rate_stderr,
-            "z_difference_stderr": m.z_difference_stderr,
-            "pressure_tensor": tensor(m.pressure_tensor),
-            "pressure_tensor_kinetic": tensor(m.pressure_tensor_kinetic),
-            "pressure_tensor_collisional": tensor(m.pressure_tensor_collisional),
-            "temperature": m.temperature,
-            "momentum": m.momentum,
-            "energy_drift_relative": m.energy_drift_relative,
-            "enskog": {
-                "z": m.enskog.z,
-                "g2": m.enskog.g2,
-                "collision_rate_per_disk": m.enskog.collision_rate_per_disk,
-                "mean_free_time": m.enskog.mean_free_time,
-            },
-            "block_time": m.block_time,
-            "wall_seconds": self.wall,
-            "collisions_per_second": self.speed(),
-            "recording": self.recording.as_ref().map(super::record::summary_json),
-        })
-    }
-}
-
-/// Runs one trajectory with the given seed, recording into `record` if given.
-fn run_one(
-    args: &SimulateArgs,
-    seed: u64,
-    record: Option<&Path>,
-    show_progress: bool,
-) -> Result<Finished> {
-    let config = SystemConfig {
-        seed,
-        ..args.config()
-    };
-    let plan = args.plan();
-    let mut sim = Simulation::new(&config)?;
+/// Runs one trajectory with a progress bar (if asked) and the SIGINT observer.
+fn run_spec(spec: &RunSpec, show_progress: bool) -> Result<RunReport> {
+    let stop = super::record::stop_flag()?;
+    let plan = &spec.plan;
     let goal = match plan.measure {
         Measure::Collisions(c) => Goal::Collisions(c + plan.equilibrate_collisions),
         Measure::Time(t) => Goal::Time(t),
     };
-    let mut progress = show_progress.then(|| Progress::new(goal, sim.state()));
-    let mut measurements = OnlineMeasurements::new(config.nu);
-    let mut recorder = match record {
-        Some(path) => Some(super::record::start(
-            path,
-            &config,
-            &plan,
-            sim.state().box_size(),
-            args.snapshot_every,
-            args.record_equilibration,
-            args.chunk_size,
-        )?),
-        None => None,
-    };
-    let started = Instant::now();
-    let outcome = helfand_engine::run(
-        &mut sim,
-        &plan,
-        &mut ((&mut measurements, &mut progress), &mut recorder),
-    )?;
-    let interrupted = recorder.as_ref().is_some_and(|r| r.interrupted());
-    let recording = recorder.map(|r| r.finish()).transpose()?;
-    Ok(Finished {
-        m: measurements.report(sim.state()),
-        box_size: sim.state().box_size(),
-        measurement_start: outcome.measurement_start,
-        total_collisions: sim.state().collisions(),
-        wall: started.elapsed().as_secs_f64(),
-        config,
-        plan,
-        recording,
-        interrupted,
+    let mut progress = show_progress.then(|| Progress::new(goal));
+    run_one(spec, &mut (StopOnFlag::new(&stop), &mut progress)).map_err(cli_error)
+}
+
+fn report_json(r: &RunReport) -> serde_json::Value {
+    let (config, plan, m) = (&r.config, &r.plan, &r.measurements);
+    json!({
+        "n": config.n,
+        "nu": config.nu,
+        "seed": config.seed,
+        "lattice": config.lattice.name(),
+        "box": r.box_size,
+        "equilibration_collisions": plan.equilibrate_collisions,
+        "collisions": m.collisions,
+        "time": m.duration,
+        "measurement_start": r.outcome.measurement_start,
+        "collision_rate_per_disk": m.collision_rate_per_disk,
+        "z_virial": m.z_virial,
+        "z_virial_stderr": m.z_virial_stderr,
+        "z_from_collision_rate": m.z_from_collision_rate,
+        "z_from_collision_rate_stderr": m.z_from_collision_rate_stderr,
+        "z_difference_stderr": m.z_difference_stderr,
+        "pressure_tensor": tensor(m.pressure_tensor),
+        "pressure_tensor_kinetic": tensor(m.pressure_tensor_kinetic),
+        "pressure_tensor_collisional": tensor(m.pressure_tensor_collisional),
+        "temperature": m.temperature,
+        "momentum": m.momentum,
+        "energy_drift_relative": m.energy_drift_relative,
+        "enskog": {
+            "z": m.enskog.z,
+            "g2": m.enskog.g2,
+            "collision_rate_per_disk": m.enskog.collision_rate_per_disk,
+            "mean_free_time": m.enskog.mean_free_time,
+        },
+        "block_time": m.block_time,
+        "wall_seconds": r.wall_seconds,
+        "collisions_per_second": r.collisions_per_second(),
+        "interrupted": r.interrupted(),
+        "recording": r.recording.as_ref().map(super::record::summary_json),
     })
 }
 
 pub fn run(args: SimulateArgs) -> Result<ExitCode> {
+    // the handler first, so that a SIGINT at any later moment stops the run cleanly
+    super::record::stop_flag()?;
     if args.trajectories > 1 {
         return run_many(&args);
     }
-    let run = run_one(&args, args.seed, args.record.as_deref(), true)?;
+    if let Some(dir) = &args.record_dir {
+        bail!(
+            "--record-dir {} is for --trajectories K >= 2; record one run with --record FILE.mcap",
+            dir.display()
+        );
+    }
+    let path = args
+        .record
+        .as_deref()
+        .map(super::record::resolve_path)
+        .transpose()?;
+    let run = run_spec(&args.spec(args.seed, path.as_deref()), true)?;
     if args.json {
-        println!("{}", run.json());
+        println!("{}", report_json(&run));
     } else {
         print_table(&run);
         if let Some(r) = &run.recording {
@@ -215,50 +225,63 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
             );
         }
     }
-    if let (true, Some(r)) = (run.interrupted, &run.recording) {
-        eprintln!(
-            "interrupted: the run stopped early; {} is complete with {} collisions",
-            r.path.display(),
-            r.end.events
-        );
+    if run.interrupted() {
+        match &run.recording {
+            Some(r) => eprintln!(
+                "interrupted: the run stopped early; {} is complete with {} collisions",
+                r.path.display(),
+                r.end.events
+            ),
+            None => eprintln!(
+                "interrupted: the run stopped early; the measurements above cover {} collisions",
+                run.measurements.collisions
+            ),
+        }
         return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
 }
 
 /// `--trajectories K`: seeds S … S+K−1 in parallel over the machine's cores, one recording each
-/// in the `--record` folder.
+/// in the `--record-dir` folder.
 fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
-    let Some(dir) = &args.record else {
-        bail!(
-            "--trajectories {} needs --record FOLDER for the recordings",
-            args.trajectories
-        );
+    let Some(dir) = &args.record_dir else {
+        match &args.record {
+            Some(file) => bail!(
+                "--record {} names one file; --trajectories {} records into a folder: use --record-dir DIR",
+                file.display(),
+                args.trajectories
+            ),
+            None => bail!(
+                "--trajectories {} needs --record-dir DIR for the recordings",
+                args.trajectories
+            ),
+        }
     };
     let dir = super::record::resolve_dir(dir)?;
     let seeds: Vec<u64> = (0..args.trajectories as u64)
         .map(|k| args.seed.checked_add(k))
         .collect::<Option<_>>()
         .context("--seed + --trajectories overflows")?;
-    let runs: Vec<Result<Finished>> = seeds
+    let runs: Vec<Result<RunReport>> = seeds
         .par_iter()
         .map(|&seed| {
             let path = dir.join(format!("seed-{seed}.mcap"));
-            let run = run_one(args, seed, Some(&path), false)
+            let run = run_spec(&args.spec(seed, Some(&path)), false)
                 .with_context(|| format!("trajectory with seed {seed}"))?;
             if !args.json {
                 eprintln!(
                     "seed {seed}: {} collisions, Z = {:.5} -> {}",
-                    run.m.collisions,
-                    run.m.z_virial,
+                    run.measurements.collisions,
+                    run.measurements.z_virial,
                     path.display()
                 );
             }
             Ok(run)
         })
         .collect();
-    let runs: Vec<Finished> = runs.into_iter().collect::<Result<_>>()?;
-    let z: Vec<f64> = runs.iter().map(|r| r.m.z_virial).collect();
+    let runs: Vec<RunReport> = runs.into_iter().collect::<Result<_>>()?;
+    let z: Vec<f64> = runs.iter().map(|r| r.measurements.z_virial).collect();
     let k = z.len() as f64;
     let mean = z.iter().sum::<f64>() / k;
     let se = (z.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (k - 1.0) / k).sqrt();
@@ -268,7 +291,7 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             "record_dir": dir.display().to_string(),
             "z_virial_mean": mean,
             "z_virial_stderr_over_trajectories": se,
-            "runs": runs.iter().map(Finished::json).collect::<Vec<_>>(),
+            "runs": runs.iter().map(report_json).collect::<Vec<_>>(),
         });
         println!("{value}");
     } else {
@@ -282,7 +305,7 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         println!("Z (virial) over trajectories: {mean:.5} ± {se:.5}");
         println!("analyse them with: helfand analyse {}", dir.display());
     }
-    if runs.iter().any(|r| r.interrupted) {
+    if runs.iter().any(RunReport::interrupted) {
         eprintln!("interrupted: the runs stopped early; every recording is complete");
         return Ok(ExitCode::from(130));
     }
@@ -300,8 +323,8 @@ fn pm(value: f64, err: Option<f64>) -> String {
     }
 }
 
-fn print_table(run: &Finished) {
-    let (config, plan, m, box_size) = (&run.config, &run.plan, &run.m, run.box_size);
+fn print_table(run: &RunReport) {
+    let (config, plan, m, box_size) = (&run.config, &run.plan, &run.measurements, run.box_size);
     let e = &m.enskog;
     println!(
         "helfand simulate: N = {}, nu = {}, {} lattice, seed {}",
@@ -360,7 +383,7 @@ fn print_table(run: &Finished) {
     println!(
         "{} collisions in {:.3} s: {:.3} M collisions/s",
         run.total_collisions,
-        run.wall,
-        run.speed() / 1e6
+        run.wall_seconds,
+        run.collisions_per_second() / 1e6
     );
 }

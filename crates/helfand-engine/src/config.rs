@@ -73,23 +73,23 @@ pub struct InitialState {
 }
 
 impl SystemConfig {
-    /// Checks ranges; the errors name the command-line argument.
+    /// Checks ranges; the errors name the [`SystemConfig`] field (a command line may add its flag).
     pub fn validate(&self) -> Result<(), EngineError> {
         if self.n < 2 {
             return Err(EngineError::config(
-                "--n",
+                "n",
                 format!("need at least 2 disks, got {}", self.n),
             ));
         }
         if self.n > u32::MAX as usize / 2 {
             return Err(EngineError::config(
-                "--n",
+                "n",
                 format!("{} disks is too many", self.n),
             ));
         }
         if !self.nu.is_finite() || self.nu <= 0.0 {
             return Err(EngineError::config(
-                "--nu",
+                "nu",
                 format!(
                     "packing fraction must be a finite number > 0, got {}",
                     self.nu
@@ -99,7 +99,7 @@ impl SystemConfig {
         let limit = self.lattice.max_packing();
         if self.nu >= limit {
             return Err(EngineError::config(
-                "--nu",
+                "nu",
                 format!(
                     "{} is not below {:.6}, the limit of a {} lattice",
                     self.nu, limit, self.lattice
@@ -154,7 +154,7 @@ impl SystemConfig {
         };
         if box_size[0].min(box_size[1]) <= 2.0 {
             return Err(EngineError::config(
-                "--n",
+                "n",
                 format!(
                     "{n} disks at nu = {} give a {:.3} x {:.3} box; periodic minimum-image dynamics needs both sides > 2 sigma (use more disks or a lower nu)",
                     self.nu, box_size[0], box_size[1]
@@ -171,7 +171,7 @@ impl SystemConfig {
 
     fn too_dense(&self, sites: usize) -> EngineError {
         EngineError::config(
-            "--nu",
+            "nu",
             format!(
                 "{} is too dense for {} disks on a {}-site {} grid (max {:.6})",
                 self.nu,
@@ -284,13 +284,22 @@ mod tests {
     }
 
     #[test]
-    fn limits_are_reported_with_the_argument_name() {
+    fn limits_are_reported_with_the_field_name() {
+        let field = |e: EngineError| match e {
+            EngineError::InvalidConfig { field, .. } => field,
+            other => panic!("not a config error: {other}"),
+        };
         let e = config(100, 0.8, Lattice::Square).validate().unwrap_err();
-        assert!(e.to_string().starts_with("invalid --nu"), "{e}");
+        assert!(e.to_string().starts_with("invalid nu: "), "{e}");
+        assert_eq!(field(e), "nu");
         let e = config(1, 0.1, Lattice::Square).validate().unwrap_err();
-        assert!(e.to_string().starts_with("invalid --n"), "{e}");
+        assert!(e.to_string().starts_with("invalid n: "), "{e}");
         let e = config(2, 0.7, Lattice::Square).initial_state().unwrap_err();
-        assert!(e.to_string().contains("--"), "{e}");
+        assert!(
+            !e.to_string().contains("--"),
+            "no CLI flags in engine errors: {e}"
+        );
+        assert_eq!(field(e), "n");
     }
 
     #[test]

@@ -7,12 +7,10 @@ pub type ObserverError = Box<dyn Error + Send + Sync>;
 
 #[derive(Debug, thiserror::Error)]
 pub enum EngineError {
-    /// A configuration value is out of range. `argument` is the user-facing name (e.g. `--nu`).
-    #[error("invalid {argument}: {reason}")]
-    InvalidConfig {
-        argument: &'static str,
-        reason: String,
-    },
+    /// A configuration value is out of range. `field` names the [`crate::SystemConfig`] field
+    /// (`n`, `nu`); front ends map it to their own names (the CLI to `--n`, `--nu`).
+    #[error("invalid {field}: {reason}")]
+    InvalidConfig { field: &'static str, reason: String },
     #[error("disks {i} and {j} overlap by {overlap:.3e} sigma at t = {time}")]
     Overlap {
         i: u32,
@@ -45,9 +43,9 @@ pub enum EngineError {
 }
 
 impl EngineError {
-    pub(crate) fn config(argument: &'static str, reason: impl Into<String>) -> Self {
+    pub(crate) fn config(field: &'static str, reason: impl Into<String>) -> Self {
         EngineError::InvalidConfig {
-            argument,
+            field,
             reason: reason.into(),
         }
     }

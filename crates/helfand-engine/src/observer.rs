@@ -3,6 +3,7 @@
 
 use crate::error::ObserverError;
 use crate::state::State;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// One executed collision.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,5 +126,55 @@ impl<O: Observer> Observer for Option<O> {
     }
     fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
         self.as_mut().map_or(Ok(()), |o| o.finished(state))
+    }
+}
+
+/// Stops the run once a shared flag is set: the binary's SIGINT/SIGTERM handler sets it, so any
+/// run (recorded or not) ends cleanly at the next check, with `finished` called and
+/// [`crate::RunOutcome::stopped_early`] set. The engine does no signal handling itself.
+///
+/// The flag is read at every phase start and sample and every [`StopOnFlag::POLL_EVERY`]
+/// collisions, so a stop costs at most that many more collisions.
+#[derive(Debug)]
+pub struct StopOnFlag<'a> {
+    flag: &'a AtomicBool,
+    until_poll: u32,
+}
+
+impl<'a> StopOnFlag<'a> {
+    /// Collisions between two reads of the flag (a few milliseconds of simulation at most).
+    pub const POLL_EVERY: u32 = 4096;
+
+    pub fn new(flag: &'a AtomicBool) -> Self {
+        StopOnFlag {
+            flag,
+            until_poll: Self::POLL_EVERY,
+        }
+    }
+
+    fn poll(&self) -> Control {
+        if self.flag.load(Ordering::Relaxed) {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+}
+
+impl Observer for StopOnFlag<'_> {
+    fn phase_started(&mut self, _: Phase, _: &State) -> ObserverResult {
+        Ok(self.poll())
+    }
+    #[inline]
+    fn collision(&mut self, _: &Collision, _: &State) -> ObserverResult {
+        self.until_poll -= 1;
+        if self.until_poll > 0 {
+            return Ok(Control::Continue);
+        }
+        self.until_poll = Self::POLL_EVERY;
+        Ok(self.poll())
+    }
+    fn sample(&mut self, _: &State) -> ObserverResult {
+        Ok(self.poll())
     }
 }

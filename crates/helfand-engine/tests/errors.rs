@@ -3,9 +3,10 @@
 mod common;
 
 use helfand_engine::{
-    Collision, Control, EngineError, EngineOptions, InitialState, Limit, Observer, ObserverResult,
-    Simulation, State,
+    run, Collision, Control, EngineError, EngineOptions, InitialState, Limit, Measure, Observer,
+    ObserverResult, RunPlan, Simulation, State, StopOnFlag,
 };
+use std::sync::atomic::{AtomicBool, Ordering};
 
 fn state(positions: Vec<[f64; 2]>, velocities: Vec<[f64; 2]>) -> InitialState {
     InitialState {
@@ -104,4 +105,50 @@ fn observers_can_stop_the_run() {
         .unwrap();
     assert_eq!(r, helfand_engine::Advanced::StoppedByObserver);
     assert_eq!(sim.state().collisions(), 7);
+}
+
+/// Sets a shared flag at its `k`-th collision, as a signal handler would at some instant.
+struct SetFlagAt<'a>(u64, &'a AtomicBool);
+impl Observer for SetFlagAt<'_> {
+    fn collision(&mut self, _: &Collision, state: &State) -> ObserverResult {
+        if state.collisions() == self.0 {
+            self.1.store(true, Ordering::Relaxed);
+        }
+        Ok(Control::Continue)
+    }
+}
+
+#[test]
+fn a_set_stop_flag_ends_the_run_within_one_poll_interval() {
+    let plan = RunPlan {
+        equilibrate_collisions: 1000,
+        measure: Measure::Collisions(1_000_000),
+        sample_dt: None,
+    };
+    // an unset flag changes nothing
+    let flag = AtomicBool::new(false);
+    let mut sim = gas();
+    let short = RunPlan {
+        measure: Measure::Collisions(20_000),
+        ..plan
+    };
+    let outcome = run(&mut sim, &short, &mut StopOnFlag::new(&flag)).unwrap();
+    assert!(!outcome.stopped_early);
+    assert_eq!(sim.state().collisions(), 21_000);
+    // set in the measurement phase: stops at the next poll, finished is still called
+    let mut sim = gas();
+    let at = 10_000;
+    let mut observers = (SetFlagAt(at, &flag), StopOnFlag::new(&flag));
+    let outcome = run(&mut sim, &plan, &mut observers).unwrap();
+    assert!(outcome.stopped_early);
+    let ran = sim.state().collisions();
+    assert!(
+        ran >= at && ran <= at + StopOnFlag::POLL_EVERY as u64,
+        "stopped after {ran} collisions, flag set at {at}"
+    );
+    // set before the run: not a single collision of the measurement phase
+    let mut sim = gas();
+    let outcome = run(&mut sim, &plan, &mut StopOnFlag::new(&flag)).unwrap();
+    assert!(outcome.stopped_early);
+    assert_eq!(sim.state().collisions(), 0);
 }

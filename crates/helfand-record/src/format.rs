@@ -12,11 +12,100 @@ pub const PROFILE: &str = "helfand";
 /// The `format` field of the run description.
 pub const FORMAT_NAME: &str = "helfand-recording";
 
-pub const TOPIC_RUN: &str = "/helfand/run";
-pub const TOPIC_SNAPSHOT: &str = "/helfand/snapshot";
-pub const TOPIC_COLLISIONS: &str = "/helfand/collisions";
-pub const TOPIC_MEASUREMENT: &str = "/helfand/measurement";
-pub const TOPIC_RUN_END: &str = "/helfand/run_end";
+/// The channels of a recording. Each has one row in [`TOPICS`] (its MCAP topic, schema and
+/// encodings); channel ids and sequence counters are arrays indexed by `topic as usize`.
+///
+/// Adding a channel: a variant here and its row in [`TOPICS`] (plus, for a JSON channel, its
+/// schema text in `schemas.rs`), and a `write_…` method on the sink that calls `McapSink::message`.
+/// Channels are created in the order of [`Topic::ALL`]: append, never reorder (the channel ids and
+/// so the bytes of every recording follow it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Topic {
+    Run,
+    Snapshot,
+    Collisions,
+    Measurement,
+    RunEnd,
+}
+
+/// How one topic appears in the file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TopicSpec {
+    /// The MCAP channel topic.
+    pub name: &'static str,
+    pub schema_name: &'static str,
+    /// `jsonschema` or `ros2msg`.
+    pub schema_encoding: &'static str,
+    pub schema: &'static str,
+    /// `json` or `cdr`.
+    pub message_encoding: &'static str,
+}
+
+/// The row of each [`Topic`], in the order of [`Topic::ALL`].
+pub const TOPICS: [TopicSpec; Topic::COUNT] = [
+    TopicSpec {
+        name: "/helfand/run",
+        schema_name: crate::schemas::RUN_SCHEMA_NAME,
+        schema_encoding: "jsonschema",
+        schema: crate::schemas::RUN_SCHEMA,
+        message_encoding: "json",
+    },
+    TopicSpec {
+        name: "/helfand/snapshot",
+        schema_name: SNAPSHOT_SCHEMA_NAME,
+        schema_encoding: "ros2msg",
+        schema: SNAPSHOT_SCHEMA,
+        message_encoding: "cdr",
+    },
+    TopicSpec {
+        name: "/helfand/collisions",
+        schema_name: BATCH_SCHEMA_NAME,
+        schema_encoding: "ros2msg",
+        schema: BATCH_SCHEMA,
+        message_encoding: "cdr",
+    },
+    TopicSpec {
+        name: "/helfand/measurement",
+        schema_name: crate::schemas::MEASUREMENT_SCHEMA_NAME,
+        schema_encoding: "jsonschema",
+        schema: crate::schemas::MEASUREMENT_SCHEMA,
+        message_encoding: "json",
+    },
+    TopicSpec {
+        name: "/helfand/run_end",
+        schema_name: crate::schemas::RUN_END_SCHEMA_NAME,
+        schema_encoding: "jsonschema",
+        schema: crate::schemas::RUN_END_SCHEMA,
+        message_encoding: "json",
+    },
+];
+
+impl Topic {
+    /// Every topic, in channel order.
+    pub const ALL: [Topic; 5] = [
+        Topic::Run,
+        Topic::Snapshot,
+        Topic::Collisions,
+        Topic::Measurement,
+        Topic::RunEnd,
+    ];
+    pub const COUNT: usize = Self::ALL.len();
+
+    /// This topic's row of [`TOPICS`].
+    pub const fn spec(self) -> &'static TopicSpec {
+        &TOPICS[self as usize]
+    }
+
+    /// The MCAP channel topic.
+    pub const fn name(self) -> &'static str {
+        self.spec().name
+    }
+
+    /// The topic of an MCAP channel topic name; `None` for a foreign channel.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|t| t.name() == name)
+    }
+}
 
 /// Metadata record names: the run description (before the first message) and the run end
 /// (after the last message).
@@ -523,6 +612,20 @@ pub struct RunEnd {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_topic_has_its_own_row_and_name() {
+        for (k, topic) in Topic::ALL.into_iter().enumerate() {
+            assert_eq!(topic as usize, k, "Topic::ALL is in declaration order");
+            assert_eq!(Topic::from_name(topic.name()), Some(topic));
+            assert!(topic.name().starts_with("/helfand/"), "{topic:?}");
+            let spec = topic.spec();
+            let json = spec.message_encoding == "json";
+            assert_eq!(spec.schema_encoding == "jsonschema", json, "{topic:?}");
+            assert!(json || spec.message_encoding == "cdr", "{topic:?}");
+        }
+        assert_eq!(Topic::from_name("/chatter"), None);
+    }
 
     #[test]
     fn batch_layout_matches_format_md_offsets() {

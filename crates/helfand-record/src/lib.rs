@@ -12,20 +12,20 @@ pub mod format;
 mod moments;
 mod parallel;
 mod reader;
+mod recorder;
 mod recover;
 pub mod schemas;
+mod sink;
 mod verify;
-mod writer;
 
 pub use error::RecordError;
 pub use format::{
     CollisionBatch, EndReason, HelfandMoments, Measurement, Parts, RecordedSnapshot,
-    RunDescription, RunEnd, SnapshotKind, FORMAT_VERSION,
+    RunDescription, RunEnd, SnapshotKind, Topic, TopicSpec, FORMAT_VERSION, TOPICS,
 };
 pub use moments::MomentAccumulator;
 pub use reader::{Item, Items, Recording, Select};
+pub use recorder::{describe, thread_cpu_seconds, RecordOptions, Recorder};
 pub use recover::{recover, RecoverReport};
+pub use sink::{McapSink, RecordingStats, SinkOptions, DEFAULT_CHUNK_SIZE, MIN_CHUNK_SIZE};
 pub use verify::{verify, VerifyError, VerifyReport, TOLERANCE};
-pub use writer::{
-    describe, thread_cpu_seconds, McapSink, RecordOptions, Recorder, RecordingStats, SinkOptions,
-};

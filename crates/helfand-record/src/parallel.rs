@@ -4,7 +4,7 @@
 //! Memory stays bounded by the few chunks in flight.
 
 use crate::error::RecordError;
-use crate::writer::Topic;
+use crate::format::Topic;
 use mcap::records::op;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::McapError;

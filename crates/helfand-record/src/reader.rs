@@ -3,9 +3,9 @@
 //! file order with memory that does not grow with the file (one chunk at a time).
 
 use crate::error::RecordError;
+use crate::format::Topic;
 use crate::format::*;
 use crate::parallel::ParallelStream;
-use crate::writer::Topic;
 use mcap::records::{op, Metadata, Record};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::McapError;

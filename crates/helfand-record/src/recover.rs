@@ -1,9 +1,10 @@
 //! Rewrites a truncated (or otherwise damaged) recording as a valid one holding every complete event.
 
 use crate::error::RecordError;
+use crate::format::Topic;
 use crate::format::{CollisionBatch, EndReason};
 use crate::reader::{read_start, Raw};
-use crate::writer::{McapSink, RecordingStats, SinkOptions, Topic};
+use crate::sink::{McapSink, RecordingStats, SinkOptions};
 use std::path::Path;
 
 /// What `recover` did.

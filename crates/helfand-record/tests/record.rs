@@ -80,9 +80,9 @@ fn record(path: &Path, cfg: &SystemConfig, plan: &RunPlan, options: RecordOption
     )
     .unwrap();
     let mut collect = Collect::default();
-    helfand_engine::run(&mut sim, plan, &mut (&mut collect, &mut rec))
+    let outcome = helfand_engine::run(&mut sim, plan, &mut (&mut collect, &mut rec))
         .unwrap_or_else(|e| panic!("seed {}: {e}", cfg.seed));
-    let stats = rec.finish().unwrap();
+    let stats = rec.finish(EndReason::of_run(&outcome)).unwrap();
     assert_eq!(stats.end.reason, EndReason::Completed);
     collect
 }

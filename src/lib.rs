@@ -1,0 +1,196 @@
+//! helfand as a library: run one state, feed it to the caller's observers, optionally record it,
+//! and return what was measured. The `helfand` binary's commands are thin layers over this; a
+//! sweep driver (job arrays, rayon) calls [`run_one`] once per (ν, N, seed) task.
+//!
+//! ```
+//! use helfand::{run_one, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK};
+//! use helfand_engine::{Lattice, SystemConfig};
+//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
+//! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, Span::CollisionsPerDisk(200.0), Span::EnskogTimes(1.0));
+//! let report = run_one(&spec, &mut ()).unwrap();
+//! assert_eq!(report.measurements.collisions, 10_000);
+//! assert!(!report.interrupted());
+//! ```
+//!
+//! Stopping on SIGINT is the caller's observer: pass a [`helfand_engine::StopOnFlag`] on a flag
+//! that the caller's signal handler sets; the recording then ends as `interrupted`.
+
+use helfand_engine::measure::{Measurements, OnlineMeasurements};
+use helfand_engine::{
+    collisions_for, theory::Enskog, EngineError, Measure, Observer, RunOutcome, RunPlan,
+    Simulation, SystemConfig,
+};
+use helfand_record::{EndReason, RecordError, RecordOptions, Recorder, RecordingStats};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Equilibration length of a run unless told otherwise, in collisions per disk.
+pub const DEFAULT_EQUILIBRATE_PER_DISK: f64 = 100.0;
+/// Measurement length of a run unless told otherwise, in collisions per disk.
+pub const DEFAULT_MEASURE_PER_DISK: f64 = 1000.0;
+/// Sample interval of the measurement phase unless told otherwise, in Enskog mean free times t_E.
+pub const DEFAULT_SAMPLE_DT_TE: f64 = 1.0;
+
+/// A length of a run or an interval, in the unit it was given in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Span {
+    /// Collisions per disk c: c·N/2 collisions (every collision involves two disks). Only a run
+    /// length, not an interval.
+    CollisionsPerDisk(f64),
+    /// Enskog mean free times t_E of the packing fraction (Henderson g₂).
+    EnskogTimes(f64),
+    /// Simulated time in σ √(m / k_BT).
+    Absolute(f64),
+}
+
+impl Span {
+    /// The simulated time this span is at packing fraction `nu`; `None` for collisions per disk.
+    pub fn time_abs(self, nu: f64) -> Option<f64> {
+        match self {
+            Span::CollisionsPerDisk(_) => None,
+            Span::EnskogTimes(t_te) => Some(t_te * Enskog::henderson(nu).mean_free_time),
+            Span::Absolute(t) => Some(t),
+        }
+    }
+}
+
+/// What to run: the state, the plan, and where to record it (if at all).
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    pub config: SystemConfig,
+    pub plan: RunPlan,
+    pub recording: Option<RecordingSpec>,
+}
+
+/// Where and how to record a run.
+#[derive(Debug, Clone)]
+pub struct RecordingSpec {
+    /// The MCAP file, used as given (its folder must exist).
+    pub path: PathBuf,
+    pub options: RecordOptions,
+}
+
+impl RunSpec {
+    /// A run of `config` without a recording: `equilibrate_per_disk` collisions per disk, then a
+    /// measurement phase of `measure` (collisions per disk, or a time) sampled every `sample`
+    /// (a time; `CollisionsPerDisk` means no samples).
+    pub fn new(
+        config: SystemConfig,
+        equilibrate_per_disk: f64,
+        measure: Span,
+        sample: Span,
+    ) -> Self {
+        let measure = match measure {
+            Span::CollisionsPerDisk(c) => Measure::Collisions(collisions_for(c, config.n)),
+            time => Measure::Time(time.time_abs(config.nu).expect("a time span")),
+        };
+        let plan = RunPlan {
+            equilibrate_collisions: collisions_for(equilibrate_per_disk, config.n),
+            measure,
+            sample_dt: sample.time_abs(config.nu),
+        };
+        RunSpec {
+            config,
+            plan,
+            recording: None,
+        }
+    }
+
+    /// The same run, recorded.
+    pub fn recorded(self, path: impl Into<PathBuf>, options: RecordOptions) -> Self {
+        RunSpec {
+            recording: Some(RecordingSpec {
+                path: path.into(),
+                options,
+            }),
+            ..self
+        }
+    }
+}
+
+/// What one run measured.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    pub config: SystemConfig,
+    pub plan: RunPlan,
+    pub box_size: [f64; 2],
+    pub outcome: RunOutcome,
+    /// The online measurements of the measurement phase (as far as it ran).
+    pub measurements: Measurements,
+    /// The finished recording, if the spec asked for one.
+    pub recording: Option<RecordingStats>,
+    /// Collisions of both phases.
+    pub total_collisions: u64,
+    pub wall_seconds: f64,
+}
+
+impl RunReport {
+    /// An observer (e.g. the SIGINT observer) stopped the run before its plan was complete.
+    pub fn interrupted(&self) -> bool {
+        self.outcome.stopped_early
+    }
+
+    pub fn collisions_per_second(&self) -> f64 {
+        self.total_collisions as f64 / self.wall_seconds
+    }
+}
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The configuration is invalid or the simulation failed (an observer's failure included).
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    /// The recording could not be created or completed.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
+
+/// Runs one state from its initial configuration: online measurements, the caller's `observers`
+/// (alone, a tuple, `()` for none) and the recorder if `spec.recording` asks for one. The
+/// recording's end reason is the run's: completed, or interrupted if an observer stopped it.
+pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunReport, RunError> {
+    let config = spec.config.clone();
+    let mut sim = Simulation::new(&config)?;
+    let box_size = sim.state().box_size();
+    let mut measurements = OnlineMeasurements::new(config.nu);
+    let mut recorder = match &spec.recording {
+        Some(r) => Some(Recorder::create(
+            &r.path,
+            &config,
+            &spec.plan,
+            box_size,
+            r.options.clone(),
+        )?),
+        None => None,
+    };
+    let started = Instant::now();
+    let outcome = helfand_engine::run(
+        &mut sim,
+        &spec.plan,
+        &mut ((&mut measurements, &mut *observers), &mut recorder),
+    );
+    let outcome = match outcome {
+        Ok(outcome) => outcome,
+        Err(e) => {
+            // the run's error says what went wrong; the file is closed as aborted
+            if let Some(r) = recorder {
+                let _ = r.finish(EndReason::Aborted);
+            }
+            return Err(e.into());
+        }
+    };
+    let recording = recorder
+        .map(|r| r.finish(EndReason::of_run(&outcome)))
+        .transpose()?;
+    Ok(RunReport {
+        config,
+        plan: spec.plan,
+        box_size,
+        outcome,
+        measurements: measurements.report(sim.state()),
+        recording,
+        total_collisions: sim.state().collisions(),
+        wall_seconds: started.elapsed().as_secs_f64(),
+    })
+}

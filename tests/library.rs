@@ -1,0 +1,170 @@
+//! The library behind the CLI: `helfand::run_one` with the caller's observers, with and without a
+//! recording, and its typed errors.
+
+use helfand::{run_one, RunError, RunSpec, Span};
+use helfand_engine::{
+    Collision, Control, EngineError, Lattice, Observer, ObserverResult, State, StopOnFlag,
+    SystemConfig,
+};
+use helfand_record::{EndReason, RecordError, RecordOptions, Recording};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+fn config(seed: u64) -> SystemConfig {
+    SystemConfig {
+        n: 100,
+        nu: 0.3,
+        lattice: Lattice::Square,
+        seed,
+    }
+}
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("helfand-lib-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Counts collisions and sets a flag at the `at`-th, as a signal handler would.
+struct CountAndFlag<'a> {
+    seen: u64,
+    at: u64,
+    flag: &'a AtomicBool,
+}
+
+impl Observer for CountAndFlag<'_> {
+    fn collision(&mut self, _: &Collision, _: &State) -> ObserverResult {
+        self.seen += 1;
+        if self.seen == self.at {
+            self.flag.store(true, Ordering::Relaxed);
+        }
+        Ok(Control::Continue)
+    }
+}
+
+#[test]
+fn extra_observers_see_every_collision_and_a_recording_matches_the_measurements() {
+    let dir = scratch("recorded");
+    let path = dir.join("run.mcap");
+    let spec = RunSpec::new(
+        config(5),
+        10.0,
+        Span::CollisionsPerDisk(200.0),
+        Span::EnskogTimes(1.0),
+    )
+    .recorded(&path, RecordOptions::default());
+    let flag = AtomicBool::new(false);
+    let mut counter = CountAndFlag {
+        seen: 0,
+        at: u64::MAX,
+        flag: &flag,
+    };
+    let report = run_one(&spec, &mut counter).unwrap();
+    assert!(!report.interrupted());
+    // 10 + 200 collisions per disk of 100 disks, every one seen by the caller's observer
+    assert_eq!(counter.seen, 500 + 10_000);
+    assert_eq!(report.total_collisions, counter.seen);
+    assert_eq!(report.measurements.collisions, 10_000);
+    let stats = report
+        .recording
+        .as_ref()
+        .expect("a recording was asked for");
+    assert_eq!(stats.end.reason, EndReason::Completed);
+    assert_eq!(stats.end.events, 10_000, "the measurement phase only");
+    let recording = Recording::open(&path).unwrap();
+    assert_eq!(helfand_record::verify(&recording).unwrap().events, 10_000);
+    // the same run without a recording measures the same trajectory
+    let bare = RunSpec::new(
+        config(5),
+        10.0,
+        Span::CollisionsPerDisk(200.0),
+        Span::EnskogTimes(1.0),
+    );
+    let again = run_one(&bare, &mut ()).unwrap();
+    assert_eq!(again.measurements.z_virial, report.measurements.z_virial);
+    assert!(again.recording.is_none());
+}
+
+#[test]
+fn a_stop_flag_ends_a_recorded_run_as_interrupted_with_a_final_snapshot() {
+    let dir = scratch("interrupted");
+    let path = dir.join("int.mcap");
+    let spec = RunSpec::new(
+        config(6),
+        0.0,
+        Span::CollisionsPerDisk(10_000.0),
+        Span::EnskogTimes(1.0),
+    )
+    .recorded(&path, RecordOptions::default());
+    let flag = AtomicBool::new(false);
+    let mut observers = (
+        CountAndFlag {
+            seen: 0,
+            at: 20_000,
+            flag: &flag,
+        },
+        StopOnFlag::new(&flag),
+    );
+    let report = run_one(&spec, &mut observers).unwrap();
+    assert!(report.interrupted());
+    let ran = report.total_collisions;
+    assert!(
+        (20_000..=20_000 + StopOnFlag::POLL_EVERY as u64).contains(&ran),
+        "{ran}"
+    );
+    assert_eq!(report.measurements.collisions, ran);
+    let stats = report.recording.unwrap();
+    assert_eq!(stats.end.reason, EndReason::Interrupted);
+    assert_eq!(stats.end.events, ran);
+    assert_eq!(
+        stats.end.snapshots, 2,
+        "measurement start and the final snapshot"
+    );
+    let recording = Recording::open(&path).unwrap();
+    assert_eq!(helfand_record::verify(&recording).unwrap().events, ran);
+}
+
+#[test]
+fn errors_are_typed_and_name_fields_not_flags() {
+    let bad = SystemConfig {
+        nu: 0.9,
+        ..config(1)
+    };
+    let spec = RunSpec::new(bad, 1.0, Span::Absolute(1.0), Span::Absolute(0.5));
+    match run_one(&spec, &mut ()) {
+        Err(RunError::Engine(EngineError::InvalidConfig { field, reason })) => {
+            assert_eq!(field, "nu");
+            assert!(!reason.contains("--"), "{reason}");
+        }
+        other => panic!("expected an invalid nu, got {other:?}"),
+    }
+    let dir = scratch("errors");
+    let spec = RunSpec::new(config(1), 1.0, Span::Absolute(1.0), Span::Absolute(0.5))
+        .recorded(dir.join("no/such/folder/x.mcap"), RecordOptions::default());
+    assert!(matches!(
+        run_one(&spec, &mut ()),
+        Err(RunError::Record(RecordError::Io { .. }))
+    ));
+    let mut options = RecordOptions::default();
+    options.sink.chunk_size = helfand_record::MIN_CHUNK_SIZE - 1;
+    let spec = RunSpec::new(config(1), 1.0, Span::Absolute(1.0), Span::Absolute(0.5))
+        .recorded(dir.join("small.mcap"), options);
+    let e = run_one(&spec, &mut ()).unwrap_err();
+    assert!(e.to_string().contains("at least 1024"), "{e}");
+}
+
+#[test]
+fn spans_convert_enskog_times_to_absolute_time() {
+    let t_e = helfand_engine::theory::Enskog::henderson(0.3).mean_free_time;
+    assert_eq!(Span::EnskogTimes(2.0).time_abs(0.3), Some(2.0 * t_e));
+    assert_eq!(Span::Absolute(2.0).time_abs(0.3), Some(2.0));
+    assert_eq!(Span::CollisionsPerDisk(2.0).time_abs(0.3), None);
+    let spec = RunSpec::new(
+        config(1),
+        0.0,
+        Span::EnskogTimes(5.0),
+        Span::EnskogTimes(0.5),
+    );
+    assert_eq!(spec.plan.measure, helfand_engine::Measure::Time(5.0 * t_e));
+    assert_eq!(spec.plan.sample_dt, Some(0.5 * t_e));
+}
