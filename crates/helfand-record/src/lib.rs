@@ -1,8 +1,13 @@
 //! MCAP recordings of helfand runs: every collision event, full-state snapshots, periodic
 //! measurements and the run description, in the format of `recordings/FORMAT.md`.
 //!
-//! * [`Recorder`] is an engine [`helfand_engine::Observer`] that writes a recording; encoding and
-//!   compression run on a writer thread.
+//! * [`Recorder`] (`recorder.rs`) is an engine [`helfand_engine::Observer`] that writes a
+//!   recording; encoding and compression run on a writer thread that owns the [`McapSink`]
+//!   (`sink.rs`: the file, one channel per [`Topic`], chunks, flushing, the run-end statistics).
+//!   The recorder does not stop runs: the caller passes the end reason to [`Recorder::finish`].
+//! * [`Topic`] and its row of [`TOPICS`] (`format.rs`) are the channels: MCAP topic, schema,
+//!   encodings. A new channel is a variant and a row there (plus its schema text in `schemas.rs`
+//!   for a JSON channel) and a `write_…` method on the sink.
 //! * [`Recording::open`] reads one back, streaming batches of events with flat memory.
 //! * [`verify()`] replays a recording from its first snapshot and checks every event.
 //! * [`recover()`] rewrites a truncated recording as a valid one.
