@@ -165,6 +165,8 @@ fn bad_arguments_give_one_line_naming_the_argument() {
         (&["simulate", "--chunk-size", "4096"], "--record"),
         (&["bench-record"], "bench-record"),
         (&["bench", "record", "--n", "1"], "--n"),
+        (&["bench", "--repeat", "0"], "--repeat"),
+        (&["bench", "record", "--repeat", "0"], "--repeat"),
     ];
     for (args, name) in cases {
         assert_one_line_error(args, name);

@@ -35,7 +35,7 @@ pub struct EngineBenchArgs {
     #[arg(long, default_value_t = 100.0)]
     pub collisions_per_disk: f64,
     /// Timed repetitions per state; the best is reported (other load on the machine only slows).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
     pub repeat: u32,
     /// Target disks per cell (tuning; cells are never narrower than sigma).
     #[arg(long, default_value_t = EngineOptions::default().cell_occupancy)]
@@ -88,7 +88,7 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
         let timed = ((args.collisions_per_disk * n as f64 / 2.0) as u64).max(2_000_000);
         let mut best = f64::INFINITY;
         let mut per_collision = (0.0, 0.0);
-        for _ in 0..args.repeat.max(1) {
+        for _ in 0..args.repeat {
             let counts = sim.event_counters();
             let start = cpu_seconds(origin);
             sim.advance(Limit::Collisions(timed), None, &mut ())?;

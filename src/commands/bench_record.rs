@@ -21,8 +21,8 @@ pub struct BenchRecordArgs {
     #[arg(long, default_value_t = 200.0)]
     pub collisions_per_disk: f64,
     /// Timed repetitions of each variant (the best is reported).
-    #[arg(long, default_value_t = 3)]
-    pub repeat: usize,
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    pub repeat: u32,
     /// Where the benchmark recording goes (deleted afterwards unless --keep).
     #[arg(long, default_value = "bench-record.mcap")]
     pub out: PathBuf,
@@ -32,7 +32,7 @@ pub struct BenchRecordArgs {
     #[arg(long, value_name = "FILE")]
     pub read: Option<PathBuf>,
     /// zstd level of the chunks.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = helfand_record::DEFAULT_COMPRESSION_LEVEL)]
     pub level: u32,
 }
 
@@ -54,7 +54,7 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     if let Some(path) = &args.read {
         let mut best = f64::INFINITY;
         let mut events = 0;
-        for _ in 0..args.repeat.max(1) {
+        for _ in 0..args.repeat {
             let (e, secs) = read_rate(path)?;
             events = e;
             best = best.min(secs);
@@ -91,7 +91,7 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     let mut writer_cpu = f64::INFINITY;
     let mut stats = None;
     let cpu = || thread_cpu_seconds().unwrap_or(f64::NAN);
-    for _ in 0..args.repeat.max(1) {
+    for _ in 0..args.repeat {
         let mut sim = fresh()?;
         let (t, c) = (Instant::now(), cpu());
         helfand_engine::run(&mut sim, &plan, &mut ())?;

@@ -15,10 +15,12 @@ pub const FORMAT_NAME: &str = "helfand-recording";
 /// The channels of a recording. Each has one row in [`TOPICS`] (its MCAP topic, schema and
 /// encodings); channel ids and sequence counters are arrays indexed by `topic as usize`.
 ///
-/// Adding a channel: a variant here and its row in [`TOPICS`] (plus, for a JSON channel, its
-/// schema text in `schemas.rs`), and a `write_…` method on the sink that calls `McapSink::message`.
-/// Channels are created in the order of [`Topic::ALL`]: append, never reorder (the channel ids and
-/// so the bytes of every recording follow it).
+/// Adding a channel: a variant here, in [`Topic::ALL`] and its row in [`TOPICS`] (plus, for a
+/// JSON channel, its schema text in `schemas.rs`), and a `write_…` method on the sink (`sink.rs`)
+/// that calls `McapSink::message`. The sink creates the channel, readers skip it until they
+/// decode it (`reader.rs`, `Item`), `recover` copies it. Channels are created in the order of
+/// [`Topic::ALL`]: append, never reorder (the channel ids and so the bytes of every recording
+/// follow it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Topic {
     Run,
@@ -625,6 +627,27 @@ mod tests {
             assert!(json || spec.message_encoding == "cdr", "{topic:?}");
         }
         assert_eq!(Topic::from_name("/chatter"), None);
+        // a new variant stops this match compiling; listed here, the assertion checks that it is
+        // in Topic::ALL (and so has a row and a channel)
+        let every = |t: Topic| match t {
+            Topic::Run
+            | Topic::Snapshot
+            | Topic::Collisions
+            | Topic::Measurement
+            | Topic::RunEnd => t,
+        };
+        for t in [
+            Topic::Run,
+            Topic::Snapshot,
+            Topic::Collisions,
+            Topic::Measurement,
+            Topic::RunEnd,
+        ] {
+            assert!(
+                Topic::ALL.contains(&every(t)),
+                "{t:?} is missing from Topic::ALL"
+            );
+        }
     }
 
     #[test]

@@ -32,5 +32,8 @@ pub use moments::MomentAccumulator;
 pub use reader::{Item, Items, Recording, Select};
 pub use recorder::{describe, thread_cpu_seconds, RecordOptions, Recorder};
 pub use recover::{recover, RecoverReport};
-pub use sink::{McapSink, RecordingStats, SinkOptions, DEFAULT_CHUNK_SIZE, MIN_CHUNK_SIZE};
+pub use sink::{
+    McapSink, RecordingStats, SinkOptions, DEFAULT_CHUNK_SIZE, DEFAULT_COMPRESSION_LEVEL,
+    MIN_CHUNK_SIZE,
+};
 pub use verify::{verify, VerifyError, VerifyReport, TOLERANCE};

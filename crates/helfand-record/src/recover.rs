@@ -55,8 +55,10 @@ pub fn recover(broken: &Path, out: &Path) -> Result<RecoverReport, RecordError> 
                         .map_err(|e| RecordError::malformed(broken, format!("snapshot: {e}")))?;
                     sink.write_snapshot_raw(s.snapshot.time, data, log_time)
                 }
-                Topic::Measurement => sink.write_measurement_raw(data, log_time),
+                // the sink writes its own run description and run end
                 Topic::Run | Topic::RunEnd => Ok(()),
+                // every other channel is copied as it is
+                topic => sink.write_raw(topic, data, log_time),
             }
         });
         match r {

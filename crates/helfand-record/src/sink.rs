@@ -18,6 +18,9 @@ use std::time::{Duration, Instant};
 
 /// Default target uncompressed chunk size in bytes (1 MiB).
 pub const DEFAULT_CHUNK_SIZE: u64 = 1 << 20;
+/// Default zstd level of the chunks: level 3 saves ~1.5 % of the bytes for ~70 % more writer CPU
+/// (BENCHMARKS.md, "Recording").
+pub const DEFAULT_COMPRESSION_LEVEL: u32 = 1;
 /// The smallest chunk size accepted: below this, chunk and message-index overhead dominates the
 /// file and a chunk holds only a few messages.
 pub const MIN_CHUNK_SIZE: u64 = 1024;
@@ -28,6 +31,7 @@ pub struct SinkOptions {
     /// Target uncompressed chunk size in bytes, at least [`MIN_CHUNK_SIZE`]. Chunk boundaries
     /// depend only on content.
     pub chunk_size: u64,
+    /// zstd level of the chunks.
     pub compression_level: u32,
     /// Close the open chunk if no bytes reached the file for this long (wall time). Only slow runs
     /// (a chunk filling slower than this) are affected, and then chunk boundaries depend on timing.
@@ -38,7 +42,7 @@ impl Default for SinkOptions {
     fn default() -> Self {
         SinkOptions {
             chunk_size: DEFAULT_CHUNK_SIZE,
-            compression_level: 1,
+            compression_level: DEFAULT_COMPRESSION_LEVEL,
             max_flush_interval: Some(Duration::from_secs(1)),
         }
     }
@@ -299,16 +303,21 @@ impl McapSink {
 
     pub fn write_measurement(&mut self, m: &Measurement) -> Result<(), RecordError> {
         let json = serde_json::to_vec(m).expect("serialisable");
-        self.write_measurement_raw(&json, log_time(m.time))
+        self.write_raw(Topic::Measurement, &json, log_time(m.time))
     }
 
-    pub(crate) fn write_measurement_raw(
+    /// A message already encoded, on a channel without statistics of its own beyond a count
+    /// (used by recover for every channel but the collisions and snapshots).
+    pub(crate) fn write_raw(
         &mut self,
+        topic: Topic,
         data: &[u8],
         log_time: u64,
     ) -> Result<(), RecordError> {
-        self.end.measurements += 1;
-        self.message(Topic::Measurement, log_time, data)
+        if topic == Topic::Measurement {
+            self.end.measurements += 1;
+        }
+        self.message(topic, log_time, data)
     }
 
     /// Durability: closes the open chunk if nothing reached the file for the flush interval.
