@@ -5,7 +5,8 @@ use crate::args::cli_error;
 use crate::commands::record::resolve_path;
 use anyhow::Result;
 use clap::Args;
-use helfand_engine::{theory::Enskog, Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
+use helfand::{Span, DEFAULT_SAMPLE_DT_TE};
+use helfand_engine::{Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
 use helfand_record::{thread_cpu_seconds, EndReason, RecordOptions, Recorder, Recording};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -75,7 +76,8 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     let plan = RunPlan {
         equilibrate_collisions: 0,
         measure: Measure::Collisions(timed),
-        sample_dt: Some(Enskog::henderson(args.nu).mean_free_time),
+        // the sampling of `simulate --record`
+        sample_dt: Span::EnskogTimes(DEFAULT_SAMPLE_DT_TE).time_abs(args.nu),
     };
     let path = resolve_path(&args.out)?;
     let fresh = || -> Result<Simulation> {

@@ -331,11 +331,12 @@ fn print_table(run: &RunReport) {
         config.n, config.nu, config.lattice, config.seed
     );
     println!(
-        "box {:.4} x {:.4}, equilibration {} collisions, sample interval {:.4}",
+        "box {:.4} x {:.4}, equilibration {} collisions, sample interval {:.4} ({:.4} t_E)",
         box_size[0],
         box_size[1],
         plan.equilibrate_collisions,
-        plan.sample_dt.unwrap_or(f64::NAN)
+        plan.sample_dt.unwrap_or(f64::NAN),
+        plan.sample_dt.unwrap_or(f64::NAN) / m.enskog.mean_free_time
     );
     println!();
     println!(
