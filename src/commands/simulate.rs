@@ -227,6 +227,10 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
     }
     if run.interrupted() {
         match &run.recording {
+            _ if run.outcome.measured_collisions == 0 => eprintln!(
+                "interrupted during the equilibration ({} collisions): nothing was measured",
+                run.total_collisions
+            ),
             Some(r) => eprintln!(
                 "interrupted: the run stopped early; {} is complete with {} collisions",
                 r.path.display(),
@@ -339,6 +343,11 @@ fn print_table(run: &RunReport) {
         plan.sample_dt.unwrap_or(f64::NAN) / m.enskog.mean_free_time
     );
     println!();
+    if run.interrupted() && run.outcome.measured_collisions == 0 {
+        // the measurement phase never ran: no table of NaNs
+        println!("no measurements: the run was interrupted before the measurement phase");
+        return;
+    }
     println!(
         "{:<28} {:<34} Enskog (Henderson g2)",
         "quantity", "measured"
