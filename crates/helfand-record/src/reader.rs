@@ -3,7 +3,6 @@
 //! file order with memory that does not grow with the file (one chunk at a time).
 
 use crate::error::RecordError;
-use crate::format::Topic;
 use crate::format::*;
 use crate::parallel::ParallelStream;
 use mcap::records::{op, Metadata, Record};
