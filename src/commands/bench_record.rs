@@ -1,11 +1,13 @@
-//! `helfand bench-record`: what recording every collision costs (simulation throughput with and
+//! `helfand bench record`: what recording every collision costs (simulation throughput with and
 //! without the recorder), bytes per collision on disk, and the streamed read rate.
 
+use crate::args::cli_error;
 use crate::commands::record::resolve_path;
 use anyhow::Result;
 use clap::Args;
-use helfand_engine::{theory::Enskog, Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
-use helfand_record::{thread_cpu_seconds, RecordOptions, Recorder, Recording};
+use helfand::{Span, DEFAULT_SAMPLE_DT_TE};
+use helfand_engine::{Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
+use helfand_record::{thread_cpu_seconds, EndReason, RecordOptions, Recorder, Recording};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -20,8 +22,8 @@ pub struct BenchRecordArgs {
     #[arg(long, default_value_t = 200.0)]
     pub collisions_per_disk: f64,
     /// Timed repetitions of each variant (the best is reported).
-    #[arg(long, default_value_t = 3)]
-    pub repeat: usize,
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    pub repeat: u32,
     /// Where the benchmark recording goes (deleted afterwards unless --keep).
     #[arg(long, default_value = "bench-record.mcap")]
     pub out: PathBuf,
@@ -31,7 +33,7 @@ pub struct BenchRecordArgs {
     #[arg(long, value_name = "FILE")]
     pub read: Option<PathBuf>,
     /// zstd level of the chunks.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = helfand_record::DEFAULT_COMPRESSION_LEVEL)]
     pub level: u32,
 }
 
@@ -53,7 +55,7 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     if let Some(path) = &args.read {
         let mut best = f64::INFINITY;
         let mut events = 0;
-        for _ in 0..args.repeat.max(1) {
+        for _ in 0..args.repeat {
             let (e, secs) = read_rate(path)?;
             events = e;
             best = best.min(secs);
@@ -74,11 +76,12 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     let plan = RunPlan {
         equilibrate_collisions: 0,
         measure: Measure::Collisions(timed),
-        sample_dt: Some(Enskog::henderson(args.nu).mean_free_time),
+        // the sampling of `simulate --record`
+        sample_dt: Span::EnskogTimes(DEFAULT_SAMPLE_DT_TE).time_abs(args.nu),
     };
     let path = resolve_path(&args.out)?;
     let fresh = || -> Result<Simulation> {
-        let mut sim = Simulation::new(&config)?;
+        let mut sim = Simulation::new(&config).map_err(cli_error)?;
         sim.advance(Limit::Collisions(20 * args.n as u64 / 2), None, &mut ())?;
         Ok(sim)
     };
@@ -90,7 +93,7 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
     let mut writer_cpu = f64::INFINITY;
     let mut stats = None;
     let cpu = || thread_cpu_seconds().unwrap_or(f64::NAN);
-    for _ in 0..args.repeat.max(1) {
+    for _ in 0..args.repeat {
         let mut sim = fresh()?;
         let (t, c) = (Instant::now(), cpu());
         helfand_engine::run(&mut sim, &plan, &mut ())?;
@@ -112,8 +115,8 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
                 ..Default::default()
             },
         )?;
-        helfand_engine::run(&mut sim, &plan, &mut rec)?;
-        let s = rec.finish()?;
+        let outcome = helfand_engine::run(&mut sim, &plan, &mut rec)?;
+        let s = rec.finish(EndReason::of_run(&outcome))?;
         with.0 = with.0.min(t.elapsed().as_secs_f64());
         with.1 = with.1.min(cpu() - c);
         writer_cpu = writer_cpu.min(s.writer_cpu_seconds.unwrap_or(f64::NAN));

@@ -5,7 +5,6 @@
 use crate::error::RecordError;
 use crate::format::*;
 use crate::parallel::ParallelStream;
-use crate::writer::Topic;
 use mcap::records::{op, Metadata, Record};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::McapError;

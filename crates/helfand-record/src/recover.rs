@@ -1,9 +1,10 @@
 //! Rewrites a truncated (or otherwise damaged) recording as a valid one holding every complete event.
 
 use crate::error::RecordError;
+use crate::format::Topic;
 use crate::format::{CollisionBatch, EndReason};
 use crate::reader::{read_start, Raw};
-use crate::writer::{McapSink, RecordingStats, SinkOptions, Topic};
+use crate::sink::{McapSink, RecordingStats, SinkOptions};
 use std::path::Path;
 
 /// What `recover` did.
@@ -54,8 +55,10 @@ pub fn recover(broken: &Path, out: &Path) -> Result<RecoverReport, RecordError> 
                         .map_err(|e| RecordError::malformed(broken, format!("snapshot: {e}")))?;
                     sink.write_snapshot_raw(s.snapshot.time, data, log_time)
                 }
-                Topic::Measurement => sink.write_measurement_raw(data, log_time),
+                // the sink writes its own run description and run end
                 Topic::Run | Topic::RunEnd => Ok(()),
+                // every other channel is copied as it is
+                topic => sink.write_raw(topic, data, log_time),
             }
         });
         match r {
