@@ -3,6 +3,7 @@
 
 use crate::error::AnalysisError;
 use crate::report::{Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, SlopeHalves};
+use crate::window::{AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM_DIFFUSION, AUTO_FIT_RUN_FRACTION};
 use std::io::{self, Write};
 
 /// Mean and standard error of the mean (None with fewer than 2 values).
@@ -326,10 +327,10 @@ impl Analysis {
                 "note: D's window starts at {a:.1} t_E, before its finite-box plateau ({pa:.1}:{pb:.1} t_E, \
                  from max({:.0} t_E, {:.0} box relaxation times of {:.1} t_E)): D is biased there; the \
                  automatic window reaches the plateau in recordings of at least {:.0} t_E each",
-                crate::AUTO_FIT_FROM_DIFFUSION,
-                crate::AUTO_FIT_DIFFUSION_BOX_TIMES,
+                AUTO_FIT_FROM_DIFFUSION,
+                AUTO_FIT_DIFFUSION_BOX_TIMES,
                 self.box_relaxation_time,
-                pb / crate::AUTO_FIT_RUN_FRACTION
+                pb / AUTO_FIT_RUN_FRACTION
             ));
         }
         if let Some(h) = &self.diffusion_halves {

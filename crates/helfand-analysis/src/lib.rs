@@ -116,20 +116,22 @@
 
 mod combine;
 mod error;
+mod layout;
 mod multitau;
 mod observer;
 mod options;
 mod replay;
 mod report;
+mod window;
 
 pub use combine::{combine, write_curves_csv};
 pub use error::AnalysisError;
 pub use observer::ReplayObserver;
 pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT};
 pub use replay::{analyse, Replay};
-pub use report::{
+pub use report::{Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, SlopeHalves};
+pub use window::{
     box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
-    fit_window_auto, Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, SlopeHalves,
-    AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM, AUTO_FIT_FROM_DIFFUSION, AUTO_FIT_RUN_FRACTION,
-    AUTO_FIT_TO,
+    fit_window_auto, AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM, AUTO_FIT_FROM_DIFFUSION,
+    AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO,
 };

@@ -3,32 +3,17 @@
 
 #![allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0.0)` deliberately also rejects NaN
 use crate::error::AnalysisError;
+use crate::layout::{
+    COMPONENTS, C_BULK, C_HEAT_X, C_HEAT_Y, C_SHEAR_DIAG, C_SHEAR_XY, SERIES, SUMS, S_C, S_C_C,
+    S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS,
+};
 use crate::multitau::MultiTau;
 use crate::options::{AnalysisOptions, Interval, KineticMode};
 use crate::report::{self, Analysis};
+use crate::window;
 use helfand_engine::measure::Blocking;
 use helfand_engine::theory::{self, Enskog};
 use helfand_engine::{Collision, Snapshot};
-
-/// Helfand-moment components: shear xy, shear (xx−yy)/2, bulk (trace/2), heat x, heat y.
-pub(crate) const COMPONENTS: usize = 5;
-pub(crate) const C_SHEAR_XY: usize = 0;
-pub(crate) const C_SHEAR_DIAG: usize = 1;
-pub(crate) const C_BULK: usize = 2;
-pub(crate) const C_HEAT_X: usize = 3;
-pub(crate) const C_HEAT_Y: usize = 4;
-/// Series per component on a grid: kinetic exact, kinetic sampled, collisional.
-const SERIES: usize = 3;
-/// Sums per component and lag: KeKe, CC, KeC, KsKs, KsC, Ke, Ks, C.
-pub(crate) const SUMS: usize = 8;
-pub(crate) const S_KE_KE: usize = 0;
-pub(crate) const S_C_C: usize = 1;
-pub(crate) const S_KE_C: usize = 2;
-pub(crate) const S_KS_KS: usize = 3;
-pub(crate) const S_KS_C: usize = 4;
-pub(crate) const S_KE: usize = 5;
-pub(crate) const S_KS: usize = 6;
-pub(crate) const S_C: usize = 7;
 
 /// Grid points of a multiple-tau block before the first merge.
 const INITIAL_BLOCK: u64 = 64;
@@ -226,9 +211,9 @@ impl Replay {
             })
             .collect();
         let ddt = options.diffusion_dt_te() * t_e;
-        let diffusion_max_lag = report::diffusion_max_lag(
+        let diffusion_max_lag = window::diffusion_max_lag(
             options.max_lag,
-            report::box_relaxation_time(nu, snapshot.box_size),
+            window::box_relaxation_time(nu, snapshot.box_size),
         )
         .max(options.diffusion_fit_window.map_or(0.0, |w| w[1]));
         let diffusion = DiffusionGrid {

@@ -2,94 +2,19 @@
 //! jackknife errors, Enskog ratios, and the serializable result types.
 
 use crate::error::AnalysisError;
+use crate::layout::{
+    COMPONENTS, C_BULK, C_HEAT_X, C_HEAT_Y, C_SHEAR_DIAG, C_SHEAR_XY, D_X, D_Y, SUMS, S_C, S_C_C,
+    S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS,
+};
 use crate::multitau::MultiTau;
 use crate::options::{AnalysisOptions, KineticMode};
-use crate::replay::{
-    Finished, Grid, COMPONENTS, C_BULK, C_HEAT_X, C_HEAT_Y, C_SHEAR_DIAG, C_SHEAR_XY, SUMS, S_C,
-    S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS,
+use crate::replay::{Finished, Grid};
+use crate::window::{
+    box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
+    fit_window_auto,
 };
 use helfand_engine::theory::{self, Enskog};
 use serde::{Deserialize, Serialize};
-
-/// Lower end of the automatic fit window of η, ζ, λ, in t_E.
-pub const AUTO_FIT_FROM: f64 = 5.0;
-/// Upper end of the automatic fit window of η, ζ, λ, in t_E (before the run-length cap).
-pub const AUTO_FIT_TO: f64 = 20.0;
-/// D's automatic window never starts before this lag, in t_E: the kinetic (Enskog) decay of the
-/// velocity correlation, e^(−t/t_E) in the Enskog approximation, is over by then.
-pub const AUTO_FIT_FROM_DIFFUSION: f64 = 10.0;
-/// D's plateau window starts after this many box relaxation times (see [`box_relaxation_time`]).
-pub const AUTO_FIT_DIFFUSION_BOX_TIMES: f64 = 3.0;
-/// The automatic windows never reach past this fraction of the recording's duration.
-pub const AUTO_FIT_RUN_FRACTION: f64 = 0.1;
-
-/// The relaxation time of the box's slowest hydrodynamic mode, in t_E:
-/// τ_box = 1 / (k² (D + η/(m n))) with k = 2π / max(L_x, L_y), evaluated with the Enskog values
-/// (Henderson g₂; the ratio to t_E does not depend on the temperature).
-///
-/// In 2D the velocity autocorrelation of a tagged disk has a hydrodynamic tail
-/// (k_BT/m) / (8π n (D + ν_kin) t) that a periodic box cuts off at about τ_box: the local slope
-/// of the MSD grows like ln t until then and is flat after a few τ_box (mode-coupling theory;
-/// VALIDATION.md compares it with measured curves). τ_box ≈ 59 t_E at N = 625, ν = 0.3; it
-/// grows in proportion to N at fixed ν.
-pub fn box_relaxation_time(nu: f64, box_size: [f64; 2]) -> f64 {
-    let e = Enskog::henderson(nu);
-    let l = box_size[0].max(box_size[1]);
-    let k = 2.0 * std::f64::consts::PI / l;
-    let momentum_diffusivity = e.shear_viscosity / theory::number_density(nu);
-    1.0 / (k * k * (e.diffusion + momentum_diffusivity)) / e.mean_free_time
-}
-
-/// D's plateau window [A*, B*] in t_E: A* = max(10, 3 τ_box), B* = 4 A*. By mode coupling, the
-/// local MSD slope at A* is still ≈ 1 % of D_E below the plateau at ν = 0.3 (≈ 1.5 % at ν ≥ 0.5,
-/// more in elongated boxes), and the slope fitted over [A*, B*] ≈ 0.1–0.3 %; a recording of at
-/// least 10 B* fills the window (see [`diffusion_fit_window_auto`]). Dense states near
-/// crystallization have slower, structural relaxation that τ_box does not cover: there the
-/// report's [`SlopeHalves`] check is the guide.
-pub fn diffusion_plateau_window(box_relaxation_te: f64) -> [f64; 2] {
-    let a = AUTO_FIT_FROM_DIFFUSION.max(AUTO_FIT_DIFFUSION_BOX_TIMES * box_relaxation_te);
-    [a, 4.0 * a]
-}
-
-/// The automatic fit window [A, B] in t_E of η, ζ and λ for a recording of `duration_te` t_E and
-/// lags up to `max_lag_te`: B = min(20, duration/10, max_lag), A = min(5, B/4). The Helfand
-/// moments are linear from a few t_E on at fluid densities (paper Sec. II E), and the noise of
-/// ⟨ΔG²⟩ grows as lag^{3/2}, so the window stays short. The cap at a tenth of the run keeps
-/// ≥ 10 independent windows per lag.
-///
-/// `grid_te` is the grid interval of the moments: B is never below 3 intervals (so that a short
-/// recording still gets a fit, of a window it can fill).
-pub fn fit_window_auto(duration_te: f64, max_lag_te: f64, grid_te: f64) -> [f64; 2] {
-    let b = capped(AUTO_FIT_TO, duration_te, max_lag_te, grid_te);
-    [AUTO_FIT_FROM.min(0.25 * b), b]
-}
-
-/// The automatic fit window [A, B] in t_E of D: the plateau window [A*, B*] of
-/// [`diffusion_plateau_window`], with B capped like the other windows (duration/10, max_lag,
-/// ≥ 3 grid intervals) and A = min(A*, B/4). When the cap bites, the window starts before the
-/// plateau and D comes out low (the 2D tail still raises the slope there); the report says so.
-pub fn diffusion_fit_window_auto(
-    duration_te: f64,
-    max_lag_te: f64,
-    grid_te: f64,
-    box_relaxation_te: f64,
-) -> [f64; 2] {
-    let [a, b] = diffusion_plateau_window(box_relaxation_te);
-    let b = capped(b, duration_te, max_lag_te, grid_te);
-    [a.min(0.25 * b), b]
-}
-
-fn capped(to: f64, duration_te: f64, max_lag_te: f64, grid_te: f64) -> f64 {
-    to.min(AUTO_FIT_RUN_FRACTION * duration_te)
-        .min(max_lag_te)
-        .max(3.0 * grid_te)
-}
-
-/// The longest lag of D's positions, in t_E: `max_lag`, extended to the end of D's plateau window
-/// (the D correlator's memory grows only with the log of it).
-pub fn diffusion_max_lag(max_lag_te: f64, box_relaxation_te: f64) -> f64 {
-    max_lag_te.max(diffusion_plateau_window(box_relaxation_te)[1])
-}
 
 /// The slope of a coefficient's curve over the two halves of its fit window [A, B], split at the
 /// geometric midpoint √(AB) (the lags are log-spaced), and the standard error of their
@@ -338,7 +263,7 @@ fn helfand_parts(
     p
 }
 
-/// Per-disk MSD from the diffusion sums; `axes` selects x (0), y (1) or both.
+/// Per-disk MSD from the diffusion sums; `axes` selects x (`D_X`), y (`D_Y`) or both.
 fn diffusion_parts(corr: &MultiTau, tot: &[f64], dt: f64, n_disks: usize, axes: &[usize]) -> Parts {
     let stride = corr.stride_len();
     let mut p = Parts {
@@ -642,7 +567,7 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
     // D from the unfolded positions
     let d = &f.diffusion;
     let (de, del) = enskog.get(|e| e.diffusion);
-    let msd_parts = |tot: &[f64]| diffusion_parts(&d.corr, tot, d.dt, ctx.n, &[0, 1]);
+    let msd_parts = |tot: &[f64]| diffusion_parts(&d.corr, tot, d.dt, ctx.n, &[D_X, D_Y]);
     let (diffusion, dparts) = coefficient(
         &ctx,
         "diffusion",
@@ -698,8 +623,8 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         component_value(&ctx, &p, 0.5, true)
     };
     let components = Components {
-        diffusion_x: daxis(0),
-        diffusion_y: daxis(1),
+        diffusion_x: daxis(D_X),
+        diffusion_y: daxis(D_Y),
         shear_xy: comp(C_SHEAR_XY, Helfand::Shear),
         shear_diagonal: comp(C_SHEAR_DIAG, Helfand::Shear),
         heat_x: comp(C_HEAT_X, Helfand::Heat),
