@@ -326,3 +326,31 @@ fn bad_inputs_give_one_line_errors() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_cli_defaults_are_the_library_defaults() {
+    // the defaults are written once, in AnalysisOptions::default(); the CLI must not carry its own
+    let defaults = helfand_analysis::AnalysisOptions::default();
+    let helfand_analysis::Interval::EnskogTimes(dt_te) = defaults.dt else {
+        panic!("the default dt is in t_E: {:?}", defaults.dt)
+    };
+    let a = json(&[
+        "analyse",
+        "recordings/fixtures/n64-nu0.5-seed7.mcap",
+        "--json",
+    ]);
+    assert_eq!(a["dt"].as_f64(), Some(dt_te), "{a}");
+    assert_eq!(a["mode"].as_str(), Some(defaults.mode.name()), "{a}");
+    let explicit = json(&[
+        "analyse",
+        "recordings/fixtures/n64-nu0.5-seed7.mcap",
+        "--json",
+        "--dt",
+        &dt_te.to_string(),
+        "--max-lag",
+        &defaults.max_lag_te.to_string(),
+        "--mode",
+        defaults.mode.name(),
+    ]);
+    assert_eq!(a, explicit);
+}

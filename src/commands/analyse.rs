@@ -17,27 +17,27 @@ pub struct AnalyseArgs {
     /// Recordings (.mcap) or folders of them; several recordings are independent trajectories.
     #[arg(required = true, value_name = "RECORDING")]
     pub inputs: Vec<PathBuf>,
-    /// Grid interval Δt of the Helfand moments, in Enskog mean free times t_E [default: 0.1].
-    #[arg(long, value_parser = positive, allow_negative_numbers = true, conflicts_with = "dt_abs")]
-    pub dt: Option<f64>,
+    // help text from `dt_help`: it shows the library's default Δt
+    #[arg(long = "dt", value_name = "DT", help = dt_help(), value_parser = positive, allow_negative_numbers = true, conflicts_with = "dt_abs")]
+    pub dt_te: Option<f64>,
     /// Grid interval Δt in absolute reduced time units instead.
     #[arg(long, value_parser = positive, allow_negative_numbers = true)]
     pub dt_abs: Option<f64>,
     /// Kinetic increments: exact (event-resolved time integral) or sampled (paper Eq. 11).
-    #[arg(long, default_value = "exact")]
+    #[arg(long, default_value_t = AnalysisOptions::default().mode)]
     pub mode: KineticMode,
     /// Also report every coefficient for each of these Δt (in t_E, comma-separated), both modes.
-    #[arg(long, value_delimiter = ',', value_parser = positive, allow_negative_numbers = true)]
-    pub dt_scan: Vec<f64>,
+    #[arg(long = "dt-scan", value_name = "DT_SCAN", value_delimiter = ',', value_parser = positive, allow_negative_numbers = true)]
+    pub dt_scan_te: Vec<f64>,
     /// Fit window A:B of the slope fits, in t_E [default: automatic, see the docs].
-    #[arg(long, value_parser = parse_window, value_name = "A:B")]
-    pub fit_window: Option<[f64; 2]>,
+    #[arg(long = "fit-window", value_parser = parse_window, value_name = "A:B")]
+    pub fit_window_te: Option<[f64; 2]>,
     /// D's fit window A:B in t_E, overriding --fit-window for D only [default: D's finite-box plateau].
-    #[arg(long, value_parser = parse_window, value_name = "A:B")]
-    pub fit_window_diffusion: Option<[f64; 2]>,
+    #[arg(long = "fit-window-diffusion", value_parser = parse_window, value_name = "A:B")]
+    pub diffusion_fit_window_te: Option<[f64; 2]>,
     /// Longest lag of the Helfand moments, in t_E (D's lags always reach its plateau window).
-    #[arg(long, default_value_t = AnalysisOptions::default().max_lag, value_parser = positive, allow_negative_numbers = true)]
-    pub max_lag: f64,
+    #[arg(long = "max-lag", value_name = "MAX_LAG", default_value_t = AnalysisOptions::default().max_lag_te, value_parser = positive, allow_negative_numbers = true)]
+    pub max_lag_te: f64,
     /// ν_c of Luding's g₂ᴸ for the second set of Enskog ratios.
     #[arg(long, default_value_t = LudingParams::default().nu_c, value_parser = positive, allow_negative_numbers = true)]
     pub nu_c: f64,
@@ -70,28 +70,41 @@ fn parse_window(s: &str) -> Result<[f64; 2], String> {
     Ok([a, b])
 }
 
+/// `--dt`'s help, with the library's default Δt (the one place it is written).
+fn dt_help() -> String {
+    let default = match AnalysisOptions::default().dt {
+        Interval::EnskogTimes(x) => format!("{x}"),
+        Interval::Absolute(x) => format!("{x} absolute"),
+    };
+    format!(
+        "Grid interval Δt of the Helfand moments, in Enskog mean free times t_E [default: {default}]"
+    )
+}
+
 impl AnalyseArgs {
     fn options(&self) -> AnalysisOptions {
-        let dt = match self.dt_abs {
-            Some(x) => Interval::Absolute(x),
-            None => Interval::EnskogTimes(self.dt.unwrap_or(0.1)),
+        let defaults = AnalysisOptions::default();
+        let dt = match (self.dt_abs, self.dt_te) {
+            (Some(x), _) => Interval::Absolute(x),
+            (None, Some(x)) => Interval::EnskogTimes(x),
+            (None, None) => defaults.dt,
         };
         AnalysisOptions {
             dt,
             mode: self.mode,
             dt_scan: self
-                .dt_scan
+                .dt_scan_te
                 .iter()
                 .map(|&x| Interval::EnskogTimes(x))
                 .collect(),
-            fit_window: self.fit_window,
-            diffusion_fit_window: self.fit_window_diffusion,
-            max_lag: self.max_lag,
+            fit_window_te: self.fit_window_te,
+            diffusion_fit_window_te: self.diffusion_fit_window_te,
+            max_lag_te: self.max_lag_te,
             luding: LudingParams {
                 nu_c: self.nu_c,
                 m0: self.m0,
             },
-            ..AnalysisOptions::default()
+            ..defaults
         }
     }
 }

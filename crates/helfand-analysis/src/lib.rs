@@ -11,7 +11,7 @@
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
 //! let mut sim = Simulation::new(&config).unwrap();
 //! let plan = RunPlan { equilibrate_collisions: 2000, measure: Measure::Collisions(100_000), sample_dt: None };
-//! let options = AnalysisOptions { fit_window: Some([2.0, 8.0]), ..AnalysisOptions::default() };
+//! let options = AnalysisOptions { fit_window_te: Some([2.0, 8.0]), ..AnalysisOptions::default() };
 //! let mut observer = ReplayObserver::new(options);
 //! run(&mut sim, &plan, &mut observer).unwrap();
 //! let a = observer.into_result().unwrap();
@@ -33,7 +33,9 @@
 //! ```
 //!
 //! `--dt X` is `Interval::EnskogTimes(X)`, `--dt-abs X` `Interval::Absolute(X)`, `--mode` parses
-//! into [`KineticMode`], `--dt-scan` fills `dt_scan`, `--fit-window A:B` sets `fit_window`.
+//! into [`KineticMode`], `--dt-scan` fills `dt_scan`, `--fit-window A:B` sets `fit_window_te`,
+//! `--fit-window-diffusion` `diffusion_fit_window_te`, `--max-lag` `max_lag_te` (options in t_E
+//! end in `_te`; the CLI's defaults are [`AnalysisOptions::default`]'s).
 //! Later snapshots of the same recording can be checked with [`Replay::deviation_from`].
 //!
 //! # Conventions (reduced units σ = m = k_BT = 1, d = 2; `shared/physics-notes.md`)
@@ -66,21 +68,21 @@
 //!   post-collision rates. `exact` kinetic increments integrate the piecewise-constant rate
 //!   between collisions; `sampled` ones are the rate at the window start × Δt. The collisional
 //!   moment is the same in both modes. D always uses exact positions (lazily advanced, O(1) per
-//!   collision, O(N) per D grid point of interval `diffusion_dt`).
+//!   collision, O(N) per D grid point of interval `diffusion_dt_te`).
 //! * Time origins: multiple-tau accumulation (lags Δt·1..P, then every 2Δt up to 2PΔt, every
 //!   4Δt …; see `multitau.rs`): every grid point is an origin at the short lags, and an origin at
-//!   lag τ is never farther than τ/(P/2) from the next. Memory O(P log(max_lag/Δt)), independent
+//!   lag τ is never farther than τ/(P/2) from the next. Memory O(P log(max_lag_te · t_E/Δt)), independent
 //!   of the recording length.
-//! * Fit window: `fit_window` A:B in t_E (all coefficients), `diffusion_fit_window` (D alone,
+//! * Fit window: `fit_window_te` A:B in t_E (all coefficients), `diffusion_fit_window_te` (D alone,
 //!   overriding it), or automatic, [`fit_window_auto`] and [`diffusion_fit_window_auto`]:
-//!   η, ζ, λ: B = min(20 t_E, duration/10, max_lag), A = min(5 t_E, B/4). D: the plateau window
+//!   η, ζ, λ: B = min(20 t_E, duration/10, max_lag_te), A = min(5 t_E, B/4). D: the plateau window
 //!   A* = max(10 t_E, 3 τ_box), B* = 4A*, with τ_box = 1/(k²(D_E + η_E/(mn))), k = 2π/L, the
 //!   relaxation time of the box's slowest hydrodynamic mode ([`box_relaxation_time`]); B is
 //!   capped as above and A = min(A*, B/4). In 2D the velocity tail raises the MSD slope like ln t
 //!   until the box cuts it off at ≈ τ_box, so a window starting earlier gives a low D: the report
 //!   then says so. D's slopes over the two halves of its window ([`SlopeHalves`]) are reported
 //!   too, with a note when they differ by more than 3 standard errors and 2 % (no linear regime,
-//!   e.g. caging near crystallization). D's lags reach at least B* whatever `max_lag` is.
+//!   e.g. caging near crystallization). D's lags reach at least B* whatever `max_lag_te` is.
 //!   Ordinary least squares over the lags inside (denser at short lags, where the increments are
 //!   less noisy). The window used is reported with every coefficient.
 //! * Errors: within a recording, the jackknife over 16–32 time blocks (every sum is kept per
@@ -127,7 +129,7 @@ mod window;
 pub use combine::{combine, write_curves_csv};
 pub use error::AnalysisError;
 pub use observer::ReplayObserver;
-pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT};
+pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT_TE};
 pub use replay::{analyse, Replay};
 pub use report::{Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, SlopeHalves};
 pub use window::{

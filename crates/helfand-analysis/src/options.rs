@@ -40,6 +40,12 @@ impl KineticMode {
     }
 }
 
+impl std::fmt::Display for KineticMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl std::str::FromStr for KineticMode {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
@@ -53,7 +59,9 @@ impl std::str::FromStr for KineticMode {
     }
 }
 
-/// Options of an analysis. Times in units of t_E unless stated otherwise.
+/// Options of an analysis. Times in units of t_E where the name ends in `_te`; an [`Interval`]
+/// says its own unit. [`AnalysisOptions::default`] is the one place the defaults are written (the
+/// CLI takes its defaults from it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnalysisOptions {
     /// Grid interval Δt of the Helfand moments (η, ζ, λ). Default 0.1 t_E.
@@ -65,20 +73,23 @@ pub struct AnalysisOptions {
     pub dt_scan: Vec<Interval>,
     /// Fit window [A, B] in t_E; `None`: automatic (see [`crate::fit_window_auto`] and
     /// [`crate::diffusion_fit_window_auto`]).
-    pub fit_window: Option<[f64; 2]>,
-    /// D's fit window [A, B] in t_E, overriding `fit_window` for D only; `None`: `fit_window`,
-    /// else automatic ([`crate::diffusion_fit_window_auto`]). D's lags reach at least B.
-    pub diffusion_fit_window: Option<[f64; 2]>,
+    pub fit_window_te: Option<[f64; 2]>,
+    /// D's fit window [A, B] in t_E, overriding `fit_window_te` for D only; `None`:
+    /// `fit_window_te`, else automatic ([`crate::diffusion_fit_window_auto`]). D's lags reach at
+    /// least B.
+    pub diffusion_fit_window_te: Option<[f64; 2]>,
     /// Longest lag of the Helfand moments, in t_E (default 200). Memory grows with log₂ of it.
     /// D's lags reach at least the end of its plateau window ([`crate::diffusion_max_lag`]).
-    pub max_lag: f64,
+    pub max_lag_te: f64,
     /// Lags per multiple-tau level of the Helfand moments (default 16: lags Δt·1..16, then
     /// every 2Δt up to 32Δt, every 4Δt up to 64Δt, …).
     pub points_per_level: usize,
-    /// Grid interval of the unfolded positions for D, in t_E. `None` (default): 2 t_E, or
-    /// A/2 when an explicit fit window [A, B] (D's own, else the common one) starts earlier than 4 t_E (at least B/8). D averages
-    /// over N disks, so few origins suffice, and each D grid point costs O(N · lags).
-    pub diffusion_dt: Option<f64>,
+    /// Grid interval of the unfolded positions for D, in t_E. `None` (default):
+    /// [`DIFFUSION_DT_TE`], or A/2 when an explicit fit window [A, B] (D's own, else the common
+    /// one) starts earlier than 2 [`DIFFUSION_DT_TE`] (at least B/8); see
+    /// [`AnalysisOptions::effective_diffusion_dt_te`]. D averages over N disks, so few origins
+    /// suffice, and each D grid point costs O(N · lags).
+    pub diffusion_dt_te: Option<f64>,
     /// Lags per multiple-tau level for D (default 8).
     pub diffusion_points_per_level: usize,
     /// Minimum number of time blocks for the jackknife standard error within one recording
@@ -89,21 +100,21 @@ pub struct AnalysisOptions {
 }
 
 /// Default grid interval of D's positions, in t_E.
-pub const DIFFUSION_DT: f64 = 2.0;
+pub const DIFFUSION_DT_TE: f64 = 2.0;
 
 impl AnalysisOptions {
-    /// The grid interval of D's positions in t_E (see [`AnalysisOptions::diffusion_dt`]).
-    pub fn diffusion_dt_te(&self) -> f64 {
+    /// The grid interval of D's positions in t_E (see [`AnalysisOptions::diffusion_dt_te`]).
+    pub fn effective_diffusion_dt_te(&self) -> f64 {
         match (
-            self.diffusion_dt,
-            self.diffusion_fit_window.or(self.fit_window),
+            self.diffusion_dt_te,
+            self.diffusion_fit_window_te.or(self.fit_window_te),
         ) {
             (Some(d), _) => d,
             (None, Some([a, b])) => {
                 let d = if a > 0.0 { 0.5 * a } else { b / 8.0 };
-                d.max(b / 8.0).min(DIFFUSION_DT)
+                d.max(b / 8.0).min(DIFFUSION_DT_TE)
             }
-            (None, None) => DIFFUSION_DT,
+            (None, None) => DIFFUSION_DT_TE,
         }
     }
 }
@@ -114,11 +125,11 @@ impl Default for AnalysisOptions {
             dt: Interval::EnskogTimes(0.1),
             mode: KineticMode::Exact,
             dt_scan: Vec::new(),
-            fit_window: None,
-            diffusion_fit_window: None,
-            max_lag: 200.0,
+            fit_window_te: None,
+            diffusion_fit_window_te: None,
+            max_lag_te: 200.0,
             points_per_level: 16,
-            diffusion_dt: None,
+            diffusion_dt_te: None,
             diffusion_points_per_level: 8,
             blocks: 16,
             luding: LudingParams::default(),

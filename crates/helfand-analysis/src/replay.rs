@@ -189,7 +189,7 @@ impl Replay {
                 dts.push(a);
             }
         }
-        let max_lag = options.max_lag * t_e;
+        let max_lag = options.max_lag_te * t_e;
         let both_modes = options.mode == KineticMode::Sampled || !options.dt_scan.is_empty();
         let grids = dts
             .iter()
@@ -210,12 +210,12 @@ impl Replay {
                 ),
             })
             .collect();
-        let ddt = options.diffusion_dt_te() * t_e;
+        let ddt = options.effective_diffusion_dt_te() * t_e;
         let diffusion_max_lag = window::diffusion_max_lag(
-            options.max_lag,
+            options.max_lag_te,
             window::box_relaxation_time(nu, snapshot.box_size),
         )
-        .max(options.diffusion_fit_window.map_or(0.0, |w| w[1]));
+        .max(options.diffusion_fit_window_te.map_or(0.0, |w| w[1]));
         let diffusion = DiffusionGrid {
             dt: ddt,
             start: snapshot.time,
@@ -610,13 +610,13 @@ fn check_options(o: &AnalysisOptions) -> Result<(), AnalysisError> {
     for &d in &o.dt_scan {
         interval("dt_scan", d)?;
     }
-    positive("max_lag", o.max_lag)?;
-    if let Some(d) = o.diffusion_dt {
-        positive("diffusion_dt", d)?;
+    positive("max_lag_te", o.max_lag_te)?;
+    if let Some(d) = o.diffusion_dt_te {
+        positive("diffusion_dt_te", d)?;
     }
     for (option, window) in [
-        ("fit_window", o.fit_window),
-        ("diffusion_fit_window", o.diffusion_fit_window),
+        ("fit_window_te", o.fit_window_te),
+        ("diffusion_fit_window_te", o.diffusion_fit_window_te),
     ] {
         if let Some([a, b]) = window {
             if !(a >= 0.0 && b > a && b.is_finite()) {

@@ -537,16 +537,19 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
     let primary_dt_te = f.grids[0].dt / f.t_e;
     let box_relaxation_te = box_relaxation_time(f.nu, f.box_size);
     let window_te = o
-        .fit_window
-        .unwrap_or_else(|| fit_window_auto(duration_te, o.max_lag, primary_dt_te));
-    let diffusion_window_te = o.diffusion_fit_window.or(o.fit_window).unwrap_or_else(|| {
-        diffusion_fit_window_auto(
-            duration_te,
-            diffusion_max_lag(o.max_lag, box_relaxation_te),
-            f.diffusion.dt / f.t_e,
-            box_relaxation_te,
-        )
-    });
+        .fit_window_te
+        .unwrap_or_else(|| fit_window_auto(duration_te, o.max_lag_te, primary_dt_te));
+    let diffusion_window_te = o
+        .diffusion_fit_window_te
+        .or(o.fit_window_te)
+        .unwrap_or_else(|| {
+            diffusion_fit_window_auto(
+                duration_te,
+                diffusion_max_lag(o.max_lag_te, box_relaxation_te),
+                f.diffusion.dt / f.t_e,
+                box_relaxation_te,
+            )
+        });
     let ctx = Context {
         volume: f.volume,
         temperature: f.temperature,

@@ -36,7 +36,7 @@ fn replay_throughput() {
             (
                 "D every 1 t_E, 4 lags/level",
                 AnalysisOptions {
-                    diffusion_dt: Some(1.0),
+                    diffusion_dt_te: Some(1.0),
                     diffusion_points_per_level: 4,
                     ..AnalysisOptions::default()
                 },

@@ -14,7 +14,7 @@ use helfand_engine::{
 
 fn options() -> AnalysisOptions {
     AnalysisOptions {
-        fit_window: Some([2.0, 8.0]),
+        fit_window_te: Some([2.0, 8.0]),
         dt_scan: vec![Interval::EnskogTimes(0.5), Interval::EnskogTimes(2.0)],
         ..AnalysisOptions::default()
     }
@@ -144,7 +144,7 @@ fn z_equals_the_engines_online_measurement() {
         let mut obs = (
             OnlineMeasurements::new(nu),
             ReplayObserver::new(AnalysisOptions {
-                fit_window: Some([1.0, 4.0]),
+                fit_window_te: Some([1.0, 4.0]),
                 ..AnalysisOptions::default()
             }),
         );
@@ -246,7 +246,7 @@ fn crafted(seed: u64, count: usize, time: impl Fn(usize) -> f64) -> (Snapshot, V
 fn crafted_options(dt: f64) -> AnalysisOptions {
     AnalysisOptions {
         dt: Interval::Absolute(dt),
-        fit_window: Some([0.5, 5.0]),
+        fit_window_te: Some([0.5, 5.0]),
         dt_scan: vec![Interval::Absolute(dt)],
         ..AnalysisOptions::default()
     }
@@ -389,8 +389,8 @@ fn free_flight_has_closed_form_curves() {
     };
     let o = AnalysisOptions {
         dt: Interval::Absolute(0.25),
-        diffusion_dt: Some(0.1),
-        fit_window: Some([0.5, 3.0]),
+        diffusion_dt_te: Some(0.1),
+        fit_window_te: Some([0.5, 3.0]),
         dt_scan: vec![Interval::Absolute(0.25)],
         ..AnalysisOptions::default()
     };
@@ -521,7 +521,7 @@ fn two_disks_bouncing_head_on() {
         .collect();
     let end = cols.last().unwrap().time + 0.5 * period;
     let o = AnalysisOptions {
-        fit_window: Some([2.0, 20.0]),
+        fit_window_te: Some([2.0, 20.0]),
         ..AnalysisOptions::default()
     };
     let mut replay = Replay::new(&snap, &o).unwrap();
@@ -559,7 +559,7 @@ fn two_disks_bouncing_head_on() {
 #[test]
 fn combining_trajectories_gives_mean_and_standard_error() {
     let o = AnalysisOptions {
-        fit_window: Some([2.0, 8.0]),
+        fit_window_te: Some([2.0, 8.0]),
         ..AnalysisOptions::default()
     };
     let runs: Vec<Analysis> = (0..3u64)
@@ -607,7 +607,7 @@ fn bad_streams_are_reported_with_the_collision_index() {
     assert!(replay.clone().finish(r.collisions[1].time - 1.0).is_err());
     // a window the recording cannot fill is an error that names the coefficient
     let short = AnalysisOptions {
-        fit_window: Some([50.0, 90.0]),
+        fit_window_te: Some([50.0, 90.0]),
         ..AnalysisOptions::default()
     };
     let e = analyse(&r.snapshot, r.collisions.iter().copied(), &short)
@@ -666,7 +666,7 @@ fn sampled_error_grows_with_dt_and_exact_does_not_depend_on_the_scan() {
     let seed = 31;
     let r = record(144, 0.3, Lattice::Square, seed, 5_000, 200_000);
     let scan = AnalysisOptions {
-        fit_window: Some([2.0, 10.0]),
+        fit_window_te: Some([2.0, 10.0]),
         dt: Interval::EnskogTimes(0.02),
         dt_scan: vec![Interval::EnskogTimes(0.02), Interval::EnskogTimes(2.0)],
         ..AnalysisOptions::default()

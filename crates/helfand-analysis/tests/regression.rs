@@ -13,8 +13,8 @@ fn synthetic_stream_matches_committed_analysis() {
     let o = AnalysisOptions {
         dt: Interval::Absolute(0.5),
         dt_scan: vec![Interval::Absolute(2.0)],
-        fit_window: Some([1.0, 10.0]),
-        max_lag: 40.0,
+        fit_window_te: Some([1.0, 10.0]),
+        max_lag_te: 40.0,
         ..AnalysisOptions::default()
     };
     let a = analyse(&snap, cols, &o).unwrap();

@@ -393,7 +393,7 @@ fn probe_local_slopes() {
     let n = env_or("HELFAND_PROBE_N", 625) as usize;
     let per_disk = env_or("HELFAND_VALIDATION_PER_DISK", 5000);
     let o = AnalysisOptions {
-        max_lag: 400.0,
+        max_lag_te: 400.0,
         ..AnalysisOptions::default()
     };
     let runs: Vec<Analysis> = std::thread::scope(|s| {
