@@ -2,7 +2,8 @@
 //! writer for the curves.
 
 use crate::error::AnalysisError;
-use crate::report::{Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, SlopeHalves};
+use crate::report::{Analysis, Coefficient, Curve, Pressure, ScanEntry, SlopeHalves};
+use crate::transport::{ByTransport, Components, Transport};
 use crate::window::{AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM_DIFFUSION, AUTO_FIT_RUN_FRACTION};
 use std::io::{self, Write};
 
@@ -51,6 +52,42 @@ fn combine_coefficient(cs: &[&Coefficient]) -> Coefficient {
     }
 }
 
+/// Every coefficient of the first set, combined over all sets (each must hold it).
+fn combine_coefficients(
+    sets: &[&ByTransport<Coefficient>],
+) -> Result<ByTransport<Coefficient>, AnalysisError> {
+    sets[0]
+        .iter()
+        .map(|(t, _)| {
+            let cs = sets
+                .iter()
+                .map(|s| s.get(t))
+                .collect::<Option<Vec<_>>>()
+                .ok_or_else(|| {
+                    AnalysisError::Combine(format!("a trajectory has no {t} coefficient"))
+                })?;
+            Ok((t, combine_coefficient(&cs)))
+        })
+        .collect::<Result<Vec<(Transport, Coefficient)>, _>>()
+        .map(|v| v.into_iter().collect())
+}
+
+/// The mean of every per-component value of the first set over all sets (each must hold it).
+fn combine_components(sets: &[&Components]) -> Result<Components, AnalysisError> {
+    let mut out = Components::default();
+    for (key, _) in sets[0].iter() {
+        let vals = sets
+            .iter()
+            .map(|c| c.get(key))
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| {
+                AnalysisError::Combine(format!("a trajectory has no {key} component"))
+            })?;
+        out.push(key, mean_se(&vals).0);
+    }
+    Ok(out)
+}
+
 /// Means of both halves, and the standard error over trajectories of their difference.
 fn combine_halves(hs: &[Option<&SlopeHalves>]) -> Option<SlopeHalves> {
     let hs: Vec<&SlopeHalves> = hs.iter().copied().collect::<Option<_>>()?;
@@ -96,7 +133,7 @@ fn combine_curves(cs: &[&Curve]) -> Result<Curve, AnalysisError> {
             .collect()
     };
     Ok(Curve {
-        coefficient: first.coefficient.clone(),
+        coefficient: first.coefficient,
         dt: first.dt,
         mode: first.mode,
         lag: first.lag[..len].to_vec(),
@@ -152,9 +189,6 @@ pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
             )));
         }
     }
-    let all = |f: fn(&Analysis) -> &Coefficient| {
-        combine_coefficient(&analyses.iter().map(f).collect::<Vec<_>>())
-    };
     let vals = |f: fn(&Analysis) -> f64| analyses.iter().map(f).collect::<Vec<_>>();
     let mean = |f: fn(&Analysis) -> f64| mean_se(&vals(f)).0;
     let mean3 = |f: fn(&Analysis) -> [f64; 3]| {
@@ -186,17 +220,14 @@ pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
     let mut dt_scan = Vec::new();
     for (e, e0) in first.dt_scan.iter().enumerate() {
         let entries: Vec<&ScanEntry> = analyses.iter().map(|a| &a.dt_scan[e]).collect();
-        let coef = |f: fn(&ScanEntry) -> &Coefficient| {
-            combine_coefficient(&entries.iter().map(|s| f(s)).collect::<Vec<_>>())
-        };
         dt_scan.push(ScanEntry {
             dt: e0.dt,
             dt_abs: e0.dt_abs,
             mode: e0.mode,
             time_origins: entries.iter().map(|s| s.time_origins).sum(),
-            shear_viscosity: coef(|s| &s.shear_viscosity),
-            bulk_viscosity: coef(|s| &s.bulk_viscosity),
-            heat_conductivity: coef(|s| &s.heat_conductivity),
+            coefficients: combine_coefficients(
+                &entries.iter().map(|s| &s.coefficients).collect::<Vec<_>>(),
+            )?,
         });
     }
     let mut curves = Vec::new();
@@ -230,19 +261,13 @@ pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
                 .collect::<Vec<_>>(),
         ),
         momentum: [mean(|a| a.momentum[0]), mean(|a| a.momentum[1])],
-        diffusion: all(|a| &a.diffusion),
-        shear_viscosity: all(|a| &a.shear_viscosity),
-        bulk_viscosity: all(|a| &a.bulk_viscosity),
-        heat_conductivity: all(|a| &a.heat_conductivity),
+        coefficients: combine_coefficients(
+            &analyses.iter().map(|a| &a.coefficients).collect::<Vec<_>>(),
+        )?,
         pressure,
-        components: Components {
-            diffusion_x: mean(|a| a.components.diffusion_x),
-            diffusion_y: mean(|a| a.components.diffusion_y),
-            shear_xy: mean(|a| a.components.shear_xy),
-            shear_diagonal: mean(|a| a.components.shear_diagonal),
-            heat_x: mean(|a| a.components.heat_x),
-            heat_y: mean(|a| a.components.heat_y),
-        },
+        components: combine_components(
+            &analyses.iter().map(|a| &a.components).collect::<Vec<_>>(),
+        )?,
         dt_scan,
         curves,
     })
@@ -260,7 +285,15 @@ pub fn write_curves_csv(analysis: &Analysis, mut out: impl Write) -> io::Result<
         "coefficient,dt,mode,lag,lag_abs,origins,total,kinetic,collisional,cross,scaled_enskog,local_slope_enskog"
     )?;
     for c in &analysis.curves {
-        let enskog = analysis.coefficient_of(c).enskog;
+        let enskog = analysis
+            .coefficient_of(c)
+            .ok_or_else(|| {
+                io::Error::new(
+                    io::ErrorKind::InvalidInput,
+                    format!("the analysis has no {} for its curve", c.coefficient),
+                )
+            })?
+            .enskog;
         let scaled = |i: usize| c.prefactor * c.total[i] / (enskog * analysis.mean_free_time);
         for i in 0..c.lag.len() {
             let local = if i == 0 {
@@ -300,14 +333,16 @@ fn pm(x: f64, se: Option<f64>) -> String {
 }
 
 impl Analysis {
-    /// The headline coefficient a curve belongs to (by its `coefficient` name).
-    pub fn coefficient_of(&self, curve: &Curve) -> &Coefficient {
-        match curve.coefficient.as_str() {
-            "diffusion" => &self.diffusion,
-            "shear_viscosity" => &self.shear_viscosity,
-            "bulk_viscosity" => &self.bulk_viscosity,
-            _ => &self.heat_conductivity,
-        }
+    /// The headline coefficient a curve belongs to; `None` only for an analysis that lacks it
+    /// (every analysis this crate makes has all of [`Transport::ALL`]).
+    pub fn coefficient_of(&self, curve: &Curve) -> Option<&Coefficient> {
+        self.coefficients.get(curve.coefficient)
+    }
+
+    /// The headline value of `transport` (panics only for an analysis that lacks it, see
+    /// [`Analysis::coefficient_of`]).
+    pub fn coefficient(&self, transport: Transport) -> &Coefficient {
+        &self.coefficients[transport]
     }
 
     /// Warnings about D's fit window, one line each:
@@ -319,7 +354,7 @@ impl Analysis {
     ///   crystallization), D is not converged.
     pub fn diffusion_window_notes(&self) -> Vec<String> {
         let mut notes = Vec::new();
-        let [a, b] = self.diffusion.fit_window;
+        let [a, b] = self.coefficient(Transport::Diffusion).fit_window;
         let [pa, pb] = self.diffusion_plateau_window;
         // windows are printed to 0.1 t_E; compare with the same slack
         if a < pa - 0.05 {
@@ -373,15 +408,10 @@ impl Analysis {
             "{:<8} {:>22} {:>18} {:>9} {:>11} {:>11} {:>11} {:>13}\n",
             "", "value", "/Enskog", "/Luding", "kinetic", "collisional", "cross", "window (t_E)"
         );
-        for (name, c) in [
-            ("D", &self.diffusion),
-            ("eta", &self.shear_viscosity),
-            ("zeta", &self.bulk_viscosity),
-            ("lambda", &self.heat_conductivity),
-        ] {
+        for (t, c) in self.coefficients.iter() {
             s += &format!(
                 "{:<8} {:>22} {:>18} {:>9.4} {:>11.5} {:>11.5} {:>11.5} {:>13}\n",
-                name,
+                t.label(),
                 pm(c.value, c.stderr),
                 match c.ratio_enskog_stderr {
                     Some(e) => format!("{:.4} ± {:.4}", c.ratio_enskog, e),
@@ -409,23 +439,29 @@ impl Analysis {
         }
         if !self.dt_scan.is_empty() {
             s += "\ndt scan (ratios to Enskog, Henderson g2):\n";
-            s += &format!(
-                "{:>8} {:>8} {:>18} {:>18} {:>18}\n",
-                "dt(t_E)", "mode", "eta/eta_E", "zeta/zeta_E", "lambda/lambda_E"
-            );
+            let columns: Vec<Transport> = Transport::ALL
+                .into_iter()
+                .filter(|t| t.from_helfand_moments())
+                .collect();
+            s += &format!("{:>8} {:>8}", "dt(t_E)", "mode");
+            for t in &columns {
+                let l = t.label();
+                s += &format!(" {:>18}", format!("{l}/{l}_E"));
+            }
+            s.push('\n');
             for e in &self.dt_scan {
-                let r = |c: &Coefficient| match c.ratio_enskog_stderr {
-                    Some(x) => format!("{:.4} ± {:.4}", c.ratio_enskog, x),
-                    None => format!("{:.4}", c.ratio_enskog),
-                };
-                s += &format!(
-                    "{:>8} {:>8} {:>18} {:>18} {:>18}\n",
-                    e.dt,
-                    e.mode.name(),
-                    r(&e.shear_viscosity),
-                    r(&e.bulk_viscosity),
-                    r(&e.heat_conductivity)
-                );
+                s += &format!("{:>8} {:>8}", e.dt, e.mode.name());
+                for &t in &columns {
+                    let r = match e.coefficients.get(t) {
+                        Some(c) => match c.ratio_enskog_stderr {
+                            Some(x) => format!("{:.4} ± {:.4}", c.ratio_enskog, x),
+                            None => format!("{:.4}", c.ratio_enskog),
+                        },
+                        None => "-".to_string(),
+                    };
+                    s += &format!(" {r:>18}");
+                }
+                s.push('\n');
             }
         }
         s

@@ -6,7 +6,7 @@
 //! records that follow it.
 //!
 //! ```
-//! use helfand_analysis::{AnalysisOptions, ReplayObserver};
+//! use helfand_analysis::{AnalysisOptions, ReplayObserver, Transport};
 //! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
 //! let mut sim = Simulation::new(&config).unwrap();
@@ -15,7 +15,7 @@
 //! let mut observer = ReplayObserver::new(options);
 //! run(&mut sim, &plan, &mut observer).unwrap();
 //! let a = observer.into_result().unwrap();
-//! let eta = &a.shear_viscosity;
+//! let eta = a.coefficient(Transport::ShearViscosity);
 //! assert!((eta.kinetic + eta.collisional + eta.cross - eta.value).abs() < 1e-9 * eta.value.abs());
 //! ```
 //!
@@ -124,6 +124,7 @@ mod observer;
 mod options;
 mod replay;
 mod report;
+mod transport;
 mod window;
 
 pub use combine::{combine, write_curves_csv};
@@ -131,7 +132,8 @@ pub use error::AnalysisError;
 pub use observer::ReplayObserver;
 pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT_TE};
 pub use replay::{analyse, Replay};
-pub use report::{Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, SlopeHalves};
+pub use report::{Analysis, Coefficient, Curve, Pressure, ScanEntry, SlopeHalves};
+pub use transport::{ByTransport, Components, Transport};
 pub use window::{
     box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
     fit_window_auto, AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM, AUTO_FIT_FROM_DIFFUSION,

@@ -2,13 +2,11 @@
 //! jackknife errors, Enskog ratios, and the serializable result types.
 
 use crate::error::AnalysisError;
-use crate::layout::{
-    COMPONENTS, C_BULK, C_HEAT_X, C_HEAT_Y, C_SHEAR_DIAG, C_SHEAR_XY, D_X, D_Y, SUMS, S_C, S_C_C,
-    S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS,
-};
+use crate::layout::{SUMS, S_C, S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS};
 use crate::multitau::MultiTau;
 use crate::options::{AnalysisOptions, KineticMode};
-use crate::replay::{Finished, Grid};
+use crate::replay::{DiffusionGrid, Finished, Grid};
+use crate::transport::{ByTransport, Components, Source, Transport};
 use crate::window::{
     box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
     fit_window_auto,
@@ -86,21 +84,9 @@ pub struct ScanEntry {
     pub dt_abs: f64,
     pub mode: KineticMode,
     pub time_origins: u64,
-    pub shear_viscosity: Coefficient,
-    pub bulk_viscosity: Coefficient,
-    pub heat_conductivity: Coefficient,
-}
-
-/// Per-component values (slope fits of each component's own mean-square increment).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Components {
-    pub diffusion_x: f64,
-    pub diffusion_y: f64,
-    pub shear_xy: f64,
-    /// From the (xx − yy)/2 component.
-    pub shear_diagonal: f64,
-    pub heat_x: f64,
-    pub heat_y: f64,
+    /// The coefficients [from the Helfand moments](Transport::from_helfand_moments).
+    #[serde(flatten)]
+    pub coefficients: ByTransport<Coefficient>,
 }
 
 /// ⟨ΔG²⟩ against lag for one coefficient, grid and mode; `total = kinetic + collisional + cross`
@@ -108,8 +94,8 @@ pub struct Components {
 /// the bulk moment has its mean increment removed, and D's curve is the per-disk MSD ⟨|Δr|²⟩.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Curve {
-    /// "diffusion", "shear_viscosity", "bulk_viscosity" or "heat_conductivity".
-    pub coefficient: String,
+    /// Serialized as its key: "diffusion", "shear_viscosity", ….
+    pub coefficient: Transport,
     /// Grid interval in t_E.
     pub dt: f64,
     pub mode: KineticMode,
@@ -158,10 +144,9 @@ pub struct Analysis {
     pub diffusion_halves: Option<SlopeHalves>,
     /// Total momentum at the end (the heat moments assume it is zero).
     pub momentum: [f64; 2],
-    pub diffusion: Coefficient,
-    pub shear_viscosity: Coefficient,
-    pub bulk_viscosity: Coefficient,
-    pub heat_conductivity: Coefficient,
+    /// Every coefficient of [`Transport::ALL`] (JSON: one object per key, `diffusion`, …).
+    #[serde(flatten)]
+    pub coefficients: ByTransport<Coefficient>,
     pub pressure: Pressure,
     pub components: Components,
     /// Every Δt of the scan (the headline Δt included) in both modes; empty without a scan.
@@ -185,31 +170,6 @@ struct Parts {
 impl Parts {
     fn total(&self, i: usize) -> f64 {
         self.kk[i] + self.cc[i] + 2.0 * self.kc[i]
-    }
-}
-
-/// Which Helfand coefficient, its components, and whether its mean increment is removed.
-#[derive(Clone, Copy)]
-enum Helfand {
-    Shear,
-    Bulk,
-    Heat,
-}
-
-impl Helfand {
-    fn components(self) -> &'static [usize] {
-        match self {
-            Helfand::Shear => &[C_SHEAR_XY, C_SHEAR_DIAG],
-            Helfand::Bulk => &[C_BULK],
-            Helfand::Heat => &[C_HEAT_X, C_HEAT_Y],
-        }
-    }
-    fn name(self) -> &'static str {
-        match self {
-            Helfand::Shear => "shear_viscosity",
-            Helfand::Bulk => "bulk_viscosity",
-            Helfand::Heat => "heat_conductivity",
-        }
     }
 }
 
@@ -374,22 +334,68 @@ struct Context {
 }
 
 impl Context {
-    fn window(&self, diffusion: bool) -> [f64; 2] {
-        if diffusion {
-            self.diffusion_window_te
-        } else {
-            self.window_te
+    /// The fit window in t_E of a source: D's own for the positions, the common one otherwise.
+    fn window(&self, source: Source) -> [f64; 2] {
+        match source {
+            Source::Positions { .. } => self.diffusion_window_te,
+            Source::Helfand { .. } => self.window_te,
         }
     }
-    fn window_abs(&self, diffusion: bool) -> [f64; 2] {
-        let w = self.window(diffusion);
+    fn window_abs(&self, source: Source) -> [f64; 2] {
+        let w = self.window(source);
         [w[0] * self.t_e, w[1] * self.t_e]
     }
-    fn prefactor(&self, h: Option<Helfand>) -> f64 {
-        match h {
-            None => 0.25, // 1/(2d), d = 2
-            Some(Helfand::Heat) => 1.0 / (2.0 * self.volume * self.temperature * self.temperature),
-            Some(_) => 1.0 / (2.0 * self.volume * self.temperature),
+    fn prefactor(&self, t: Transport) -> f64 {
+        t.prefactor(self.volume, self.temperature)
+    }
+}
+
+/// The sums a coefficient's parts are built from: D's positions or one Helfand grid in one mode.
+#[derive(Clone, Copy)]
+struct Accumulated<'a> {
+    positions: &'a DiffusionGrid,
+    grid: &'a Grid,
+    mode: KineticMode,
+}
+
+impl Accumulated<'_> {
+    fn corr(&self, source: Source) -> &MultiTau {
+        match source {
+            Source::Positions { .. } => &self.positions.corr,
+            Source::Helfand { .. } => &self.grid.corr,
+        }
+    }
+
+    /// The part-curves of `source` (or of its single component or axis `only`) from `tot`.
+    fn parts(&self, ctx: &Context, source: Source, only: Option<usize>, tot: &[f64]) -> Parts {
+        match source {
+            Source::Positions { axes } => {
+                let p = &self.positions;
+                let axes = match only {
+                    Some(k) => &axes[k..=k],
+                    None => axes,
+                };
+                diffusion_parts(&p.corr, tot, p.dt, ctx.n, axes)
+            }
+            Source::Helfand {
+                components,
+                subtract_mean,
+            } => {
+                let g = self.grid;
+                let components = match only {
+                    Some(k) => &components[k..=k],
+                    None => components,
+                };
+                helfand_parts(&g.corr, tot, g.dt, self.mode, components, subtract_mean)
+            }
+        }
+    }
+
+    /// The grid interval of `source`'s sums, absolute.
+    fn dt(&self, source: Source) -> f64 {
+        match source {
+            Source::Positions { .. } => self.positions.dt,
+            Source::Helfand { .. } => self.grid.dt,
         }
     }
 }
@@ -397,28 +403,29 @@ impl Context {
 /// Fits one coefficient on the full sums and on every jackknife replicate.
 fn coefficient(
     ctx: &Context,
-    name: &'static str,
-    corr: &MultiTau,
-    parts_of: impl Fn(&[f64]) -> Parts,
-    prefactor: f64,
-    enskog: f64,
-    enskog_luding: f64,
+    t: Transport,
+    sums: Accumulated,
+    enskog: &EnskogPair,
 ) -> Result<(Coefficient, Parts), AnalysisError> {
-    let diffusion = name == "diffusion";
-    let w = ctx.window_abs(diffusion);
-    let window_te = ctx.window(diffusion);
+    let source = t.descriptor().source;
+    let corr = sums.corr(source);
+    let parts_of = |tot: &[f64]| sums.parts(ctx, source, None, tot);
+    let prefactor = ctx.prefactor(t);
+    let (enskog, enskog_luding) = enskog.get(t);
+    let w = ctx.window_abs(source);
+    let window_te = ctx.window(source);
     let full = parts_of(&corr.totals(None));
     let (v, m) = fit_parts(&full, w, prefactor);
     if m < 3 || !v[0].is_finite() {
         return Err(AnalysisError::FitWindow {
-            coefficient: name,
+            coefficient: t.key(),
             from: window_te[0],
             to: window_te[1],
             points: m,
             duration_te: ctx.duration_te,
         });
     }
-    let se = jackknife_of(corr, &parts_of, |p| fit_parts(p, w, prefactor).0);
+    let se = jackknife_of(corr, parts_of, |p| fit_parts(p, w, prefactor).0);
     Ok((
         Coefficient {
             value: v[0],
@@ -442,14 +449,12 @@ fn coefficient(
 }
 
 /// See [`SlopeHalves`].
-fn halves(
-    ctx: &Context,
-    corr: &MultiTau,
-    parts_of: impl Fn(&[f64]) -> Parts,
-    prefactor: f64,
-    window_te: [f64; 2],
-) -> Option<SlopeHalves> {
-    let [a, b] = window_te;
+fn halves(ctx: &Context, t: Transport, sums: Accumulated) -> Option<SlopeHalves> {
+    let source = t.descriptor().source;
+    let corr = sums.corr(source);
+    let parts_of = |tot: &[f64]| sums.parts(ctx, source, None, tot);
+    let prefactor = ctx.prefactor(t);
+    let [a, b] = ctx.window(source);
     let split = if a > 0.0 { (a * b).sqrt() } else { 0.5 * b };
     let w1 = [a * ctx.t_e, split * ctx.t_e];
     let w2 = [split * ctx.t_e, b * ctx.t_e];
@@ -467,23 +472,29 @@ fn halves(
         split,
         first: v1[0],
         second: v2[0],
-        difference_stderr: jackknife_of(corr, &parts_of, difference)[0],
+        difference_stderr: jackknife_of(corr, parts_of, difference)[0],
     })
 }
 
-fn curve(name: &str, p: &Parts, dt_te: f64, mode: KineticMode, t_e: f64, prefactor: f64) -> Curve {
+fn curve(ctx: &Context, t: Transport, sums: Accumulated, p: &Parts) -> Curve {
+    let source = t.descriptor().source;
+    let mode = match source {
+        // positions are exact at every grid point: D has no sampled mode
+        Source::Positions { .. } => KineticMode::Exact,
+        Source::Helfand { .. } => sums.mode,
+    };
     Curve {
-        coefficient: name.to_string(),
-        dt: dt_te,
+        coefficient: t,
+        dt: sums.dt(source) / ctx.t_e,
         mode,
-        lag: p.tau.iter().map(|t| t / t_e).collect(),
+        lag: p.tau.iter().map(|t| t / ctx.t_e).collect(),
         lag_abs: p.tau.clone(),
         origins: p.origins.clone(),
         total: (0..p.tau.len()).map(|i| p.total(i)).collect(),
         kinetic: p.kk.clone(),
         collisional: p.cc.clone(),
         cross: p.kc.iter().map(|x| 2.0 * x).collect(),
-        prefactor,
+        prefactor: ctx.prefactor(t),
     }
 }
 
@@ -495,40 +506,32 @@ struct EnskogPair {
 }
 
 impl EnskogPair {
-    fn get(&self, f: impl Fn(&Enskog) -> f64) -> (f64, f64) {
+    /// The Enskog values of `t` with Henderson's and Luding's g₂ at the measured temperature.
+    fn get(&self, t: Transport) -> (f64, f64) {
         (
-            f(&self.henderson) * self.scale,
-            f(&self.luding) * self.scale,
+            t.enskog(&self.henderson) * self.scale,
+            t.enskog(&self.luding) * self.scale,
         )
     }
 }
 
-fn helfand_coefficient(
-    ctx: &Context,
-    grid: &Grid,
-    mode: KineticMode,
-    h: Helfand,
-    enskog: &EnskogPair,
-) -> Result<(Coefficient, Parts), AnalysisError> {
-    let (e, el) = match h {
-        Helfand::Shear => enskog.get(|e| e.shear_viscosity),
-        Helfand::Bulk => enskog.get(|e| e.bulk_viscosity),
-        Helfand::Heat => enskog.get(|e| e.heat_conductivity),
+/// The per-component values of `t` (empty for a single-component coefficient).
+fn component_values(ctx: &Context, t: Transport, sums: Accumulated, out: &mut Components) {
+    let d = t.descriptor();
+    if d.component_keys.is_empty() {
+        return;
+    }
+    let tot = sums.corr(d.source).totals(None);
+    // a positions curve sums its axes (the MSD of one Cartesian component grows as 2Dt), a
+    // Helfand curve averages its components
+    let prefactor = match d.source {
+        Source::Positions { axes } => ctx.prefactor(t) * axes.len() as f64,
+        Source::Helfand { .. } => ctx.prefactor(t),
     };
-    let subtract = matches!(h, Helfand::Bulk);
-    coefficient(
-        ctx,
-        h.name(),
-        &grid.corr,
-        |tot| helfand_parts(&grid.corr, tot, grid.dt, mode, h.components(), subtract),
-        ctx.prefactor(Some(h)),
-        e,
-        el,
-    )
-}
-
-fn component_value(ctx: &Context, p: &Parts, prefactor: f64, diffusion: bool) -> f64 {
-    fit_parts(p, ctx.window_abs(diffusion), prefactor).0[0]
+    for (k, key) in d.component_keys.iter().enumerate() {
+        let p = sums.parts(ctx, d.source, Some(k), &tot);
+        out.push(key, fit_parts(&p, ctx.window_abs(d.source), prefactor).0[0]);
+    }
 }
 
 pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, AnalysisError> {
@@ -565,75 +568,22 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         scale: f.temperature.sqrt(),
     };
     let primary = &f.grids[0];
+    let headline = Accumulated {
+        positions: &f.diffusion,
+        grid: primary,
+        mode: o.mode,
+    };
+
+    let mut coefficients = ByTransport::new();
     let mut curves = Vec::new();
-
-    // D from the unfolded positions
-    let d = &f.diffusion;
-    let (de, del) = enskog.get(|e| e.diffusion);
-    let msd_parts = |tot: &[f64]| diffusion_parts(&d.corr, tot, d.dt, ctx.n, &[D_X, D_Y]);
-    let (diffusion, dparts) = coefficient(
-        &ctx,
-        "diffusion",
-        &d.corr,
-        msd_parts,
-        ctx.prefactor(None),
-        de,
-        del,
-    )?;
-    let diffusion_halves = halves(
-        &ctx,
-        &d.corr,
-        msd_parts,
-        ctx.prefactor(None),
-        diffusion_window_te,
-    );
-    curves.push(curve(
-        "diffusion",
-        &dparts,
-        d.dt / f.t_e,
-        KineticMode::Exact,
-        f.t_e,
-        ctx.prefactor(None),
-    ));
-
-    let mut headline = Vec::new();
-    for h in [Helfand::Shear, Helfand::Bulk, Helfand::Heat] {
-        let (c, p) = helfand_coefficient(&ctx, primary, o.mode, h, &enskog)?;
-        curves.push(curve(
-            h.name(),
-            &p,
-            primary.dt / f.t_e,
-            o.mode,
-            f.t_e,
-            ctx.prefactor(Some(h)),
-        ));
-        headline.push(c);
+    let mut components = Components::default();
+    for t in Transport::ALL {
+        let (c, p) = coefficient(&ctx, t, headline, &enskog)?;
+        coefficients.insert(t, c);
+        curves.push(curve(&ctx, t, headline, &p));
+        component_values(&ctx, t, headline, &mut components);
     }
-    let heat = headline.pop().expect("three coefficients");
-    let bulk = headline.pop().expect("three coefficients");
-    let shear = headline.pop().expect("three coefficients");
-
-    // per-component values
-    let tot = primary.corr.totals(None);
-    let comp = |c: usize, h: Helfand| {
-        let p = helfand_parts(&primary.corr, &tot, primary.dt, o.mode, &[c], false);
-        component_value(&ctx, &p, ctx.prefactor(Some(h)), false)
-    };
-    let dtot = d.corr.totals(None);
-    let daxis = |a: usize| {
-        // one axis: the MSD of one Cartesian component grows as 2Dt
-        let p = diffusion_parts(&d.corr, &dtot, d.dt, ctx.n, &[a]);
-        component_value(&ctx, &p, 0.5, true)
-    };
-    let components = Components {
-        diffusion_x: daxis(D_X),
-        diffusion_y: daxis(D_Y),
-        shear_xy: comp(C_SHEAR_XY, Helfand::Shear),
-        shear_diagonal: comp(C_SHEAR_DIAG, Helfand::Shear),
-        heat_x: comp(C_HEAT_X, Helfand::Heat),
-        heat_y: comp(C_HEAT_Y, Helfand::Heat),
-    };
-    debug_assert_eq!(COMPONENTS, 5);
+    let diffusion_halves = halves(&ctx, Transport::Diffusion, headline);
 
     // dt scan: every grid in both modes
     let mut dt_scan = Vec::new();
@@ -643,32 +593,29 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         for g in order {
             let grid = &f.grids[g];
             for mode in [KineticMode::Exact, KineticMode::Sampled] {
-                let mut cs = Vec::new();
-                for h in [Helfand::Shear, Helfand::Bulk, Helfand::Heat] {
-                    let (c, p) = helfand_coefficient(&ctx, grid, mode, h, &enskog)?;
+                let sums = Accumulated {
+                    positions: &f.diffusion,
+                    grid,
+                    mode,
+                };
+                let mut cs = ByTransport::new();
+                for t in Transport::ALL
+                    .into_iter()
+                    .filter(|t| t.from_helfand_moments())
+                {
+                    let (c, p) = coefficient(&ctx, t, sums, &enskog)?;
+                    // the headline grid and mode already has its curves
                     if !(g == 0 && mode == o.mode) {
-                        curves.push(curve(
-                            h.name(),
-                            &p,
-                            grid.dt / f.t_e,
-                            mode,
-                            f.t_e,
-                            ctx.prefactor(Some(h)),
-                        ));
+                        curves.push(curve(&ctx, t, sums, &p));
                     }
-                    cs.push(c);
+                    cs.insert(t, c);
                 }
-                let heat_conductivity = cs.pop().expect("three");
-                let bulk_viscosity = cs.pop().expect("three");
-                let shear_viscosity = cs.pop().expect("three");
                 dt_scan.push(ScanEntry {
                     dt: grid.dt / f.t_e,
                     dt_abs: grid.dt,
                     mode,
                     time_origins: grid.corr.points(),
-                    shear_viscosity,
-                    bulk_viscosity,
-                    heat_conductivity,
+                    coefficients: cs,
                 });
             }
         }
@@ -721,15 +668,12 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         mode: o.mode,
         trajectories: 1,
         time_origins: primary.corr.points(),
-        diffusion_dt: d.dt / f.t_e,
+        diffusion_dt: f.diffusion.dt / f.t_e,
         box_relaxation_time: box_relaxation_te,
         diffusion_plateau_window: diffusion_plateau_window(box_relaxation_te),
         diffusion_halves,
         momentum: f.momentum,
-        diffusion,
-        shear_viscosity: shear,
-        bulk_viscosity: bulk,
-        heat_conductivity: heat,
+        coefficients,
         pressure,
         components,
         dt_scan,

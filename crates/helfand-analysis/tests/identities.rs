@@ -5,7 +5,7 @@ mod common;
 use common::{record, rel, Recording};
 use helfand_analysis::{
     analyse, combine, write_curves_csv, Analysis, AnalysisOptions, Coefficient, Interval,
-    KineticMode, Replay, ReplayObserver,
+    KineticMode, Replay, ReplayObserver, Transport,
 };
 use helfand_engine::measure::OnlineMeasurements;
 use helfand_engine::{
@@ -47,10 +47,10 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
     let r = record(100, 0.3, Lattice::Square, seed, 5_000, 200_000);
     let a = analyse_recording(&r, &options());
     for (name, c) in [
-        ("D", &a.diffusion),
-        ("eta", &a.shear_viscosity),
-        ("zeta", &a.bulk_viscosity),
-        ("lambda", &a.heat_conductivity),
+        ("D", &a.coefficients[Transport::Diffusion]),
+        ("eta", &a.coefficients[Transport::ShearViscosity]),
+        ("zeta", &a.coefficients[Transport::BulkViscosity]),
+        ("lambda", &a.coefficients[Transport::HeatConductivity]),
     ] {
         check_parts(name, c, seed);
         assert!(
@@ -61,9 +61,13 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
     }
     assert_eq!(a.dt_scan.len(), 6, "three dt values in two modes");
     for e in &a.dt_scan {
-        check_parts("eta scan", &e.shear_viscosity, seed);
-        check_parts("zeta scan", &e.bulk_viscosity, seed);
-        check_parts("lambda scan", &e.heat_conductivity, seed);
+        check_parts("eta scan", &e.coefficients[Transport::ShearViscosity], seed);
+        check_parts("zeta scan", &e.coefficients[Transport::BulkViscosity], seed);
+        check_parts(
+            "lambda scan",
+            &e.coefficients[Transport::HeatConductivity],
+            seed,
+        );
     }
     // the curves too, lag by lag
     for c in &a.curves {
@@ -79,7 +83,7 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
         }
     }
     // in 2D the trace moment's kinetic rate is the conserved kinetic energy: zeta is collisional
-    let z = &a.bulk_viscosity;
+    let z = &a.coefficients[Transport::BulkViscosity];
     assert!(
         z.kinetic.abs() < 1e-9 * z.value && z.cross.abs() < 1e-6 * z.value,
         "seed {seed}: {z:?}"
@@ -90,7 +94,10 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
         .iter()
         .find(|e| (e.dt - a.dt).abs() < 1e-12 && e.mode == KineticMode::Exact)
         .unwrap();
-    assert_eq!(head.shear_viscosity, a.shear_viscosity);
+    assert_eq!(
+        head.coefficients[Transport::ShearViscosity],
+        a.coefficients[Transport::ShearViscosity]
+    );
     let table = a.table();
     println!("{table}");
     assert!(
@@ -122,8 +129,31 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
     ] {
         assert!(json["shear_viscosity"].get(key).is_some(), "{key}");
     }
-    let back: Analysis = serde_json::from_value(json).unwrap();
-    assert_eq!(back.heat_conductivity, a.heat_conductivity);
+    let back: Analysis = serde_json::from_value(json.clone()).unwrap();
+    assert_eq!(back, a, "JSON round trip");
+
+    // a curve whose coefficient the analysis lacks finds none (no fallback to another one), and
+    // the CSV writer says so instead of scaling by a wrong Enskog value
+    let mut partial = json;
+    partial.as_object_mut().unwrap().remove("heat_conductivity");
+    let partial: Analysis = serde_json::from_value(partial).unwrap();
+    let heat = partial
+        .curves
+        .iter()
+        .find(|c| c.coefficient == Transport::HeatConductivity)
+        .unwrap();
+    assert!(partial.coefficient_of(heat).is_none());
+    let shear = partial
+        .curves
+        .iter()
+        .find(|c| c.coefficient == Transport::ShearViscosity)
+        .unwrap();
+    assert_eq!(
+        partial.coefficient_of(shear),
+        Some(&a.coefficients[Transport::ShearViscosity])
+    );
+    let e = write_curves_csv(&partial, Vec::new()).unwrap_err();
+    assert!(e.to_string().contains("heat_conductivity"), "{e}");
 }
 
 #[test]
@@ -269,9 +299,21 @@ fn sampled_equals_exact_when_no_collision_falls_inside_a_window() {
         entry(&a, KineticMode::Sampled),
     );
     for (name, x, y) in [
-        ("eta", &e.shear_viscosity, &s.shear_viscosity),
-        ("zeta", &e.bulk_viscosity, &s.bulk_viscosity),
-        ("lambda", &e.heat_conductivity, &s.heat_conductivity),
+        (
+            "eta",
+            &e.coefficients[Transport::ShearViscosity],
+            &s.coefficients[Transport::ShearViscosity],
+        ),
+        (
+            "zeta",
+            &e.coefficients[Transport::BulkViscosity],
+            &s.coefficients[Transport::BulkViscosity],
+        ),
+        (
+            "lambda",
+            &e.coefficients[Transport::HeatConductivity],
+            &s.coefficients[Transport::HeatConductivity],
+        ),
     ] {
         for (part, p, q) in [
             ("value", x.value, y.value),
@@ -294,7 +336,10 @@ fn sampled_equals_exact_when_no_collision_falls_inside_a_window() {
         entry(&a, KineticMode::Sampled),
     );
     assert!(
-        rel(e.heat_conductivity.kinetic, s.heat_conductivity.kinetic) > 1e-6,
+        rel(
+            e.coefficients[Transport::HeatConductivity].kinetic,
+            s.coefficients[Transport::HeatConductivity].kinetic
+        ) > 1e-6,
         "seed {seed}: mid-window collisions should make sampled differ from exact"
     );
 }
@@ -340,24 +385,52 @@ fn swapping_x_and_y_swaps_components_and_keeps_averages() {
     let close = |what: &str, x: f64, y: f64| {
         assert!(rel(x, y) < 1e-12, "seed {seed}: {what}: {x} vs {y}");
     };
-    close("heat x<->y", a.components.heat_x, b.components.heat_y);
-    close("heat y<->x", a.components.heat_y, b.components.heat_x);
+    close(
+        "heat x<->y",
+        a.components.get("heat_x").unwrap(),
+        b.components.get("heat_y").unwrap(),
+    );
+    close(
+        "heat y<->x",
+        a.components.get("heat_y").unwrap(),
+        b.components.get("heat_x").unwrap(),
+    );
     close(
         "D x<->y",
-        a.components.diffusion_x,
-        b.components.diffusion_y,
+        a.components.get("diffusion_x").unwrap(),
+        b.components.get("diffusion_y").unwrap(),
     );
-    close("shear xy", a.components.shear_xy, b.components.shear_xy);
+    close(
+        "shear xy",
+        a.components.get("shear_xy").unwrap(),
+        b.components.get("shear_xy").unwrap(),
+    );
     close(
         "shear diag",
-        a.components.shear_diagonal,
-        b.components.shear_diagonal,
+        a.components.get("shear_diagonal").unwrap(),
+        b.components.get("shear_diagonal").unwrap(),
     );
     for (name, x, y) in [
-        ("D", &a.diffusion, &b.diffusion),
-        ("eta", &a.shear_viscosity, &b.shear_viscosity),
-        ("zeta", &a.bulk_viscosity, &b.bulk_viscosity),
-        ("lambda", &a.heat_conductivity, &b.heat_conductivity),
+        (
+            "D",
+            &a.coefficients[Transport::Diffusion],
+            &b.coefficients[Transport::Diffusion],
+        ),
+        (
+            "eta",
+            &a.coefficients[Transport::ShearViscosity],
+            &b.coefficients[Transport::ShearViscosity],
+        ),
+        (
+            "zeta",
+            &a.coefficients[Transport::BulkViscosity],
+            &b.coefficients[Transport::BulkViscosity],
+        ),
+        (
+            "lambda",
+            &a.coefficients[Transport::HeatConductivity],
+            &b.coefficients[Transport::HeatConductivity],
+        ),
     ] {
         close(name, x.value, y.value);
         close(name, x.collisional, y.collisional);
@@ -365,7 +438,12 @@ fn swapping_x_and_y_swaps_components_and_keeps_averages() {
     close("Z", a.pressure.z, b.pressure.z);
     close("Pxx<->Pyy", a.pressure.tensor[0], b.pressure.tensor[1]);
     // the components are distinct measurements (not trivially equal)
-    assert!(rel(a.components.heat_x, a.components.heat_y) > 1e-6);
+    assert!(
+        rel(
+            a.components.get("heat_x").unwrap(),
+            a.components.get("heat_y").unwrap()
+        ) > 1e-6
+    );
 }
 
 #[test]
@@ -416,21 +494,20 @@ fn free_flight_has_closed_form_curves() {
     let rd = sum(&|w| 0.5 * (w[0] * w[0] - w[1] * w[1]));
     let rx = sum(&|w| w[0] * e(w));
     let ry = sum(&|w| w[1] * e(w));
-    let expect = |name: &str| match name {
-        "diffusion" => v2,
-        "shear_viscosity" => 0.5 * (rxy * rxy + rd * rd),
-        "heat_conductivity" => 0.5 * (rx * rx + ry * ry),
-        "bulk_viscosity" => 0.0,
-        _ => unreachable!(),
+    let expect = |t: Transport| match t {
+        Transport::Diffusion => v2,
+        Transport::ShearViscosity => 0.5 * (rxy * rxy + rd * rd),
+        Transport::HeatConductivity => 0.5 * (rx * rx + ry * ry),
+        Transport::BulkViscosity => 0.0,
     };
     assert!(!a.curves.is_empty());
     for c in &a.curves {
-        let k = expect(&c.coefficient);
+        let k = expect(c.coefficient);
         for i in 0..c.lag.len() {
             let tau = c.lag_abs[i];
             let want = k * tau * tau;
             // the bulk moment is identically zero up to the round-off of its mean offset
-            let tol = if c.coefficient == "bulk_viscosity" {
+            let tol = if c.coefficient == Transport::BulkViscosity {
                 1e-9
             } else {
                 1e-12 * want
@@ -442,12 +519,12 @@ fn free_flight_has_closed_form_curves() {
                 c.mode.name(),
                 c.total[i]
             );
-            if c.coefficient != "bulk_viscosity" {
+            if c.coefficient != Transport::BulkViscosity {
                 assert!(c.collisional[i].abs() < 1e-20 && c.cross[i].abs() < 1e-20);
             }
         }
         // level 0 uses every grid point as an origin
-        let points = if c.coefficient == "diffusion" {
+        let points = if c.coefficient == Transport::Diffusion {
             ((end - 10.0) / (0.1 * t_e)).floor() as u64 + 1
         } else {
             ((end - 10.0) / 0.25).floor() as u64 + 1
@@ -458,7 +535,7 @@ fn free_flight_has_closed_form_curves() {
     let c = a
         .curves
         .iter()
-        .find(|c| c.coefficient == "heat_conductivity")
+        .find(|c| c.coefficient == Transport::HeatConductivity)
         .unwrap();
     let pts: Vec<f64> = c
         .lag
@@ -472,11 +549,11 @@ fn free_flight_has_closed_form_curves() {
     let ym = pts.iter().map(|t| t * t).sum::<f64>() / m;
     let s = pts.iter().map(|t| (t - tm) * (t * t - ym)).sum::<f64>()
         / pts.iter().map(|t| (t - tm) * (t - tm)).sum::<f64>();
-    let want = c.prefactor * expect("heat_conductivity") * s;
+    let want = c.prefactor * expect(Transport::HeatConductivity) * s;
     assert!(
-        rel(a.heat_conductivity.value, want) < 1e-12,
+        rel(a.coefficients[Transport::HeatConductivity].value, want) < 1e-12,
         "{} vs {want}",
-        a.heat_conductivity.value
+        a.coefficients[Transport::HeatConductivity].value
     );
     assert_eq!(
         c.prefactor,
@@ -487,7 +564,12 @@ fn free_flight_has_closed_form_curves() {
         entry(&a, KineticMode::Exact),
         entry(&a, KineticMode::Sampled),
     );
-    assert!(rel(x.shear_viscosity.value, y.shear_viscosity.value) < 1e-12);
+    assert!(
+        rel(
+            x.coefficients[Transport::ShearViscosity].value,
+            y.coefficients[Transport::ShearViscosity].value
+        ) < 1e-12
+    );
 }
 
 #[test]
@@ -540,20 +622,27 @@ fn two_disks_bouncing_head_on() {
     assert!(rel(a.temperature, kt) < 1e-15);
     // v_y = 0 and y_ij = 0 throughout: the xy shear moment never moves; the heat rates
     // Σ v_x e = ±(u³/2 − u³/2) vanish and head-on swaps carry no energy (δe = 0)
-    assert!(a.components.shear_xy.abs() < 1e-20);
-    assert!(a.components.heat_x.abs() < 1e-20 && a.components.heat_y.abs() < 1e-20);
+    assert!(a.components.get("shear_xy").unwrap().abs() < 1e-20);
+    assert!(
+        a.components.get("heat_x").unwrap().abs() < 1e-20
+            && a.components.get("heat_y").unwrap().abs() < 1e-20
+    );
     // the (xx−yy)/2 moment: kinetic rate u² constant, jumps x_ij δv_x/2 = u every period:
     // G(t) = u² t + u · (number of collisions), a staircase around slope u² + u/period, whose
     // fluctuation is bounded: its slope-of-variance vanishes (no transport with two disks)
     let c = a
         .curves
         .iter()
-        .find(|c| c.coefficient == "bulk_viscosity")
+        .find(|c| c.coefficient == Transport::BulkViscosity)
         .unwrap();
     // bulk: jumps r·δv/2 = u at every collision, variance of a bounded staircase
     assert!(c.total.iter().all(|&x| x <= u * u + 1e-9), "{:?}", c.total);
     // D: each disk oscillates: bounded MSD, so D ≈ 0
-    assert!(a.diffusion.value.abs() < 1e-3, "{}", a.diffusion.value);
+    assert!(
+        a.coefficients[Transport::Diffusion].value.abs() < 1e-3,
+        "{}",
+        a.coefficients[Transport::Diffusion].value
+    );
 }
 
 #[test]
@@ -572,16 +661,24 @@ fn combining_trajectories_gives_mean_and_standard_error() {
         .collect();
     let c = combine(&runs).unwrap();
     assert_eq!(c.trajectories, 3);
-    let vals: Vec<f64> = runs.iter().map(|a| a.shear_viscosity.value).collect();
+    let vals: Vec<f64> = runs
+        .iter()
+        .map(|a| a.coefficients[Transport::ShearViscosity].value)
+        .collect();
     let mean = vals.iter().sum::<f64>() / 3.0;
     let sd = (vals.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / 2.0).sqrt();
-    assert!(rel(c.shear_viscosity.value, mean) < 1e-14);
-    assert!(rel(c.shear_viscosity.stderr.unwrap(), sd / 3f64.sqrt()) < 1e-12);
+    assert!(rel(c.coefficients[Transport::ShearViscosity].value, mean) < 1e-14);
+    assert!(
+        rel(
+            c.coefficients[Transport::ShearViscosity].stderr.unwrap(),
+            sd / 3f64.sqrt()
+        ) < 1e-12
+    );
     assert_eq!(
         c.time_origins,
         runs.iter().map(|a| a.time_origins).sum::<u64>()
     );
-    let k = &c.heat_conductivity;
+    let k = &c.coefficients[Transport::HeatConductivity];
     assert!((k.kinetic + k.collisional + k.cross - k.value).abs() < 1e-10 * k.value);
     // mismatched systems are refused
     let other = analyse_recording(&record(100, 0.2, Lattice::Square, 9, 2_000, 40_000), &o);
@@ -678,7 +775,7 @@ fn sampled_error_grows_with_dt_and_exact_does_not_depend_on_the_scan() {
                 .iter()
                 .find(|e| (e.dt - dt).abs() < 1e-9 && e.mode == m)
                 .unwrap()
-                .shear_viscosity
+                .coefficients[Transport::ShearViscosity]
                 .value
         };
         (pick(KineticMode::Sampled) - pick(KineticMode::Exact)).abs()
@@ -689,14 +786,29 @@ fn sampled_error_grows_with_dt_and_exact_does_not_depend_on_the_scan() {
         gap(0.02),
         gap(2.0)
     );
-    assert!(gap(0.02) < 0.01 * a.shear_viscosity.value, "seed {seed}");
+    assert!(
+        gap(0.02) < 0.01 * a.coefficients[Transport::ShearViscosity].value,
+        "seed {seed}"
+    );
     // the exact-only fast path gives the same headline numbers as the two-mode path
     let plain = AnalysisOptions {
         dt_scan: vec![],
         ..scan.clone()
     };
     let b = analyse_recording(&r, &plain);
-    assert_eq!(a.shear_viscosity, b.shear_viscosity, "seed {seed}");
-    assert_eq!(a.bulk_viscosity, b.bulk_viscosity, "seed {seed}");
-    assert_eq!(a.heat_conductivity, b.heat_conductivity, "seed {seed}");
+    assert_eq!(
+        a.coefficients[Transport::ShearViscosity],
+        b.coefficients[Transport::ShearViscosity],
+        "seed {seed}"
+    );
+    assert_eq!(
+        a.coefficients[Transport::BulkViscosity],
+        b.coefficients[Transport::BulkViscosity],
+        "seed {seed}"
+    );
+    assert_eq!(
+        a.coefficients[Transport::HeatConductivity],
+        b.coefficients[Transport::HeatConductivity],
+        "seed {seed}"
+    );
 }

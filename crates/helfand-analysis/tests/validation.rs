@@ -10,7 +10,7 @@
 
 use helfand_analysis::{
     box_relaxation_time, combine, diffusion_plateau_window, Analysis, AnalysisOptions, Coefficient,
-    ReplayObserver, AUTO_FIT_RUN_FRACTION,
+    ReplayObserver, Transport, AUTO_FIT_RUN_FRACTION,
 };
 use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
 use std::time::Instant;
@@ -87,10 +87,10 @@ fn ensemble(n: usize, nu: f64, seed0: u64, k: u64, per_disk: u64) -> Analysis {
     println!("| coefficient | value ± stderr | /Enskog (Henderson) | /Enskog (Luding) | kinetic | collisional | cross | fit window (t_E) |");
     println!("|---|---|---|---|---|---|---|---|");
     for (name, c) in [
-        ("D", &a.diffusion),
-        ("η", &a.shear_viscosity),
-        ("ζ", &a.bulk_viscosity),
-        ("λ", &a.heat_conductivity),
+        ("D", &a.coefficients[Transport::Diffusion]),
+        ("η", &a.coefficients[Transport::ShearViscosity]),
+        ("ζ", &a.coefficients[Transport::BulkViscosity]),
+        ("λ", &a.coefficients[Transport::HeatConductivity]),
     ] {
         println!(
             "| {name} | {:.5} ± {:.5} | {:.4} ± {:.4} | {:.4} | {:.5} | {:.5} | {:.5} | {:?} |",
@@ -117,7 +117,10 @@ fn ensemble(n: usize, nu: f64, seed0: u64, k: u64, per_disk: u64) -> Analysis {
     );
     let kk: Vec<f64> = runs
         .iter()
-        .map(|r| r.heat_conductivity.kinetic / r.heat_conductivity.collisional)
+        .map(|r| {
+            r.coefficients[Transport::HeatConductivity].kinetic
+                / r.coefficients[Transport::HeatConductivity].collisional
+        })
         .collect();
     let (m, se) = mean_se(&kk);
     println!("λ_kk/λ_cc = {m:.4} ± {se:.4} (mean ± stderr over trajectories)");
@@ -125,10 +128,13 @@ fn ensemble(n: usize, nu: f64, seed0: u64, k: u64, per_disk: u64) -> Analysis {
     for (name, f) in [
         (
             "D",
-            (|r: &Analysis| r.diffusion.clone()) as fn(&Analysis) -> Coefficient,
+            (|r: &Analysis| r.coefficients[Transport::Diffusion].clone())
+                as fn(&Analysis) -> Coefficient,
         ),
-        ("η", |r| r.shear_viscosity.clone()),
-        ("λ", |r| r.heat_conductivity.clone()),
+        ("η", |r| r.coefficients[Transport::ShearViscosity].clone()),
+        ("λ", |r| {
+            r.coefficients[Transport::HeatConductivity].clone()
+        }),
     ] {
         let jk: f64 = runs
             .iter()
@@ -186,11 +192,17 @@ fn validation_nu_0_30_n_625() {
     // paper Table I, N = 625: 1.0299 + 0.3367ν + 9.775ν² − 12.39ν³
     let nu: f64 = 0.3;
     let d_fit = 1.0299 + 0.3367 * nu + 9.775 * nu * nu - 12.39 * nu * nu * nu;
-    let kk = a.heat_conductivity.kinetic / a.heat_conductivity.collisional;
+    let kk = a.coefficients[Transport::HeatConductivity].kinetic
+        / a.coefficients[Transport::HeatConductivity].collisional;
     report(vec![
-        within("D", &a.diffusion, d_fit, 0.05),
-        within("η", &a.shear_viscosity, 1.0, 0.10),
-        range("λ/λ_E", a.heat_conductivity.ratio_enskog, 0.95, 1.25),
+        within("D", &a.coefficients[Transport::Diffusion], d_fit, 0.05),
+        within("η", &a.coefficients[Transport::ShearViscosity], 1.0, 0.10),
+        range(
+            "λ/λ_E",
+            a.coefficients[Transport::HeatConductivity].ratio_enskog,
+            0.95,
+            1.25,
+        ),
         range("λ_kk/λ_cc", kk, 0.8, 1.5),
     ]);
 }
@@ -204,9 +216,9 @@ fn validation_nu_0_05_n_625() {
     let nu: f64 = 0.05;
     let d_fit = 1.0299 + 0.3367 * nu + 9.775 * nu * nu - 12.39 * nu * nu * nu;
     report(vec![
-        within("D", &a.diffusion, d_fit, 0.05),
-        within("η", &a.shear_viscosity, 1.0, 0.05),
-        within("λ", &a.heat_conductivity, 1.0, 0.05),
+        within("D", &a.coefficients[Transport::Diffusion], d_fit, 0.05),
+        within("η", &a.coefficients[Transport::ShearViscosity], 1.0, 0.05),
+        within("λ", &a.coefficients[Transport::HeatConductivity], 1.0, 0.05),
     ]);
 }
 
@@ -215,7 +227,7 @@ fn msd_points(a: &Analysis, window: [f64; 2]) -> Vec<(f64, f64)> {
     let c = a
         .curves
         .iter()
-        .find(|c| c.coefficient == "diffusion")
+        .find(|c| c.coefficient == Transport::Diffusion)
         .expect("D curve");
     let pts: Vec<(f64, f64)> = c
         .lag
@@ -242,7 +254,7 @@ fn least_squares_slope(pts: &[(f64, f64)]) -> f64 {
 
 /// Least-squares slope of D's MSD curve over lags [a, b] (t_E), as D/D_E.
 fn msd_slope(a: &Analysis, window: [f64; 2]) -> f64 {
-    least_squares_slope(&msd_points(a, window)) / 4.0 / a.diffusion.enskog
+    least_squares_slope(&msd_points(a, window)) / 4.0 / a.coefficients[Transport::Diffusion].enskog
 }
 
 /// Mode coupling (hydrodynamics) for a tagged disk in a periodic box: the velocity
@@ -255,7 +267,8 @@ fn msd_slope(a: &Analysis, window: [f64; 2]) -> f64 {
 fn mode_coupling_plateau(a: &Analysis, window: [f64; 2]) -> f64 {
     let [lx, ly] = a.box_size;
     let n_density = a.n as f64 / (lx * ly);
-    let diffusivity = a.diffusion.value + a.shear_viscosity.value / n_density;
+    let diffusivity = a.coefficients[Transport::Diffusion].value
+        + a.coefficients[Transport::ShearViscosity].value / n_density;
     let two_pi = 2.0 * std::f64::consts::PI;
     let modes: Vec<f64> = {
         let m = 200i64;
@@ -282,7 +295,7 @@ fn mode_coupling_plateau(a: &Analysis, window: [f64; 2]) -> f64 {
     };
     let pts = msd_points(a, window);
     let g_pts: Vec<(f64, f64)> = pts.iter().map(|&(t, _)| (t, g(t))).collect();
-    msd_slope(a, window) + least_squares_slope(&g_pts) / a.diffusion.enskog
+    msd_slope(a, window) + least_squares_slope(&g_pts) / a.coefficients[Transport::Diffusion].enskog
 }
 
 /// Finite-box hydrodynamics of D at ν = 0.3: for N = 169, 625, 2401 (`HELFAND_SIZES`), runs of
@@ -342,7 +355,7 @@ fn diffusion_finite_box_mode_coupling() {
         let per = |f: &dyn Fn(&Analysis) -> f64| mean_se(&runs.iter().map(f).collect::<Vec<_>>());
         for r in &runs {
             // the replay recomputes ν from the box: equal to round-off
-            let w = r.diffusion.fit_window;
+            let w = r.coefficients[Transport::Diffusion].fit_window;
             assert!(
                 (w[0] / pa - 1.0).abs() < 1e-9 && (w[1] / pb - 1.0).abs() < 1e-9,
                 "N = {n}: auto window {w:?}, plateau window {:?}",
@@ -354,7 +367,8 @@ fn diffusion_finite_box_mode_coupling() {
         let around = |t: f64| [t / 2f64.sqrt(), t * 2f64.sqrt()];
         let (d10, d10_se) = per(&|r: &Analysis| msd_slope(r, around(10.0)));
         let (dh, dh_se) = per(&|r: &Analysis| msd_slope(r, around(t0)));
-        let (plateau, plateau_se) = per(&|r: &Analysis| r.diffusion.ratio_enskog);
+        let (plateau, plateau_se) =
+            per(&|r: &Analysis| r.coefficients[Transport::Diffusion].ratio_enskog);
         let (first, first_se) = per(&|r: &Analysis| msd_slope(r, [pa, 2.0 * pa]));
         let (second, second_se) = per(&|r: &Analysis| msd_slope(r, [2.0 * pa, pb]));
         let (mct, mct_se) = per(&|r: &Analysis| mode_coupling_plateau(r, around(t0)));
@@ -407,7 +421,7 @@ fn probe_local_slopes() {
     });
     let a = combine(&runs).unwrap();
     for c in &a.curves {
-        let e = a.coefficient_of(c).enskog;
+        let e = a.coefficient_of(c).unwrap().enskog;
         println!(
             "{} (dt {} t_E): lag[t_E]  local slope/Enskog (total, kinetic, collisional, cross)",
             c.coefficient, c.dt
@@ -459,7 +473,7 @@ fn dt_scan_nu_0_30_n_625() {
     println!(
         "\nnu = 0.3, N = 625: {k} trajectories (seeds 3000..{}), {per_disk} collisions per disk each; fit window {:?} t_E",
         3000 + k - 1,
-        a.shear_viscosity.fit_window
+        a.coefficients[Transport::ShearViscosity].fit_window
     );
     println!("| Δt (t_E) | mode | η/η_E | ζ/ζ_E | λ/λ_E | λ_kk/λ_cc |");
     println!("|---|---|---|---|---|---|");
@@ -468,13 +482,20 @@ fn dt_scan_nu_0_30_n_625() {
             "| {} | {} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.3} |",
             e.dt,
             e.mode.name(),
-            e.shear_viscosity.ratio_enskog,
-            e.shear_viscosity.ratio_enskog_stderr.unwrap_or(f64::NAN),
-            e.bulk_viscosity.ratio_enskog,
-            e.bulk_viscosity.ratio_enskog_stderr.unwrap_or(f64::NAN),
-            e.heat_conductivity.ratio_enskog,
-            e.heat_conductivity.ratio_enskog_stderr.unwrap_or(f64::NAN),
-            e.heat_conductivity.kinetic / e.heat_conductivity.collisional
+            e.coefficients[Transport::ShearViscosity].ratio_enskog,
+            e.coefficients[Transport::ShearViscosity]
+                .ratio_enskog_stderr
+                .unwrap_or(f64::NAN),
+            e.coefficients[Transport::BulkViscosity].ratio_enskog,
+            e.coefficients[Transport::BulkViscosity]
+                .ratio_enskog_stderr
+                .unwrap_or(f64::NAN),
+            e.coefficients[Transport::HeatConductivity].ratio_enskog,
+            e.coefficients[Transport::HeatConductivity]
+                .ratio_enskog_stderr
+                .unwrap_or(f64::NAN),
+            e.coefficients[Transport::HeatConductivity].kinetic
+                / e.coefficients[Transport::HeatConductivity].collisional
         );
     }
     // exact mode does not depend on Δt beyond statistics; sampled drifts once Δt ≳ t_E
@@ -482,7 +503,7 @@ fn dt_scan_nu_0_30_n_625() {
         .dt_scan
         .iter()
         .filter(|e| e.mode == helfand_analysis::KineticMode::Exact)
-        .map(|e| e.shear_viscosity.ratio_enskog)
+        .map(|e| e.coefficients[Transport::ShearViscosity].ratio_enskog)
         .collect();
     let spread = exact.iter().cloned().fold(f64::MIN, f64::max)
         - exact.iter().cloned().fold(f64::MAX, f64::min);
