@@ -5,31 +5,79 @@
 //! only a first [`Snapshot`](helfand_engine::Snapshot) and the [`Collision`](helfand_engine::Collision)
 //! records that follow it.
 //!
+//! Straight from a running engine, with a [`ReplayObserver`]:
+//!
 //! ```
 //! use helfand_analysis::{AnalysisOptions, ReplayObserver, Transport};
 //! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
-//! let mut sim = Simulation::new(&config).unwrap();
+//! let mut sim = Simulation::new(&config)?;
 //! let plan = RunPlan { equilibrate_collisions: 2000, measure: Measure::Collisions(100_000), sample_dt: None };
 //! let options = AnalysisOptions { fit_window_te: Some([2.0, 8.0]), ..AnalysisOptions::default() };
 //! let mut observer = ReplayObserver::new(options);
-//! run(&mut sim, &plan, &mut observer).unwrap();
-//! let a = observer.into_result().unwrap();
+//! run(&mut sim, &plan, &mut observer)?;
+//! let a = observer.into_result()?;
 //! let eta = a.coefficient(Transport::ShearViscosity);
 //! assert!((eta.kinetic + eta.collisional + eta.cross - eta.value).abs() < 1e-9 * eta.value.abs());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
 //! # Feeding it from a recording
 //!
-//! ```text
-//! let mut replay = Replay::new(&first_snapshot, &options)?;     // N, ν, box from the snapshot
-//! for batch in recording.batches()? {                           // collisions after the snapshot
-//!     for c in batch?.collisions() { replay.push(&c)?; }        //   (index ≥ snapshot.collisions)
+//! A recording holds what the replay needs: the snapshot at the start of the measurement phase
+//! and every collision after it (index ≥ `snapshot.collisions`), then the recording's end time.
+//! Here a short engine run stands in for two recordings (read from files, the snapshot and the
+//! collisions come from `helfand-record`, which this crate does not depend on):
+//!
+//! ```
+//! use helfand_analysis::{combine, write_curves_csv, AnalysisOptions, Replay, Transport};
+//! use helfand_engine::{
+//!     run, Collision, Control, Lattice, Measure, Observer, ObserverError, ObserverResult, Phase,
+//!     RunPlan, Simulation, Snapshot, State, SystemConfig,
+//! };
+//!
+//! /// What a recording of the measurement phase keeps.
+//! #[derive(Default)]
+//! struct Tape { first: Option<Snapshot>, collisions: Vec<Collision>, end: f64 }
+//! impl Observer for Tape {
+//!     fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
+//!         if phase == Phase::Measurement { self.first = Some(state.snapshot()); }
+//!         Ok(Control::Continue)
+//!     }
+//!     fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
+//!         if self.first.is_some() { self.collisions.push(*c); }
+//!         Ok(Control::Continue)
+//!     }
+//!     fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
+//!         self.end = state.time();
+//!         Ok(())
+//!     }
 //! }
-//! let analysis = replay.finish(end_time)?;                      // the recording's end time
-//! let all = combine(&per_recording_analyses)?;                  // K trajectories: mean ± SE
-//! println!("{}", all.table());                                  // or serde_json (clear
-//! write_curves_csv(&all, file)?;                                //   `curves` if not wanted)
+//!
+//! let options = AnalysisOptions { fit_window_te: Some([1.0, 4.0]), ..AnalysisOptions::default() };
+//! let mut per_recording = Vec::new();
+//! for seed in [1, 2] {
+//!     let config = SystemConfig { n: 64, nu: 0.3, lattice: Lattice::Square, seed };
+//!     let plan = RunPlan { equilibrate_collisions: 1000, measure: Measure::Collisions(20_000), sample_dt: None };
+//!     let mut tape = Tape::default();
+//!     run(&mut Simulation::new(&config)?, &plan, &mut tape)?;
+//!
+//!     let mut replay = Replay::new(tape.first.as_ref().unwrap(), &options)?; // N, ν, box from it
+//!     for c in &tape.collisions {
+//!         replay.push(c)?;
+//!     }
+//!     per_recording.push(replay.finish(tape.end)?); // the recording's end time
+//! }
+//! let all = combine(&per_recording)?; // K trajectories: mean ± standard error over them
+//! assert_eq!(all.trajectories, 2);
+//! let d = all.coefficient(Transport::Diffusion);
+//! assert!(d.value > 0.0 && d.stderr.is_some());
+//! let table = all.table(); // or serde_json (clear `curves` if not wanted)
+//! assert!(Transport::ALL.iter().all(|t| table.contains(t.label())));
+//! let mut csv = Vec::new();
+//! write_curves_csv(&all, &mut csv)?; // ⟨ΔG²⟩(lag) of every coefficient and part
+//! assert!(String::from_utf8(csv)?.starts_with("coefficient,dt,mode,lag,"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
 //! `--dt X` is `Interval::EnskogTimes(X)`, `--dt-abs X` `Interval::Absolute(X)`, `--mode` parses
@@ -38,7 +86,21 @@
 //! end in `_te`; the CLI's defaults are [`AnalysisOptions::default`]'s).
 //! Later snapshots of the same recording can be checked with [`Replay::deviation_from`].
 //!
-//! # Conventions (reduced units σ = m = k_BT = 1, d = 2; `shared/physics-notes.md`)
+//! # Coefficients as data
+//!
+//! Results are keyed by [`Transport`] ([`Analysis::coefficients`], [`ScanEntry::coefficients`],
+//! [`Curve::coefficient`]); each knows its Helfand components (or D's positions), prefactor,
+//! Enskog value, JSON key and table label, and the report, [`combine`], [`Analysis::table`] and
+//! [`write_curves_csv`] iterate over [`Transport::ALL`]. To add a coefficient built from the
+//! existing components: add a variant to `Transport`, list it in `Transport::ALL` and give its
+//! descriptor arm in `Transport::descriptor` (`transport.rs`, one file; a new kind of prefactor
+//! is a `Prefactor` variant there too); the JSON gains its key, the table a row, the dt scan a
+//! column (if it comes from the Helfand moments), the CSV its curves. A coefficient that needs a
+//! new Helfand component also adds the component to `layout.rs` (index and `COMPONENTS`) and its
+//! kinetic rate and collisional jump where the moments are computed (the replay), and its Enskog
+//! value to `helfand_engine::theory::Enskog` if it has one.
+//!
+//! # Conventions (reduced units σ = m = k_BT = 1, d = 2; the project's `docs/physics-notes.md`)
 //!
 //! * Every Helfand moment G is the sum of a kinetic part G_K (free flight; rate dG_K/dt constant
 //!   between collisions) and a collisional part G_C (the jump at each collision), built from the
