@@ -40,12 +40,12 @@ fn combine_coefficient(cs: &[&Coefficient]) -> Coefficient {
         enskog_luding: first.enskog_luding,
         ratio_enskog_luding: value / first.enskog_luding,
         // recordings of different lengths get different automatic windows: report the envelope
-        fit_window: [
+        fit_window_te: [
             cs.iter()
-                .map(|c| c.fit_window[0])
+                .map(|c| c.fit_window_te[0])
                 .fold(f64::INFINITY, f64::min),
             cs.iter()
-                .map(|c| c.fit_window[1])
+                .map(|c| c.fit_window_te[1])
                 .fold(f64::NEG_INFINITY, f64::max),
         ],
         fit_lags: cs.iter().map(|c| c.fit_lags).min().unwrap_or(0),
@@ -91,8 +91,8 @@ fn combine_components(sets: &[&Components]) -> Result<Components, AnalysisError>
 /// Means of both halves, and the standard error over trajectories of their difference.
 fn combine_halves(hs: &[Option<&SlopeHalves>]) -> Option<SlopeHalves> {
     let hs: Vec<&SlopeHalves> = hs.iter().copied().collect::<Option<_>>()?;
-    let split = hs[0].split;
-    if hs.iter().any(|h| (h.split - split).abs() > 1e-9 * split) {
+    let split = hs[0].split_te;
+    if hs.iter().any(|h| (h.split_te - split).abs() > 1e-9 * split) {
         return None;
     }
     let (first, _) = mean_se(&hs.iter().map(|h| h.first).collect::<Vec<_>>());
@@ -100,7 +100,7 @@ fn combine_halves(hs: &[Option<&SlopeHalves>]) -> Option<SlopeHalves> {
     let (_, difference_stderr) =
         mean_se(&hs.iter().map(|h| h.second - h.first).collect::<Vec<_>>());
     Some(SlopeHalves {
-        split,
+        split_te: split,
         first,
         second,
         difference_stderr,
@@ -122,7 +122,7 @@ fn combine_curves(cs: &[&Curve]) -> Result<Curve, AnalysisError> {
             return Err(AnalysisError::Combine(format!(
                 "curves of {} (dt {} t_E, {}) have different lags",
                 first.coefficient,
-                first.dt,
+                first.dt_te,
                 first.mode.name()
             )));
         }
@@ -134,9 +134,9 @@ fn combine_curves(cs: &[&Curve]) -> Result<Curve, AnalysisError> {
     };
     Ok(Curve {
         coefficient: first.coefficient,
-        dt: first.dt,
+        dt_te: first.dt_te,
         mode: first.mode,
-        lag: first.lag[..len].to_vec(),
+        lag_te: first.lag_te[..len].to_vec(),
         lag_abs: first.lag_abs[..len].to_vec(),
         origins: (0..len)
             .map(|i| cs.iter().map(|c| c.origins[i]).sum())
@@ -221,7 +221,7 @@ pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
     for (e, e0) in first.dt_scan.iter().enumerate() {
         let entries: Vec<&ScanEntry> = analyses.iter().map(|a| &a.dt_scan[e]).collect();
         dt_scan.push(ScanEntry {
-            dt: e0.dt,
+            dt_te: e0.dt_te,
             dt_abs: e0.dt_abs,
             mode: e0.mode,
             time_origins: entries.iter().map(|s| s.time_origins).sum(),
@@ -246,14 +246,14 @@ pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
         duration: mean(|a| a.duration),
         duration_te: mean(|a| a.duration_te),
         collisions: analyses.iter().map(|a| a.collisions).sum(),
-        dt: first.dt,
+        dt_te: first.dt_te,
         dt_abs: first.dt_abs,
         mode: first.mode,
         trajectories: n_traj,
         time_origins: analyses.iter().map(|a| a.time_origins).sum(),
-        diffusion_dt: first.diffusion_dt,
-        box_relaxation_time: first.box_relaxation_time,
-        diffusion_plateau_window: first.diffusion_plateau_window,
+        diffusion_dt_te: first.diffusion_dt_te,
+        box_relaxation_time_te: first.box_relaxation_time_te,
+        diffusion_plateau_window_te: first.diffusion_plateau_window_te,
         diffusion_halves: combine_halves(
             &analyses
                 .iter()
@@ -295,22 +295,22 @@ pub fn write_curves_csv(analysis: &Analysis, mut out: impl Write) -> io::Result<
             })?
             .enskog;
         let scaled = |i: usize| c.prefactor * c.total[i] / (enskog * analysis.mean_free_time);
-        for i in 0..c.lag.len() {
+        for i in 0..c.lag_te.len() {
             let local = if i == 0 {
                 String::new()
             } else {
                 format!(
                     "{:e}",
-                    (scaled(i) - scaled(i - 1)) / (c.lag[i] - c.lag[i - 1])
+                    (scaled(i) - scaled(i - 1)) / (c.lag_te[i] - c.lag_te[i - 1])
                 )
             };
             writeln!(
                 out,
                 "{},{},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{}",
                 c.coefficient,
-                c.dt,
+                c.dt_te,
                 c.mode.name(),
-                c.lag[i],
+                c.lag_te[i],
                 c.lag_abs[i],
                 c.origins[i],
                 c.total[i],
@@ -354,8 +354,8 @@ impl Analysis {
     ///   crystallization), D is not converged.
     pub fn diffusion_window_notes(&self) -> Vec<String> {
         let mut notes = Vec::new();
-        let [a, b] = self.coefficient(Transport::Diffusion).fit_window;
-        let [pa, pb] = self.diffusion_plateau_window;
+        let [a, b] = self.coefficient(Transport::Diffusion).fit_window_te;
+        let [pa, pb] = self.diffusion_plateau_window_te;
         // windows are printed to 0.1 t_E; compare with the same slack
         if a < pa - 0.05 {
             notes.push(format!(
@@ -364,7 +364,7 @@ impl Analysis {
                  automatic window reaches the plateau in recordings of at least {:.0} t_E each",
                 AUTO_FIT_FROM_DIFFUSION,
                 AUTO_FIT_DIFFUSION_BOX_TIMES,
-                self.box_relaxation_time,
+                self.box_relaxation_time_te,
                 pb / AUTO_FIT_RUN_FRACTION
             ));
         }
@@ -378,9 +378,9 @@ impl Analysis {
                          {a:.1}:{:.1} t_E, {:.5} over {:.1}:{b:.1} t_E; {:.1} standard errors apart): \
                          no linear regime there, D is not converged",
                         h.first,
-                        h.split,
+                        h.split_te,
                         h.second,
-                        h.split,
+                        h.split_te,
                         d.abs() / se
                     ));
                 }
@@ -400,7 +400,7 @@ impl Analysis {
             self.trajectories,
             self.duration_te,
             self.mean_free_time,
-            self.dt,
+            self.dt_te,
             self.mode.name(),
             self.time_origins
         );
@@ -421,7 +421,7 @@ impl Analysis {
                 c.kinetic,
                 c.collisional,
                 c.cross,
-                format!("{:.1}:{:.1}", c.fit_window[0], c.fit_window[1])
+                format!("{:.1}:{:.1}", c.fit_window_te[0], c.fit_window_te[1])
             );
         }
         let p = &self.pressure;
@@ -450,7 +450,7 @@ impl Analysis {
             }
             s.push('\n');
             for e in &self.dt_scan {
-                s += &format!("{:>8} {:>8}", e.dt, e.mode.name());
+                s += &format!("{:>8} {:>8}", e.dt_te, e.mode.name());
                 for &t in &columns {
                     let r = match e.coefficients.get(t) {
                         Some(c) => match c.ratio_enskog_stderr {

@@ -21,7 +21,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SlopeHalves {
     /// The split point √(AB), in t_E.
-    pub split: f64,
+    #[serde(rename = "split")]
+    pub split_te: f64,
     pub first: f64,
     pub second: f64,
     pub difference_stderr: Option<f64>,
@@ -50,7 +51,8 @@ pub struct Coefficient {
     pub enskog_luding: f64,
     pub ratio_enskog_luding: f64,
     /// Fit window [A, B] in t_E.
-    pub fit_window: [f64; 2],
+    #[serde(rename = "fit_window")]
+    pub fit_window_te: [f64; 2],
     /// Lags inside the window.
     pub fit_lags: usize,
 }
@@ -79,8 +81,9 @@ pub struct Pressure {
 /// The coefficients of one (Δt, mode) pair of a dt scan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScanEntry {
-    /// Δt in t_E.
-    pub dt: f64,
+    /// Δt in t_E, and absolute.
+    #[serde(rename = "dt")]
+    pub dt_te: f64,
     pub dt_abs: f64,
     pub mode: KineticMode,
     pub time_origins: u64,
@@ -97,10 +100,12 @@ pub struct Curve {
     /// Serialized as its key: "diffusion", "shear_viscosity", ….
     pub coefficient: Transport,
     /// Grid interval in t_E.
-    pub dt: f64,
+    #[serde(rename = "dt")]
+    pub dt_te: f64,
     pub mode: KineticMode,
-    /// Lag in t_E.
-    pub lag: Vec<f64>,
+    /// Lag in t_E, and absolute.
+    #[serde(rename = "lag")]
+    pub lag_te: Vec<f64>,
     pub lag_abs: Vec<f64>,
     /// Time origins (windows) averaged at each lag.
     pub origins: Vec<f64>,
@@ -127,19 +132,23 @@ pub struct Analysis {
     pub duration_te: f64,
     pub collisions: u64,
     /// Δt of the headline coefficients, in t_E, and absolute.
-    pub dt: f64,
+    #[serde(rename = "dt")]
+    pub dt_te: f64,
     pub dt_abs: f64,
     pub mode: KineticMode,
     pub trajectories: usize,
     /// Grid points (time origins) of the headline grid, summed over trajectories.
     pub time_origins: u64,
     /// Grid interval of D's positions, in t_E.
-    pub diffusion_dt: f64,
+    #[serde(rename = "diffusion_dt")]
+    pub diffusion_dt_te: f64,
     /// Relaxation time of the box's slowest hydrodynamic mode, in t_E ([`box_relaxation_time`]).
-    pub box_relaxation_time: f64,
+    #[serde(rename = "box_relaxation_time")]
+    pub box_relaxation_time_te: f64,
     /// Where D's MSD slope has reached its finite-box plateau, in t_E
     /// ([`diffusion_plateau_window`]); a D window starting earlier gives a biased D.
-    pub diffusion_plateau_window: [f64; 2],
+    #[serde(rename = "diffusion_plateau_window")]
+    pub diffusion_plateau_window_te: [f64; 2],
     /// D over the two halves of its fit window (`None` when a half holds fewer than 3 lags).
     pub diffusion_halves: Option<SlopeHalves>,
     /// Total momentum at the end (the heat moments assume it is zero).
@@ -441,7 +450,7 @@ fn coefficient(
             ratio_enskog_stderr: se[0].map(|s| s / enskog),
             enskog_luding,
             ratio_enskog_luding: v[0] / enskog_luding,
-            fit_window: window_te,
+            fit_window_te: window_te,
             fit_lags: m,
         },
         full,
@@ -469,7 +478,7 @@ fn halves(ctx: &Context, t: Transport, sums: Accumulated) -> Option<SlopeHalves>
         [d, 0.0, 0.0, 0.0]
     };
     Some(SlopeHalves {
-        split,
+        split_te: split,
         first: v1[0],
         second: v2[0],
         difference_stderr: jackknife_of(corr, parts_of, difference)[0],
@@ -485,9 +494,9 @@ fn curve(ctx: &Context, t: Transport, sums: Accumulated, p: &Parts) -> Curve {
     };
     Curve {
         coefficient: t,
-        dt: sums.dt(source) / ctx.t_e,
+        dt_te: sums.dt(source) / ctx.t_e,
         mode,
-        lag: p.tau.iter().map(|t| t / ctx.t_e).collect(),
+        lag_te: p.tau.iter().map(|t| t / ctx.t_e).collect(),
         lag_abs: p.tau.clone(),
         origins: p.origins.clone(),
         total: (0..p.tau.len()).map(|i| p.total(i)).collect(),
@@ -611,7 +620,7 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
                     cs.insert(t, c);
                 }
                 dt_scan.push(ScanEntry {
-                    dt: grid.dt / f.t_e,
+                    dt_te: grid.dt / f.t_e,
                     dt_abs: grid.dt,
                     mode,
                     time_origins: grid.corr.points(),
@@ -663,14 +672,14 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         duration,
         duration_te,
         collisions: f.collisions,
-        dt: primary.dt / f.t_e,
+        dt_te: primary.dt / f.t_e,
         dt_abs: primary.dt,
         mode: o.mode,
         trajectories: 1,
         time_origins: primary.corr.points(),
-        diffusion_dt: f.diffusion.dt / f.t_e,
-        box_relaxation_time: box_relaxation_te,
-        diffusion_plateau_window: diffusion_plateau_window(box_relaxation_te),
+        diffusion_dt_te: f.diffusion.dt / f.t_e,
+        box_relaxation_time_te: box_relaxation_te,
+        diffusion_plateau_window_te: diffusion_plateau_window(box_relaxation_te),
         diffusion_halves,
         momentum: f.momentum,
         coefficients,

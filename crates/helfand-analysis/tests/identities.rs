@@ -71,14 +71,14 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
     }
     // the curves too, lag by lag
     for c in &a.curves {
-        for i in 0..c.lag.len() {
+        for i in 0..c.lag_te.len() {
             let s = c.kinetic[i] + c.collisional[i] + c.cross[i];
             assert!(
                 (s - c.total[i]).abs()
                     <= 1e-12 * (c.kinetic[i].abs() + c.collisional[i].abs() + c.cross[i].abs()),
                 "seed {seed}: curve {} lag {}",
                 c.coefficient,
-                c.lag[i]
+                c.lag_te[i]
             );
         }
     }
@@ -92,7 +92,7 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
     let head = a
         .dt_scan
         .iter()
-        .find(|e| (e.dt - a.dt).abs() < 1e-12 && e.mode == KineticMode::Exact)
+        .find(|e| (e.dt_te - a.dt_te).abs() < 1e-12 && e.mode == KineticMode::Exact)
         .unwrap();
     assert_eq!(
         head.coefficients[Transport::ShearViscosity],
@@ -110,7 +110,7 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
     let rows = String::from_utf8(csv).unwrap().lines().count();
     assert_eq!(
         rows,
-        1 + a.curves.iter().map(|c| c.lag.len()).sum::<usize>()
+        1 + a.curves.iter().map(|c| c.lag_te.len()).sum::<usize>()
     );
     // the JSON has the fields the issue names
     let json = serde_json::to_value(&a).unwrap();
@@ -503,7 +503,7 @@ fn free_flight_has_closed_form_curves() {
     assert!(!a.curves.is_empty());
     for c in &a.curves {
         let k = expect(c.coefficient);
-        for i in 0..c.lag.len() {
+        for i in 0..c.lag_te.len() {
             let tau = c.lag_abs[i];
             let want = k * tau * tau;
             // the bulk moment is identically zero up to the round-off of its mean offset
@@ -538,7 +538,7 @@ fn free_flight_has_closed_form_curves() {
         .find(|c| c.coefficient == Transport::HeatConductivity)
         .unwrap();
     let pts: Vec<f64> = c
-        .lag
+        .lag_te
         .iter()
         .zip(&c.lag_abs)
         .filter(|(l, _)| **l >= 0.5 - 1e-9 && **l <= 3.0 + 1e-9)
@@ -773,7 +773,7 @@ fn sampled_error_grows_with_dt_and_exact_does_not_depend_on_the_scan() {
         let pick = |m: KineticMode| {
             a.dt_scan
                 .iter()
-                .find(|e| (e.dt - dt).abs() < 1e-9 && e.mode == m)
+                .find(|e| (e.dt_te - dt).abs() < 1e-9 && e.mode == m)
                 .unwrap()
                 .coefficients[Transport::ShearViscosity]
                 .value

@@ -80,7 +80,7 @@ fn ensemble(n: usize, nu: f64, seed0: u64, k: u64, per_disk: u64) -> Analysis {
         "\nnu = {nu}, N = {n}: {k} trajectories (seeds {seed0}..{}), {per_disk} collisions per disk each ({:.0} t_E), dt = {} t_E ({}), {:.0} s wall",
         seed0 + k - 1,
         a.duration_te,
-        a.dt,
+        a.dt_te,
         a.mode.name(),
         start.elapsed().as_secs_f64()
     );
@@ -102,7 +102,7 @@ fn ensemble(n: usize, nu: f64, seed0: u64, k: u64, per_disk: u64) -> Analysis {
             c.kinetic,
             c.collisional,
             c.cross,
-            c.fit_window
+            c.fit_window_te
         );
     }
     let p = &a.pressure;
@@ -230,7 +230,7 @@ fn msd_points(a: &Analysis, window: [f64; 2]) -> Vec<(f64, f64)> {
         .find(|c| c.coefficient == Transport::Diffusion)
         .expect("D curve");
     let pts: Vec<(f64, f64)> = c
-        .lag
+        .lag_te
         .iter()
         .zip(&c.lag_abs)
         .zip(&c.total)
@@ -355,7 +355,7 @@ fn diffusion_finite_box_mode_coupling() {
         let per = |f: &dyn Fn(&Analysis) -> f64| mean_se(&runs.iter().map(f).collect::<Vec<_>>());
         for r in &runs {
             // the replay recomputes ν from the box: equal to round-off
-            let w = r.coefficients[Transport::Diffusion].fit_window;
+            let w = r.coefficients[Transport::Diffusion].fit_window_te;
             assert!(
                 (w[0] / pa - 1.0).abs() < 1e-9 && (w[1] / pb - 1.0).abs() < 1e-9,
                 "N = {n}: auto window {w:?}, plateau window {:?}",
@@ -424,15 +424,15 @@ fn probe_local_slopes() {
         let e = a.coefficient_of(c).unwrap().enskog;
         println!(
             "{} (dt {} t_E): lag[t_E]  local slope/Enskog (total, kinetic, collisional, cross)",
-            c.coefficient, c.dt
+            c.coefficient, c.dt_te
         );
-        for i in 1..c.lag.len() {
+        for i in 1..c.lag_te.len() {
             let dl = c.lag_abs[i] - c.lag_abs[i - 1];
             let s = |v: &Vec<f64>| (v[i] - v[i - 1]) / dl * c.prefactor / e;
-            if c.lag[i] > 0.9 {
+            if c.lag_te[i] > 0.9 {
                 println!(
                     "  {:8.2} {:8.4} {:8.4} {:8.4} {:8.4}",
-                    c.lag[i],
+                    c.lag_te[i],
                     s(&c.total),
                     s(&c.kinetic),
                     s(&c.collisional),
@@ -473,14 +473,14 @@ fn dt_scan_nu_0_30_n_625() {
     println!(
         "\nnu = 0.3, N = 625: {k} trajectories (seeds 3000..{}), {per_disk} collisions per disk each; fit window {:?} t_E",
         3000 + k - 1,
-        a.coefficients[Transport::ShearViscosity].fit_window
+        a.coefficients[Transport::ShearViscosity].fit_window_te
     );
     println!("| Δt (t_E) | mode | η/η_E | ζ/ζ_E | λ/λ_E | λ_kk/λ_cc |");
     println!("|---|---|---|---|---|---|");
     for e in &a.dt_scan {
         println!(
             "| {} | {} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.3} |",
-            e.dt,
+            e.dt_te,
             e.mode.name(),
             e.coefficients[Transport::ShearViscosity].ratio_enskog,
             e.coefficients[Transport::ShearViscosity]
