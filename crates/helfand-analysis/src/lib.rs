@@ -5,38 +5,102 @@
 //! only a first [`Snapshot`](helfand_engine::Snapshot) and the [`Collision`](helfand_engine::Collision)
 //! records that follow it.
 //!
+//! Straight from a running engine, with a [`ReplayObserver`]:
+//!
 //! ```
-//! use helfand_analysis::{AnalysisOptions, ReplayObserver};
+//! use helfand_analysis::{AnalysisOptions, ReplayObserver, Transport};
 //! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
-//! let mut sim = Simulation::new(&config).unwrap();
+//! let mut sim = Simulation::new(&config)?;
 //! let plan = RunPlan { equilibrate_collisions: 2000, measure: Measure::Collisions(100_000), sample_dt: None };
-//! let options = AnalysisOptions { fit_window: Some([2.0, 8.0]), ..AnalysisOptions::default() };
+//! let options = AnalysisOptions { fit_window_te: Some([2.0, 8.0]), ..AnalysisOptions::default() };
 //! let mut observer = ReplayObserver::new(options);
-//! run(&mut sim, &plan, &mut observer).unwrap();
-//! let a = observer.into_result().unwrap();
-//! let eta = &a.shear_viscosity;
+//! run(&mut sim, &plan, &mut observer)?;
+//! let a = observer.into_result()?;
+//! let eta = a.coefficient(Transport::ShearViscosity);
 //! assert!((eta.kinetic + eta.collisional + eta.cross - eta.value).abs() < 1e-9 * eta.value.abs());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
 //! # Feeding it from a recording
 //!
-//! ```text
-//! let mut replay = Replay::new(&first_snapshot, &options)?;     // N, ν, box from the snapshot
-//! for batch in recording.batches()? {                           // collisions after the snapshot
-//!     for c in batch?.collisions() { replay.push(&c)?; }        //   (index ≥ snapshot.collisions)
+//! A recording holds what the replay needs: the snapshot at the start of the measurement phase
+//! and every collision after it (index ≥ `snapshot.collisions`), then the recording's end time.
+//! Here a short engine run stands in for two recordings (read from files, the snapshot and the
+//! collisions come from `helfand-record`, which this crate does not depend on):
+//!
+//! ```
+//! use helfand_analysis::{combine, write_curves_csv, AnalysisOptions, Replay, Transport};
+//! use helfand_engine::{
+//!     run, Collision, Control, Lattice, Measure, Observer, ObserverError, ObserverResult, Phase,
+//!     RunPlan, Simulation, Snapshot, State, SystemConfig,
+//! };
+//!
+//! /// What a recording of the measurement phase keeps.
+//! #[derive(Default)]
+//! struct Tape { first: Option<Snapshot>, collisions: Vec<Collision>, end: f64 }
+//! impl Observer for Tape {
+//!     fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
+//!         if phase == Phase::Measurement { self.first = Some(state.snapshot()); }
+//!         Ok(Control::Continue)
+//!     }
+//!     fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
+//!         if self.first.is_some() { self.collisions.push(*c); }
+//!         Ok(Control::Continue)
+//!     }
+//!     fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
+//!         self.end = state.time();
+//!         Ok(())
+//!     }
 //! }
-//! let analysis = replay.finish(end_time)?;                      // the recording's end time
-//! let all = combine(&per_recording_analyses)?;                  // K trajectories: mean ± SE
-//! println!("{}", all.table());                                  // or serde_json (clear
-//! write_curves_csv(&all, file)?;                                //   `curves` if not wanted)
+//!
+//! let options = AnalysisOptions { fit_window_te: Some([1.0, 4.0]), ..AnalysisOptions::default() };
+//! let mut per_recording = Vec::new();
+//! for seed in [1, 2] {
+//!     let config = SystemConfig { n: 64, nu: 0.3, lattice: Lattice::Square, seed };
+//!     let plan = RunPlan { equilibrate_collisions: 1000, measure: Measure::Collisions(20_000), sample_dt: None };
+//!     let mut tape = Tape::default();
+//!     run(&mut Simulation::new(&config)?, &plan, &mut tape)?;
+//!
+//!     let mut replay = Replay::new(tape.first.as_ref().unwrap(), &options)?; // N, ν, box from it
+//!     for c in &tape.collisions {
+//!         replay.push(c)?;
+//!     }
+//!     per_recording.push(replay.finish(tape.end)?); // the recording's end time
+//! }
+//! let all = combine(&per_recording)?; // K trajectories: mean ± standard error over them
+//! assert_eq!(all.trajectories, 2);
+//! let d = all.coefficient(Transport::Diffusion);
+//! assert!(d.value > 0.0 && d.stderr.is_some());
+//! let table = all.table(); // or serde_json (clear `curves` if not wanted)
+//! assert!(Transport::ALL.iter().all(|t| table.contains(t.label())));
+//! let mut csv = Vec::new();
+//! write_curves_csv(&all, &mut csv)?; // ⟨ΔG²⟩(lag) of every coefficient and part
+//! assert!(String::from_utf8(csv)?.starts_with("coefficient,dt,mode,lag,"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
 //! `--dt X` is `Interval::EnskogTimes(X)`, `--dt-abs X` `Interval::Absolute(X)`, `--mode` parses
-//! into [`KineticMode`], `--dt-scan` fills `dt_scan`, `--fit-window A:B` sets `fit_window`.
+//! into [`KineticMode`], `--dt-scan` fills `dt_scan`, `--fit-window A:B` sets `fit_window_te`,
+//! `--fit-window-diffusion` `diffusion_fit_window_te`, `--max-lag` `max_lag_te` (options in t_E
+//! end in `_te`; the CLI's defaults are [`AnalysisOptions::default`]'s).
 //! Later snapshots of the same recording can be checked with [`Replay::deviation_from`].
 //!
-//! # Conventions (reduced units σ = m = k_BT = 1, d = 2; `shared/physics-notes.md`)
+//! # Coefficients as data
+//!
+//! Results are keyed by [`Transport`] ([`Analysis::coefficients`], [`ScanEntry::coefficients`],
+//! [`Curve::coefficient`]); each knows its Helfand components (or D's positions), prefactor,
+//! Enskog value, JSON key and table label, and the report, [`combine`], [`Analysis::table`] and
+//! [`write_curves_csv`] iterate over [`Transport::ALL`]. To add a coefficient built from the
+//! existing components: add a variant to `Transport`, list it in `Transport::ALL` and give its
+//! descriptor arm in `Transport::descriptor` (`transport.rs`, one file; a new kind of prefactor
+//! is a `Prefactor` variant there too); the JSON gains its key, the table a row, the dt scan a
+//! column (if it comes from the Helfand moments), the CSV its curves. A coefficient that needs a
+//! new Helfand component also adds the component to `layout.rs` (index and `COMPONENTS`) and its
+//! kinetic rate and collisional jump where the moments are computed (the replay), and its Enskog
+//! value to `helfand_engine::theory::Enskog` if it has one.
+//!
+//! # Conventions (reduced units σ = m = k_BT = 1, d = 2; the project's `docs/physics-notes.md`)
 //!
 //! * Every Helfand moment G is the sum of a kinetic part G_K (free flight; rate dG_K/dt constant
 //!   between collisions) and a collisional part G_C (the jump at each collision), built from the
@@ -66,21 +130,21 @@
 //!   post-collision rates. `exact` kinetic increments integrate the piecewise-constant rate
 //!   between collisions; `sampled` ones are the rate at the window start × Δt. The collisional
 //!   moment is the same in both modes. D always uses exact positions (lazily advanced, O(1) per
-//!   collision, O(N) per D grid point of interval `diffusion_dt`).
+//!   collision, O(N) per D grid point of interval `diffusion_dt_te`).
 //! * Time origins: multiple-tau accumulation (lags Δt·1..P, then every 2Δt up to 2PΔt, every
 //!   4Δt …; see `multitau.rs`): every grid point is an origin at the short lags, and an origin at
-//!   lag τ is never farther than τ/(P/2) from the next. Memory O(P log(max_lag/Δt)), independent
+//!   lag τ is never farther than τ/(P/2) from the next. Memory O(P log(max_lag_te · t_E/Δt)), independent
 //!   of the recording length.
-//! * Fit window: `fit_window` A:B in t_E (all coefficients), `diffusion_fit_window` (D alone,
+//! * Fit window: `fit_window_te` A:B in t_E (all coefficients), `diffusion_fit_window_te` (D alone,
 //!   overriding it), or automatic, [`fit_window_auto`] and [`diffusion_fit_window_auto`]:
-//!   η, ζ, λ: B = min(20 t_E, duration/10, max_lag), A = min(5 t_E, B/4). D: the plateau window
+//!   η, ζ, λ: B = min(20 t_E, duration/10, max_lag_te), A = min(5 t_E, B/4). D: the plateau window
 //!   A* = max(10 t_E, 3 τ_box), B* = 4A*, with τ_box = 1/(k²(D_E + η_E/(mn))), k = 2π/L, the
 //!   relaxation time of the box's slowest hydrodynamic mode ([`box_relaxation_time`]); B is
 //!   capped as above and A = min(A*, B/4). In 2D the velocity tail raises the MSD slope like ln t
 //!   until the box cuts it off at ≈ τ_box, so a window starting earlier gives a low D: the report
 //!   then says so. D's slopes over the two halves of its window ([`SlopeHalves`]) are reported
 //!   too, with a note when they differ by more than 3 standard errors and 2 % (no linear regime,
-//!   e.g. caging near crystallization). D's lags reach at least B* whatever `max_lag` is.
+//!   e.g. caging near crystallization). D's lags reach at least B* whatever `max_lag_te` is.
 //!   Ordinary least squares over the lags inside (denser at short lags, where the increments are
 //!   less noisy). The window used is reported with every coefficient.
 //! * Errors: within a recording, the jackknife over 16–32 time blocks (every sum is kept per
@@ -116,20 +180,24 @@
 
 mod combine;
 mod error;
+mod layout;
 mod multitau;
 mod observer;
 mod options;
 mod replay;
 mod report;
+mod transport;
+mod window;
 
 pub use combine::{combine, write_curves_csv};
 pub use error::AnalysisError;
 pub use observer::ReplayObserver;
-pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT};
+pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT_TE};
 pub use replay::{analyse, Replay};
-pub use report::{
+pub use report::{Analysis, Coefficient, Curve, Pressure, ScanEntry, SlopeHalves};
+pub use transport::{ByTransport, Components, Transport};
+pub use window::{
     box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
-    fit_window_auto, Analysis, Coefficient, Components, Curve, Pressure, ScanEntry, SlopeHalves,
-    AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM, AUTO_FIT_FROM_DIFFUSION, AUTO_FIT_RUN_FRACTION,
-    AUTO_FIT_TO,
+    fit_window_auto, AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM, AUTO_FIT_FROM_DIFFUSION,
+    AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO,
 };
