@@ -4,6 +4,11 @@
 //! everything it does leaves through an [`Observer`]: one [`Collision`] record per executed
 //! collision, sample calls at fixed times and phase boundaries.
 //!
+//! The collision stream's physics lives here once, for the engine, the recorder and the analysis:
+//! [`moments`] (Helfand components, kinetic rates, collisional jumps, the virial pressure / Z
+//! accumulator) and [`FreeFlight`] (replaying a [`Snapshot`] collision by collision, with
+//! configurations at any later time).
+//!
 //! ```
 //! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
@@ -15,7 +20,9 @@
 
 mod config;
 mod error;
+mod flight;
 pub mod measure;
+pub mod moments;
 mod observer;
 pub mod queue;
 mod run;
@@ -25,6 +32,7 @@ pub mod theory;
 
 pub use config::{InitialState, Lattice, SystemConfig, RNG_NAME};
 pub use error::{EngineError, ObserverError};
+pub use flight::{Deviation, FlightDisk, FreeFlight, SnapshotError};
 pub use observer::{Collision, Control, Observer, ObserverResult, Phase};
 pub use queue::{CalendarQueue, EventQueue, HeapQueue, ReferenceQueue};
 pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};

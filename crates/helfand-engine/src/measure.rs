@@ -1,10 +1,10 @@
 //! Online measurements of the measurement phase: collision rate, pressure tensor from the virial,
 //! Z with block-average standard errors, and conservation checks.
 
-use crate::error::ObserverError;
+use crate::moments::{PairVelocities, VirialPressure};
 use crate::observer::{Collision, Control, Observer, ObserverResult, Phase};
 use crate::state::State;
-use crate::theory::{self, Enskog};
+use crate::theory::Enskog;
 
 /// Standard error of the mean of a correlated series by the blocking method (Flyvbjerg &
 /// Petersen 1989), online in O(log n) memory: level k holds means of 2^k consecutive values.
@@ -102,136 +102,50 @@ pub struct Measurements {
 #[derive(Debug, Clone)]
 pub struct OnlineMeasurements {
     active: bool,
-    n: usize,
     volume: f64,
     enskog: Enskog,
-    start: f64,
-    last: f64,
     energy_start: f64,
-    collisions: u64,
-    /// Σ m v_a v_b now, and its time integral since the start.
-    kinetic_now: [f64; 3],
-    kinetic_integral: [f64; 3],
-    /// Σ m r_ij,a δv_i,b over collisions.
-    virial: [f64; 3],
-    block_time: f64,
-    block_end: f64,
-    block_virial: f64,
-    block_collisions: u64,
-    z_virial_blocks: Blocking,
-    z_rate_blocks: Blocking,
-    z_difference_blocks: Blocking,
+    pressure: VirialPressure,
 }
 
 impl OnlineMeasurements {
     pub fn new(nu: f64) -> Self {
-        let enskog = Enskog::henderson(nu);
         OnlineMeasurements {
             active: false,
-            n: 0,
             volume: 0.0,
-            enskog,
-            start: 0.0,
-            last: 0.0,
+            enskog: Enskog::henderson(nu),
             energy_start: 0.0,
-            collisions: 0,
-            kinetic_now: [0.0; 3],
-            kinetic_integral: [0.0; 3],
-            virial: [0.0; 3],
-            block_time: enskog.mean_free_time,
-            block_end: 0.0,
-            block_virial: 0.0,
-            block_collisions: 0,
-            z_virial_blocks: Blocking::default(),
-            z_rate_blocks: Blocking::default(),
-            z_difference_blocks: Blocking::default(),
+            pressure: VirialPressure::default(),
         }
     }
 
-    fn kinetic_tensor(state: &State) -> [f64; 3] {
-        let mut k = [0.0; 3];
-        for i in 0..state.n() {
-            let [vx, vy] = state.velocity(i);
-            k[0] += vx * vx;
-            k[1] += vy * vy;
-            k[2] += vx * vy;
-        }
-        k
-    }
-
-    fn integrate_to(&mut self, t: f64) {
-        let dt = t - self.last;
-        for a in 0..3 {
-            self.kinetic_integral[a] += self.kinetic_now[a] * dt;
-        }
-        self.last = t;
-    }
-
-    fn temperature_start(&self) -> f64 {
-        self.energy_start / self.n as f64
-    }
-
-    /// Closes every block that ends at or before `t`.
-    fn close_blocks_until(&mut self, t: f64) {
-        while t >= self.block_end {
-            let kt = self.temperature_start();
-            let z_virial = 1.0 + self.block_virial / (2.0 * self.block_time * self.n as f64 * kt);
-            let rate = 2.0 * self.block_collisions as f64 / (self.n as f64 * self.block_time);
-            let z_rate = theory::z_from_collision_rate(rate, kt);
-            self.z_virial_blocks.push(z_virial);
-            self.z_rate_blocks.push(z_rate);
-            self.z_difference_blocks.push(z_virial - z_rate);
-            self.block_virial = 0.0;
-            self.block_collisions = 0;
-            self.block_end += self.block_time;
-        }
+    fn velocities(state: &State) -> impl Iterator<Item = [f64; 2]> + '_ {
+        (0..state.n()).map(|i| state.velocity(i))
     }
 
     /// The measurements so far, with the state at the end of the phase.
     pub fn report(&self, state: &State) -> Measurements {
-        let end = state.time();
-        let duration = end - self.start;
-        let n = self.n as f64;
-        let kt = state.kinetic_energy() / n;
-        let mut kinetic_integral = self.kinetic_integral;
-        for (a, integral) in kinetic_integral.iter_mut().enumerate() {
-            *integral += self.kinetic_now[a] * (end - self.last);
-        }
-        let per = |x: f64| {
-            if duration > 0.0 {
-                x / (duration * self.volume)
-            } else {
-                f64::NAN
-            }
-        };
-        let kinetic = kinetic_integral.map(per);
-        let collisional = self.virial.map(per);
-        let total = [
-            kinetic[0] + collisional[0],
-            kinetic[1] + collisional[1],
-            kinetic[2] + collisional[2],
-        ];
-        let density = n / self.volume;
-        let rate = 2.0 * self.collisions as f64 / (n * duration);
+        let kt = state.kinetic_energy() / state.n() as f64;
+        let p = self.pressure.summary(state.time(), self.volume, kt);
         Measurements {
-            collisions: self.collisions,
-            duration,
-            collision_rate_per_disk: rate,
-            z_virial: 0.5 * (total[0] + total[1]) / (density * kt),
-            z_virial_stderr: self.z_virial_blocks.standard_error(),
-            z_from_collision_rate: theory::z_from_collision_rate(rate, kt),
-            z_from_collision_rate_stderr: self.z_rate_blocks.standard_error(),
-            z_difference_stderr: self.z_difference_blocks.standard_error(),
-            pressure_tensor: total,
-            pressure_tensor_kinetic: kinetic,
-            pressure_tensor_collisional: collisional,
+            collisions: p.collisions,
+            duration: p.duration,
+            collision_rate_per_disk: p.collision_rate_per_disk,
+            z_virial: p.z_virial,
+            z_virial_stderr: p.z_virial_stderr,
+            z_from_collision_rate: p.z_from_collision_rate,
+            z_from_collision_rate_stderr: p.z_from_collision_rate_stderr,
+            z_difference_stderr: p.z_difference_stderr,
+            pressure_tensor: p.tensor,
+            pressure_tensor_kinetic: p.tensor_kinetic,
+            pressure_tensor_collisional: p.tensor_collisional,
             temperature: kt,
             momentum: state.momentum(),
             energy_drift_relative: ((state.kinetic_energy() - self.energy_start)
                 / self.energy_start)
                 .abs(),
             enskog: self.enskog,
-            block_time: self.block_time,
+            block_time: self.enskog.mean_free_time,
         }
     }
 }
@@ -243,57 +157,38 @@ impl Observer for OnlineMeasurements {
             let [lx, ly] = state.box_size();
             *self = OnlineMeasurements::new(state.packing_fraction());
             self.active = true;
-            self.n = state.n();
             self.volume = lx * ly;
-            self.start = state.time();
-            self.last = self.start;
-            self.block_end = self.start + self.block_time;
             self.energy_start = state.kinetic_energy();
-            self.kinetic_now = Self::kinetic_tensor(state);
+            self.pressure = VirialPressure::new(
+                state.time(),
+                Self::velocities(state),
+                self.energy_start / state.n() as f64,
+                Some(self.enskog.mean_free_time),
+            );
         }
         Ok(Control::Continue)
     }
 
     #[inline]
     fn collision(&mut self, c: &Collision, state: &State) -> ObserverResult {
-        if !self.active {
-            return Ok(Control::Continue);
+        if self.active {
+            let v = PairVelocities::from_after(
+                c,
+                state.velocity(c.i as usize),
+                state.velocity(c.j as usize),
+            );
+            self.pressure.collision(c, &v);
         }
-        self.integrate_to(c.time);
-        self.close_blocks_until(c.time);
-        // update Σ v_a v_b from the pre- and post-collision velocities of the pair
-        let vi = state.velocity(c.i as usize);
-        let vj = state.velocity(c.j as usize);
-        let dv = c.dv_i;
-        let ui = [vi[0] - dv[0], vi[1] - dv[1]];
-        let uj = [vj[0] + dv[0], vj[1] + dv[1]];
-        self.kinetic_now[0] += vi[0] * vi[0] + vj[0] * vj[0] - ui[0] * ui[0] - uj[0] * uj[0];
-        self.kinetic_now[1] += vi[1] * vi[1] + vj[1] * vj[1] - ui[1] * ui[1] - uj[1] * uj[1];
-        self.kinetic_now[2] += vi[0] * vi[1] + vj[0] * vj[1] - ui[0] * ui[1] - uj[0] * uj[1];
-        let r = c.r_ij;
-        self.virial[0] += r[0] * dv[0];
-        self.virial[1] += r[1] * dv[1];
-        self.virial[2] += r[0] * dv[1];
-        self.block_virial += r[0] * dv[0] + r[1] * dv[1];
-        self.block_collisions += 1;
-        self.collisions += 1;
         Ok(Control::Continue)
     }
 
     fn sample(&mut self, state: &State) -> ObserverResult {
         // re-sum the kinetic tensor from scratch so incremental round-off cannot build up
         if self.active {
-            self.integrate_to(state.time());
-            self.kinetic_now = Self::kinetic_tensor(state);
+            self.pressure
+                .resum_kinetic(state.time(), Self::velocities(state));
         }
         Ok(Control::Continue)
-    }
-
-    fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
-        if self.active {
-            self.integrate_to(state.time());
-        }
-        Ok(())
     }
 }
 

@@ -54,10 +54,11 @@ pub fn g2_luding(nu: f64, params: LudingParams) -> f64 {
     g2 + merge * (p_dense(nu) / (2.0 * nu) - g2)
 }
 
-/// Enskog predictions for a given contact value, reduced units.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Enskog predictions for a given contact value, reduced units. Serialized as the `enskog`
+/// object of a recording's run description (`recordings/FORMAT.md`); the packing fraction is not
+/// repeated here, every holder knows it (the run description has `nu` beside `enskog`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Enskog {
-    pub nu: f64,
     /// The contact value the predictions were computed with.
     pub g2: f64,
     /// Compressibility factor Z = P/(n k_BT) = 1 + 2ν g₂.
@@ -91,7 +92,6 @@ impl Enskog {
         let eta0 = 0.5 * inv_sqrt_pi;
         let lambda0 = 2.0 * inv_sqrt_pi;
         Enskog {
-            nu,
             g2,
             z: 1.0 + 2.0 * nu * g2,
             collision_rate_per_disk: rate,
