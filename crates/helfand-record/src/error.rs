@@ -34,6 +34,8 @@ pub enum RecordError {
         stored: u32,
         computed: u32,
     },
+    #[error("{path} has no {what} to replay from")]
+    NoStartSnapshot { path: PathBuf, what: &'static str },
     #[error("{path}: malformed recording: {reason}")]
     Malformed { path: PathBuf, reason: String },
     #[error("writing {path}: {reason}")]

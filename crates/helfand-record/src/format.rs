@@ -255,15 +255,18 @@ impl CollisionBatch {
         self.time.is_empty()
     }
     /// r_ij of event k of the batch.
+    #[inline]
     pub fn r_ij(&self, k: usize) -> [f64; 2] {
         [self.r_x[k], self.r_y[k]]
     }
     /// Velocity change of disk i in event k: dv_factor · r_ij.
+    #[inline]
     pub fn dv_i(&self, k: usize) -> [f64; 2] {
         let s = self.dv_factor[k];
         [s * self.r_x[k], s * self.r_y[k]]
     }
     /// Event k as the engine reported it (dv_i reconstructed).
+    #[inline]
     pub fn collision(&self, k: usize) -> Collision {
         Collision {
             time: self.time[k],
@@ -384,34 +387,6 @@ impl RecordedSnapshot {
     }
 }
 
-/// Enskog predictions (Henderson g₂) stored with the run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EnskogPredictions {
-    pub g2: f64,
-    pub z: f64,
-    pub collision_rate_per_disk: f64,
-    pub mean_free_time: f64,
-    pub diffusion: f64,
-    pub shear_viscosity: f64,
-    pub bulk_viscosity: f64,
-    pub heat_conductivity: f64,
-}
-
-impl From<helfand_engine::theory::Enskog> for EnskogPredictions {
-    fn from(e: helfand_engine::theory::Enskog) -> Self {
-        EnskogPredictions {
-            g2: e.g2,
-            z: e.z,
-            collision_rate_per_disk: e.collision_rate_per_disk,
-            mean_free_time: e.mean_free_time,
-            diffusion: e.diffusion,
-            shear_viscosity: e.shear_viscosity,
-            bulk_viscosity: e.bulk_viscosity,
-            heat_conductivity: e.heat_conductivity,
-        }
-    }
-}
-
 /// The run description: everything needed to re-run or re-analyse the recording.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunDescription {
@@ -438,7 +413,8 @@ pub struct RunDescription {
     pub snapshot_every: Option<f64>,
     /// Largest number of events in one collision batch.
     pub batch_size: u32,
-    pub enskog: EnskogPredictions,
+    /// Enskog predictions with Henderson's g₂ at `nu`.
+    pub enskog: helfand_engine::theory::Enskog,
 }
 
 /// One periodic measurement (JSON).
@@ -473,7 +449,7 @@ pub struct Parts {
 /// The Helfand moments of the physics notes (m = 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HelfandMoments {
-    /// rate Σ v_x v_y, jump y_ij δv_x,i
+    /// rate Σ v_x v_y, jump (x_ij δv_y,i + y_ij δv_x,i)/2 (= y_ij δv_x,i for δv_i ∥ r_ij)
     pub shear_xy: Parts,
     /// rate Σ (v_x² − v_y²)/2, jump (x_ij δv_x,i − y_ij δv_y,i)/2
     pub shear_xx_yy: Parts,

@@ -224,6 +224,11 @@ impl Items {
     pub fn events_read(&self) -> u64 {
         self.stream.events
     }
+
+    /// Changes which topics are decoded from the next message on.
+    pub(crate) fn select(&mut self, select: Select) {
+        self.select = select;
+    }
 }
 
 impl Iterator for Items {

@@ -1,9 +1,11 @@
 //! Replays a recording from its first snapshot using only recorded data and checks every event.
 
 use crate::error::RecordError;
-use crate::format::{CollisionBatch, RecordedSnapshot};
-use crate::reader::{Item, Recording, Select};
-use helfand_engine::Neumaier;
+use crate::format::RecordedSnapshot;
+use crate::reader::Recording;
+use crate::stream::{Event, StreamStart};
+use helfand_engine::moments::PairVelocities;
+use helfand_engine::{Collision, FreeFlight, Neumaier};
 
 /// Tolerance of every check (σ = 1 units; relative for energies).
 pub const TOLERANCE: f64 = 1e-9;
@@ -28,25 +30,14 @@ pub struct VerifyReport {
     pub max_energy_error: f64,
 }
 
+/// The replay state: the engine's free flight plus the conserved totals of the start.
 struct Replay {
-    box_size: [f64; 2],
-    pos: Vec<[f64; 2]>,
-    t: Vec<f64>,
-    v: Vec<[f64; 2]>,
-    next_event: u64,
-    last_time: f64,
+    flight: FreeFlight,
     energy0: f64,
     momentum0: [f64; 2],
 }
 
-fn unfolded(s: &helfand_engine::Snapshot, i: usize) -> [f64; 2] {
-    [
-        s.positions[i][0] + s.images[i][0] as f64 * s.box_size[0],
-        s.positions[i][1] + s.images[i][1] as f64 * s.box_size[1],
-    ]
-}
-
-fn totals(v: &[[f64; 2]]) -> (f64, [f64; 2]) {
+fn totals(v: impl Iterator<Item = [f64; 2]>) -> (f64, [f64; 2]) {
     let (mut e, mut px, mut py) = (
         Neumaier::default(),
         Neumaier::default(),
@@ -60,31 +51,6 @@ fn totals(v: &[[f64; 2]]) -> (f64, [f64; 2]) {
     (e.total(), [px.total(), py.total()])
 }
 
-impl Replay {
-    fn new(s: &helfand_engine::Snapshot) -> Self {
-        let n = s.positions.len();
-        let (energy0, momentum0) = totals(&s.velocities);
-        Replay {
-            box_size: s.box_size,
-            pos: (0..n).map(|i| unfolded(s, i)).collect(),
-            t: vec![s.time; n],
-            v: s.velocities.clone(),
-            next_event: s.collisions,
-            last_time: s.time,
-            energy0,
-            momentum0,
-        }
-    }
-
-    fn at(&self, i: usize, t: f64) -> [f64; 2] {
-        let dt = t - self.t[i];
-        [
-            self.pos[i][0] + self.v[i][0] * dt,
-            self.pos[i][1] + self.v[i][1] * dt,
-        ]
-    }
-}
-
 /// Replays and checks the recording; the error names the first violation.
 pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
     let path = rec.path().display().to_string();
@@ -95,28 +61,42 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
     let d = rec.description();
     let n = d.n;
     let mut report = VerifyReport::default();
-    let mut replay: Option<Replay> = None;
-    for item in rec.items(Select::ALL)? {
-        match item? {
-            Item::Snapshot(s) => {
-                check_snapshot(&mut replay, &s, n, d.box_size, &mut report).map_err(&fail)?
-            }
-            Item::Batch(b) => {
-                let r = replay.as_mut().ok_or_else(|| {
-                    fail(format!(
-                        "collision batch (first event {}) before the first snapshot",
-                        b.first_event
-                    ))
-                })?;
-                check_batch(r, &b, n, &mut report).map_err(&fail)?;
-            }
-            Item::Measurement(_) | Item::RunEnd(_) => {}
+    let stream = match rec.stream(StreamStart::FirstSnapshot) {
+        Ok(stream) => stream,
+        Err(RecordError::NoStartSnapshot { .. }) if rec.events() == 0 => return Ok(report),
+        Err(RecordError::NoStartSnapshot { .. }) => {
+            return Err(fail(
+                "collision events but no snapshot to replay from".into(),
+            ))
         }
+        Err(e) => return Err(e.into()),
+    };
+    if stream.events_before_start() > 0 {
+        return Err(fail(format!(
+            "{} collision events come before the first snapshot",
+            stream.events_before_start()
+        )));
     }
-    if replay.is_none() && rec.events() > 0 {
-        return Err(fail(
-            "collision events but no snapshot to replay from".into(),
-        ));
+    check_shape(stream.start(), n, d.box_size).map_err(&fail)?;
+    let flight = FreeFlight::from_snapshot(stream.snapshot()).map_err(|e| fail(e.to_string()))?;
+    let (energy0, momentum0) = totals(flight.velocities());
+    let mut replay = Replay {
+        flight,
+        energy0,
+        momentum0,
+    };
+    for event in stream {
+        match event? {
+            Event::Snapshot(s) => {
+                check_shape(&s, n, d.box_size).map_err(&fail)?;
+                check_snapshot(&replay, &s, &mut report).map_err(&fail)?
+            }
+            Event::Collision { index, collision } => {
+                check_collision(&replay, index, &collision, n, &mut report).map_err(&fail)?;
+                replay.flight.apply(&collision);
+                report.events += 1;
+            }
+        }
     }
     if report.events != rec.events() {
         return Err(fail(format!(
@@ -128,69 +108,80 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
     Ok(report)
 }
 
-fn check_snapshot(
-    replay: &mut Option<Replay>,
-    rs: &RecordedSnapshot,
-    n: usize,
-    box_size: [f64; 2],
-    report: &mut VerifyReport,
-) -> Result<(), String> {
+fn what(rs: &RecordedSnapshot) -> String {
+    format!(
+        "snapshot at t = {} (event {})",
+        rs.snapshot.time, rs.snapshot.collisions
+    )
+}
+
+/// A snapshot holds the run's disks in the run's box.
+fn check_shape(rs: &RecordedSnapshot, n: usize, box_size: [f64; 2]) -> Result<(), String> {
     let s = &rs.snapshot;
-    let what = format!("snapshot at t = {} (event {})", s.time, s.collisions);
     if s.positions.len() != n {
         return Err(format!(
-            "{what} holds {} disks, the run has {n}",
+            "{} holds {} disks, the run has {n}",
+            what(rs),
             s.positions.len()
         ));
     }
     if s.box_size != box_size {
         return Err(format!(
-            "{what} has box {:?}, the run {:?}",
-            s.box_size, box_size
+            "{} has box {:?}, the run {:?}",
+            what(rs),
+            s.box_size,
+            box_size
         ));
     }
-    let Some(r) = replay.as_mut() else {
-        *replay = Some(Replay::new(s));
-        return Ok(());
-    };
-    if s.collisions != r.next_event {
-        return Err(format!("{}: the replay is at event {}", what, r.next_event));
-    }
-    if s.time < r.last_time {
+    Ok(())
+}
+
+/// A later snapshot agrees with the replay (the stream has checked its event index).
+fn check_snapshot(
+    r: &Replay,
+    rs: &RecordedSnapshot,
+    report: &mut VerifyReport,
+) -> Result<(), String> {
+    let s = &rs.snapshot;
+    let what = what(rs);
+    let last_time = r.flight.time();
+    if s.time < last_time {
         return Err(format!(
-            "{what} is earlier than the last event (t = {})",
-            r.last_time
+            "{what} is earlier than the last event (t = {last_time})"
         ));
     }
-    for i in 0..n {
-        let p = r.at(i, s.time);
-        let q = unfolded(s, i);
-        let dp = (p[0] - q[0]).abs().max((p[1] - q[1]).abs());
-        let dv = (r.v[i][0] - s.velocities[i][0])
-            .abs()
-            .max((r.v[i][1] - s.velocities[i][1]).abs());
-        report.max_snapshot_position_error = report.max_snapshot_position_error.max(dp);
-        report.max_snapshot_velocity_error = report.max_snapshot_velocity_error.max(dv);
-        if dp > TOLERANCE {
-            return Err(format!(
-                "{}: disk {i} replays to unfolded position {p:?}, recorded {q:?} (off by {dp:.3e})",
-                what
-            ));
-        }
-        if dv > TOLERANCE {
-            return Err(format!(
-                "{}: disk {i} replays to velocity {:?}, recorded {:?} (off by {dv:.3e})",
-                what, r.v[i], s.velocities[i]
-            ));
-        }
+    let dev = r
+        .flight
+        .deviation_from(s)
+        .map_err(|e| format!("{what}: {e}"))?;
+    report.max_snapshot_position_error = report.max_snapshot_position_error.max(dev.position);
+    report.max_snapshot_velocity_error = report.max_snapshot_velocity_error.max(dev.velocity);
+    if dev.position > TOLERANCE {
+        let k = dev.position_disk;
+        return Err(format!(
+            "{what}: disk {k} replays to unfolded position {:?}, recorded {:?} (off by {:.3e})",
+            r.flight.unfolded_position(k, s.time),
+            s.unfolded_position(k),
+            dev.position
+        ));
     }
-    let (e, p) = totals(&r.v);
+    if dev.velocity > TOLERANCE {
+        let k = dev.velocity_disk;
+        return Err(format!(
+            "{what}: disk {k} replays to velocity {:?}, recorded {:?} (off by {:.3e})",
+            r.flight.velocity(k),
+            s.velocities[k],
+            dev.velocity
+        ));
+    }
+    let n = s.positions.len();
+    let (e, p) = totals(r.flight.velocities());
     let de = ((e - r.energy0) / r.energy0).abs();
     report.max_energy_error = report.max_energy_error.max(de);
     if de > TOLERANCE {
         return Err(format!(
-            "{}: total energy {e} differs from the start's {} (relative {de:.3e})",
-            what, r.energy0
+            "{what}: total energy {e} differs from the start's {} (relative {de:.3e})",
+            r.energy0
         ));
     }
     let dp = (p[0] - r.momentum0[0])
@@ -198,94 +189,88 @@ fn check_snapshot(
         .max((p[1] - r.momentum0[1]).abs());
     if dp > TOLERANCE * (n as f64).sqrt().max(1.0) {
         return Err(format!(
-            "{}: total momentum {p:?} differs from the start's {:?}",
-            what, r.momentum0
+            "{what}: total momentum {p:?} differs from the start's {:?}",
+            r.momentum0
         ));
     }
     report.snapshots_compared += 1;
     Ok(())
 }
 
-fn check_batch(
-    r: &mut Replay,
-    b: &CollisionBatch,
+/// One collision event is possible from the replayed state (checked before it is applied).
+fn check_collision(
+    r: &Replay,
+    e: u64,
+    c: &Collision,
     n: usize,
     report: &mut VerifyReport,
 ) -> Result<(), String> {
-    if b.first_event != r.next_event {
+    let (t, i, j) = (c.time, c.i as usize, c.j as usize);
+    let what = || format!("event {e} (t = {t}, disks {i} and {j})");
+    if i >= n || j >= n || i == j {
+        return Err(format!("{}: bad disk indices for N = {n}", what()));
+    }
+    let last_time = r.flight.time();
+    if t.is_nan() || t < last_time {
+        return Err(format!("{}: time goes back from {last_time}", what()));
+    }
+    let rij = c.r_ij;
+    let dist2 = rij[0] * rij[0] + rij[1] * rij[1];
+    let dist = dist2.sqrt();
+    report.max_contact_error = report.max_contact_error.max((dist - 1.0).abs());
+    if (dist - 1.0).abs() > TOLERANCE {
         return Err(format!(
-            "collision batch starts at event {}, expected {} (events missing or repeated)",
-            b.first_event, r.next_event
+            "{}: |r_ij| = {dist}, not sigma = 1 within {TOLERANCE:e}",
+            what()
         ));
     }
-    let [lx, ly] = r.box_size;
-    for k in 0..b.len() {
-        let e = b.first_event + k as u64;
-        let (t, i, j) = (b.time[k], b.i[k] as usize, b.j[k] as usize);
-        let what = || format!("event {e} (t = {t}, disks {i} and {j})");
-        if i >= n || j >= n || i == j {
-            return Err(format!("{}: bad disk indices for N = {n}", what()));
-        }
-        if t.is_nan() || t < r.last_time {
-            return Err(format!("{}: time goes back from {}", what(), r.last_time));
-        }
-        let rij = b.r_ij(k);
-        let dist = (rij[0] * rij[0] + rij[1] * rij[1]).sqrt();
-        report.max_contact_error = report.max_contact_error.max((dist - 1.0).abs());
-        if (dist - 1.0).abs() > TOLERANCE {
-            return Err(format!(
-                "{}: |r_ij| = {dist}, not sigma = 1 within {TOLERANCE:e}",
-                what()
-            ));
-        }
-        let (pi, pj) = (r.at(i, t), r.at(j, t));
-        let mut d = [pi[0] - pj[0], pi[1] - pj[1]];
-        d[0] -= lx * (d[0] / lx).round();
-        d[1] -= ly * (d[1] / ly).round();
-        let sep = (d[0] - rij[0]).abs().max((d[1] - rij[1]).abs());
-        report.max_separation_error = report.max_separation_error.max(sep);
-        if sep > TOLERANCE {
-            return Err(format!(
-                "{}: replayed separation {d:?} differs from the recorded r_ij {rij:?} by {sep:.3e}",
-                what()
-            ));
-        }
-        let (vi, vj) = (r.v[i], r.v[j]);
-        let bdot = (vi[0] - vj[0]) * rij[0] + (vi[1] - vj[1]) * rij[1];
-        if bdot.is_nan() || bdot >= 0.0 {
-            return Err(format!(
-                "{}: the pair was not approaching (v_ij . r_ij = {bdot:e})",
-                what()
-            ));
-        }
-        let s = b.dv_factor[k];
-        let dv = b.dv_i(k);
-        // dv = s r_ij lies along r_ij by construction; elastic means s = −b/|r|²
-        let elastic = -bdot / (dist * dist);
-        if s.is_nan() || s <= 0.0 || (s - elastic).abs() > TOLERANCE * elastic.max(1.0) {
-            return Err(format!(
-                "{}: velocity change {dv:?} along r_ij is not the elastic one (factor {s}, elastic {elastic})", what()
-            ));
-        }
-        let ui = [vi[0] + dv[0], vi[1] + dv[1]];
-        let uj = [vj[0] - dv[0], vj[1] - dv[1]];
-        let sq = |v: [f64; 2]| 0.5 * (v[0] * v[0] + v[1] * v[1]);
-        let (before, after) = (sq(vi) + sq(vj), sq(ui) + sq(uj));
-        if (after - before).abs() > TOLERANCE * before.max(1.0) {
-            return Err(format!(
-                "{}: pair energy changes from {before} to {after}",
-                what()
-            ));
-        }
-        r.pos[i] = pi;
-        r.pos[j] = pj;
-        r.t[i] = t;
-        r.t[j] = t;
-        r.v[i] = ui;
-        r.v[j] = uj;
-        r.last_time = t;
+    let [lx, ly] = r.flight.box_size();
+    let (pi, pj) = (
+        r.flight.unfolded_position(i, t),
+        r.flight.unfolded_position(j, t),
+    );
+    let mut d = [pi[0] - pj[0], pi[1] - pj[1]];
+    d[0] -= lx * (d[0] / lx).round();
+    d[1] -= ly * (d[1] / ly).round();
+    let sep = (d[0] - rij[0]).abs().max((d[1] - rij[1]).abs());
+    report.max_separation_error = report.max_separation_error.max(sep);
+    if sep > TOLERANCE {
+        return Err(format!(
+            "{}: replayed separation {d:?} differs from the recorded r_ij {rij:?} by {sep:.3e}",
+            what()
+        ));
     }
-    r.next_event += b.len() as u64;
-    report.events += b.len() as u64;
+    let (vi, vj) = (r.flight.velocity(i), r.flight.velocity(j));
+    let bdot = (vi[0] - vj[0]) * rij[0] + (vi[1] - vj[1]) * rij[1];
+    if bdot.is_nan() || bdot >= 0.0 {
+        return Err(format!(
+            "{}: the pair was not approaching (v_ij . r_ij = {bdot:e})",
+            what()
+        ));
+    }
+    // a recorded dv is s·r_ij by construction (FORMAT.md); elastic means s = −b/|r|²
+    let dv = c.dv_i;
+    let s = (dv[0] * rij[0] + dv[1] * rij[1]) / dist2;
+    let across = (dv[0] * rij[1] - dv[1] * rij[0]).abs() / dist;
+    let elastic = -bdot / dist2;
+    if s.is_nan()
+        || s <= 0.0
+        || (s - elastic).abs() > TOLERANCE * elastic.max(1.0)
+        || across > TOLERANCE * elastic.max(1.0)
+    {
+        return Err(format!(
+            "{}: velocity change {dv:?} along r_ij is not the elastic one (factor {s}, elastic {elastic})", what()
+        ));
+    }
+    let pair = PairVelocities::from_before(c, vi, vj);
+    let sq = |v: [f64; 2]| 0.5 * (v[0] * v[0] + v[1] * v[1]);
+    let before = sq(pair.before[0]) + sq(pair.before[1]);
+    let after = sq(pair.after[0]) + sq(pair.after[1]);
+    if (after - before).abs() > TOLERANCE * before.max(1.0) {
+        return Err(format!(
+            "{}: pair energy changes from {before} to {after}",
+            what()
+        ));
+    }
     Ok(())
 }

@@ -478,7 +478,7 @@ pub fn describe(
         record_equilibration: options.record_equilibration,
         snapshot_every: options.snapshot_every,
         batch_size: options.batch_size as u32,
-        enskog: Enskog::henderson(config.nu).into(),
+        enskog: Enskog::henderson(config.nu),
     }
 }
 

@@ -1,0 +1,321 @@
+//! A recording as "starting snapshot + collision stream": what every replay (verify, analysis,
+//! structure, viewers) reads. Event indices are checked on the way: batches must continue
+//! exactly where the stream is (events before the starting snapshot are skipped), and later
+//! snapshots must sit at the stream's event index; a gap or a repeat is an error naming both.
+
+use crate::error::RecordError;
+use crate::format::{CollisionBatch, RecordedSnapshot, SnapshotKind};
+use crate::reader::{Item, Items, Recording, Select};
+use helfand_engine::{Collision, Snapshot};
+use std::path::PathBuf;
+
+/// Which snapshot a stream starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StreamStart {
+    /// The first snapshot of the file, whatever its kind (verify replays from here).
+    FirstSnapshot,
+    /// The first snapshot of this kind (the analysis starts at the measurement start).
+    FirstOf(SnapshotKind),
+}
+
+impl StreamStart {
+    fn describe(self) -> &'static str {
+        match self {
+            StreamStart::FirstSnapshot => "snapshot",
+            StreamStart::FirstOf(SnapshotKind::RecordingStart) => "recording-start snapshot",
+            StreamStart::FirstOf(SnapshotKind::MeasurementStart) => {
+                "measurement-start snapshot (no measurement phase was recorded)"
+            }
+            StreamStart::FirstOf(SnapshotKind::Periodic) => "periodic snapshot",
+            StreamStart::FirstOf(SnapshotKind::End) => "end snapshot",
+        }
+    }
+
+    fn accepts(self, kind: SnapshotKind) -> bool {
+        match self {
+            StreamStart::FirstSnapshot => true,
+            StreamStart::FirstOf(k) => k == kind,
+        }
+    }
+}
+
+/// One item of a [`CollisionStream`] in event order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// Collision event `index` of the run (0 = its first collision).
+    Collision { index: u64, collision: Collision },
+    /// A later snapshot, taken after every collision before it and before the next.
+    Snapshot(RecordedSnapshot),
+}
+
+/// The starting snapshot of a recording and the events after it, streamed in event order with
+/// memory that does not grow with the file. Iterating yields [`Event`]s (collisions and later
+/// snapshots); [`collisions`](Self::collisions) yields only the collisions and skips decoding
+/// the snapshots.
+pub struct CollisionStream {
+    path: PathBuf,
+    items: Items,
+    start: RecordedSnapshot,
+    end_time: Option<f64>,
+    events_before_start: u64,
+    /// The current batch (at the start an empty one at the snapshot's event index) and the
+    /// position in it of the next event handed out.
+    batch: CollisionBatch,
+    pos: usize,
+    done: bool,
+}
+
+impl Recording {
+    /// The measurement-start snapshot and the collisions of the measurement phase.
+    pub fn measurement_stream(&self) -> Result<CollisionStream, RecordError> {
+        self.stream(StreamStart::FirstOf(SnapshotKind::MeasurementStart))
+    }
+
+    /// The chosen starting snapshot and every event after it. Reads the file up to that
+    /// snapshot (without decoding the collision batches before it).
+    pub fn stream(&self, start: StreamStart) -> Result<CollisionStream, RecordError> {
+        let mut items = self.items(Select {
+            snapshots: true,
+            batches: false,
+            measurements: false,
+            run_end: false,
+        })?;
+        let first = loop {
+            match items.next() {
+                None => {
+                    return Err(RecordError::NoStartSnapshot {
+                        path: self.path().to_path_buf(),
+                        what: start.describe(),
+                    })
+                }
+                Some(Err(e)) => return Err(e),
+                Some(Ok(Item::Snapshot(s))) if start.accepts(s.kind) => break s,
+                Some(Ok(_)) => {}
+            }
+        };
+        let events_before_start = items.events_read();
+        items.select(Select {
+            snapshots: true,
+            batches: true,
+            measurements: false,
+            run_end: false,
+        });
+        Ok(CollisionStream {
+            path: self.path().to_path_buf(),
+            items,
+            batch: CollisionBatch {
+                first_event: first.snapshot.collisions,
+                ..CollisionBatch::default()
+            },
+            start: first,
+            end_time: self.end().end_time,
+            events_before_start,
+            pos: 0,
+            done: false,
+        })
+    }
+}
+
+impl CollisionStream {
+    /// The starting snapshot with its kind.
+    pub fn start(&self) -> &RecordedSnapshot {
+        &self.start
+    }
+
+    /// The starting state.
+    pub fn snapshot(&self) -> &Snapshot {
+        &self.start.snapshot
+    }
+
+    /// Time of the recording's last snapshot (from its run end), if it has one: where a replay
+    /// of the whole stream should end.
+    pub fn end_time(&self) -> Option<f64> {
+        self.end_time
+    }
+
+    /// Collision events in batches before the starting snapshot (skipped).
+    pub fn events_before_start(&self) -> u64 {
+        self.events_before_start
+    }
+
+    /// Index of the next event the stream will hand out.
+    pub fn next_event(&self) -> u64 {
+        self.batch.first_event + self.pos as u64
+    }
+
+    /// Only the collisions, in event order (later snapshots are not even decoded).
+    pub fn collisions(mut self) -> Collisions {
+        self.items.select(Select {
+            snapshots: false,
+            batches: true,
+            measurements: false,
+            run_end: false,
+        });
+        Collisions { stream: self }
+    }
+
+    fn order_error(&self, reason: String) -> RecordError {
+        RecordError::malformed(&self.path, format!("events out of order: {reason}"))
+    }
+
+    /// Checks a new batch against the stream position and makes it current.
+    fn take_batch(&mut self, b: CollisionBatch) -> Result<(), RecordError> {
+        let skip = events_to_skip(
+            self.next_event(),
+            self.start.snapshot.collisions,
+            b.first_event,
+            b.len() as u64,
+        )
+        .map_err(|reason| self.order_error(reason))?;
+        self.pos = skip as usize;
+        self.batch = b;
+        Ok(())
+    }
+
+    /// The next collision of the current batch, if any (the hot path: no allocation, no
+    /// large enum moved per collision).
+    #[inline(always)]
+    fn next_in_batch(&mut self) -> Option<(u64, Collision)> {
+        (self.pos < self.batch.len()).then(|| {
+            let k = self.pos;
+            self.pos += 1;
+            (self.batch.first_event + k as u64, self.batch.collision(k))
+        })
+    }
+
+    /// Reads items until a new batch is current (`Ok(None)`) or a later snapshot arrives;
+    /// `None` at the end of the file.
+    #[cold]
+    fn refill(&mut self) -> Option<Result<Option<RecordedSnapshot>, RecordError>> {
+        loop {
+            if self.done {
+                return None;
+            }
+            let item = match self.items.next() {
+                None => {
+                    self.done = true;
+                    return None;
+                }
+                Some(Err(e)) => {
+                    self.done = true;
+                    return Some(Err(e));
+                }
+                Some(Ok(item)) => item,
+            };
+            match item {
+                Item::Batch(b) => {
+                    return match self.take_batch(b) {
+                        Ok(()) => Some(Ok(None)),
+                        Err(e) => {
+                            self.done = true;
+                            Some(Err(e))
+                        }
+                    }
+                }
+                Item::Snapshot(s) => {
+                    let at = self.next_event();
+                    if s.snapshot.collisions != at {
+                        self.done = true;
+                        return Some(Err(self.order_error(format!(
+                            "snapshot at t = {} is at event {}, the stream at event {at} (events missing or repeated)",
+                            s.snapshot.time, s.snapshot.collisions
+                        ))));
+                    }
+                    return Some(Ok(Some(s)));
+                }
+                Item::Measurement(_) | Item::RunEnd(_) => {}
+            }
+        }
+    }
+}
+
+impl Iterator for CollisionStream {
+    type Item = Result<Event, RecordError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some((index, collision)) = self.next_in_batch() {
+                return Some(Ok(Event::Collision { index, collision }));
+            }
+            match self.refill()? {
+                Ok(None) => {}
+                Ok(Some(s)) => return Some(Ok(Event::Snapshot(s))),
+                Err(e) => return Some(Err(e)),
+            }
+        }
+    }
+}
+
+/// How many leading events of a batch `[first, first + len)` to skip when the stream is at event
+/// `expected` and started at event `start`: the events before the start are not part of the
+/// stream; any other batch must begin exactly at `expected`.
+fn events_to_skip(expected: u64, start: u64, first: u64, len: u64) -> Result<u64, String> {
+    if first > expected {
+        return Err(format!(
+            "collision batch starts at event {first}, expected {expected} (events {expected}..{first} are missing)"
+        ));
+    }
+    let skip = expected - first;
+    if skip > 0 && expected > start {
+        return Err(format!(
+            "collision batch starts at event {first}, expected {expected} (events {first}..{} are repeated)",
+            (first + len).min(expected)
+        ));
+    }
+    Ok(skip.min(len))
+}
+
+/// The collisions of a [`CollisionStream`], in event order.
+pub struct Collisions {
+    stream: CollisionStream,
+}
+
+impl Collisions {
+    /// Index of the next event.
+    pub fn next_event(&self) -> u64 {
+        self.stream.next_event()
+    }
+}
+
+impl Iterator for Collisions {
+    type Item = Result<Collision, RecordError>;
+
+    #[inline]
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some((_, c)) = self.stream.next_in_batch() {
+                return Some(Ok(c));
+            }
+            // snapshots are not decoded here, so a refill only ever loads a batch
+            if let Err(e) = self.stream.refill()? {
+                return Some(Err(e));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::events_to_skip;
+
+    #[test]
+    fn batches_must_continue_the_stream_and_only_pre_start_events_are_skipped() {
+        // contiguous
+        assert_eq!(events_to_skip(100, 100, 100, 50), Ok(0));
+        assert_eq!(events_to_skip(150, 100, 150, 50), Ok(0));
+        // before the start: skipped, wholly or in part
+        assert_eq!(events_to_skip(100, 100, 20, 50), Ok(50));
+        assert_eq!(events_to_skip(100, 100, 80, 50), Ok(20));
+        // a gap
+        let gap = events_to_skip(150, 100, 160, 10).unwrap_err();
+        assert!(
+            gap.contains("expected 150") && gap.contains("events 150..160 are missing"),
+            "{gap}"
+        );
+        // a repeat once the stream has handed out events
+        let repeat = events_to_skip(150, 100, 120, 50).unwrap_err();
+        assert!(repeat.contains("events 120..150 are repeated"), "{repeat}");
+        let repeat = events_to_skip(150, 100, 100, 20).unwrap_err();
+        assert!(repeat.contains("events 100..120 are repeated"), "{repeat}");
+    }
+}
