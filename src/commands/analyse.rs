@@ -7,8 +7,7 @@ use helfand_analysis::{
     combine, write_curves_csv, Analysis, AnalysisOptions, Interval, KineticMode, Replay,
 };
 use helfand_engine::theory::LudingParams;
-use helfand_engine::Collision;
-use helfand_record::{Item, Recording, Select, SnapshotKind};
+use helfand_record::Recording;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -122,49 +121,13 @@ fn recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 /// Replays one recording from its measurement-start snapshot to its end.
 pub fn analyse_recording(path: &Path, options: &AnalysisOptions) -> Result<Analysis> {
     let recording = Recording::open(path)?;
-    let select = Select {
-        snapshots: true,
-        batches: true,
-        measurements: false,
-        run_end: false,
-    };
-    let mut replay: Option<Replay> = None;
-    let mut first_event = 0;
-    for item in recording.items(select)? {
-        match item? {
-            Item::Snapshot(s) if replay.is_none() && s.kind == SnapshotKind::MeasurementStart => {
-                first_event = s.snapshot.collisions;
-                replay = Some(Replay::new(&s.snapshot, options)?);
-            }
-            Item::Batch(b) => {
-                let Some(r) = replay.as_mut() else { continue };
-                for k in 0..b.len() {
-                    if b.first_event + (k as u64) < first_event {
-                        continue;
-                    }
-                    r.push(&Collision {
-                        time: b.time[k],
-                        i: b.i[k],
-                        j: b.j[k],
-                        r_ij: b.r_ij(k),
-                        dv_i: b.dv_i(k),
-                    })?;
-                }
-            }
-            _ => {}
-        }
+    let stream = recording.measurement_stream()?;
+    let mut replay = Replay::new(stream.snapshot(), options)?;
+    let end_time = stream.end_time();
+    for c in stream.collisions() {
+        replay.push(&c?)?;
     }
-    let Some(replay) = replay else {
-        bail!(
-            "{} has no measurement phase (no measurement-start snapshot)",
-            path.display()
-        );
-    };
-    let end = recording
-        .end()
-        .end_time
-        .unwrap_or(replay.time())
-        .max(replay.time());
+    let end = end_time.unwrap_or(replay.time()).max(replay.time());
     Ok(replay.finish(end)?)
 }
 

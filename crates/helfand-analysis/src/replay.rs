@@ -6,9 +6,9 @@ use crate::error::AnalysisError;
 use crate::multitau::MultiTau;
 use crate::options::{AnalysisOptions, Interval, KineticMode};
 use crate::report::{self, Analysis};
-use helfand_engine::measure::Blocking;
-use helfand_engine::theory::{self, Enskog};
-use helfand_engine::{Collision, Snapshot};
+use helfand_engine::moments::{HelfandAccumulator, PressureSummary, VirialPressure};
+use helfand_engine::theory::Enskog;
+use helfand_engine::{Collision, FreeFlight, Snapshot};
 
 /// Helfand-moment components: shear xy, shear (xx−yy)/2, bulk (trace/2), heat x, heat y.
 pub(crate) const COMPONENTS: usize = 5;
@@ -32,25 +32,6 @@ pub(crate) const S_C: usize = 7;
 
 /// Grid points of a multiple-tau block before the first merge.
 const INITIAL_BLOCK: u64 = 64;
-
-/// A disk as replayed: unfolded position at its own clock `t`, and its velocity.
-#[derive(Debug, Clone, Copy)]
-struct Disk {
-    x: f64,
-    y: f64,
-    vx: f64,
-    vy: f64,
-    t: f64,
-}
-
-/// Per-disk contributions to the kinetic rates of the five components.
-#[inline(always)]
-fn rates_of(vx: f64, vy: f64) -> [f64; COMPONENTS] {
-    let xx = vx * vx;
-    let yy = vy * vy;
-    let e = 0.5 * (xx + yy);
-    [vx * vy, 0.5 * (xx - yy), e, vx * e, vy * e]
-}
 
 /// One sampling grid of the Helfand moments.
 #[derive(Debug, Clone)]
@@ -93,10 +74,7 @@ pub(crate) struct Finished {
     pub momentum: [f64; 2],
     pub grids: Vec<Grid>,
     pub diffusion: DiffusionGrid,
-    pub pressure_kinetic: [f64; 3],
-    pub pressure_collisional: [f64; 3],
-    pub z_blocks: Blocking,
-    pub z_rate_blocks: Blocking,
+    pub pressure: PressureSummary,
 }
 
 /// Push-style replay: `Replay::new(&snapshot, &options)`, then [`Replay::push`] every collision in
@@ -108,32 +86,17 @@ pub struct Replay {
     box_size: [f64; 2],
     volume: f64,
     nu: f64,
-    temperature: f64,
-    energy: f64,
     t_e: f64,
     start: f64,
-    last: f64,
-    collisions: u64,
-    disks: Vec<Disk>,
-    /// Kinetic rates dG_K/dt of the components now (bulk: minus the initial kinetic energy).
-    rate: [f64; COMPONENTS],
-    /// Exact kinetic moments at `last`.
-    kinetic: [f64; COMPONENTS],
-    /// Collisional moments (sum of jumps).
-    collisional: [f64; COMPONENTS],
+    /// Velocities and lazily unfolded positions, each disk on its own clock.
+    flight: FreeFlight,
+    /// The five Helfand moments (bulk rate minus the initial kinetic energy).
+    helfand: HelfandAccumulator,
     /// Provisional mean collisional rate of the bulk moment, subtracted before differencing
     /// (E (Z_E − 1)); the exact mean is removed per lag afterwards.
     bulk_offset: f64,
-    /// Σ v_a v_b (xx, yy, xy) now, its time integral, and Σ r_a δv_b over collisions.
-    pressure_now: [f64; 3],
-    pressure_integral: [f64; 3],
-    virial: [f64; 3],
-    z_block_time: f64,
-    z_block_end: f64,
-    z_block_virial: f64,
-    z_block_collisions: u64,
-    z_blocks: Blocking,
-    z_rate_blocks: Blocking,
+    /// Pressure tensor and Z blocks of one t_E, exactly as the engine's online measurement.
+    pressure: VirialPressure,
     grids: Vec<Grid>,
     diffusion: DiffusionGrid,
     /// Earliest pending grid time over all grids.
@@ -155,37 +118,13 @@ impl Replay {
                 snapshot.velocities.len()
             )));
         }
+        let flight =
+            FreeFlight::from_snapshot(snapshot).map_err(|e| AnalysisError::Snapshot(e.reason))?;
         let [lx, ly] = snapshot.box_size;
-        if !(lx > 0.0 && ly > 0.0 && lx.is_finite() && ly.is_finite()) {
-            return Err(AnalysisError::Snapshot(format!(
-                "box {:?} is not positive and finite",
-                snapshot.box_size
-            )));
-        }
-        if !snapshot.time.is_finite() {
-            return Err(AnalysisError::Snapshot("time is not finite".into()));
-        }
-        let mut disks = Vec::with_capacity(n);
-        for i in 0..n {
-            let p = snapshot.positions[i];
-            let v = snapshot.velocities[i];
-            let im = snapshot.images[i];
-            if !p.iter().chain(&v).all(|c| c.is_finite()) {
-                return Err(AnalysisError::Snapshot(format!(
-                    "disk {i} has a non-finite position or velocity"
-                )));
-            }
-            disks.push(Disk {
-                x: p[0] + im[0] as f64 * lx,
-                y: p[1] + im[1] as f64 * ly,
-                vx: v[0],
-                vy: v[1],
-                t: snapshot.time,
-            });
-        }
         let volume = lx * ly;
         let nu = n as f64 * std::f64::consts::PI / 4.0 / volume;
-        let energy: f64 = disks
+        let energy: f64 = flight
+            .disks()
             .iter()
             .map(|d| 0.5 * (d.vx * d.vx + d.vy * d.vy))
             .sum();
@@ -246,58 +185,34 @@ impl Replay {
                 INITIAL_BLOCK,
             ),
         };
-        let mut replay = Replay {
+        let helfand = HelfandAccumulator::new(snapshot.time, flight.velocities(), energy);
+        let pressure =
+            VirialPressure::new(snapshot.time, flight.velocities(), temperature, Some(t_e));
+        Ok(Replay {
             n,
             box_size: snapshot.box_size,
             volume,
             nu,
-            temperature,
-            energy,
             t_e,
             start: snapshot.time,
-            last: snapshot.time,
-            collisions: 0,
-            disks,
-            rate: [0.0; COMPONENTS],
-            kinetic: [0.0; COMPONENTS],
-            collisional: [0.0; COMPONENTS],
+            flight,
+            helfand,
             bulk_offset: energy * (enskog.z - 1.0),
-            pressure_now: [0.0; 3],
-            pressure_integral: [0.0; 3],
-            virial: [0.0; 3],
-            z_block_time: t_e,
-            z_block_end: snapshot.time + t_e,
-            z_block_virial: 0.0,
-            z_block_collisions: 0,
-            z_blocks: Blocking::default(),
-            z_rate_blocks: Blocking::default(),
+            pressure,
             grids,
             diffusion,
             next_emit: snapshot.time,
             resum_every: 16 * n as u64,
             resum_countdown: 16 * n as u64,
             options: options.clone(),
-        };
-        replay.resum();
-        Ok(replay)
+        })
     }
 
     /// Recomputes the kinetic rates from scratch (bounds incremental round-off).
     fn resum(&mut self) {
-        let mut rate = [0.0; COMPONENTS];
-        let mut p = [0.0; 3];
-        for d in &self.disks {
-            let r = rates_of(d.vx, d.vy);
-            for c in 0..COMPONENTS {
-                rate[c] += r[c];
-            }
-            p[0] += d.vx * d.vx;
-            p[1] += d.vy * d.vy;
-            p[2] += d.vx * d.vy;
-        }
-        rate[C_BULK] -= self.energy;
-        self.rate = rate;
-        self.pressure_now = p;
+        let t = self.flight.time();
+        self.helfand.resum(t, self.flight.velocities());
+        self.pressure.resum_kinetic(t, self.flight.velocities());
         self.resum_countdown = self.resum_every;
     }
 
@@ -313,26 +228,28 @@ impl Replay {
 
     /// Collisions pushed so far.
     pub fn collisions(&self) -> u64 {
-        self.collisions
+        self.pressure.collisions()
     }
 
     /// Time of the last event pushed (the snapshot's time before any).
     pub fn time(&self) -> f64 {
-        self.last
+        self.flight.time()
+    }
+
+    /// The replayed disks (velocities, unfolded positions at any time ≥ [`time`](Self::time)).
+    pub fn flight(&self) -> &FreeFlight {
+        &self.flight
     }
 
     /// Unfolded positions (folded + image · L at the snapshot, then free flight between the
     /// recorded collisions) at time `t` ≥ the last collision pushed.
     pub fn unfolded_positions(&self, t: f64) -> Vec<[f64; 2]> {
-        self.disks
-            .iter()
-            .map(|d| [d.x + d.vx * (t - d.t), d.y + d.vy * (t - d.t)])
-            .collect()
+        self.flight.unfolded_positions(t)
     }
 
     /// Velocities now.
     pub fn velocities(&self) -> Vec<[f64; 2]> {
-        self.disks.iter().map(|d| [d.vx, d.vy]).collect()
+        self.flight.velocities().collect()
     }
 
     /// How far the replayed state is from a later snapshot of the same run (taken after every
@@ -340,26 +257,11 @@ impl Replay {
     /// coordinate and of a velocity component. A consistency check for recordings that carry
     /// more than one snapshot; round-off only, ≈ 1e-12 or less per unit of time.
     pub fn deviation_from(&self, s: &Snapshot) -> Result<(f64, f64), AnalysisError> {
-        if s.positions.len() != self.n || s.velocities.len() != self.n || s.images.len() != self.n {
-            return Err(AnalysisError::Snapshot(format!(
-                "snapshot has {} disks, replay {}",
-                s.positions.len(),
-                self.n
-            )));
-        }
-        let [lx, ly] = s.box_size;
-        let (mut dp, mut dv) = (0.0f64, 0.0f64);
-        for (k, d) in self.disks.iter().enumerate() {
-            let dt = s.time - d.t;
-            let p = s.positions[k];
-            let im = s.images[k];
-            dp = dp
-                .max((d.x + d.vx * dt - (p[0] + im[0] as f64 * lx)).abs())
-                .max((d.y + d.vy * dt - (p[1] + im[1] as f64 * ly)).abs());
-            let v = s.velocities[k];
-            dv = dv.max((d.vx - v[0]).abs()).max((d.vy - v[1]).abs());
-        }
-        Ok((dp, dv))
+        let d = self
+            .flight
+            .deviation_from(s)
+            .map_err(|e| AnalysisError::Snapshot(e.reason))?;
+        Ok((d.position, d.velocity))
     }
 
     /// Emits every grid point strictly before `t` (points at exactly `t` wait until the
@@ -385,12 +287,13 @@ impl Replay {
     fn emit_grid(&mut self, g: usize) {
         let grid = &mut self.grids[g];
         let tm = grid.next_time;
-        let since = tm - self.last;
+        let kinetic = self.helfand.kinetic_at(tm);
+        let collisional = self.helfand.collisional();
         let mut v = [0.0; COMPONENTS * SERIES];
         for c in 0..COMPONENTS {
-            v[SERIES * c] = self.kinetic[c] + self.rate[c] * since;
+            v[SERIES * c] = kinetic[c];
             v[SERIES * c + 1] = grid.sampled[c];
-            v[SERIES * c + 2] = self.collisional[c];
+            v[SERIES * c + 2] = collisional[c];
         }
         v[SERIES * C_BULK + 2] -= self.bulk_offset * (tm - self.start);
         if grid.both_modes {
@@ -427,8 +330,8 @@ impl Replay {
                 }
             });
         }
-        for c in 0..COMPONENTS {
-            grid.sampled[c] += self.rate[c] * grid.dt;
+        for (sampled, rate) in grid.sampled.iter_mut().zip(self.helfand.rates()) {
+            *sampled += rate * grid.dt;
         }
         grid.next_index += 1;
         grid.next_time = grid.start + grid.next_index as f64 * grid.dt;
@@ -437,10 +340,10 @@ impl Replay {
     fn emit_diffusion(&mut self) {
         let d = &mut self.diffusion;
         let tm = d.next_time;
-        for (k, disk) in self.disks.iter().enumerate() {
-            let dt = tm - disk.t;
-            d.buffer[2 * k] = disk.x + disk.vx * dt;
-            d.buffer[2 * k + 1] = disk.y + disk.vy * dt;
+        for (k, disk) in self.flight.disks().iter().enumerate() {
+            let [x, y] = disk.position_at(tm);
+            d.buffer[2 * k] = x;
+            d.buffer[2 * k + 1] = y;
         }
         d.corr.push(&d.buffer, |a, b, s| {
             let (mut sx, mut sy) = (0.0, 0.0);
@@ -459,7 +362,7 @@ impl Replay {
 
     fn invalid(&self, c: &Collision, reason: String) -> AnalysisError {
         AnalysisError::Collision {
-            index: self.collisions,
+            index: self.pressure.collisions(),
             time: c.time,
             reason,
         }
@@ -471,75 +374,23 @@ impl Replay {
     pub fn push(&mut self, c: &Collision) -> Result<(), AnalysisError> {
         let t = c.time;
         let (i, j) = (c.i as usize, c.j as usize);
+        let last = self.flight.time();
         // NaN fails the first comparison
-        if !(t >= self.last) || i >= self.n || j >= self.n || i == j {
+        if !(t >= last) || i >= self.n || j >= self.n || i == j {
             return Err(self.invalid(
                 c,
                 format!(
                     "needs time >= {} and distinct disks < {} (got i = {}, j = {})",
-                    self.last, self.n, c.i, c.j
+                    last, self.n, c.i, c.j
                 ),
             ));
         }
         if t > self.next_emit {
             self.emit_before(t, false);
         }
-        self.close_z_blocks(t);
-        // exact kinetic moments and the kinetic pressure up to t
-        let since = t - self.last;
-        for k in 0..COMPONENTS {
-            self.kinetic[k] += self.rate[k] * since;
-        }
-        for k in 0..3 {
-            self.pressure_integral[k] += self.pressure_now[k] * since;
-        }
-        self.last = t;
-
-        let [dvx, dvy] = c.dv_i;
-        let [rx, ry] = c.r_ij;
-        let di = &mut self.disks[i];
-        let dti = t - di.t;
-        di.x += di.vx * dti;
-        di.y += di.vy * dti;
-        di.t = t;
-        let (uix, uiy) = (di.vx, di.vy);
-        di.vx = uix + dvx;
-        di.vy = uiy + dvy;
-        let (vix, viy) = (di.vx, di.vy);
-        let dj = &mut self.disks[j];
-        let dtj = t - dj.t;
-        dj.x += dj.vx * dtj;
-        dj.y += dj.vy * dtj;
-        dj.t = t;
-        let (ujx, ujy) = (dj.vx, dj.vy);
-        dj.vx = ujx - dvx;
-        dj.vy = ujy - dvy;
-        let (vjx, vjy) = (dj.vx, dj.vy);
-
-        let a = rates_of(vix, viy);
-        let b = rates_of(vjx, vjy);
-        let p = rates_of(uix, uiy);
-        let q = rates_of(ujx, ujy);
-        for k in 0..COMPONENTS {
-            self.rate[k] += (a[k] + b[k]) - (p[k] + q[k]);
-        }
-        let de = a[C_BULK] - p[C_BULK];
-        self.collisional[C_SHEAR_XY] += 0.5 * (rx * dvy + ry * dvx);
-        self.collisional[C_SHEAR_DIAG] += 0.5 * (rx * dvx - ry * dvy);
-        self.collisional[C_BULK] += 0.5 * (rx * dvx + ry * dvy);
-        self.collisional[C_HEAT_X] += rx * de;
-        self.collisional[C_HEAT_Y] += ry * de;
-
-        // pressure tensor, exactly as the engine's online measurement does it
-        self.pressure_now[0] += vix * vix + vjx * vjx - uix * uix - ujx * ujx;
-        self.pressure_now[1] += viy * viy + vjy * vjy - uiy * uiy - ujy * ujy;
-        self.pressure_now[2] += vix * viy + vjx * vjy - uix * uiy - ujx * ujy;
-        self.virial[0] += rx * dvx;
-        self.virial[1] += ry * dvy;
-        self.virial[2] += rx * dvy;
-        self.z_block_virial += rx * dvx + ry * dvy;
-        self.z_block_collisions += 1;
-        self.collisions += 1;
+        let v = self.flight.apply(c);
+        self.helfand.collision(c, &v);
+        self.pressure.collision(c, &v);
 
         self.resum_countdown -= 1;
         if self.resum_countdown == 0 {
@@ -548,60 +399,40 @@ impl Replay {
         Ok(())
     }
 
-    fn close_z_blocks(&mut self, t: f64) {
-        while t >= self.z_block_end {
-            let n = self.n as f64;
-            let kt = self.temperature;
-            let z = 1.0 + self.z_block_virial / (2.0 * self.z_block_time * n * kt);
-            let rate = 2.0 * self.z_block_collisions as f64 / (n * self.z_block_time);
-            self.z_blocks.push(z);
-            self.z_rate_blocks
-                .push(theory::z_from_collision_rate(rate, kt));
-            self.z_block_virial = 0.0;
-            self.z_block_collisions = 0;
-            self.z_block_end += self.z_block_time;
-        }
-    }
-
     /// Ends the replay at `end_time` (≥ the last collision; usually the recording's end) and
     /// computes the analysis.
     pub fn finish(mut self, end_time: f64) -> Result<Analysis, AnalysisError> {
-        if !(end_time >= self.last) {
+        let last = self.flight.time();
+        if !(end_time >= last) {
             return Err(AnalysisError::EndTime {
                 end: end_time,
-                last: self.last,
+                last,
             });
         }
         self.emit_before(end_time, true);
-        self.close_z_blocks(end_time);
-        let since = end_time - self.last;
-        for k in 0..3 {
-            self.pressure_integral[k] += self.pressure_now[k] * since;
-        }
+        self.pressure.close_blocks_until(end_time);
         let mut momentum = [0.0; 2];
         let mut energy = 0.0;
-        for d in &self.disks {
-            momentum[0] += d.vx;
-            momentum[1] += d.vy;
-            energy += 0.5 * (d.vx * d.vx + d.vy * d.vy);
+        for [vx, vy] in self.flight.velocities() {
+            momentum[0] += vx;
+            momentum[1] += vy;
+            energy += 0.5 * (vx * vx + vy * vy);
         }
+        let temperature = energy / self.n as f64;
         let finished = Finished {
             n: self.n,
             box_size: self.box_size,
             volume: self.volume,
             nu: self.nu,
-            temperature: energy / self.n as f64,
+            temperature,
             t_e: self.t_e,
             start: self.start,
             end: end_time,
-            collisions: self.collisions,
+            collisions: self.pressure.collisions(),
             momentum,
             grids: self.grids,
             diffusion: self.diffusion,
-            pressure_kinetic: self.pressure_integral,
-            pressure_collisional: self.virial,
-            z_blocks: self.z_blocks,
-            z_rate_blocks: self.z_rate_blocks,
+            pressure: self.pressure.summary(end_time, self.volume, temperature),
         };
         report::build(&finished, &self.options)
     }

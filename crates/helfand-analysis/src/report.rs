@@ -746,37 +746,22 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         }
     }
 
-    // pressure, as the engine's OnlineMeasurements
-    let per = |x: f64| {
-        if duration > 0.0 {
-            x / (duration * f.volume)
-        } else {
-            f64::NAN
-        }
-    };
-    let kinetic = f.pressure_kinetic.map(per);
-    let collisional = f.pressure_collisional.map(per);
-    let tensor = [
-        kinetic[0] + collisional[0],
-        kinetic[1] + collisional[1],
-        kinetic[2] + collisional[2],
-    ];
-    let density = f.n as f64 / f.volume;
-    let z = 0.5 * (tensor[0] + tensor[1]) / (density * f.temperature);
-    let rate = 2.0 * f.collisions as f64 / (f.n as f64 * duration);
+    // pressure and Z, from the engine's accumulator (as in its OnlineMeasurements)
+    let p = &f.pressure;
+    let z = p.z_virial;
     let pressure = Pressure {
         z,
-        z_stderr: f.z_blocks.standard_error(),
+        z_stderr: p.z_virial_stderr,
         z_enskog: enskog.henderson.z,
         ratio_enskog: z / enskog.henderson.z,
         z_enskog_luding: enskog.luding.z,
         ratio_enskog_luding: z / enskog.luding.z,
-        z_from_collision_rate: theory::z_from_collision_rate(rate, f.temperature),
-        z_from_collision_rate_stderr: f.z_rate_blocks.standard_error(),
-        collision_rate_per_disk: rate,
-        tensor,
-        tensor_kinetic: kinetic,
-        tensor_collisional: collisional,
+        z_from_collision_rate: p.z_from_collision_rate,
+        z_from_collision_rate_stderr: p.z_from_collision_rate_stderr,
+        collision_rate_per_disk: p.collision_rate_per_disk,
+        tensor: p.tensor,
+        tensor_kinetic: p.tensor_kinetic,
+        tensor_collisional: p.tensor_collisional,
     };
 
     Ok(Analysis {
