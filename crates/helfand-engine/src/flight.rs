@@ -304,6 +304,16 @@ fn fold(x: f64, l: f64) -> (f64, i32) {
 mod tests {
     use super::*;
 
+    fn collision(time: f64, i: u32, j: u32, r_ij: [f64; 2], dv_i: [f64; 2]) -> Collision {
+        Collision {
+            time,
+            i,
+            j,
+            r_ij,
+            dv_i,
+        }
+    }
+
     fn two_disks() -> Snapshot {
         Snapshot {
             time: 2.0,
@@ -329,14 +339,7 @@ mod tests {
     #[test]
     fn snapshot_at_folds_into_the_box_and_round_trips() {
         let mut f = FreeFlight::from_snapshot(&two_disks()).unwrap();
-        let c = Collision {
-            time: 3.0,
-            i: 1,
-            j: 0,
-            r_ij: [0.6, 0.8],
-            dv_i: [0.06, 0.08],
-        };
-        f.apply(&c);
+        f.apply(&collision(3.0, 1, 0, [0.6, 0.8], [0.06, 0.08]));
         let s = f.snapshot_at(17.25);
         assert_eq!(s.collisions, 8);
         for k in 0..2 {
@@ -364,14 +367,7 @@ mod tests {
         let before: [f64; 2] = f
             .velocities()
             .fold([0.0; 2], |s, v| [s[0] + v[0], s[1] + v[1]]);
-        let c = Collision {
-            time: 2.5,
-            i: 0,
-            j: 1,
-            r_ij: [1.0, 0.0],
-            dv_i: [0.4, 0.0],
-        };
-        let v = f.apply(&c);
+        let v = f.apply(&collision(2.5, 0, 1, [1.0, 0.0], [0.4, 0.0]));
         assert_eq!(v.before, [[0.3, -0.2], [-0.1, 0.4]]);
         assert_eq!(v.after[0], [0.3 + 0.4, -0.2]);
         assert_eq!(f.disks()[0].t, 2.5);
