@@ -27,7 +27,12 @@ impl MomentAccumulator {
         let t = state.time();
         let mut m = MomentAccumulator {
             helfand: HelfandAccumulator::new(t, velocities(state), 0.0),
-            pressure: VirialPressure::new(t, velocities(state), 1.0, None),
+            pressure: VirialPressure::new(
+                t,
+                velocities(state),
+                state.kinetic_energy() / state.n() as f64,
+                None,
+            ),
             momentum: [0.0; 2],
         };
         m.resum(state);

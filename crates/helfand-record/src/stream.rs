@@ -140,7 +140,7 @@ impl CollisionStream {
 
     /// Index of the next event the stream will hand out.
     pub fn next_event(&self) -> u64 {
-        self.batch.first_event + self.pos as u64
+        self.batch.first_event.saturating_add(self.pos as u64)
     }
 
     /// Only the collisions, in event order (later snapshots are not even decoded).
@@ -179,7 +179,10 @@ impl CollisionStream {
         (self.pos < self.batch.len()).then(|| {
             let k = self.pos;
             self.pos += 1;
-            (self.batch.first_event + k as u64, self.batch.collision(k))
+            (
+                self.batch.first_event.saturating_add(k as u64),
+                self.batch.collision(k),
+            )
         })
     }
 
@@ -259,7 +262,7 @@ fn events_to_skip(expected: u64, start: u64, first: u64, len: u64) -> Result<u64
     if skip > 0 && expected > start {
         return Err(format!(
             "collision batch starts at event {first}, expected {expected} (events {first}..{} are repeated)",
-            (first + len).min(expected)
+            first.saturating_add(len).min(expected)
         ));
     }
     Ok(skip.min(len))
