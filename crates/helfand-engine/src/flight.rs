@@ -212,6 +212,17 @@ impl FreeFlight {
         self.disks.iter().map(|d| d.position_at(t)).collect()
     }
 
+    /// Every position at time `t` ≥ [`time`](Self::time), folded into [0, L).
+    pub fn folded_positions(&self, t: f64) -> Vec<[f64; 2]> {
+        self.disks
+            .iter()
+            .map(|d| {
+                let [x, y] = d.position_at(t);
+                [fold(x, self.box_size[0]).0, fold(y, self.box_size[1]).0]
+            })
+            .collect()
+    }
+
     /// The full state at time `t` ≥ [`time`](Self::time) as a [`Snapshot`]: positions folded
     /// into [0, L) with their image counters (unfolded = folded + image · L).
     pub fn snapshot_at(&self, t: f64) -> Snapshot {
@@ -342,6 +353,7 @@ mod tests {
         f.apply(&collision(3.0, 1, 0, [0.6, 0.8], [0.06, 0.08]));
         let s = f.snapshot_at(17.25);
         assert_eq!(s.collisions, 8);
+        assert_eq!(s.positions, f.folded_positions(17.25));
         for k in 0..2 {
             let p = s.positions[k];
             assert!(

@@ -52,6 +52,30 @@ pub enum Event {
 /// memory that does not grow with the file. Iterating yields [`Event`]s (collisions and later
 /// snapshots); [`collisions`](Self::collisions) yields only the collisions and skips decoding
 /// the snapshots.
+///
+/// With the engine's [`FreeFlight`](helfand_engine::FreeFlight) this gives the configuration at
+/// any time of the measurement phase:
+///
+/// ```
+/// use helfand_engine::FreeFlight;
+/// use helfand_record::Recording;
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// let rec = Recording::open("../../recordings/fixtures/n64-nu0.5-seed7.mcap")?;
+/// let stream = rec.measurement_stream()?;
+/// let mut flight = FreeFlight::from_snapshot(stream.snapshot())?;
+/// let t = stream.snapshot().time + 5.0;
+/// for c in stream.collisions() {
+///     let c = c?;
+///     if c.time > t {
+///         break;
+///     }
+///     flight.apply(&c);
+/// }
+/// let state = flight.snapshot_at(t); // folded positions, images, velocities at t
+/// assert_eq!(state.positions.len(), 64);
+/// # Ok(())
+/// # }
+/// ```
 pub struct CollisionStream {
     path: PathBuf,
     items: Items,
