@@ -336,33 +336,38 @@ impl VirialPressure {
     }
 
     /// Closes every Z block that ends at or before `t`.
-    #[inline]
+    #[inline(always)]
     pub fn close_blocks_until(&mut self, t: f64) {
-        while t >= self.block_end {
-            self.close_block();
+        // one predictable branch on the hot path; the loop lives out of line (a loop with a
+        // call inside, inlined here, cost the analysis replay ~10 % of its speed)
+        if t >= self.block_end {
+            self.close_blocks_out_of_line(t);
         }
     }
 
     #[cold]
-    fn close_block(&mut self) {
-        let n = self.n as f64;
-        let kt = self.temperature;
-        let z_virial = 1.0 + self.block_virial / (2.0 * self.block_time * n * kt);
-        let rate = 2.0 * self.block_collisions as f64 / (n * self.block_time);
-        let z_rate = theory::z_from_collision_rate(rate, kt);
-        self.z_virial_blocks.push(z_virial);
-        self.z_rate_blocks.push(z_rate);
-        self.z_difference_blocks.push(z_virial - z_rate);
-        self.block_virial = 0.0;
-        self.block_collisions = 0;
-        self.block_end += self.block_time;
+    #[inline(never)]
+    fn close_blocks_out_of_line(&mut self, t: f64) {
+        while t >= self.block_end {
+            let n = self.n as f64;
+            let kt = self.temperature;
+            let z_virial = 1.0 + self.block_virial / (2.0 * self.block_time * n * kt);
+            let rate = 2.0 * self.block_collisions as f64 / (n * self.block_time);
+            let z_rate = theory::z_from_collision_rate(rate, kt);
+            self.z_virial_blocks.push(z_virial);
+            self.z_rate_blocks.push(z_rate);
+            self.z_difference_blocks.push(z_virial - z_rate);
+            self.block_virial = 0.0;
+            self.block_collisions = 0;
+            self.block_end += self.block_time;
+        }
     }
 
     /// One collision (not before the last event) with the velocities of its pair.
     #[inline]
     pub fn collision(&mut self, c: &Collision, v: &PairVelocities) {
-        self.integrate_to(c.time);
         self.close_blocks_until(c.time);
+        self.integrate_to(c.time);
         let dk = v.kinetic_tensor_change();
         let w = virial_tensor(c);
         for a in 0..3 {
