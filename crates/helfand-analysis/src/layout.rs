@@ -2,13 +2,16 @@
 //! (which reads them): the Helfand-moment components, the series recorded per component on a grid,
 //! and the sums kept per component and lag.
 
-/// Helfand-moment components: shear xy, shear (xx−yy)/2, bulk (trace/2), heat x, heat y.
-pub(crate) const COMPONENTS: usize = 5;
-pub(crate) const C_SHEAR_XY: usize = 0;
-pub(crate) const C_SHEAR_DIAG: usize = 1;
-pub(crate) const C_BULK: usize = 2;
-pub(crate) const C_HEAT_X: usize = 3;
-pub(crate) const C_HEAT_Y: usize = 4;
+use helfand_engine::moments::Component;
+
+/// Helfand-moment components, indexed as the engine's `helfand_engine::moments::Component`
+/// (their one definition; the rates and jumps live there too).
+pub(crate) use helfand_engine::moments::COMPONENTS;
+pub(crate) const C_SHEAR_XY: usize = Component::ShearXy.index();
+pub(crate) const C_SHEAR_DIAG: usize = Component::ShearDiagonal.index();
+pub(crate) const C_BULK: usize = Component::BulkTrace.index();
+pub(crate) const C_HEAT_X: usize = Component::HeatX.index();
+pub(crate) const C_HEAT_Y: usize = Component::HeatY.index();
 /// Series per component on a grid: kinetic exact, kinetic sampled, collisional.
 pub(crate) const SERIES: usize = 3;
 /// Sums per component and lag: KeKe, CC, KeC, KsKs, KsC, Ke, Ks, C.

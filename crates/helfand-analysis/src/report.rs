@@ -5,14 +5,43 @@ use crate::error::AnalysisError;
 use crate::layout::{SUMS, S_C, S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS};
 use crate::multitau::MultiTau;
 use crate::options::{AnalysisOptions, KineticMode};
-use crate::replay::{DiffusionGrid, Finished, Grid};
 use crate::transport::{ByTransport, Components, Source, Transport};
 use crate::window::{
     box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
     fit_window_auto,
 };
-use helfand_engine::theory::{self, Enskog};
+use helfand_engine::moments::PressureSummary;
+use helfand_engine::theory::Enskog;
 use serde::{Deserialize, Serialize};
+
+/// The mean-square increments of one sampling grid: its interval (absolute time) and its
+/// multiple-tau sums.
+#[derive(Debug, Clone)]
+pub(crate) struct Lags {
+    pub dt: f64,
+    pub corr: MultiTau,
+}
+
+/// Everything a finished replay hands to the report: the report's whole input, so the report
+/// depends on the accumulators' layout, never on the replay.
+#[derive(Debug, Clone)]
+pub(crate) struct Finished {
+    pub n: usize,
+    pub box_size: [f64; 2],
+    pub volume: f64,
+    pub nu: f64,
+    pub temperature: f64,
+    pub t_e: f64,
+    pub start: f64,
+    pub end: f64,
+    pub collisions: u64,
+    pub momentum: [f64; 2],
+    /// The Helfand-moment grids, the headline Δt first, then the dt scan's.
+    pub grids: Vec<Lags>,
+    /// D's grid of unfolded positions.
+    pub diffusion: Lags,
+    pub pressure: PressureSummary,
+}
 
 /// The slope of a coefficient's curve over the two halves of its fit window [A, B], split at the
 /// geometric midpoint √(AB) (the lags are log-spaced), and the standard error of their
@@ -362,8 +391,8 @@ impl Context {
 /// The sums a coefficient's parts are built from: D's positions or one Helfand grid in one mode.
 #[derive(Clone, Copy)]
 struct Accumulated<'a> {
-    positions: &'a DiffusionGrid,
-    grid: &'a Grid,
+    positions: &'a Lags,
+    grid: &'a Lags,
     mode: KineticMode,
 }
 
@@ -630,37 +659,22 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         }
     }
 
-    // pressure, as the engine's OnlineMeasurements
-    let per = |x: f64| {
-        if duration > 0.0 {
-            x / (duration * f.volume)
-        } else {
-            f64::NAN
-        }
-    };
-    let kinetic = f.pressure_kinetic.map(per);
-    let collisional = f.pressure_collisional.map(per);
-    let tensor = [
-        kinetic[0] + collisional[0],
-        kinetic[1] + collisional[1],
-        kinetic[2] + collisional[2],
-    ];
-    let density = f.n as f64 / f.volume;
-    let z = 0.5 * (tensor[0] + tensor[1]) / (density * f.temperature);
-    let rate = 2.0 * f.collisions as f64 / (f.n as f64 * duration);
+    // pressure and Z, from the engine's accumulator (as in its OnlineMeasurements)
+    let p = &f.pressure;
+    let z = p.z_virial;
     let pressure = Pressure {
         z,
-        z_stderr: f.z_blocks.standard_error(),
+        z_stderr: p.z_virial_stderr,
         z_enskog: enskog.henderson.z,
         ratio_enskog: z / enskog.henderson.z,
         z_enskog_luding: enskog.luding.z,
         ratio_enskog_luding: z / enskog.luding.z,
-        z_from_collision_rate: theory::z_from_collision_rate(rate, f.temperature),
-        z_from_collision_rate_stderr: f.z_rate_blocks.standard_error(),
-        collision_rate_per_disk: rate,
-        tensor,
-        tensor_kinetic: kinetic,
-        tensor_collisional: collisional,
+        z_from_collision_rate: p.z_from_collision_rate,
+        z_from_collision_rate_stderr: p.z_from_collision_rate_stderr,
+        collision_rate_per_disk: p.collision_rate_per_disk,
+        tensor: p.tensor,
+        tensor_kinetic: p.tensor_kinetic,
+        tensor_collisional: p.tensor_collisional,
     };
 
     Ok(Analysis {

@@ -8,7 +8,9 @@
 //! * [`Topic`] and its row of [`TOPICS`] (`format.rs`) are the channels: MCAP topic, schema,
 //!   encodings. A new channel is a variant and a row there (plus its schema text in `schemas.rs`
 //!   for a JSON channel) and a `write_…` method on the sink.
-//! * [`Recording::open`] reads one back, streaming batches of events with flat memory.
+//! * [`Recording::open`] reads one back, streaming batches of events with flat memory;
+//!   [`Recording::measurement_stream`] and [`Recording::stream`] give a replay's input, a
+//!   starting snapshot and the collisions after it with their event indices checked.
 //! * [`verify()`] replays a recording from its first snapshot and checks every event.
 //! * [`recover()`] rewrites a truncated recording as a valid one.
 
@@ -21,6 +23,7 @@ mod recorder;
 mod recover;
 pub mod schemas;
 mod sink;
+mod stream;
 mod verify;
 
 pub use error::RecordError;
@@ -36,4 +39,5 @@ pub use sink::{
     McapSink, RecordingStats, SinkOptions, DEFAULT_CHUNK_SIZE, DEFAULT_COMPRESSION_LEVEL,
     MIN_CHUNK_SIZE,
 };
+pub use stream::{CollisionStream, Collisions, Event, StreamStart};
 pub use verify::{verify, VerifyError, VerifyReport, TOLERANCE};
