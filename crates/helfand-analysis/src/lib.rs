@@ -26,8 +26,10 @@
 //!
 //! A recording holds what the replay needs: the snapshot at the start of the measurement phase
 //! and every collision after it (index ≥ `snapshot.collisions`), then the recording's end time.
-//! Here a short engine run stands in for two recordings (read from files, the snapshot and the
-//! collisions come from `helfand-record`, which this crate does not depend on):
+//! Here a short engine run stands in for two recordings. From files, the snapshot and the
+//! collisions come from `helfand_record::Recording::measurement_stream()` (its `snapshot()`, its
+//! `.collisions()` with event indices checked, its `end_time()`; this crate does not depend on
+//! `helfand-record`, the binary's `analyse` joins the two):
 //!
 //! ```
 //! use helfand_analysis::{combine, write_curves_csv, AnalysisOptions, Replay, Transport};
@@ -96,9 +98,9 @@
 //! descriptor arm in `Transport::descriptor` (`transport.rs`, one file; a new kind of prefactor
 //! is a `Prefactor` variant there too); the JSON gains its key, the table a row, the dt scan a
 //! column (if it comes from the Helfand moments), the CSV its curves. A coefficient that needs a
-//! new Helfand component also adds the component to `layout.rs` (index and `COMPONENTS`) and its
-//! kinetic rate and collisional jump where the moments are computed (the replay), and its Enskog
-//! value to `helfand_engine::theory::Enskog` if it has one.
+//! new Helfand component also adds it to `helfand_engine::moments` (a `Component` with its
+//! kinetic rate and its jump read off the collision's virial tensor; `layout.rs` aliases the
+//! index) and its Enskog value to `helfand_engine::theory::Enskog` if it has one.
 //!
 //! # Conventions (reduced units σ = m = k_BT = 1, d = 2; the project's `docs/physics-notes.md`)
 //!

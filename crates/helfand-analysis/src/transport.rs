@@ -5,8 +5,8 @@
 //!
 //! Adding a coefficient built from existing Helfand components: a variant here, in
 //! [`Transport::ALL`] and in [`Transport::descriptor`] (one arm). A coefficient that needs new
-//! components also adds them to `layout.rs` and their kinetic rates and collisional jumps to the
-//! replay.
+//! components also adds them, with their kinetic rates and collisional jumps, to
+//! `helfand_engine::moments` (`layout.rs` aliases their indices).
 
 use crate::layout::{C_BULK, C_HEAT_X, C_HEAT_Y, C_SHEAR_DIAG, C_SHEAR_XY, D_X, D_Y};
 use helfand_engine::theory::Enskog;

@@ -459,7 +459,7 @@ mod tests {
 
     #[test]
     fn jumps_of_a_central_impulse_match_the_physics_notes() {
-        // physics notes: xy jump y_ij δv_x, diagonal (x δv_x − y δv_y)/2, bulk r·δv/2, heat r δe
+        // docs/physics-notes.md: xy jump y_ij δv_x, diagonal (x δv_x − y δv_y)/2, bulk r·δv/2, heat r δe
         let a: f64 = 0.7;
         let c = collision([a.cos(), a.sin()], 0.8);
         let (r, dv) = (c.r_ij, c.dv_i);

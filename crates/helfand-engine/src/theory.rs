@@ -1,5 +1,5 @@
 //! Enskog theory for elastic hard disks (d = 2, first Sonine approximation), in reduced units
-//! σ = m = k_BT = 1. Formulas and the Eq. (36) erratum follow `shared/physics-notes.md`.
+//! σ = m = k_BT = 1. Formulas and the Eq. (36) erratum follow the project's `docs/physics-notes.md`.
 //!
 //! This lives in the engine crate (not the analysis crate, as ARCHITECTURE.md explains) because the
 //! simulator reports Enskog predictions beside its online measurements and the recording stores
@@ -116,7 +116,7 @@ mod tests {
 
     #[test]
     fn dense_pressure_matches_free_volume_values_of_the_notes() {
-        // physics-notes.md: 1 + P_dense ≈ 11.63 at ν = 0.75 and ≈ 16.96 at ν = 0.80.
+        // docs/physics-notes.md: 1 + P_dense ≈ 11.63 at ν = 0.75 and ≈ 16.96 at ν = 0.80.
         assert!(
             (1.0 + p_dense(0.75) - 11.63).abs() < 0.01,
             "{}",

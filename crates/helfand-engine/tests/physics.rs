@@ -1,4 +1,4 @@
-//! Equation of state and collision rate against accurate references (physics-notes.md).
+//! Equation of state and collision rate against accurate references (docs/physics-notes.md).
 
 use helfand_engine::measure::{Measurements, OnlineMeasurements};
 use helfand_engine::{collisions_for, run, Lattice, Measure, RunPlan, Simulation, SystemConfig};

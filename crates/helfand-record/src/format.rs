@@ -537,7 +537,7 @@ pub struct Parts {
     pub collisional: f64,
 }
 
-/// The Helfand moments of the physics notes (m = 1).
+/// The Helfand moments of `docs/physics-notes.md` (m = 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HelfandMoments {
     /// rate Σ v_x v_y, jump (x_ij δv_y,i + y_ij δv_x,i)/2 (= y_ij δv_x,i for δv_i ∥ r_ij)
