@@ -38,7 +38,22 @@ enum Command {
     Recover(commands::recover::RecoverArgs),
 }
 
+/// Writing into a pipe whose reader is gone (`helfand analyse x.mcap | head -c1`) should end the
+/// program quietly, as it ends `cat` or `grep`. Rust ignores SIGPIPE, so `println!` would panic on
+/// EPIPE instead; restore the default action. Files are never pipes, so a recording being written
+/// is unaffected (the writer thread only writes files).
+#[cfg(unix)]
+fn restore_default_sigpipe() {
+    // SAFETY: called first thing in main, before any other thread exists; SIG_DFL is a valid
+    // disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    restore_default_sigpipe();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => return args::report_clap_error(e),

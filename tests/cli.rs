@@ -172,3 +172,38 @@ fn bad_arguments_give_one_line_naming_the_argument() {
         assert_one_line_error(args, name);
     }
 }
+
+/// Output into a pipe whose reader has gone (`helfand … | head -c1`) ends the program quietly,
+/// as SIGPIPE ends other Unix tools; before, every command panicked with exit 101.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_pipe_ends_quietly_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/recordings/fixtures/n64-nu0.5-seed7.mcap"
+    );
+    for args in [
+        &["theory", "--nu", "0.3"][..],
+        &["info", fixture][..],
+        &["analyse", fixture][..],
+    ] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader); // every write to stdout now fails with EPIPE
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_helfand"))
+            .args(args)
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_ne!(out.status.code(), Some(101), "{args:?}: {err}");
+        assert_eq!(
+            out.status.signal(),
+            Some(13),
+            "{args:?}: {:?}, {err}",
+            out.status
+        );
+    }
+}
