@@ -191,6 +191,11 @@ impl CollisionStream {
             b.len() as u64,
         )
         .map_err(|reason| self.order_error(reason))?;
+        if skip == b.len() as u64 {
+            // wholly before the start: the stream stays where it is (the current batch is used
+            // up), so the next batch is still checked against the start, not against this one
+            return Ok(());
+        }
         self.pos = skip as usize;
         self.batch = b;
         Ok(())

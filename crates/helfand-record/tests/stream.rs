@@ -151,6 +151,33 @@ fn a_batch_that_does_not_continue_the_stream_is_an_error_naming_the_events() {
 }
 
 #[test]
+fn events_before_the_start_are_skipped_over_several_batches() {
+    // the measurement start claims event 420: the batches after it in the file begin at 320,
+    // and more than one of them lies wholly before 420
+    let ahead = with_snapshot_index("stream-ahead.mcap", SnapshotKind::MeasurementStart, 0, 100);
+    let rec = Recording::open(&ahead).unwrap();
+    let first_batches: Vec<(u64, usize)> = rec
+        .batches()
+        .unwrap()
+        .map(|b| b.unwrap())
+        .filter(|b| b.first_event >= 320)
+        .take(3)
+        .map(|b| (b.first_event, b.len()))
+        .collect();
+    assert_eq!(first_batches[0].0, 320);
+    assert!(
+        first_batches[1].0 + first_batches[1].1 as u64 <= 420,
+        "the test needs two batches before event 420: {first_batches:?}"
+    );
+    let (first, want) = collisions_the_long_way(&rec, SnapshotKind::MeasurementStart);
+    assert_eq!(first, 420);
+    let stream = rec.measurement_stream().unwrap();
+    let got: Vec<Collision> = stream.collisions().map(|c| c.unwrap()).collect();
+    assert_eq!(got.len() as u64, rec.events() - 420);
+    assert_eq!(got, want);
+}
+
+#[test]
 fn a_later_snapshot_off_the_stream_position_is_an_error() {
     for delta in [-1, 1] {
         let path = with_snapshot_index(
