@@ -279,19 +279,30 @@ impl FreeFlight {
         for (k, d) in self.disks.iter().enumerate() {
             let p = d.position_at(s.time);
             let q = s.unfolded_position(k);
-            let dp = (p[0] - q[0]).abs().max((p[1] - q[1]).abs());
+            let dp = largest_difference(p, q);
             if dp > dev.position {
                 dev.position = dp;
                 dev.position_disk = k;
             }
             let v = s.velocities[k];
-            let dv = (d.vx - v[0]).abs().max((d.vy - v[1]).abs());
+            let dv = largest_difference([d.vx, d.vy], v);
             if dv > dev.velocity {
                 dev.velocity = dv;
                 dev.velocity_disk = k;
             }
         }
         Ok(dev)
+    }
+}
+
+/// The larger |Δ| of two components; infinite if either is NaN (`f64::max` would drop a NaN,
+/// and a snapshot with a NaN coordinate must not pass as agreeing).
+fn largest_difference(a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = ((a[0] - b[0]).abs(), (a[1] - b[1]).abs());
+    if dx.is_nan() || dy.is_nan() {
+        f64::INFINITY
+    } else {
+        dx.max(dy)
     }
 }
 
@@ -404,6 +415,13 @@ mod tests {
         bad.velocities[0][0] = f64::NAN;
         let e = FreeFlight::from_snapshot(&bad).unwrap_err();
         assert!(e.to_string().contains("disk 0"), "{e}");
+        // a NaN in a later snapshot is the largest deviation, not none
+        let mut nan = s.clone();
+        nan.positions[1][0] = f64::NAN;
+        nan.velocities[0][1] = f64::NAN;
+        let d = f.deviation_from(&nan).unwrap();
+        assert_eq!((d.position, d.position_disk), (f64::INFINITY, 1));
+        assert_eq!((d.velocity, d.velocity_disk), (f64::INFINITY, 0));
         bad = s.clone();
         bad.box_size = [0.0, 1.0];
         assert!(FreeFlight::from_snapshot(&bad).is_err());

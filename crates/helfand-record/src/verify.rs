@@ -211,14 +211,18 @@ fn check_collision(
         return Err(format!("{}: bad disk indices for N = {n}", what()));
     }
     let last_time = r.flight.time();
-    if t.is_nan() || t < last_time {
-        return Err(format!("{}: time goes back from {last_time}", what()));
+    if !t.is_finite() || t < last_time {
+        return Err(format!(
+            "{}: time is not finite or goes back from {last_time}",
+            what()
+        ));
     }
     let rij = c.r_ij;
     let dist2 = rij[0] * rij[0] + rij[1] * rij[1];
     let dist = dist2.sqrt();
     report.max_contact_error = report.max_contact_error.max((dist - 1.0).abs());
-    if (dist - 1.0).abs() > TOLERANCE {
+    // NaN must fail every check, so each is written as "not within"
+    if (dist - 1.0).abs().is_nan() || (dist - 1.0).abs() > TOLERANCE {
         return Err(format!(
             "{}: |r_ij| = {dist}, not sigma = 1 within {TOLERANCE:e}",
             what()
@@ -234,7 +238,7 @@ fn check_collision(
     d[1] -= ly * (d[1] / ly).round();
     let sep = (d[0] - rij[0]).abs().max((d[1] - rij[1]).abs());
     report.max_separation_error = report.max_separation_error.max(sep);
-    if sep > TOLERANCE {
+    if sep.is_nan() || sep > TOLERANCE {
         return Err(format!(
             "{}: replayed separation {d:?} differs from the recorded r_ij {rij:?} by {sep:.3e}",
             what()
@@ -273,4 +277,50 @@ fn check_collision(
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use helfand_engine::Snapshot;
+
+    fn replay() -> Replay {
+        let s = Snapshot {
+            time: 0.0,
+            collisions: 0,
+            box_size: [10.0, 10.0],
+            positions: vec![[1.0, 5.0], [3.0, 5.0]],
+            images: vec![[0, 0], [0, 0]],
+            velocities: vec![[1.0, 0.0], [-1.0, 0.0]],
+        };
+        let flight = FreeFlight::from_snapshot(&s).unwrap();
+        let (energy0, momentum0) = totals(flight.velocities());
+        Replay {
+            flight,
+            energy0,
+            momentum0,
+        }
+    }
+
+    #[test]
+    fn an_event_at_an_infinite_time_fails() {
+        let r = replay();
+        let mut report = VerifyReport::default();
+        // head-on at t = 0.5 is the real event
+        let good = Collision {
+            time: 0.5,
+            i: 0,
+            j: 1,
+            r_ij: [-1.0, 0.0],
+            dv_i: [-2.0, 0.0],
+        };
+        check_collision(&r, 0, &good, 2, &mut report).unwrap();
+        // at t = ∞ the replayed separation is NaN, which passed the "> tolerance" checks
+        let never = Collision {
+            time: f64::INFINITY,
+            ..good
+        };
+        let e = check_collision(&r, 0, &never, 2, &mut report).unwrap_err();
+        assert!(e.contains("time is not finite"), "{e}");
+    }
 }
