@@ -341,12 +341,12 @@ impl Replay {
         let t = c.time;
         let (i, j) = (c.i as usize, c.j as usize);
         let last = self.flight.time();
-        // NaN fails the first comparison
-        if !(t >= last) || i >= self.n || j >= self.n || i == j {
+        // NaN fails the first comparison; an infinite time would emit grid points forever
+        if !(t >= last) || t == f64::INFINITY || i >= self.n || j >= self.n || i == j {
             return Err(self.invalid(
                 c,
                 format!(
-                    "needs time >= {} and distinct disks < {} (got i = {}, j = {})",
+                    "needs a finite time >= {} and distinct disks < {} (got i = {}, j = {})",
                     last, self.n, c.i, c.j
                 ),
             ));
@@ -369,7 +369,7 @@ impl Replay {
     /// computes the analysis.
     pub fn finish(mut self, end_time: f64) -> Result<Analysis, AnalysisError> {
         let last = self.flight.time();
-        if !(end_time >= last) {
+        if !(end_time >= last) || end_time == f64::INFINITY {
             return Err(AnalysisError::EndTime {
                 end: end_time,
                 last,

@@ -701,6 +701,12 @@ fn bad_streams_are_reported_with_the_collision_index() {
     assert!(replay.push(&bad).is_err());
     bad.j = bad.i;
     assert!(replay.push(&bad).is_err());
+    // an infinite time is refused (it used to emit grid points forever: a hang)
+    let mut never = r.collisions[2];
+    never.time = f64::INFINITY;
+    let e = replay.push(&never).unwrap_err().to_string();
+    assert!(e.contains("finite time"), "{e}");
+    assert!(replay.clone().finish(f64::INFINITY).is_err());
     assert!(replay.clone().finish(r.collisions[1].time - 1.0).is_err());
     // a window the recording cannot fill is an error that names the coefficient
     let short = AnalysisOptions {
