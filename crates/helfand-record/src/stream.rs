@@ -1,7 +1,8 @@
 //! A recording as "starting snapshot + collision stream": what every replay (verify, analysis,
 //! structure, viewers) reads. Event indices are checked on the way: batches must continue
 //! exactly where the stream is (events before the starting snapshot are skipped), and later
-//! snapshots must sit at the stream's event index; a gap or a repeat is an error naming both.
+//! snapshots must sit at the stream's event index, and the stream must end where the run end
+//! says; a gap or a repeat is an error naming both.
 
 use crate::error::RecordError;
 use crate::format::{CollisionBatch, RecordedSnapshot, SnapshotKind};
@@ -81,6 +82,9 @@ pub struct CollisionStream {
     items: Items,
     start: RecordedSnapshot,
     end_time: Option<f64>,
+    /// One past the last event of the file's batches, from its run end: where the stream must
+    /// end (a file whose last batches are missing would otherwise just end early).
+    end_event: Option<u64>,
     events_before_start: u64,
     /// The current batch (at the start an empty one at the snapshot's event index) and the
     /// position in it of the next event handed out.
@@ -133,6 +137,7 @@ impl Recording {
             },
             start: first,
             end_time: self.end().end_time,
+            end_event: self.end().end_event,
             events_before_start,
             pos: 0,
             done: false,
@@ -226,7 +231,13 @@ impl CollisionStream {
             let item = match self.items.next() {
                 None => {
                     self.done = true;
-                    return None;
+                    let at = self.next_event();
+                    return match self.end_event {
+                        Some(end) if end != at => Some(Err(self.order_error(format!(
+                            "the file ends at event {at}, its run end at event {end} (events missing or repeated)"
+                        )))),
+                        _ => None,
+                    };
                 }
                 Some(Err(e)) => {
                     self.done = true;
@@ -329,6 +340,67 @@ impl Iterator for Collisions {
 #[cfg(test)]
 mod tests {
     use super::events_to_skip;
+    use crate::format::{log_time, CollisionBatch, EndReason, Topic};
+    use crate::reader::{Item, Recording, Select};
+    use crate::sink::{McapSink, SinkOptions};
+    use helfand_engine::Collision;
+    use std::path::Path;
+
+    #[test]
+    fn a_stream_that_does_not_end_where_the_run_end_says_is_an_error() {
+        // the fixture rewritten with one more batch after everything, written past the sink's
+        // bookkeeping (as a writer bug would): the run end still says event 9920
+        let fixture = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../recordings/fixtures/n64-nu0.5-seed7.mcap");
+        let rec = Recording::open(&fixture).unwrap();
+        let dir = std::env::temp_dir().join(format!("helfand-stream-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("stream-extra-batch.mcap");
+        let mut sink = McapSink::create(&out, rec.description(), SinkOptions::default()).unwrap();
+        let mut last = Vec::new();
+        for item in rec.items(Select::ALL).unwrap() {
+            match item.unwrap() {
+                Item::Snapshot(s) => sink.write_snapshot(&s.snapshot, s.kind).unwrap(),
+                Item::Batch(b) => {
+                    last = (0..b.len())
+                        .map(|k| b.collision(k))
+                        .collect::<Vec<Collision>>();
+                    sink.write_events(b.first_event, &last).unwrap();
+                }
+                Item::Measurement(m) => sink.write_measurement(&m).unwrap(),
+                Item::RunEnd(_) => {}
+            }
+        }
+        let mut buf = Vec::new();
+        CollisionBatch::encode_events(rec.events(), &last, &mut buf);
+        sink.message(Topic::Collisions, log_time(last[0].time), &buf)
+            .unwrap();
+        sink.finish(EndReason::Completed).unwrap();
+
+        let rec = Recording::open(&out).unwrap();
+        assert_eq!(rec.end().end_event, Some(9920));
+        let err = rec
+            .measurement_stream()
+            .unwrap()
+            .collisions()
+            .find_map(|c| c.err())
+            .expect("more events than the run end counts is an error");
+        let text = err.to_string();
+        let extra = 9920 + last.len();
+        assert!(
+            text.contains(&format!(
+                "the file ends at event {extra}, its run end at event 9920"
+            )),
+            "{text}"
+        );
+        // the untouched fixture ends where its run end says
+        let rec = Recording::open(&fixture).unwrap();
+        assert!(rec
+            .measurement_stream()
+            .unwrap()
+            .collisions()
+            .all(|c| c.is_ok()));
+    }
 
     #[test]
     fn batches_must_continue_the_stream_and_only_pre_start_events_are_skipped() {
