@@ -366,6 +366,51 @@ fn sigint_stops_the_run_with_a_final_snapshot_and_a_non_zero_exit() {
 }
 
 #[test]
+fn sigint_before_any_trajectory_measures_prints_no_nan_and_names_the_seeds() {
+    let dir = temp_dir("sigint-trajectories");
+    // an equilibration far longer than the test: every run is stopped before measuring
+    let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args([
+            "simulate",
+            "--n",
+            "2000",
+            "--seed",
+            "3",
+            "--equilibrate",
+            "1000000",
+            "--trajectories",
+            "2",
+            "--record-dir",
+            "runs",
+        ])
+        .current_dir(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(!stdout.contains("NaN"), "{stdout}");
+    assert!(stdout.contains("no measurements"), "{stdout}");
+    assert!(!stdout.contains("analyse them with"), "{stdout}");
+    assert!(
+        stderr.contains("seeds 3, 4 stopped before their measurement phase"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("NaN"), "{stderr}");
+}
+
+#[test]
 fn sigint_without_a_recording_prints_the_measurements_and_exits_130() {
     let dir = temp_dir("sigint-bare");
     let child = Command::new(env!("CARGO_BIN_EXE_helfand"))

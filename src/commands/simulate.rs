@@ -273,7 +273,12 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             let path = dir.join(format!("seed-{seed}.mcap"));
             let run = run_spec(&args.spec(seed, Some(&path)), false)
                 .with_context(|| format!("trajectory with seed {seed}"))?;
-            if !args.json {
+            if !args.json && run.outcome.measured_collisions == 0 {
+                eprintln!(
+                    "seed {seed}: stopped before measuring -> {}",
+                    path.display()
+                );
+            } else if !args.json {
                 eprintln!(
                     "seed {seed}: {} collisions, Z = {:.5} -> {}",
                     run.measurements.collisions,
@@ -285,13 +290,27 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         })
         .collect();
     let runs: Vec<RunReport> = runs.into_iter().collect::<Result<_>>()?;
-    let z: Vec<f64> = runs.iter().map(|r| r.measurements.z_virial).collect();
+    // a run interrupted before its measurement phase measured nothing (its Z is NaN) and its
+    // recording holds no measurement phase: it is left out of the mean and named
+    let unmeasured: Vec<u64> = runs
+        .iter()
+        .filter(|r| r.outcome.measured_collisions == 0)
+        .map(|r| r.config.seed)
+        .collect();
+    let z: Vec<f64> = runs
+        .iter()
+        .filter(|r| r.outcome.measured_collisions > 0)
+        .map(|r| r.measurements.z_virial)
+        .collect();
     let k = z.len() as f64;
-    let mean = z.iter().sum::<f64>() / k;
-    let se = (z.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (k - 1.0) / k).sqrt();
+    let mean = (k > 0.0).then(|| z.iter().sum::<f64>() / k);
+    let se = mean.filter(|_| k >= 2.0).map(|mean| {
+        (z.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (k - 1.0) / k).sqrt()
+    });
     if args.json {
         let value = json!({
             "trajectories": runs.len(),
+            "trajectories_measured": z.len(),
             "record_dir": dir.display().to_string(),
             "z_virial_mean": mean,
             "z_virial_stderr_over_trajectories": se,
@@ -306,11 +325,29 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             args.nu,
             dir.display()
         );
-        println!("Z (virial) over trajectories: {mean:.5} ± {se:.5}");
-        println!("analyse them with: helfand analyse {}", dir.display());
+        match (mean, se) {
+            (Some(mean), Some(se)) => {
+                println!(
+                    "Z (virial) over {} trajectories: {mean:.5} ± {se:.5}",
+                    z.len()
+                )
+            }
+            (Some(mean), None) => println!("Z (virial) of the one measured trajectory: {mean:.5}"),
+            (None, _) => println!("no measurements: every run was interrupted before measuring"),
+        }
+        if unmeasured.is_empty() {
+            println!("analyse them with: helfand analyse {}", dir.display());
+        }
     }
     if runs.iter().any(RunReport::interrupted) {
         eprintln!("interrupted: the runs stopped early; every recording is complete");
+        if !unmeasured.is_empty() {
+            let seeds: Vec<String> = unmeasured.iter().map(u64::to_string).collect();
+            eprintln!(
+                "seeds {} stopped before their measurement phase: their recordings hold none (leave them out of analyse)",
+                seeds.join(", ")
+            );
+        }
         return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
