@@ -45,7 +45,8 @@ fn read_rate(path: &std::path::Path) -> Result<(u64, f64)> {
     for b in recording.batches()? {
         let b = b?;
         events += b.len() as u64;
-        checksum += b.time.last().copied().unwrap_or(0.0) + b.dv_factor[0];
+        checksum +=
+            b.time.last().copied().unwrap_or(0.0) + b.dv_factor.first().copied().unwrap_or(0.0);
     }
     std::hint::black_box(checksum);
     Ok((events, t.elapsed().as_secs_f64()))

@@ -16,7 +16,7 @@ pub enum AnalysisError {
         time: f64,
         reason: String,
     },
-    #[error("end time {end} is not finite or before the last event at t = {last}")]
+    #[error("end time {end} is before the last event at t = {last}, or so far after it that the recording's times must be damaged")]
     EndTime { end: f64, last: f64 },
     #[error("{coefficient}: fit window {from}..{to} t_E holds {points} lag(s) with data; need at least 3 (recording of {duration_te:.1} t_E; choose another --fit-window or record longer)")]
     FitWindow {

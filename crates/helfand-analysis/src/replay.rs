@@ -17,6 +17,11 @@ use helfand_engine::{Collision, FreeFlight, Snapshot};
 /// Grid points of a multiple-tau block before the first merge.
 const INITIAL_BLOCK: u64 = 64;
 
+/// The most grid points one gap between events may span. A real recording has a collision every
+/// fraction of t_E, so no gap comes near this; a damaged or crafted time (1e300, finite) would
+/// otherwise keep the replay emitting grid points for ever.
+const MAX_GRID_POINTS_PER_GAP: f64 = 1e9;
+
 /// One sampling grid of the Helfand moments.
 #[derive(Debug, Clone)]
 pub(crate) struct Grid {
@@ -67,6 +72,9 @@ pub struct Replay {
     diffusion: DiffusionGrid,
     /// Earliest pending grid time over all grids.
     next_emit: f64,
+    /// The longest gap between events (or to the end) the replay accepts: MAX_GRID_POINTS_PER_GAP
+    /// intervals of its finest grid.
+    max_gap: f64,
     resum_every: u64,
     resum_countdown: u64,
     options: AnalysisOptions,
@@ -151,6 +159,7 @@ impl Replay {
                 INITIAL_BLOCK,
             ),
         };
+        let finest_dt = dts.iter().fold(ddt.min(t_e), |a, &b| a.min(b));
         let helfand = HelfandAccumulator::new(snapshot.time, flight.velocities(), energy);
         let pressure =
             VirialPressure::new(snapshot.time, flight.velocities(), temperature, Some(t_e));
@@ -168,6 +177,7 @@ impl Replay {
             grids,
             diffusion,
             next_emit: snapshot.time,
+            max_gap: MAX_GRID_POINTS_PER_GAP * finest_dt,
             resum_every: 16 * n as u64,
             resum_countdown: 16 * n as u64,
             options: options.clone(),
@@ -352,6 +362,17 @@ impl Replay {
             ));
         }
         if t > self.next_emit {
+            if t - last > self.max_gap {
+                return Err(self.invalid(
+                    c,
+                    format!(
+                        "comes {} time units after the event before it, more than {:e} grid \
+                         intervals: the recording's times are damaged",
+                        t - last,
+                        MAX_GRID_POINTS_PER_GAP
+                    ),
+                ));
+            }
             self.emit_before(t, false);
         }
         let v = self.flight.apply(c);
@@ -369,7 +390,7 @@ impl Replay {
     /// computes the analysis.
     pub fn finish(mut self, end_time: f64) -> Result<Analysis, AnalysisError> {
         let last = self.flight.time();
-        if !(end_time >= last) || end_time == f64::INFINITY {
+        if !(end_time >= last) || end_time - last > self.max_gap {
             return Err(AnalysisError::EndTime {
                 end: end_time,
                 last,

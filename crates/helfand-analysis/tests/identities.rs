@@ -708,6 +708,13 @@ fn bad_streams_are_reported_with_the_collision_index() {
     assert!(e.contains("finite time"), "{e}");
     assert!(replay.clone().finish(f64::INFINITY).is_err());
     assert!(replay.clone().finish(r.collisions[1].time - 1.0).is_err());
+    // so is a huge finite one, which would emit ~1e300 grid points (a hang as good as forever)
+    never.time = 1e300;
+    let e = replay.push(&never).unwrap_err().to_string();
+    assert!(e.contains("damaged"), "{e}");
+    assert!(replay.clone().finish(1e300).is_err());
+    // a real gap is fine: the replay still takes the next collision
+    replay.push(&r.collisions[2]).unwrap();
     // a window the recording cannot fill is an error that names the coefficient
     let short = AnalysisOptions {
         fit_window_te: Some([50.0, 90.0]),
