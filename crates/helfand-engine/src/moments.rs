@@ -395,13 +395,6 @@ impl VirialPressure {
         self.virial
     }
 
-    /// Z from the virial alone since the start, 1 + Σ r·δv / (2 E_kin Δt) with the kinetic energy
-    /// given; `None` before time has passed. The cheap running estimate the recorder writes.
-    pub fn z_from_virial(&self, t: f64, kinetic_energy: f64) -> Option<f64> {
-        let dt = t - self.start;
-        (dt > 0.0).then(|| 1.0 + (self.virial[0] + self.virial[1]) / (2.0 * kinetic_energy * dt))
-    }
-
     /// The pressure tensor and Z from the start to `end` (≥ the last collision) in a box of
     /// area `volume`, with k_BT = `temperature` (usually the end's). Does not close blocks.
     pub fn summary(&self, end: f64, volume: f64, temperature: f64) -> PressureSummary {

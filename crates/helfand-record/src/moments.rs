@@ -4,15 +4,17 @@
 //! kinetic rate, collisional part = sum of the jumps at collisions (m = 1).
 
 use crate::format::{HelfandMoments, Parts};
-use helfand_engine::moments::{Component, HelfandAccumulator, PairVelocities, VirialPressure};
+use helfand_engine::moments::{Component, HelfandAccumulator, PairVelocities};
 use helfand_engine::{Collision, State};
 
 #[derive(Debug, Clone, Default)]
 pub struct MomentAccumulator {
     /// The raw moments (no bulk offset: the analyser subtracts the mean P V t).
     helfand: HelfandAccumulator,
-    /// The virial for the running Z and the collision count (no Z blocks).
-    pressure: VirialPressure,
+    /// Start of the measurement phase.
+    start: f64,
+    /// Collisions since the start.
+    collisions: u64,
     /// Total momentum at the last re-sum.
     momentum: [f64; 2],
 }
@@ -27,12 +29,8 @@ impl MomentAccumulator {
         let t = state.time();
         let mut m = MomentAccumulator {
             helfand: HelfandAccumulator::new(t, velocities(state), 0.0),
-            pressure: VirialPressure::new(
-                t,
-                velocities(state),
-                state.kinetic_energy() / state.n() as f64,
-                None,
-            ),
+            start: t,
+            collisions: 0,
             momentum: [0.0; 2],
         };
         m.resum(state);
@@ -50,7 +48,7 @@ impl MomentAccumulator {
     pub fn collision(&mut self, c: &Collision, vi: [f64; 2], vj: [f64; 2]) {
         let v = PairVelocities::from_after(c, vi, vj);
         self.helfand.collision(c, &v);
-        self.pressure.collision(c, &v);
+        self.collisions += 1;
     }
 
     /// Kinetic energy Σ|v|²/2 (the raw bulk rate) and momentum Σv as of the last
@@ -64,12 +62,16 @@ impl MomentAccumulator {
 
     /// Collisions since the start.
     pub fn collisions(&self) -> u64 {
-        self.pressure.collisions()
+        self.collisions
     }
 
     /// Z from the virial since the start: 1 + Σ r·δv / (2 E_kin Δt); `None` before time passed.
+    /// Σ r·δv / 2 is the collisional bulk (trace/2) moment, so the running Z needs no
+    /// accumulator of its own (and the recorder's per-collision work stays the moments').
     pub fn z_running(&self, t: f64, kinetic_energy: f64) -> Option<f64> {
-        self.pressure.z_from_virial(t, kinetic_energy)
+        let dt = t - self.start;
+        let half_virial = self.helfand.collisional()[Component::BulkTrace.index()];
+        (dt > 0.0).then(|| 1.0 + half_virial / (kinetic_energy * dt))
     }
 
     /// The moments at time t ≥ the last collision.
