@@ -33,42 +33,21 @@
 //!
 //! ```
 //! use helfand_analysis::{combine, write_curves_csv, AnalysisOptions, Replay, Transport};
-//! use helfand_engine::{
-//!     run, Collision, Control, Lattice, Measure, Observer, ObserverError, ObserverResult, Phase,
-//!     RunPlan, Simulation, Snapshot, State, SystemConfig,
-//! };
-//!
-//! /// What a recording of the measurement phase keeps.
-//! #[derive(Default)]
-//! struct Tape { first: Option<Snapshot>, collisions: Vec<Collision>, end: f64 }
-//! impl Observer for Tape {
-//!     fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
-//!         if phase == Phase::Measurement { self.first = Some(state.snapshot()); }
-//!         Ok(Control::Continue)
-//!     }
-//!     fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
-//!         if self.first.is_some() { self.collisions.push(*c); }
-//!         Ok(Control::Continue)
-//!     }
-//!     fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
-//!         self.end = state.time();
-//!         Ok(())
-//!     }
-//! }
+//! use helfand_engine::{run, Lattice, Measure, MeasurementTape, RunPlan, Simulation, SystemConfig};
 //!
 //! let options = AnalysisOptions { fit_window_te: Some([1.0, 4.0]), ..AnalysisOptions::default() };
 //! let mut per_recording = Vec::new();
 //! for seed in [1, 2] {
 //!     let config = SystemConfig { n: 64, nu: 0.3, lattice: Lattice::Square, seed };
 //!     let plan = RunPlan { equilibrate_collisions: 1000, measure: Measure::Collisions(20_000), sample_dt: None };
-//!     let mut tape = Tape::default();
+//!     let mut tape = MeasurementTape::new(); // what a recording of the measurement phase keeps
 //!     run(&mut Simulation::new(&config)?, &plan, &mut tape)?;
 //!
-//!     let mut replay = Replay::new(tape.first.as_ref().unwrap(), &options)?; // N, ν, box from it
+//!     let mut replay = Replay::new(tape.start.as_ref().unwrap(), &options)?; // N, ν, box from it
 //!     for c in &tape.collisions {
 //!         replay.push(c)?;
 //!     }
-//!     per_recording.push(replay.finish(tape.end)?); // the recording's end time
+//!     per_recording.push(replay.finish(tape.end.unwrap())?); // the recording's end time
 //! }
 //! let all = combine(&per_recording)?; // K trajectories: mean ± standard error over them
 //! assert_eq!(all.trajectories, 2);

@@ -741,10 +741,9 @@ fn replayed_positions_and_velocities_follow_the_engine() {
         measure: Measure::Collisions(300_000),
         sample_dt: None,
     };
-    let mut rec = common::Recorder::default();
+    let mut rec = helfand_engine::MeasurementTape::new();
     run(&mut sim, &plan, &mut rec).unwrap();
-    let mut replay =
-        Replay::new(rec.snapshot.as_ref().unwrap(), &AnalysisOptions::default()).unwrap();
+    let mut replay = Replay::new(rec.start.as_ref().unwrap(), &AnalysisOptions::default()).unwrap();
     for c in &rec.collisions {
         replay.push(c).unwrap();
     }

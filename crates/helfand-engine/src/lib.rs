@@ -33,7 +33,9 @@ pub mod theory;
 pub use config::{InitialState, Lattice, SystemConfig, RNG_NAME};
 pub use error::{EngineError, ObserverError};
 pub use flight::{Deviation, FlightDisk, FreeFlight, SnapshotError};
-pub use observer::{Collision, Control, Observer, ObserverResult, Phase, StopOnFlag};
+pub use observer::{
+    Collision, Control, MeasurementTape, Observer, ObserverResult, Phase, StopOnFlag,
+};
 pub use queue::{CalendarQueue, EventQueue, HeapQueue, ReferenceQueue};
 pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
 pub use sim::{

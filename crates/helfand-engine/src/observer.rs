@@ -2,7 +2,7 @@
 //! leaves the engine.
 
 use crate::error::ObserverError;
-use crate::state::State;
+use crate::state::{Snapshot, State};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// One executed collision.
@@ -176,5 +176,63 @@ impl Observer for StopOnFlag<'_> {
     }
     fn sample(&mut self, _: &State) -> ObserverResult {
         Ok(self.poll())
+    }
+}
+
+/// The measurement phase kept in memory the way a recording keeps it: the snapshot at its start,
+/// every collision after it, its end time and, if asked, the state at every sample (with the
+/// number of collisions taped by then). For tests, examples and short in-memory analyses (feed
+/// `start` and `collisions` to a replay); long runs belong in a recording.
+#[derive(Debug, Clone, Default)]
+pub struct MeasurementTape {
+    /// The state when the measurement phase began (`None` if it never did).
+    pub start: Option<Snapshot>,
+    /// Every collision of the measurement phase, in order.
+    pub collisions: Vec<Collision>,
+    /// (collisions taped so far, state) at each sample, with [`MeasurementTape::with_samples`].
+    pub samples: Vec<(usize, Snapshot)>,
+    /// Time at which the run ended.
+    pub end: Option<f64>,
+    keep_samples: bool,
+}
+
+impl MeasurementTape {
+    /// A tape of the start snapshot, the collisions and the end time.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A tape that also keeps the full state at every sample time.
+    pub fn with_samples() -> Self {
+        MeasurementTape {
+            keep_samples: true,
+            ..Self::default()
+        }
+    }
+}
+
+impl Observer for MeasurementTape {
+    fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
+        if phase == Phase::Measurement {
+            self.start = Some(state.snapshot());
+        }
+        Ok(Control::Continue)
+    }
+    #[inline]
+    fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
+        if self.start.is_some() {
+            self.collisions.push(*c);
+        }
+        Ok(Control::Continue)
+    }
+    fn sample(&mut self, state: &State) -> ObserverResult {
+        if self.keep_samples {
+            self.samples.push((self.collisions.len(), state.snapshot()));
+        }
+        Ok(Control::Continue)
+    }
+    fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
+        self.end = Some(state.time());
+        Ok(())
     }
 }

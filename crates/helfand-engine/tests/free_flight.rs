@@ -4,39 +4,9 @@
 use helfand_engine::measure::OnlineMeasurements;
 use helfand_engine::moments::VirialPressure;
 use helfand_engine::{
-    run, theory::Enskog, Collision, Control, FreeFlight, Lattice, Measure, Observer,
-    ObserverResult, Phase, RunPlan, Simulation, Snapshot, State, SystemConfig,
+    run, theory::Enskog, FreeFlight, Lattice, Measure, MeasurementTape, RunPlan, Simulation,
+    Snapshot, SystemConfig,
 };
-
-/// The measurement phase's start snapshot, its collisions, and the state at every sample.
-#[derive(Default)]
-struct Tape {
-    measuring: bool,
-    start: Option<Snapshot>,
-    /// (collisions so far, snapshot) at each sample.
-    samples: Vec<(usize, Snapshot)>,
-    collisions: Vec<Collision>,
-}
-
-impl Observer for Tape {
-    fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
-        self.measuring = phase == Phase::Measurement;
-        if self.measuring {
-            self.start = Some(state.snapshot());
-        }
-        Ok(Control::Continue)
-    }
-    fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
-        if self.measuring {
-            self.collisions.push(*c);
-        }
-        Ok(Control::Continue)
-    }
-    fn sample(&mut self, state: &State) -> ObserverResult {
-        self.samples.push((self.collisions.len(), state.snapshot()));
-        Ok(Control::Continue)
-    }
-}
 
 #[test]
 fn replaying_the_collisions_reproduces_the_engine_state_at_every_sample() {
@@ -55,7 +25,7 @@ fn replaying_the_collisions_reproduces_the_engine_state_at_every_sample() {
             measure: Measure::Collisions(20_000),
             sample_dt: Some(5.0 * t_e),
         };
-        let mut tape = Tape::default();
+        let mut tape = MeasurementTape::with_samples();
         let mut online = OnlineMeasurements::new(nu);
         run(&mut sim, &plan, &mut (&mut tape, &mut online)).unwrap();
         let start = tape.start.clone().unwrap();

@@ -2,8 +2,7 @@
 //! seeded; a failing assertion names its seed.
 
 use helfand_engine::{
-    theory::Enskog, Collision, Control, Lattice, Measure, Observer, ObserverResult, Phase, RunPlan,
-    Simulation, Snapshot, State, SystemConfig,
+    theory::Enskog, Collision, Lattice, Measure, MeasurementTape, RunPlan, Simulation, SystemConfig,
 };
 use helfand_record::{
     recover, verify, EndReason, Item, RecordError, RecordOptions, Recorder, Recording, Select,
@@ -15,30 +14,6 @@ fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("helfand-record-tests-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
-}
-
-/// Collects every engine event of the measurement phase and the state at its start.
-#[derive(Default)]
-struct Collect {
-    measuring: bool,
-    events: Vec<Collision>,
-    start: Option<Snapshot>,
-}
-
-impl Observer for Collect {
-    fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
-        self.measuring = phase == Phase::Measurement;
-        if self.measuring {
-            self.start = Some(state.snapshot());
-        }
-        Ok(Control::Continue)
-    }
-    fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
-        if self.measuring {
-            self.events.push(*c);
-        }
-        Ok(Control::Continue)
-    }
 }
 
 fn config(n: usize, nu: f64, lattice: Lattice, seed: u64) -> SystemConfig {
@@ -69,7 +44,12 @@ fn deterministic(options: RecordOptions) -> RecordOptions {
 }
 
 /// Records a run; returns the engine's own events too.
-fn record(path: &Path, cfg: &SystemConfig, plan: &RunPlan, options: RecordOptions) -> Collect {
+fn record(
+    path: &Path,
+    cfg: &SystemConfig,
+    plan: &RunPlan,
+    options: RecordOptions,
+) -> MeasurementTape {
     let mut sim = Simulation::new(cfg).unwrap_or_else(|e| panic!("seed {}: {e}", cfg.seed));
     let mut rec = Recorder::create(
         path,
@@ -79,7 +59,7 @@ fn record(path: &Path, cfg: &SystemConfig, plan: &RunPlan, options: RecordOption
         deterministic(options),
     )
     .unwrap();
-    let mut collect = Collect::default();
+    let mut collect = MeasurementTape::new();
     let outcome = helfand_engine::run(&mut sim, plan, &mut (&mut collect, &mut rec))
         .unwrap_or_else(|e| panic!("seed {}: {e}", cfg.seed));
     let stats = rec.finish(EndReason::of_run(&outcome)).unwrap();
@@ -112,7 +92,7 @@ fn every_engine_event_is_recorded_and_decodes_exactly() {
         assert!(b.len() <= 1000);
         for e in 0..b.len() {
             let got = b.collision(e);
-            let want = collect.events[k];
+            let want = collect.collisions[k];
             assert_eq!(got.time, want.time);
             assert_eq!((got.i, got.j), (want.i, want.j));
             assert_eq!(got.r_ij, want.r_ij);
@@ -120,7 +100,7 @@ fn every_engine_event_is_recorded_and_decodes_exactly() {
             k += 1;
         }
     }
-    assert_eq!(k, collect.events.len());
+    assert_eq!(k, collect.collisions.len());
     let snaps: Vec<_> = rec.snapshots().unwrap().map(|s| s.unwrap()).collect();
     assert_eq!(snaps[0].snapshot, collect.start.clone().unwrap());
     assert!(snaps.len() >= 3, "start, periodic, end: {}", snaps.len());
@@ -217,8 +197,8 @@ fn measurements_hold_the_helfand_moments_of_the_collision_stream() {
     let mut t = start.time;
     let mut next = 0;
     for m in &measurements {
-        while next < collect.events.len() && collect.events[next].time <= m.time {
-            let c = collect.events[next];
+        while next < collect.collisions.len() && collect.collisions[next].time <= m.time {
+            let c = collect.collisions[next];
             let r = rate(&v);
             for k in 0..5 {
                 kin[k] += r[k] * (c.time - t);

@@ -3,35 +3,8 @@
 #![allow(dead_code)]
 
 use helfand_engine::{
-    run, Collision, Control, Lattice, Measure, Observer, ObserverError, ObserverResult, Phase,
-    RunPlan, Simulation, Snapshot, State, SystemConfig,
+    run, Collision, Lattice, Measure, MeasurementTape, RunPlan, Simulation, Snapshot, SystemConfig,
 };
-
-#[derive(Default)]
-pub struct Recorder {
-    pub snapshot: Option<Snapshot>,
-    pub collisions: Vec<Collision>,
-    pub end: f64,
-}
-
-impl Observer for Recorder {
-    fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
-        if phase == Phase::Measurement {
-            self.snapshot = Some(state.snapshot());
-        }
-        Ok(Control::Continue)
-    }
-    fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
-        if self.snapshot.is_some() {
-            self.collisions.push(*c);
-        }
-        Ok(Control::Continue)
-    }
-    fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
-        self.end = state.time();
-        Ok(())
-    }
-}
 
 pub struct Recording {
     pub snapshot: Snapshot,
@@ -59,12 +32,12 @@ pub fn record(
         measure: Measure::Collisions(measure),
         sample_dt: None,
     };
-    let mut rec = Recorder::default();
-    run(&mut sim, &plan, &mut rec).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+    let mut tape = MeasurementTape::new();
+    run(&mut sim, &plan, &mut tape).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
     Recording {
-        snapshot: rec.snapshot.expect("measurement phase"),
-        collisions: rec.collisions,
-        end: rec.end,
+        snapshot: tape.start.expect("measurement phase"),
+        collisions: tape.collisions,
+        end: tape.end.expect("the run ended"),
     }
 }
 
