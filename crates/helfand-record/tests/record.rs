@@ -1,6 +1,8 @@
 //! Recording round trips, determinism, moments, truncation and the typed errors. Every run is
 //! seeded; a failing assertion names its seed.
 
+mod common;
+
 use helfand_engine::{
     theory::Enskog, Collision, Lattice, Measure, MeasurementTape, RunPlan, Simulation, SystemConfig,
 };
@@ -465,30 +467,19 @@ fn an_idle_open_chunk_is_flushed_within_the_interval() {
 
 /// Rewrites a recording through the public writer API with one event changed.
 fn tampered(src: &Path, name: &str, event: u64, change: impl Fn(&mut Collision)) -> PathBuf {
-    let rec = Recording::open(src).unwrap();
     let out = temp(name);
-    let options = SinkOptions {
-        max_flush_interval: None,
-        ..SinkOptions::default()
-    };
-    let mut sink = helfand_record::McapSink::create(&out, rec.description(), options).unwrap();
-    for item in rec.items(Select::ALL).unwrap() {
-        match item.unwrap() {
-            Item::Snapshot(s) => sink.write_snapshot(&s.snapshot, s.kind).unwrap(),
-            Item::Batch(b) => {
-                let mut events: Vec<Collision> = (0..b.len()).map(|k| b.collision(k)).collect();
-                for (k, e) in events.iter_mut().enumerate() {
-                    if b.first_event + k as u64 == event {
-                        change(e);
-                    }
+    common::rewrite(
+        src,
+        &out,
+        |_| {},
+        |first, events| {
+            for (k, e) in events.iter_mut().enumerate() {
+                if first + k as u64 == event {
+                    change(e);
                 }
-                sink.write_events(b.first_event, &events).unwrap();
             }
-            Item::Measurement(m) => sink.write_measurement(&m).unwrap(),
-            Item::RunEnd(_) => {}
-        }
-    }
-    sink.finish(EndReason::Completed).unwrap();
+        },
+    );
     out
 }
 

@@ -2,6 +2,8 @@
 //! events the batches hold after the starting snapshot, and a gap or a repeat in the event
 //! indices is a clear error.
 
+mod common;
+
 use helfand_engine::Collision;
 use helfand_record::{
     verify, EndReason, Event, Item, McapSink, RecordError, Recording, Select, SinkOptions,
@@ -89,34 +91,21 @@ fn the_event_form_interleaves_later_snapshots_at_their_event_index() {
 /// Rewrites the fixture through the public writer API (which itself refuses batches that do
 /// not continue the previous one) with the event index of one snapshot changed.
 fn with_snapshot_index(name: &str, kind: SnapshotKind, nth: usize, delta: i64) -> PathBuf {
-    let rec = Recording::open(fixture()).unwrap();
     let out = temp(name);
-    let options = SinkOptions {
-        max_flush_interval: None,
-        ..SinkOptions::default()
-    };
-    let mut sink = McapSink::create(&out, rec.description(), options).unwrap();
     let mut seen = 0;
-    for item in rec.items(Select::ALL).unwrap() {
-        match item.unwrap() {
-            Item::Snapshot(mut s) => {
-                if s.kind == kind {
-                    if seen == nth {
-                        s.snapshot.collisions = s.snapshot.collisions.saturating_add_signed(delta);
-                    }
-                    seen += 1;
+    common::rewrite(
+        &fixture(),
+        &out,
+        |s| {
+            if s.kind == kind {
+                if seen == nth {
+                    s.snapshot.collisions = s.snapshot.collisions.saturating_add_signed(delta);
                 }
-                sink.write_snapshot(&s.snapshot, s.kind).unwrap()
+                seen += 1;
             }
-            Item::Batch(b) => {
-                let events: Vec<Collision> = (0..b.len()).map(|k| b.collision(k)).collect();
-                sink.write_events(b.first_event, &events).unwrap();
-            }
-            Item::Measurement(m) => sink.write_measurement(&m).unwrap(),
-            Item::RunEnd(_) => {}
-        }
-    }
-    sink.finish(EndReason::Completed).unwrap();
+        },
+        |_, _| {},
+    );
     out
 }
 
