@@ -21,6 +21,19 @@ pub fn non_negative(s: &str) -> Result<f64, String> {
     Ok(x)
 }
 
+/// Crystal cells `NX:NY` (columns:rows, both whole numbers ≥ 1); whether they fit N is the
+/// engine's check.
+pub fn cells(s: &str) -> Result<[usize; 2], String> {
+    let parse = |part: &str| part.trim().parse::<usize>().ok().filter(|&k| k >= 1);
+    match s.split_once(':') {
+        Some((nx, ny)) => match (parse(nx), parse(ny)) {
+            (Some(nx), Some(ny)) => Ok([nx, ny]),
+            _ => Err(format!("'{s}' is not NX:NY with whole numbers >= 1")),
+        },
+        None => Err(format!("'{s}' is not NX:NY (columns:rows, e.g. 64:64)")),
+    }
+}
+
 /// A chunk size in bytes, at least [`helfand_record::MIN_CHUNK_SIZE`] (refused, not raised, when
 /// smaller: the file would not have the layout asked for).
 pub fn chunk_size(s: &str) -> Result<u64, String> {
@@ -73,6 +86,7 @@ fn flag_of_field(field: &str) -> &str {
     match field {
         "n" => "--n",
         "nu" => "--nu",
+        "cells" => "--cells",
         other => other,
     }
 }
@@ -82,6 +96,8 @@ pub fn cli_error(e: impl Into<helfand::RunError>) -> anyhow::Error {
     use helfand_engine::EngineError;
     match e.into() {
         helfand::RunError::Engine(EngineError::InvalidConfig { field, reason }) => {
+            // the engine's hint at its `cells` field, in the option's words
+            let reason = reason.replace("(cells NX:NY", "(--cells NX:NY");
             anyhow::anyhow!("invalid {}: {reason}", flag_of_field(field))
         }
         other => other.into(),

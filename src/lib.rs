@@ -5,7 +5,7 @@
 //! ```
 //! use helfand::{run_one, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK};
 //! use helfand_engine::{Lattice, SystemConfig};
-//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
+//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1, cells: None };
 //! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, Span::CollisionsPerDisk(200.0), Span::EnskogTimes(1.0));
 //! let report = run_one(&spec, &mut ()).unwrap();
 //! assert_eq!(report.measurements.collisions, 10_000);

@@ -15,6 +15,7 @@ fn config(seed: u64) -> SystemConfig {
         nu: 0.3,
         lattice: Lattice::Square,
         seed,
+        cells: None,
     }
 }
 

@@ -78,6 +78,7 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
             nu,
             lattice: Lattice::Triangular,
             seed: 1,
+            cells: None,
         };
         let before = live_bytes();
         let mut sim: Simulation =

@@ -72,6 +72,7 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
         nu: args.nu,
         lattice: Lattice::Triangular,
         seed: 1,
+        cells: None,
     };
     let timed = (args.collisions_per_disk * args.n as f64 / 2.0) as u64;
     let plan = RunPlan {

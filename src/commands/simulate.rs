@@ -4,7 +4,7 @@
 //! Time options follow one rule, like `analyse --dt` / `--dt-abs`: a plain option is in Enskog
 //! mean free times t_E, its `-abs` twin in absolute simulated time σ √(m / k_BT).
 
-use crate::args::{chunk_size, cli_error, non_negative, positive};
+use crate::args::{cells, chunk_size, cli_error, non_negative, positive};
 use crate::progress::{Goal, Progress};
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -31,9 +31,16 @@ pub struct SimulateArgs {
     /// Packing fraction ν = N π σ² / (4 V).
     #[arg(long, default_value_t = 0.5, value_parser = positive, allow_negative_numbers = true)]
     pub nu: f64,
-    /// Initial lattice: square (ν < π/4) or triangular (ν < π/(2√3)).
+    /// Initial lattice: square (ν < π/4) or triangular (ν < π/(2√3)). A triangular start is a
+    /// perfect crystal that fits its box: NX columns × NY rows (NX·NY = N, NY even), box
+    /// NX·a × NY·a·√3/2, the most nearly square such box, which must have L_x/L_y within [1/2, 2]
+    /// (else the error names the nearest N that work); see --cells.
     #[arg(long, default_value = "square")]
     pub lattice: Lattice,
+    /// Triangular start only: the crystal's columns and rows instead of the most nearly square
+    /// choice (NX·NY must equal N, NY even; any aspect ratio).
+    #[arg(long, value_name = "NX:NY", value_parser = cells)]
+    pub cells: Option<[usize; 2]>,
     /// Seed of the velocity generator.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -90,6 +97,7 @@ impl SimulateArgs {
             nu: self.nu,
             lattice: self.lattice,
             seed,
+            cells: self.cells,
         }
     }
 

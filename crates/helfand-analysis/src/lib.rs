@@ -10,7 +10,7 @@
 //! ```
 //! use helfand_analysis::{AnalysisOptions, ReplayObserver, Transport};
 //! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
-//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
+//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1, cells: None };
 //! let mut sim = Simulation::new(&config)?;
 //! let plan = RunPlan { equilibrate_collisions: 2000, measure: Measure::Collisions(100_000), sample_dt: None };
 //! let options = AnalysisOptions { fit_window_te: Some([2.0, 8.0]), ..AnalysisOptions::default() };
@@ -38,7 +38,7 @@
 //! let options = AnalysisOptions { fit_window_te: Some([1.0, 4.0]), ..AnalysisOptions::default() };
 //! let mut per_recording = Vec::new();
 //! for seed in [1, 2] {
-//!     let config = SystemConfig { n: 64, nu: 0.3, lattice: Lattice::Square, seed };
+//!     let config = SystemConfig { n: 64, nu: 0.3, lattice: Lattice::Square, seed, cells: None };
 //!     let plan = RunPlan { equilibrate_collisions: 1000, measure: Measure::Collisions(20_000), sample_dt: None };
 //!     let mut tape = MeasurementTape::new(); // what a recording of the measurement phase keeps
 //!     run(&mut Simulation::new(&config)?, &plan, &mut tape)?;

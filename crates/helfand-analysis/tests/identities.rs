@@ -164,6 +164,7 @@ fn z_equals_the_engines_online_measurement() {
             nu,
             lattice: Lattice::Triangular,
             seed,
+            cells: None,
         };
         let mut sim = Simulation::new(&config).unwrap();
         let plan = RunPlan {
@@ -734,6 +735,7 @@ fn replayed_positions_and_velocities_follow_the_engine() {
         nu: 0.35,
         lattice: Lattice::Square,
         seed,
+        cells: None,
     };
     let mut sim = Simulation::new(&config).unwrap();
     let plan = RunPlan {

@@ -28,6 +28,7 @@ fn trajectory(n: usize, nu: f64, seed: u64, per_disk: u64, o: &AnalysisOptions) 
         nu,
         lattice: Lattice::Square,
         seed,
+        cells: None,
     };
     let mut sim = Simulation::new(&config).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
     let plan = RunPlan {
@@ -337,6 +338,7 @@ fn diffusion_finite_box_mode_coupling() {
             nu,
             lattice: Lattice::Square,
             seed: 0,
+            cells: None,
         };
         let box_size = Simulation::new(&config).unwrap().state().box_size();
         let tau = box_relaxation_time(nu, box_size);

@@ -55,13 +55,64 @@ impl FromStr for Lattice {
     }
 }
 
-/// Everything that determines a trajectory: N, ν, lattice and seed (σ = m = k_BT = 1).
+/// Everything that determines a trajectory: N, ν, lattice, seed and, for a triangular start,
+/// optionally the lattice cells (σ = m = k_BT = 1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SystemConfig {
     pub n: usize,
     pub nu: f64,
     pub lattice: Lattice,
     pub seed: u64,
+    /// Triangular start only: `[columns, rows]` of the crystal, instead of the most nearly square
+    /// choice of [`triangular_cells`]. `columns · rows` must be N and `rows` even.
+    pub cells: Option<[usize; 2]>,
+}
+
+/// Widest box aspect ratio L_x/L_y (or L_y/L_x) a triangular start may choose by itself. A
+/// strip thinner than half its length makes the shorter side the one that limits the minimum
+/// image and the longest sound wavelength, so finite-size effects turn anisotropic and the two
+/// shear components (averaged as if equivalent) stop being so; within a factor 2 every N with a
+/// good factorisation is close to a square start's box.
+pub const MAX_TRIANGULAR_ASPECT: f64 = 2.0;
+
+/// Height of a row of the triangular lattice, √3/2, in units of the lattice spacing a.
+fn row_height() -> f64 {
+    3f64.sqrt() / 2.0
+}
+
+/// Aspect ratio L_x/L_y of a triangular crystal of `columns × rows` cells.
+pub fn triangular_aspect([columns, rows]: [usize; 2]) -> f64 {
+    columns as f64 / (rows as f64 * row_height())
+}
+
+/// The cells `[columns, rows]` a triangular start of N disks uses: columns · rows = N, rows even
+/// (so the staggered rows close across the periodic edge), and the box L_x = columns · a,
+/// L_y = rows · a √3/2 as nearly square as possible (smallest |ln(L_x/L_y)|, ties to fewer rows).
+/// `None` when no factorisation has an aspect ratio within [1/[`MAX_TRIANGULAR_ASPECT`],
+/// [`MAX_TRIANGULAR_ASPECT`]] (odd N, primes times two, …).
+pub fn triangular_cells(n: usize) -> Option<[usize; 2]> {
+    // divisor pairs (d, N/d) with d ≤ √N: O(√N)
+    (1..)
+        .take_while(|d| d * d <= n)
+        .filter(|d| n % d == 0)
+        .flat_map(|d| [d, n / d])
+        .filter(|rows| rows % 2 == 0)
+        .map(|rows| [n / rows, rows])
+        .filter(|&cells| triangular_aspect(cells).ln().abs() <= MAX_TRIANGULAR_ASPECT.ln())
+        .min_by(|&a, &b| {
+            let (a, b) = (
+                triangular_aspect(a).ln().abs(),
+                triangular_aspect(b).ln().abs(),
+            );
+            a.total_cmp(&b)
+        })
+}
+
+/// The nearest disk numbers below and above `n` (if any) that [`triangular_cells`] accepts.
+pub fn nearest_triangular_n(n: usize) -> (Option<usize>, Option<usize>) {
+    let below = (2..n).rev().find(|&m| triangular_cells(m).is_some());
+    let above = (n + 1..).find(|&m| triangular_cells(m).is_some());
+    (below, above)
 }
 
 /// Positions, velocities and box of a state, in reduced units.
@@ -96,6 +147,26 @@ impl SystemConfig {
                 ),
             ));
         }
+        if let Some([columns, rows]) = self.cells {
+            if self.lattice != Lattice::Triangular {
+                return Err(EngineError::config(
+                    "cells",
+                    format!(
+                        "only a triangular start takes cells, not a {} one",
+                        self.lattice
+                    ),
+                ));
+            }
+            if columns.checked_mul(rows) != Some(self.n) || rows % 2 != 0 {
+                return Err(EngineError::config(
+                    "cells",
+                    format!(
+                        "{columns}:{rows} needs columns x rows = N = {} and an even number of rows (so the stagger closes across the periodic edge)",
+                        self.n
+                    ),
+                ));
+            }
+        }
         let limit = self.lattice.max_packing();
         if self.nu >= limit {
             return Err(EngineError::config(
@@ -109,9 +180,14 @@ impl SystemConfig {
         Ok(())
     }
 
-    /// Builds the initial state: the first N sites of the smallest near-square lattice grid that
-    /// holds N, in a box sized for exactly the requested ν, and Maxwell–Boltzmann velocities with
-    /// zero total momentum and kinetic energy exactly N k_BT.
+    /// Builds the initial state and Maxwell–Boltzmann velocities with zero total momentum and
+    /// kinetic energy exactly N k_BT, in a box sized for exactly the requested ν.
+    ///
+    /// Square start: the first N sites of the smallest near-square grid that holds N.
+    /// Triangular start: a perfect crystal that fits its box, `columns × rows` sites
+    /// ([`SystemConfig::cells`] or else [`triangular_cells`]) in L_x = columns · a,
+    /// L_y = rows · a √3/2, so every nearest-neighbour distance is a = √(ν_cp/ν), across the
+    /// periodic edges too.
     pub fn initial_state(&self) -> Result<InitialState, EngineError> {
         self.validate()?;
         let n = self.n;
@@ -130,12 +206,13 @@ impl SystemConfig {
                 ([cols as f64 * a, rows as f64 * a], pos)
             }
             Lattice::Triangular => {
-                let row_height = 3f64.sqrt() / 2.0;
-                let cols = (n as f64 * row_height).sqrt().ceil().max(1.0) as usize;
-                // an even number of rows keeps the staggering periodic
-                let rows = n.div_ceil(cols).next_multiple_of(2);
+                let [cols, rows] = match self.cells {
+                    Some(cells) => cells,
+                    None => triangular_cells(n).ok_or_else(|| self.no_triangular_fit())?,
+                };
+                // N π/4 = ν · (cols a)(rows a √3/2) with cols · rows = N
                 let a =
-                    (n as f64 * PI / (4.0 * self.nu * row_height * (cols * rows) as f64)).sqrt();
+                    (n as f64 * PI / (4.0 * self.nu * row_height() * (cols * rows) as f64)).sqrt();
                 if a <= 1.0 {
                     return Err(self.too_dense(cols * rows));
                 }
@@ -145,11 +222,11 @@ impl SystemConfig {
                         let shift = if r % 2 == 1 { 0.5 } else { 0.0 };
                         [
                             (c as f64 + 0.25 + shift) * a,
-                            (r as f64 + 0.5) * a * row_height,
+                            (r as f64 + 0.5) * a * row_height(),
                         ]
                     })
                     .collect();
-                ([cols as f64 * a, rows as f64 * a * row_height], pos)
+                ([cols as f64 * a, rows as f64 * a * row_height()], pos)
             }
         };
         if box_size[0].min(box_size[1]) <= 2.0 {
@@ -167,6 +244,23 @@ impl SystemConfig {
             positions,
             velocities,
         })
+    }
+
+    fn no_triangular_fit(&self) -> EngineError {
+        let (below, above) = nearest_triangular_n(self.n);
+        let nearby: Vec<String> = below
+            .into_iter()
+            .chain(above)
+            .map(|m| m.to_string())
+            .collect();
+        EngineError::config(
+            "n",
+            format!(
+                "{} disks make no triangular crystal with an even number of rows and a box aspect ratio within 1/{MAX_TRIANGULAR_ASPECT} to {MAX_TRIANGULAR_ASPECT}; use N = {}, or give the cells explicitly (cells NX:NY, NX x NY = N, NY even)",
+                self.n,
+                nearby.join(" or ")
+            ),
+        )
     }
 
     fn too_dense(&self, sites: usize) -> EngineError {
@@ -224,6 +318,7 @@ mod tests {
             nu,
             lattice,
             seed: 7,
+            cells: None,
         }
     }
 
@@ -233,8 +328,8 @@ mod tests {
             (2usize, Lattice::Square),
             (7, Lattice::Square),
             (1000, Lattice::Square),
-            (3, Lattice::Triangular),
-            (1001, Lattice::Triangular),
+            (6, Lattice::Triangular),
+            (1020, Lattice::Triangular),
         ] {
             let nu = 0.02 * (n as f64).ln().max(1.0) / 2.0;
             let s = config(n, nu, lattice).initial_state().unwrap();
@@ -261,6 +356,117 @@ mod tests {
             .map(|w| 0.5 * (w[0] * w[0] + w[1] * w[1]))
             .sum();
         assert!((ke / 1001.0 - 1.0).abs() < 1e-14);
+    }
+
+    /// Minimum-image distance in a periodic box.
+    fn distance(a: [f64; 2], b: [f64; 2], [lx, ly]: [f64; 2]) -> f64 {
+        let mut dx = a[0] - b[0];
+        let mut dy = a[1] - b[1];
+        dx -= lx * (dx / lx).round();
+        dy -= ly * (dy / ly).round();
+        (dx * dx + dy * dy).sqrt()
+    }
+
+    /// Every disk of a perfect periodic triangular crystal has six neighbours at exactly a and
+    /// none closer than a√3 otherwise; checked over all minimum-image pairs, so a defect at the
+    /// periodic seam (a short or long bond across an edge) would show.
+    fn assert_perfect_crystal(s: &InitialState, nu: f64, what: &str) {
+        let n = s.positions.len();
+        let a = (NU_MAX / nu).sqrt();
+        let mut neighbours = vec![0usize; n];
+        for i in 0..n {
+            for j in 0..i {
+                let r = distance(s.positions[i], s.positions[j], s.box_size);
+                if (r - a).abs() < 1e-9 * a {
+                    neighbours[i] += 1;
+                    neighbours[j] += 1;
+                } else {
+                    assert!(
+                        r > 3f64.sqrt() * a - 1e-9,
+                        "{what}: disks {i}, {j} at {r}, a = {a}"
+                    );
+                }
+            }
+        }
+        assert!(
+            neighbours.iter().all(|&k| k == 6),
+            "{what}: neighbour counts {:?}",
+            neighbours
+                .iter()
+                .filter(|&&k| k != 6)
+                .take(5)
+                .collect::<Vec<_>>()
+        );
+        let got = n as f64 * PI / 4.0 / (s.box_size[0] * s.box_size[1]);
+        assert!((got - nu).abs() < 1e-14 * nu, "{what}: nu {got} vs {nu}");
+    }
+
+    #[test]
+    fn triangular_start_is_a_crystal_that_fits_its_box() {
+        for (n, nu) in [
+            (100, 0.85),
+            (780, 0.89),
+            (1000, 0.8),
+            (1020, 0.7),
+            (4096, 0.85),
+        ] {
+            let s = config(n, nu, Lattice::Triangular).initial_state().unwrap();
+            let [cols, rows] = triangular_cells(n).unwrap();
+            assert_eq!((cols * rows, rows % 2), (n, 0));
+            let aspect = s.box_size[0] / s.box_size[1];
+            assert!((aspect / triangular_aspect([cols, rows]) - 1.0).abs() < 1e-12);
+            assert!((0.5..=2.0).contains(&aspect), "N = {n}: aspect {aspect}");
+            assert_perfect_crystal(&s, nu, &format!("N = {n}, nu = {nu}"));
+        }
+        // the most nearly square factorisation, not just any that fits
+        assert_eq!(triangular_cells(4096), Some([64, 64]));
+        assert_eq!(triangular_cells(1000), Some([25, 40]));
+        assert_eq!(triangular_cells(780), Some([26, 30]));
+    }
+
+    #[test]
+    fn explicit_cells_may_have_any_aspect_and_are_checked() {
+        let mut c = config(1000, 0.85, Lattice::Triangular);
+        c.cells = Some([100, 10]);
+        let s = c.initial_state().unwrap();
+        assert!(s.box_size[0] / s.box_size[1] > 10.0);
+        assert_perfect_crystal(&s, 0.85, "100:10");
+        let field = |c: &SystemConfig| match c.initial_state().unwrap_err() {
+            EngineError::InvalidConfig { field, reason } => (field, reason),
+            other => panic!("not a config error: {other}"),
+        };
+        c.cells = Some([200, 5]);
+        let (f, reason) = field(&c);
+        assert_eq!(f, "cells");
+        assert!(reason.contains("even number of rows"), "{reason}");
+        c.cells = Some([10, 10]);
+        assert_eq!(field(&c).0, "cells");
+        let mut square = config(1000, 0.5, Lattice::Square);
+        square.cells = Some([25, 40]);
+        assert_eq!(field(&square).0, "cells");
+    }
+
+    #[test]
+    fn n_without_a_good_crystal_names_nearby_n_that_have_one() {
+        for n in [1_000_003usize, 1009, 4097, 2 * 4099] {
+            assert_eq!(triangular_cells(n), None, "{n}");
+            let (below, above) = nearest_triangular_n(n);
+            let (below, above) = (below.unwrap(), above.unwrap());
+            assert!(triangular_cells(below).is_some() && triangular_cells(above).is_some());
+            assert!((below + 1..n)
+                .chain(n + 1..above)
+                .all(|m| triangular_cells(m).is_none()));
+            let e = config(n, 0.8, Lattice::Triangular)
+                .initial_state()
+                .unwrap_err();
+            let msg = e.to_string();
+            assert!(msg.starts_with("invalid n: "), "{msg}");
+            assert!(
+                msg.contains(&format!("N = {below} or {above}")) && msg.contains("cells NX:NY"),
+                "{msg}"
+            );
+        }
+        assert_eq!(nearest_triangular_n(4097), (Some(4096), Some(4100)));
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use helfand_engine::{run, Lattice, Measure, RunPlan, Simulation, SystemConfig};
-//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1 };
+//! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1, cells: None };
 //! let mut sim = Simulation::new(&config).unwrap();
 //! let plan = RunPlan { equilibrate_collisions: 1000, measure: Measure::Collisions(5000), sample_dt: None };
 //! let outcome = run(&mut sim, &plan, &mut ()).unwrap();
@@ -30,7 +30,10 @@ mod sim;
 mod state;
 pub mod theory;
 
-pub use config::{InitialState, Lattice, SystemConfig, RNG_NAME};
+pub use config::{
+    nearest_triangular_n, triangular_aspect, triangular_cells, InitialState, Lattice, SystemConfig,
+    MAX_TRIANGULAR_ASPECT, RNG_NAME,
+};
 pub use error::{EngineError, ObserverError};
 pub use flight::{Deviation, FlightDisk, FreeFlight, SnapshotError};
 pub use observer::{

@@ -824,6 +824,7 @@ mod scan_tests {
             nu: 0.1,
             lattice: Lattice::Square,
             seed: 1,
+            cells: None,
         };
         let mut sim = Simulation::new(&config).unwrap();
         let (mut hits, mut overlaps) = (0, 0);

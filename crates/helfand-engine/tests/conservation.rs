@@ -13,6 +13,7 @@ fn check(n: usize, nu: f64, lattice: Lattice, seed: u64, collisions: u64) {
         nu,
         lattice,
         seed,
+        cells: None,
     };
     let mut sim = Simulation::new(&config).unwrap();
     let e0 = sim.state().kinetic_energy();

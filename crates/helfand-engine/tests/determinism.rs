@@ -33,6 +33,7 @@ fn config(seed: u64) -> SystemConfig {
         nu: 0.6,
         lattice: Lattice::Triangular,
         seed,
+        cells: None,
     }
 }
 

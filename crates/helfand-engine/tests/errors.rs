@@ -83,6 +83,7 @@ fn gas() -> Simulation {
         nu: 0.3,
         lattice: helfand_engine::Lattice::Square,
         seed: 1,
+        cells: None,
     };
     Simulation::new(&config).unwrap()
 }

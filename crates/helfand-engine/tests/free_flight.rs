@@ -17,6 +17,7 @@ fn replaying_the_collisions_reproduces_the_engine_state_at_every_sample() {
             nu,
             lattice,
             seed,
+            cells: None,
         };
         let mut sim = Simulation::new(&config).unwrap();
         let t_e = Enskog::henderson(nu).mean_free_time;

@@ -9,6 +9,7 @@ fn measure(n: usize, nu: f64, seed: u64, per_disk: f64) -> Measurements {
         nu,
         lattice: Lattice::Square,
         seed,
+        cells: None,
     };
     let mut sim = Simulation::new(&config).unwrap();
     let mut m = OnlineMeasurements::new(nu);

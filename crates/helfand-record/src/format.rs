@@ -488,6 +488,10 @@ pub struct RunDescription {
     pub nu: f64,
     pub lattice: String,
     pub seed: u64,
+    /// `[columns, rows]` of a triangular start given explicitly (`SystemConfig::cells`); absent
+    /// when the start chose its own (the box then says which), so older files read unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cells: Option<[usize; 2]>,
     pub rng: String,
     pub box_size: [f64; 2],
     pub sigma: f64,

@@ -79,6 +79,7 @@ pub fn describe(
         nu: config.nu,
         lattice: config.lattice.name().to_string(),
         seed: config.seed,
+        cells: config.cells,
         rng: RNG_NAME.to_string(),
         box_size,
         sigma: 1.0,

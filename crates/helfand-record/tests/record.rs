@@ -24,6 +24,7 @@ fn config(n: usize, nu: f64, lattice: Lattice, seed: u64) -> SystemConfig {
         nu,
         lattice,
         seed,
+        cells: None,
     }
 }
 

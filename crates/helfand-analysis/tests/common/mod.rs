@@ -25,6 +25,7 @@ pub fn record(
         nu,
         lattice,
         seed,
+        cells: None,
     };
     let mut sim = Simulation::new(&config).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
     let plan = RunPlan {
