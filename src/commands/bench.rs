@@ -111,3 +111,13 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
     }
     Ok(ExitCode::SUCCESS)
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_standard_state_has_a_triangular_crystal_that_fits() {
+        for (n, _) in super::STATES {
+            assert!(helfand_engine::triangular_cells(n).is_some(), "N = {n}");
+        }
+    }
+}
