@@ -84,6 +84,9 @@ pub fn cli_error(e: impl Into<helfand::RunError>) -> anyhow::Error {
         helfand::RunError::Engine(EngineError::InvalidConfig { field, reason }) => {
             anyhow::anyhow!("invalid {}: {reason}", flag_of_field(field))
         }
+        helfand::RunError::Record(e @ helfand_record::RecordError::Exists { .. }) => {
+            crate::output::exists_hint(e.into())
+        }
         other => other.into(),
     }
 }

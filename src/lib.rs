@@ -65,7 +65,9 @@ pub struct RunSpec {
 /// Where and how to record a run.
 #[derive(Debug, Clone)]
 pub struct RecordingSpec {
-    /// The MCAP file, used as given (its folder must exist).
+    /// The MCAP file, used as given (its folder must exist). It must not exist yet unless
+    /// `options.sink.overwrite`; it is written under a temporary name and appears only when
+    /// complete.
     pub path: PathBuf,
     pub options: RecordOptions,
 }
@@ -144,6 +146,13 @@ pub enum RunError {
     /// The recording could not be created or completed.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// The simulation failed during a recorded run; the recording so far was kept under its
+    /// temporary name `partial`, and the file at the path asked for is untouched.
+    #[error("{source} (the recording up to the failure is kept as {}; the recording path was not touched)", partial.display())]
+    Aborted {
+        source: EngineError,
+        partial: PathBuf,
+    },
 }
 
 /// Runs one state from its initial configuration: online measurements, the caller's `observers`
@@ -173,11 +182,26 @@ pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunRepo
     let outcome = match outcome {
         Ok(outcome) => outcome,
         Err(e) => {
-            // the run's error says what went wrong; the file is closed as aborted
-            if let Some(r) = recorder {
-                let _ = r.finish(EndReason::Aborted);
-            }
-            return Err(e.into());
+            // the run's error says what went wrong. The file is closed as aborted and stays under
+            // its temporary name (never over the path asked for); one without any event holds
+            // nothing worth keeping
+            let Some(r) = recorder else {
+                return Err(e.into());
+            };
+            let partial = helfand_record::partial_path(r.path());
+            return match r.finish(EndReason::Aborted) {
+                Ok(stats) if stats.end.events == 0 => {
+                    let _ = std::fs::remove_file(&stats.path);
+                    Err(e.into())
+                }
+                Ok(stats) => Err(RunError::Aborted {
+                    source: e,
+                    partial: stats.path,
+                }),
+                // the writer failed too (disk full): what reached the file is there, for
+                // `recover`
+                Err(_) => Err(RunError::Aborted { source: e, partial }),
+            };
         }
     };
     let recording = recorder

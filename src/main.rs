@@ -3,6 +3,7 @@
 mod alloc_count;
 mod args;
 mod commands;
+mod output;
 mod progress;
 
 use clap::{Parser, Subcommand};

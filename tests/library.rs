@@ -168,3 +168,88 @@ fn spans_convert_enskog_times_to_absolute_time() {
     assert_eq!(spec.plan.measure, helfand_engine::Measure::Time(5.0 * t_e));
     assert_eq!(spec.plan.sample_dt, Some(0.5 * t_e));
 }
+
+/// Fails the run at its `at`-th collision, as an engine error would.
+struct FailAt {
+    seen: u64,
+    at: u64,
+}
+
+impl Observer for FailAt {
+    fn collision(&mut self, _: &Collision, _: &State) -> ObserverResult {
+        self.seen += 1;
+        if self.seen == self.at {
+            return Err("injected failure".into());
+        }
+        Ok(Control::Continue)
+    }
+}
+
+#[test]
+fn a_recording_never_replaces_an_existing_file_and_an_aborted_one_stays_aside() {
+    let dir = scratch("no-overwrite");
+    let path = dir.join("keep.mcap");
+    let spec = |seed| {
+        RunSpec::new(
+            config(seed),
+            0.0,
+            Span::CollisionsPerDisk(20.0),
+            Span::EnskogTimes(1.0),
+        )
+    };
+    let done = run_one(&spec(1).recorded(&path, RecordOptions::default()), &mut ()).unwrap();
+    assert_eq!(
+        done.recording.unwrap().path,
+        path,
+        "a completed run is renamed into place"
+    );
+    let good = std::fs::read(&path).unwrap();
+    let only_keep = || {
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["keep.mcap"], "no temporary file is left");
+    };
+    only_keep();
+
+    // an existing file is refused before the run, by default
+    let e = run_one(&spec(2).recorded(&path, RecordOptions::default()), &mut ()).unwrap_err();
+    assert!(
+        matches!(&e, RunError::Record(RecordError::Exists { path: p }) if *p == path),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&path).unwrap(), good);
+    only_keep();
+
+    // allowed to overwrite, a run that fails after 300 collisions still leaves the good file as
+    // it was; what it recorded is a readable, aborted recording under the temporary name
+    let mut options = RecordOptions::default();
+    options.sink.overwrite = true;
+    let e = run_one(
+        &spec(3).recorded(&path, options.clone()),
+        &mut FailAt { seen: 0, at: 300 },
+    )
+    .unwrap_err();
+    let RunError::Aborted { partial, .. } = &e else {
+        panic!("expected an aborted run, got {e}");
+    };
+    assert!(e.to_string().contains("injected failure"), "{e}");
+    assert_eq!(*partial, helfand_record::partial_path(&path));
+    assert_eq!(
+        std::fs::read(&path).unwrap(),
+        good,
+        "the good file is untouched"
+    );
+    let aborted = Recording::open(partial).unwrap();
+    assert_eq!(aborted.end().reason, EndReason::Aborted);
+    assert!(aborted.events() > 0 && aborted.events() < 300);
+    std::fs::remove_file(partial).unwrap();
+
+    // and a run that completes replaces it, as asked
+    let replaced = run_one(&spec(4).recorded(&path, options), &mut ()).unwrap();
+    assert_eq!(replaced.recording.unwrap().path, path);
+    assert_ne!(std::fs::read(&path).unwrap(), good);
+    assert_eq!(Recording::open(&path).unwrap().description().seed, 4);
+    only_keep();
+}

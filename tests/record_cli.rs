@@ -332,10 +332,15 @@ fn sigint_stops_the_run_with_a_final_snapshot_and_a_non_zero_exit() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // wait until the measurement phase is being recorded
-    let path = dir.join("recordings/int.mcap");
+    // wait until the measurement phase is being recorded, under the temporary name until the
+    // file is complete
+    let path = dir.join(format!("recordings/.int.mcap.partial-{}", child.id()));
     let start = Instant::now();
     while std::fs::metadata(&path).map_or(0, |m| m.len()) < 200_000 {
+        assert!(
+            !dir.join("recordings/int.mcap").exists(),
+            "the recording appears only when complete"
+        );
         assert!(
             start.elapsed() < Duration::from_secs(60),
             "no recording appeared"
@@ -355,6 +360,7 @@ fn sigint_stops_the_run_with_a_final_snapshot_and_a_non_zero_exit() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    assert!(!path.exists(), "the temporary file was renamed");
     let i = info(&dir, "recordings/int.mcap");
     assert_eq!(i["end_reason"], "interrupted");
     assert_eq!(i["snapshots"], 2, "start and final snapshot");
@@ -407,6 +413,12 @@ fn sigint_before_any_trajectory_measures_prints_no_nan_and_names_the_seeds() {
         stderr.contains("seeds 3, 4 stopped before their measurement phase"),
         "{stderr}"
     );
+    // no file that would break `analyse runs` is left: no recording, no temporary file
+    let left: Vec<_> = std::fs::read_dir(dir.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
     assert!(!stderr.contains("NaN"), "{stderr}");
 }
 

@@ -43,9 +43,13 @@ pub struct AnalyseArgs {
     /// m₀ of Luding's g₂ᴸ.
     #[arg(long, default_value_t = LudingParams::default().m0, value_parser = positive, allow_negative_numbers = true)]
     pub m0: f64,
-    /// Write ⟨ΔG²⟩(lag) of every coefficient and part to this CSV file.
+    /// Write ⟨ΔG²⟩(lag) of every coefficient and part to this CSV file (a new file unless
+    /// --force; never one of the recordings).
     #[arg(long, value_name = "FILE.csv")]
     pub curves: Option<PathBuf>,
+    /// Replace an existing --curves file.
+    #[arg(long, requires = "curves")]
+    pub force: bool,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -147,6 +151,12 @@ pub fn analyse_recording(path: &Path, options: &AnalysisOptions) -> Result<Analy
 pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
     let options = args.options();
     let files = recordings(&args.inputs)?;
+    // before the analysis, which may take long: the output must be writable
+    if let Some(path) = &args.curves {
+        let mut inputs = files.clone();
+        inputs.extend(args.inputs.iter().cloned());
+        crate::output::check_output(path, "--curves", &inputs, args.force)?;
+    }
     let mut analyses = Vec::with_capacity(files.len());
     for f in &files {
         let a = analyse_recording(f, &options).with_context(|| format!("{}", f.display()))?;
@@ -154,10 +164,7 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
     }
     let mut result = combine(&analyses)?;
     if let Some(path) = &args.curves {
-        let file = std::fs::File::create(path)
-            .with_context(|| format!("cannot create {}", path.display()))?;
-        write_curves_csv(&result, std::io::BufWriter::new(file))
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        crate::output::write_replacing(path, |out| Ok(write_curves_csv(&result, out)?))?;
     }
     result.curves.clear();
     if args.json {

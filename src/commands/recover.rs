@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use helfand_record::recover;
+use helfand_record::recover_with;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -10,12 +10,22 @@ use std::process::ExitCode;
 pub struct RecoverArgs {
     /// The truncated or damaged recording.
     pub broken: PathBuf,
-    /// Where to write the recovered recording.
+    /// Where to write the recovered recording (a new file unless --force; never the input).
     pub out: PathBuf,
+    /// Replace an existing OUT.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: RecoverArgs) -> Result<ExitCode> {
-    let r = recover(&args.broken, &args.out)?;
+    crate::output::check_output(
+        &args.out,
+        "OUT",
+        std::slice::from_ref(&args.broken),
+        args.force,
+    )?;
+    let r = recover_with(&args.broken, &args.out, args.force)
+        .map_err(|e| crate::output::exists_hint(e.into()))?;
     println!(
         "recovered {} collisions and {} snapshots into {} ({} bytes)",
         r.stats.end.events,

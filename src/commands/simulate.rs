@@ -78,6 +78,10 @@ pub struct SimulateArgs {
     /// in the --record-dir folder.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub trajectories: u32,
+    /// When recording: replace an existing --record file, or record into a --record-dir folder
+    /// that is not empty (its seed-S.mcap files of these seeds are replaced).
+    #[arg(long, requires = "recording")]
+    pub force: bool,
     /// When recording: target uncompressed size of the file's chunks, in bytes.
     #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_CHUNK_SIZE, value_parser = chunk_size, requires = "recording")]
     pub chunk_size: u64,
@@ -133,6 +137,7 @@ impl SimulateArgs {
                     snapshot_every: self.snapshot_every_abs(),
                     sink: SinkOptions {
                         chunk_size: self.chunk_size,
+                        overwrite: self.force,
                         ..SinkOptions::default()
                     },
                     ..RecordOptions::default()
@@ -263,6 +268,17 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         }
     };
     let dir = super::record::resolve_dir(dir)?;
+    // recordings of another run in the same folder would be analysed as trajectories of this one
+    let not_empty = std::fs::read_dir(&dir)
+        .with_context(|| format!("cannot read folder {}", dir.display()))?
+        .next()
+        .is_some();
+    if not_empty && !args.force {
+        bail!(
+            "--record-dir {} is not empty; record into a new folder, or pass --force to add to it (replacing its seed-S.mcap files of these seeds)",
+            dir.display()
+        );
+    }
     let seeds: Vec<u64> = (0..args.trajectories as u64)
         .map(|k| args.seed.checked_add(k))
         .collect::<Option<_>>()
@@ -273,11 +289,16 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             let path = dir.join(format!("seed-{seed}.mcap"));
             let run = run_spec(&args.spec(seed, Some(&path)), false)
                 .with_context(|| format!("trajectory with seed {seed}"))?;
-            if !args.json && run.outcome.measured_collisions == 0 {
-                eprintln!(
-                    "seed {seed}: stopped before measuring -> {}",
-                    path.display()
-                );
+            if run.outcome.measured_collisions == 0 {
+                // a recording without a measurement phase would make `analyse DIR` fail: none
+                // is kept (with --record-equilibration, its equilibration is lost)
+                if let Some(r) = &run.recording {
+                    std::fs::remove_file(&r.path)
+                        .with_context(|| format!("cannot remove {}", r.path.display()))?;
+                }
+                if !args.json {
+                    eprintln!("seed {seed}: stopped before measuring, no recording kept");
+                }
             } else if !args.json {
                 eprintln!(
                     "seed {seed}: {} collisions, Z = {:.5} -> {}",
@@ -340,11 +361,11 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         }
     }
     if runs.iter().any(RunReport::interrupted) {
-        eprintln!("interrupted: the runs stopped early; every recording is complete");
+        eprintln!("interrupted: the runs stopped early; every recording kept is complete");
         if !unmeasured.is_empty() {
             let seeds: Vec<String> = unmeasured.iter().map(u64::to_string).collect();
             eprintln!(
-                "seeds {} stopped before their measurement phase: their recordings hold none (leave them out of analyse)",
+                "seeds {} stopped before their measurement phase: no recording of them was kept",
                 seeds.join(", ")
             );
         }

@@ -38,6 +38,8 @@ pub enum RecordError {
     NoStartSnapshot { path: PathBuf, what: &'static str },
     #[error("{path}: malformed recording: {reason}")]
     Malformed { path: PathBuf, reason: String },
+    #[error("{path} already exists (not overwritten)")]
+    Exists { path: PathBuf },
     #[error("writing {path}: {reason}")]
     Write { path: PathBuf, reason: String },
 }

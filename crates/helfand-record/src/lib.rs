@@ -34,10 +34,10 @@ pub use format::{
 pub use moments::MomentAccumulator;
 pub use reader::{Item, Items, Recording, Select};
 pub use recorder::{describe, thread_cpu_seconds, RecordOptions, Recorder};
-pub use recover::{recover, RecoverReport};
+pub use recover::{recover, recover_with, RecoverReport};
 pub use sink::{
-    McapSink, RecordingStats, SinkOptions, DEFAULT_CHUNK_SIZE, DEFAULT_COMPRESSION_LEVEL,
-    MIN_CHUNK_SIZE,
+    partial_path, McapSink, RecordingStats, SinkOptions, DEFAULT_CHUNK_SIZE,
+    DEFAULT_COMPRESSION_LEVEL, MIN_CHUNK_SIZE,
 };
 pub use stream::{CollisionStream, Collisions, Event, StreamStart};
 pub use verify::{verify, VerifyError, VerifyReport, TOLERANCE};

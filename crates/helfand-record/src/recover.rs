@@ -15,7 +15,19 @@ pub struct RecoverReport {
     pub input_problem: Option<String>,
 }
 
+/// Writes every complete event of `broken` into a new recording `out`, which must not exist yet
+/// (see [`recover_with`]).
 pub fn recover(broken: &Path, out: &Path) -> Result<RecoverReport, RecordError> {
+    recover_with(broken, out, false)
+}
+
+/// [`recover`], replacing an existing `out` if `overwrite` (never the input itself). `out` is
+/// written under a temporary name and renamed when complete.
+pub fn recover_with(
+    broken: &Path,
+    out: &Path,
+    overwrite: bool,
+) -> Result<RecoverReport, RecordError> {
     if broken
         .canonicalize()
         .ok()
@@ -29,6 +41,7 @@ pub fn recover(broken: &Path, out: &Path) -> Result<RecoverReport, RecordError> 
     let (_, json, mut stream) = read_start(broken)?;
     let options = SinkOptions {
         max_flush_interval: None,
+        overwrite,
         ..SinkOptions::default()
     };
     let mut sink = McapSink::create_with_json(out, &json, options)?;

@@ -36,6 +36,10 @@ pub struct SinkOptions {
     /// Close the open chunk if no bytes reached the file for this long (wall time). Only slow runs
     /// (a chunk filling slower than this) are affected, and then chunk boundaries depend on timing.
     pub max_flush_interval: Option<Duration>,
+    /// Replace a file already at the path. Off by default: an existing file (an earlier
+    /// recording, or anything else) is refused with [`RecordError::Exists`] when the sink is
+    /// created and again before the finished file is moved into place.
+    pub overwrite: bool,
 }
 
 impl Default for SinkOptions {
@@ -44,6 +48,7 @@ impl Default for SinkOptions {
             chunk_size: DEFAULT_CHUNK_SIZE,
             compression_level: DEFAULT_COMPRESSION_LEVEL,
             max_flush_interval: Some(Duration::from_secs(1)),
+            overwrite: false,
         }
     }
 }
@@ -66,10 +71,34 @@ impl Write for CountingFile {
     }
 }
 
+/// The temporary name a file is written under until it is complete: hidden, in the same folder
+/// (so the final rename stays on one file system and is atomic), not ending in `.mcap` (so
+/// `analyse DIR` never picks up a half-written file), and naming the process that writes it.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    path.with_file_name(format!(".{name}.partial-{}", std::process::id()))
+}
+
+/// Refuses an existing `path` unless `overwrite`.
+fn refuse_existing(path: &Path, overwrite: bool) -> Result<(), RecordError> {
+    // symlink_metadata: a dangling symlink is an existing name too
+    if !overwrite && std::fs::symlink_metadata(path).is_ok() {
+        return Err(RecordError::Exists {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(())
+}
+
 /// The MCAP file being written: metadata, channels, messages in simulation order, statistics for
-/// the run end.
+/// the run end. It is written under [`partial_path`] and renamed to its path by
+/// [`McapSink::finish`], so a run that fails never replaces a good file.
 pub struct McapSink {
     path: PathBuf,
+    /// Where the bytes go until the file is complete.
+    partial: PathBuf,
+    /// The largest log time written so far: the run end's log time is never below it.
+    max_log_time: u64,
     writer: Writer<NoSeek<CountingFile>>,
     written: Arc<AtomicU64>,
     /// Channel id and next sequence number of each topic, indexed by `topic as usize`.
@@ -120,7 +149,19 @@ impl McapSink {
                 ),
             ));
         }
-        let file = File::create(path).map_err(|e| RecordError::io(path, e))?;
+        refuse_existing(path, options.overwrite)?;
+        let partial = partial_path(path);
+        // create_new: a file of that name is another writer's (or a killed run's, which
+        // `recover` can still save); never truncate it
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&partial)
+            .map_err(|e| match e.kind() {
+                // the path asked for is what the user knows, unless the temporary name is the trouble
+                std::io::ErrorKind::AlreadyExists => RecordError::io(&partial, e),
+                _ => RecordError::io(path, e),
+            })?;
         let written = Arc::new(AtomicU64::new(0));
         let sink = CountingFile {
             file,
@@ -167,6 +208,8 @@ impl McapSink {
         }
         let mut s = McapSink {
             path: path.to_path_buf(),
+            partial,
+            max_log_time: 0,
             writer,
             written,
             channel_ids,
@@ -216,6 +259,7 @@ impl McapSink {
         };
         self.sequence[k] = self.sequence[k].wrapping_add(1);
         self.messages += 1;
+        self.max_log_time = self.max_log_time.max(log_time);
         self.writer
             .write_to_known_channel(&header, data)
             .map_err(|e| RecordError::write(&self.path, e))
@@ -350,7 +394,10 @@ impl McapSink {
         self.end.events
     }
 
-    /// Writes the run end (message and metadata), the summary and the footer.
+    /// Writes the run end (message and metadata), the summary and the footer, and moves the
+    /// complete file to its path — unless the run was [`EndReason::Aborted`]: an engine error
+    /// means the trajectory is wrong from some point on, so that file stays under its temporary
+    /// name ([`RecordingStats::path`] says where) and never replaces what is at the path.
     pub fn finish(mut self, reason: EndReason) -> Result<RecordingStats, RecordError> {
         self.end.reason = reason;
         let json = serde_json::to_string(&self.end).expect("serialisable");
@@ -359,7 +406,10 @@ impl McapSink {
             .end_time
             .or(self.end.last_event_time)
             .unwrap_or(0.0);
-        self.message(Topic::RunEnd, log_time(t), json.as_bytes())?;
+        // log times never decrease (FORMAT.md §3): a file whose last snapshot is older than its
+        // last batch (recovered, aborted) ends at that batch's log time
+        let end_log_time = log_time(t).max(self.max_log_time);
+        self.message(Topic::RunEnd, end_log_time, json.as_bytes())?;
         let w = |e: mcap::McapError| RecordError::write(&self.path, e);
         self.writer
             .write_metadata(&json_metadata(METADATA_RUN_END, &json))
@@ -368,8 +418,18 @@ impl McapSink {
         // everything is with the OS now (the file is unbuffered), which is what survives a crash
         // of the process; no fsync, which would only add power-loss safety at a price
         drop(self.writer.into_inner());
+        let path = if reason == EndReason::Aborted {
+            self.partial
+        } else {
+            // checked again: the file may have appeared during the run. The temporary file is
+            // kept on refusal (the error names the path; the data is not lost)
+            refuse_existing(&self.path, self.options.overwrite)?;
+            std::fs::rename(&self.partial, &self.path)
+                .map_err(|e| RecordError::io(&self.path, e))?;
+            self.path
+        };
         Ok(RecordingStats {
-            path: self.path,
+            path,
             bytes: self.written.load(Ordering::Relaxed),
             end: self.end,
             writer_cpu_seconds: None,
@@ -380,6 +440,8 @@ impl McapSink {
 /// What a finished recording holds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordingStats {
+    /// Where the file is: the path asked for, or for an aborted run its temporary name
+    /// ([`partial_path`]).
     pub path: PathBuf,
     pub bytes: u64,
     pub end: RunEnd,

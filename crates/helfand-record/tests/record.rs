@@ -39,6 +39,8 @@ fn deterministic(options: RecordOptions) -> RecordOptions {
     RecordOptions {
         sink: SinkOptions {
             max_flush_interval: None,
+            // some tests record into the same file twice on purpose
+            overwrite: true,
             ..options.sink
         },
         ..options
@@ -434,6 +436,8 @@ fn an_idle_open_chunk_is_flushed_within_the_interval() {
         ..SinkOptions::default()
     };
     let mut sink = helfand_record::McapSink::create(&path, &d, options).unwrap();
+    // the bytes go to the temporary name until the file is complete
+    let path_while_writing = helfand_record::partial_path(&path);
     let events: Vec<Collision> = (0..100)
         .map(|k| Collision {
             time: k as f64 * 0.01,
@@ -445,16 +449,16 @@ fn an_idle_open_chunk_is_flushed_within_the_interval() {
         .collect();
     sink.write_events(0, &events).unwrap();
     sink.tick().unwrap();
-    let before = std::fs::metadata(&path).unwrap().len();
+    let before = std::fs::metadata(&path_while_writing).unwrap().len();
     std::thread::sleep(std::time::Duration::from_millis(120));
     sink.tick().unwrap();
-    let after = std::fs::metadata(&path).unwrap().len();
+    let after = std::fs::metadata(&path_while_writing).unwrap().len();
     assert!(
         after > before,
         "the open chunk reached the file: {before} -> {after}"
     );
     // a crash now (the file as it is on disk) keeps those 100 events
-    let snapshot = cut(&path, after, "durable-copy.mcap");
+    let snapshot = cut(&path_while_writing, after, "durable-copy.mcap");
     match Recording::open(&snapshot) {
         Err(RecordError::Truncated {
             recoverable_events, ..
@@ -529,4 +533,62 @@ fn verify_names_the_first_violation() {
         assert!(text.contains(expect), "{what}: {text}");
         assert!(text.contains("event 1234"), "{what}: {text}");
     }
+}
+
+#[test]
+fn a_recovered_file_never_puts_its_run_end_before_its_last_batch() {
+    // one snapshot at the measurement start, then only batches: a cut copy's last snapshot is
+    // far older than its last batch
+    let cfg = config(100, 0.4, Lattice::Square, 61);
+    let plan = plan(0.4, 0, 20_000);
+    let path = temp("log-times.mcap");
+    let options = RecordOptions {
+        sink: SinkOptions {
+            chunk_size: 4096,
+            ..SinkOptions::default()
+        },
+        batch_size: 256,
+        ..RecordOptions::default()
+    };
+    record(&path, &cfg, &plan, options);
+    let len = std::fs::metadata(&path).unwrap().len();
+    let broken = cut(&path, len / 2, "log-times-cut.mcap");
+    let out = temp("log-times-recovered.mcap");
+    let _ = std::fs::remove_file(&out);
+    let report = recover(&broken, &out).unwrap();
+    assert!(report.stats.end.events > 1000, "seed 61: {report:?}");
+    let bytes = std::fs::read(&out).unwrap();
+    let mut last = 0u64;
+    let mut messages = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        assert!(
+            m.log_time >= last,
+            "seed 61: log time {} of {} after {last} (FORMAT.md §3)",
+            m.log_time,
+            m.channel.topic
+        );
+        last = m.log_time;
+        messages += 1;
+    }
+    assert!(messages > 10, "seed 61: {messages} messages");
+}
+
+#[test]
+fn recover_refuses_an_existing_output_unless_told_and_never_the_input() {
+    let cfg = config(50, 0.3, Lattice::Square, 62);
+    let src = temp("recover-src.mcap");
+    record(&src, &cfg, &plan(0.3, 0, 500), RecordOptions::default());
+    let out = temp("recover-out.mcap");
+    std::fs::write(&out, "an earlier file").unwrap();
+    match helfand_record::recover(&src, &out) {
+        Err(RecordError::Exists { path }) => assert_eq!(path, out),
+        other => panic!("expected Exists, got {other:?}"),
+    }
+    assert_eq!(std::fs::read(&out).unwrap(), b"an earlier file");
+    let r = helfand_record::recover_with(&src, &out, true).unwrap();
+    assert_eq!(r.stats.end.events, 500);
+    assert_eq!(Recording::open(&out).unwrap().events(), 500);
+    assert!(helfand_record::recover_with(&src, &src, true).is_err());
+    assert_eq!(Recording::open(&src).unwrap().events(), 500);
 }

@@ -1,0 +1,79 @@
+//! Files the commands write besides recordings (`analyse --curves`): never over an input, never
+//! over an existing file unless `--force`, and never half-written under the name asked for.
+
+use anyhow::{bail, Context, Result};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// The absolute path `path` names, also when it does not exist yet (its folder then does).
+fn canonical(path: &Path) -> Option<PathBuf> {
+    if let Ok(p) = path.canonicalize() {
+        return Some(p);
+    }
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    Some(parent.canonicalize().ok()?.join(path.file_name()?))
+}
+
+/// True if `a` and `b` name the same file, however they are spelled.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (canonical(a), canonical(b)) {
+        (Some(a), Some(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// Refuses an output `path` (given as `flag`) that is one of `inputs`, even with `--force`,
+/// or that exists without `--force`.
+pub fn check_output(path: &Path, flag: &str, inputs: &[PathBuf], force: bool) -> Result<()> {
+    if let Some(input) = inputs.iter().find(|i| same_file(path, i)) {
+        bail!(
+            "{flag} {} is the input {}: refusing to write over an input",
+            path.display(),
+            input.display()
+        );
+    }
+    if !force && std::fs::symlink_metadata(path).is_ok() {
+        bail!(
+            "{flag} {} already exists; pass --force to overwrite it",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// Writes `path` through a temporary name in its folder, renamed into place only when `write`
+/// succeeded: a failed write leaves an existing file as it was.
+pub fn write_replacing(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<()>,
+) -> Result<()> {
+    let partial = helfand_record::partial_path(path);
+    let result = (|| {
+        let file = std::fs::File::create(&partial)
+            .with_context(|| format!("cannot create {}", partial.display()))?;
+        let mut out = BufWriter::new(file);
+        write(&mut out)?;
+        out.flush()?;
+        std::fs::rename(&partial, path)
+            .with_context(|| format!("cannot rename {} to {}", partial.display(), path.display()))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    result.with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// A recording error for the command line: an existing output names the flag that allows
+/// replacing it.
+pub fn exists_hint(e: anyhow::Error) -> anyhow::Error {
+    match e.downcast_ref::<helfand_record::RecordError>() {
+        Some(helfand_record::RecordError::Exists { path }) => anyhow::anyhow!(
+            "{} already exists; pass --force to overwrite it",
+            path.display()
+        ),
+        _ => e,
+    }
+}
