@@ -1,0 +1,262 @@
+//! Never lose a file (issue 11): every file the CLI writes refuses an existing path unless
+//! `--force`, never replaces an input, and a run that fails leaves the file at its path as it was.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("helfand-safety-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn helfand_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let out = helfand_in(dir, args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// A failing command: exit 1 and exactly one line on stderr, which is returned.
+fn fails(dir: &Path, args: &[&str]) -> String {
+    let out = helfand_in(dir, args);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(1), "{args:?} should fail: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: one line, got {err}"
+    );
+    err
+}
+
+/// The names in a folder, hidden ones (temporary files) included, sorted.
+fn names(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+const SHORT: &[&str] = &["simulate", "--n", "50", "--collisions-per-disk", "20"];
+
+fn short(extra: &[&str]) -> Vec<String> {
+    SHORT.iter().chain(extra).map(|s| s.to_string()).collect()
+}
+
+fn run(dir: &Path, args: &[String]) -> Output {
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    helfand_in(dir, &args)
+}
+
+#[test]
+fn a_failing_run_over_a_good_recording_leaves_it_as_it_was() {
+    let dir = temp_dir("keep");
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--n",
+            "100",
+            "--collisions-per-disk",
+            "20",
+            "--record",
+            "keep.mcap",
+        ],
+    );
+    let keep = dir.join("recordings/keep.mcap");
+    let good = std::fs::read(&keep).unwrap();
+    // the example of the issue: a run that fails (the disks overlap at this dilution)
+    let failing = [
+        "simulate",
+        "--n",
+        "100",
+        "--nu",
+        "1e-8",
+        "--equilibrate",
+        "10",
+        "--time",
+        "1e6",
+        "--record",
+        "keep.mcap",
+    ];
+    let err = fails(&dir, &failing);
+    assert!(
+        err.contains("recordings/keep.mcap already exists") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&keep).unwrap(), good);
+    // told to overwrite, the run still fails and says why; the good file is untouched
+    let mut forced = failing.to_vec();
+    forced.push("--force");
+    let err = fails(&dir, &forced);
+    assert!(err.contains("overlap"), "{err}");
+    assert_eq!(std::fs::read(&keep).unwrap(), good);
+    assert_eq!(
+        names(&dir.join("recordings")),
+        ["keep.mcap"],
+        "no file left behind"
+    );
+    // a run that completes replaces it when told to
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--n",
+            "100",
+            "--collisions-per-disk",
+            "30",
+            "--record",
+            "keep.mcap",
+            "--force",
+        ],
+    );
+    assert_ne!(std::fs::read(&keep).unwrap(), good);
+    assert_eq!(names(&dir.join("recordings")), ["keep.mcap"]);
+}
+
+#[test]
+fn record_refuses_any_existing_file_without_force() {
+    let dir = temp_dir("any-file");
+    std::fs::write(dir.join("notes.txt"), "my notes\n").unwrap();
+    let out = run(&dir, &short(&["--record", "./notes.txt"]));
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("notes.txt") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(dir.join("notes.txt")).unwrap(), b"my notes\n");
+    assert_eq!(names(&dir), ["notes.txt"]);
+}
+
+#[test]
+fn record_dir_refuses_a_folder_with_files_unless_forced() {
+    let dir = temp_dir("record-dir");
+    let two = short(&["--trajectories", "2", "--record-dir", "runs"]);
+    assert!(run(&dir, &two).status.success());
+    let first = std::fs::read(dir.join("runs/seed-1.mcap")).unwrap();
+    // a second run with other parameters would mix into the folder
+    let mut other = two.clone();
+    other.extend(["--nu".to_string(), "0.3".to_string()]);
+    let out = run(&dir, &other);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("runs is not empty") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert_eq!(std::fs::read(dir.join("runs/seed-1.mcap")).unwrap(), first);
+    assert_eq!(names(&dir.join("runs")), ["seed-1.mcap", "seed-2.mcap"]);
+    // told to, it replaces the seeds it records
+    other.push("--force".to_string());
+    assert!(run(&dir, &other).status.success());
+    assert_ne!(std::fs::read(dir.join("runs/seed-1.mcap")).unwrap(), first);
+    assert_eq!(names(&dir.join("runs")), ["seed-1.mcap", "seed-2.mcap"]);
+    ok(&dir, &["analyse", "runs"]);
+}
+
+#[test]
+fn curves_never_replace_an_input_and_an_existing_file_only_with_force() {
+    let dir = temp_dir("curves");
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--n",
+            "64",
+            "--collisions-per-disk",
+            "300",
+            "--record",
+            "a.mcap",
+        ],
+    );
+    let rec = dir.join("recordings/a.mcap");
+    let good = std::fs::read(&rec).unwrap();
+    for spelling in ["recordings/a.mcap", "./recordings/../recordings/a.mcap"] {
+        for force in [false, true] {
+            let mut args = vec!["analyse", "recordings/a.mcap", "--curves", spelling];
+            if force {
+                args.push("--force");
+            }
+            let err = fails(&dir, &args);
+            assert!(err.contains("refusing to write over an input"), "{err}");
+            assert_eq!(std::fs::read(&rec).unwrap(), good);
+        }
+    }
+    // an input found in a folder is an input too
+    let err = fails(
+        &dir,
+        &["analyse", "recordings", "--curves", "recordings/a.mcap"],
+    );
+    assert!(err.contains("refusing to write over an input"), "{err}");
+    assert_eq!(std::fs::read(&rec).unwrap(), good);
+    // an existing CSV only with --force
+    std::fs::write(dir.join("c.csv"), "old\n").unwrap();
+    let err = fails(&dir, &["analyse", "recordings/a.mcap", "--curves", "c.csv"]);
+    assert!(
+        err.contains("c.csv already exists") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(dir.join("c.csv")).unwrap(), b"old\n");
+    ok(
+        &dir,
+        &[
+            "analyse",
+            "recordings/a.mcap",
+            "--curves",
+            "c.csv",
+            "--force",
+        ],
+    );
+    let csv = std::fs::read_to_string(dir.join("c.csv")).unwrap();
+    assert!(csv.starts_with("coefficient,dt,mode,lag"), "{csv}");
+    assert!(
+        !names(&dir).iter().any(|n| n.contains("partial")),
+        "{:?}",
+        names(&dir)
+    );
+}
+
+#[test]
+fn recover_never_writes_over_its_input_or_an_existing_file_without_force() {
+    let dir = temp_dir("recover");
+    assert!(run(&dir, &short(&["--record", "a.mcap"])).status.success());
+    let bytes = std::fs::read(dir.join("recordings/a.mcap")).unwrap();
+    std::fs::write(dir.join("cut.mcap"), &bytes[..bytes.len() / 2]).unwrap();
+    let cut = std::fs::read(dir.join("cut.mcap")).unwrap();
+    for force in [false, true] {
+        let mut args = vec!["recover", "cut.mcap", "./cut.mcap"];
+        if force {
+            args.push("--force");
+        }
+        let err = fails(&dir, &args);
+        assert!(err.contains("refusing to write over an input"), "{err}");
+        assert_eq!(std::fs::read(dir.join("cut.mcap")).unwrap(), cut);
+    }
+    std::fs::write(dir.join("out.mcap"), "earlier\n").unwrap();
+    let err = fails(&dir, &["recover", "cut.mcap", "out.mcap"]);
+    assert!(
+        err.contains("out.mcap already exists") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(dir.join("out.mcap")).unwrap(), b"earlier\n");
+    ok(&dir, &["recover", "cut.mcap", "out.mcap", "--force"]);
+    ok(&dir, &["verify", "out.mcap"]);
+    assert_eq!(names(&dir), ["cut.mcap", "out.mcap", "recordings"]);
+}
