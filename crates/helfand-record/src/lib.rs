@@ -5,6 +5,8 @@
 //!   recording; encoding and compression run on a writer thread that owns the [`McapSink`]
 //!   (`sink.rs`: the file, one channel per [`Topic`], chunks, flushing, the run-end statistics).
 //!   The recorder does not stop runs: the caller passes the end reason to [`Recorder::finish`].
+//!   The sink writes under [`partial_path`] and renames the file into place when it is complete
+//!   (not for an aborted run); an existing path is refused unless [`SinkOptions::overwrite`].
 //! * [`Topic`] and its row of [`TOPICS`] (`format.rs`) are the channels: MCAP topic, schema,
 //!   encodings. A new channel is a variant and a row there (plus its schema text in `schemas.rs`
 //!   for a JSON channel) and a `write_…` method on the sink.
@@ -12,7 +14,8 @@
 //!   [`Recording::measurement_stream`] and [`Recording::stream`] give a replay's input, a
 //!   starting snapshot and the collisions after it with their event indices checked.
 //! * [`verify()`] replays a recording from its first snapshot and checks every event.
-//! * [`recover()`] rewrites a truncated recording as a valid one.
+//! * [`recover()`] rewrites a truncated recording as a valid one ([`recover_with`] may replace
+//!   an existing output).
 
 mod error;
 pub mod format;
