@@ -29,6 +29,9 @@ pub struct BenchRecordArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub keep: bool,
+    /// Replace an existing --out file (which is deleted afterwards unless --keep).
+    #[arg(long)]
+    pub force: bool,
     /// Only measure the streamed read rate of this existing recording.
     #[arg(long, value_name = "FILE")]
     pub read: Option<PathBuf>,
@@ -81,6 +84,8 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
         sample_dt: Span::EnskogTimes(DEFAULT_SAMPLE_DT_TE).time_abs(args.nu),
     };
     let path = resolve_path(&args.out)?;
+    // the benchmark deletes its file afterwards: it must not be someone's recording
+    crate::output::check_output(&path, "--out", &[], args.force)?;
     let fresh = || -> Result<Simulation> {
         let mut sim = Simulation::new(&config).map_err(cli_error)?;
         sim.advance(Limit::Collisions(20 * args.n as u64 / 2), None, &mut ())?;
@@ -111,6 +116,8 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
             RecordOptions {
                 sink: helfand_record::SinkOptions {
                     compression_level: args.level,
+                    // checked above; every repetition replaces the previous one's file
+                    overwrite: true,
                     ..Default::default()
                 },
                 ..Default::default()
