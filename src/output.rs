@@ -45,9 +45,11 @@ pub fn check_output(path: &Path, flag: &str, inputs: &[PathBuf], force: bool) ->
 }
 
 /// Writes `path` through a temporary name in its folder, renamed into place only when `write`
-/// succeeded: a failed write leaves an existing file as it was.
+/// succeeded: a failed write leaves an existing file as it was. Without `force`, a file that
+/// appeared at `path` meanwhile is not replaced either.
 pub fn write_replacing(
     path: &Path,
+    force: bool,
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<()>,
 ) -> Result<()> {
     let partial = helfand_record::partial_path(path);
@@ -57,6 +59,7 @@ pub fn write_replacing(
         let mut out = BufWriter::new(file);
         write(&mut out)?;
         out.flush()?;
+        check_output(path, "output", &[], force)?;
         std::fs::rename(&partial, path)
             .with_context(|| format!("cannot rename {} to {}", partial.display(), path.display()))
     })();

@@ -164,7 +164,9 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
     }
     let mut result = combine(&analyses)?;
     if let Some(path) = &args.curves {
-        crate::output::write_replacing(path, |out| Ok(write_curves_csv(&result, out)?))?;
+        crate::output::write_replacing(path, args.force, |out| {
+            Ok(write_curves_csv(&result, out)?)
+        })?;
     }
     result.curves.clear();
     if args.json {
