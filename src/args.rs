@@ -100,6 +100,9 @@ pub fn cli_error(e: impl Into<helfand::RunError>) -> anyhow::Error {
             let reason = reason.replace("(cells NX:NY", "(--cells NX:NY");
             anyhow::anyhow!("invalid {}: {reason}", flag_of_field(field))
         }
+        helfand::RunError::Record(e @ helfand_record::RecordError::Exists { .. }) => {
+            crate::output::exists_hint(e.into())
+        }
         other => other.into(),
     }
 }
