@@ -167,6 +167,7 @@ mod observer;
 mod options;
 mod replay;
 mod report;
+mod structure;
 mod transport;
 mod window;
 
@@ -176,6 +177,11 @@ pub use observer::ReplayObserver;
 pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT_TE};
 pub use replay::{analyse, Replay};
 pub use report::{Analysis, Coefficient, Curve, Pressure, ScanEntry, SlopeHalves};
+pub use structure::{
+    analyse_structure, delaunay_neighbours, pair_correlation, psi6, Bond, ConfigurationReplay,
+    PairCorrelation, Structure, StructureError, StructureOptions, CONTACT_FIT_WIDTH,
+    DEGENERATE_VORONOI_EDGE, NEIGHBOUR_MARGIN_SPACINGS,
+};
 pub use transport::{ByTransport, Components, Transport};
 pub use window::{
     box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
