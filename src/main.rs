@@ -32,6 +32,8 @@ enum Command {
     /// Transport coefficients (D, eta, zeta, lambda, Z) from recordings, by Einstein-Helfand.
     #[command(alias = "analyze")]
     Analyse(commands::analyse::AnalyseArgs),
+    /// Bond-orientational order (psi6) and g(r), g6(r) of a recording's configurations over time.
+    Structure(commands::structure::StructureArgs),
     /// Replay a recording from its first snapshot and check every collision.
     Verify(commands::verify::VerifyArgs),
     /// Write a valid recording holding every complete event of a truncated one.
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::Analyse(a) => commands::analyse::run(a),
         Command::Bench(a) => commands::bench::run(a),
         Command::Info(a) => commands::info::run(a),
+        Command::Structure(a) => commands::structure::run(a),
         Command::Verify(a) => commands::verify::run(a),
         Command::Recover(a) => commands::recover::run(a),
     };

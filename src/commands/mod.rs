@@ -5,5 +5,6 @@ pub mod info;
 pub mod record;
 pub mod recover;
 pub mod simulate;
+pub mod structure;
 pub mod theory;
 pub mod verify;

@@ -455,9 +455,9 @@ impl ConfigurationReplay {
         t: f64,
         collisions: &mut impl Iterator<Item = Result<Collision, E>>,
     ) -> Result<Snapshot, E> {
-        if !(t >= self.flight.time()) {
+        if !t.is_finite() || t < self.flight.time() {
             return Err(StructureError::Stream(format!(
-                "time {t} is before the last collision applied ({})",
+                "time {t} is not finite or before the last collision applied ({})",
                 self.flight.time()
             ))
             .into());
@@ -490,7 +490,7 @@ impl ConfigurationReplay {
                 c.time
             )));
         }
-        if !(c.time >= self.flight.time()) {
+        if c.time.is_nan() || c.time < self.flight.time() {
             return Err(StructureError::Stream(format!(
                 "collision at t = {} is before the previous one ({})",
                 c.time,

@@ -1,0 +1,217 @@
+//! `helfand structure`: bond-orientational order and pair correlations of a recording's
+//! configurations at chosen times, rebuilt from its measurement-start snapshot and collisions
+//! (free flight between collisions, never by re-running the physics).
+
+use crate::args::{non_negative, positive};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use helfand_analysis::{analyse_structure, ConfigurationReplay, Structure, StructureOptions};
+use helfand_engine::theory::Enskog;
+use helfand_record::Recording;
+use serde_json::json;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Frames every this many t_E when neither `--every` nor `--every-abs` is given.
+pub const DEFAULT_EVERY_TE: f64 = 10.0;
+
+#[derive(Args, Debug)]
+pub struct StructureArgs {
+    /// The recording (.mcap).
+    pub file: PathBuf,
+    /// A frame every this many Enskog mean free times t_E [default: 10].
+    #[arg(long = "every", value_name = "T_E", value_parser = positive, conflicts_with = "every_abs", allow_negative_numbers = true)]
+    pub every_te: Option<f64>,
+    /// A frame every this much absolute simulated time instead.
+    #[arg(long, value_name = "T", value_parser = positive, allow_negative_numbers = true)]
+    pub every_abs: Option<f64>,
+    /// First frame this many t_E after the measurement start [default: 0].
+    #[arg(long = "from", value_name = "T_E", value_parser = non_negative, conflicts_with = "from_abs", allow_negative_numbers = true)]
+    pub from_te: Option<f64>,
+    /// First frame this much absolute time after the measurement start instead.
+    #[arg(long, value_name = "T", value_parser = non_negative, allow_negative_numbers = true)]
+    pub from_abs: Option<f64>,
+    /// No frame later than this many t_E after the measurement start [default: the end].
+    #[arg(long = "to", value_name = "T_E", value_parser = non_negative, conflicts_with = "to_abs", allow_negative_numbers = true)]
+    pub to_te: Option<f64>,
+    /// No frame later than this much absolute time after the measurement start instead.
+    #[arg(long, value_name = "T", value_parser = non_negative, allow_negative_numbers = true)]
+    pub to_abs: Option<f64>,
+    /// Bin width of g(r) and g₆(r), in σ.
+    #[arg(long, value_name = "DR", default_value_t = StructureOptions::default().bin_width, value_parser = positive, allow_negative_numbers = true)]
+    pub bin_width: f64,
+    /// Write g(r) and g₆(r) of every frame to this CSV file (must not exist).
+    #[arg(long, value_name = "FILE.csv")]
+    pub csv: Option<PathBuf>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One frame: its absolute time, its time since the measurement start in t_E, its structure.
+struct Frame {
+    time: f64,
+    since_start_te: f64,
+    structure: Structure,
+}
+
+pub fn run(args: StructureArgs) -> Result<ExitCode> {
+    let path = super::record::find_recording(&args.file);
+    let recording = Recording::open(&path)?;
+    let stream = recording.measurement_stream()?;
+    let start = stream.snapshot().clone();
+    let end = stream
+        .end_time()
+        .with_context(|| format!("{}: the recording has no end time", path.display()))?;
+    let n = start.positions.len();
+    let [lx, ly] = start.box_size;
+    let nu = n as f64 * std::f64::consts::PI / 4.0 / (lx * ly);
+    let temperature = start
+        .velocities
+        .iter()
+        .map(|v| 0.5 * (v[0] * v[0] + v[1] * v[1]))
+        .sum::<f64>()
+        / n as f64;
+    if temperature.is_nan() || temperature <= 0.0 {
+        bail!("{}: all disks are at rest", path.display());
+    }
+    // t_E as in `analyse`: Henderson's g₂ at the recording's ν, scaled with √(k_BT)
+    let t_e = Enskog::henderson(nu).mean_free_time / temperature.sqrt();
+    let every = args
+        .every_abs
+        .unwrap_or(args.every_te.unwrap_or(DEFAULT_EVERY_TE) * t_e);
+    let from = args
+        .from_abs
+        .or(args.from_te.map(|x| x * t_e))
+        .unwrap_or(0.0);
+    let to = args.to_abs.or(args.to_te.map(|x| x * t_e));
+    let span = end - start.time;
+    if from > span {
+        bail!(
+            "--from is {:.6} t_E after the measurement start, past the recording's end ({:.6} t_E)",
+            from / t_e,
+            span / t_e
+        );
+    }
+    let last = to.map_or(span, |t| t.min(span));
+    if last < from {
+        bail!("--to is before --from");
+    }
+
+    // the CSV is opened before the replay so a refused file fails fast; create_new never
+    // replaces an existing file (the recording itself included)
+    let mut csv = match &args.csv {
+        Some(p) => {
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(p)
+                .map_err(|e| {
+                    if e.kind() == std::io::ErrorKind::AlreadyExists {
+                        anyhow::anyhow!("{} exists; refusing to overwrite it", p.display())
+                    } else {
+                        anyhow::anyhow!("cannot create {}: {e}", p.display())
+                    }
+                })?;
+            let mut w = std::io::BufWriter::new(file);
+            writeln!(w, "frame,time,r,g,g6,pairs")?;
+            Some((p.clone(), w))
+        }
+        None => None,
+    };
+
+    let options = StructureOptions {
+        bin_width: args.bin_width,
+        ..StructureOptions::default()
+    };
+    let mut replay = ConfigurationReplay::new(&start)?;
+    let mut collisions = stream.collisions().map(|c| c.map_err(anyhow::Error::from));
+    let mut frames = Vec::new();
+    // frame k at from + k·every (computed from k, so no round-off accumulates over many frames)
+    for k in 0u64.. {
+        let offset = from + k as f64 * every;
+        if offset > last * (1.0 + 1e-12) {
+            break;
+        }
+        let t = start.time + offset.min(span);
+        let snapshot = replay.snapshot_at(t, &mut collisions)?;
+        let structure = analyse_structure(&snapshot.positions, snapshot.box_size, &options)
+            .with_context(|| format!("frame at t = {t}"))?;
+        if let Some((p, w)) = &mut csv {
+            let pc = &structure.pair_correlation;
+            for b in 0..pc.r.len() {
+                writeln!(
+                    w,
+                    "{k},{t},{},{},{},{}",
+                    pc.r[b], pc.g[b], pc.g6[b], pc.pairs[b]
+                )
+                .with_context(|| format!("cannot write {}", p.display()))?;
+            }
+        }
+        frames.push(Frame {
+            time: t,
+            since_start_te: offset / t_e,
+            structure,
+        });
+    }
+    if let Some((p, mut w)) = csv {
+        w.flush()
+            .with_context(|| format!("cannot write {}", p.display()))?;
+    }
+
+    if args.json {
+        let frames: Vec<_> = frames
+            .iter()
+            .map(|f| {
+                let s = &f.structure;
+                let peak = s.pair_correlation.first_peak();
+                json!({
+                    "time": f.time,
+                    "time_te": f.since_start_te,
+                    "psi6": s.global_psi6,
+                    "six_fold_fraction": s.six_fold_fraction,
+                    "mean_coordination": s.mean_coordination,
+                    "psi6_abs_histogram": s.psi6_abs_histogram,
+                    "g_peak_r": peak.map(|p| p.0),
+                    "g_peak": peak.map(|p| p.1),
+                })
+            })
+            .collect();
+        let value = json!({
+            "path": path.display().to_string(),
+            "n": n,
+            "nu": nu,
+            "box_size": start.box_size,
+            "temperature": temperature,
+            "mean_free_time": t_e,
+            "start_time": start.time,
+            "end_time": end,
+            "bin_width": args.bin_width,
+            "frames": frames,
+        });
+        println!("{value}");
+    } else {
+        println!(
+            "helfand structure: {}, N = {n}, nu = {nu:.6}, t_E = {t_e:.6}, {} frame(s)",
+            path.display(),
+            frames.len()
+        );
+        println!(
+            "{:>12} {:>10} {:>8} {:>8} {:>8} {:>8}",
+            "time", "t/t_E", "Psi6", "6-fold", "r_peak", "g_peak"
+        );
+        for f in &frames {
+            let s = &f.structure;
+            let (r, g) = s
+                .pair_correlation
+                .first_peak()
+                .unwrap_or((f64::NAN, f64::NAN));
+            println!(
+                "{:>12.6} {:>10.3} {:>8.4} {:>8.4} {:>8.3} {:>8.3}",
+                f.time, f.since_start_te, s.global_psi6, s.six_fold_fraction, r, g
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

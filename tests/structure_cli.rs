@@ -1,0 +1,124 @@
+//! End-to-end: `helfand structure` on the committed fixture recording.
+
+mod common;
+
+use common::{assert_one_line_error, helfand, json, scratch};
+
+const FIXTURE: &str = "recordings/fixtures/n64-nu0.5-seed7.mcap";
+
+#[test]
+fn frames_at_the_documented_times_with_their_keys_and_the_csv() {
+    let dir = scratch("structure");
+    let csv = dir.join("g.csv");
+    let csv_arg = csv.to_str().unwrap();
+    let v = json(&[
+        "structure",
+        FIXTURE,
+        "--every",
+        "50",
+        "--from",
+        "5",
+        "--to",
+        "160",
+        "--json",
+        "--csv",
+        csv_arg,
+    ]);
+    assert_eq!(v["n"], 64);
+    assert!((v["nu"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    let t_e = v["mean_free_time"].as_f64().unwrap();
+    let start = v["start_time"].as_f64().unwrap();
+    let frames = v["frames"].as_array().unwrap();
+    // from 5 t_E every 50 t_E up to 160 t_E: 5, 55, 105, 155
+    let times_te: Vec<f64> = frames
+        .iter()
+        .map(|f| f["time_te"].as_f64().unwrap())
+        .collect();
+    assert_eq!(times_te.len(), 4, "{times_te:?}");
+    for (f, want) in frames.iter().zip([5.0, 55.0, 105.0, 155.0]) {
+        assert!((f["time_te"].as_f64().unwrap() - want).abs() < 1e-9);
+        let t = f["time"].as_f64().unwrap();
+        assert!((t - (start + want * t_e)).abs() < 1e-9 * t);
+        let psi6 = f["psi6"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&psi6));
+        let six = f["six_fold_fraction"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&six));
+        // Euler's formula on the torus: the mean Voronoi coordination is exactly 6
+        assert!((f["mean_coordination"].as_f64().unwrap() - 6.0).abs() < 1e-12);
+        let hist: u64 = f["psi6_abs_histogram"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_u64().unwrap())
+            .sum();
+        assert_eq!(hist, 64);
+        // hard disks: the first peak sits at contact or just above, well above 1
+        let r = f["g_peak_r"].as_f64().unwrap();
+        assert!((1.0..1.5).contains(&r), "peak at {r}");
+        assert!(f["g_peak"].as_f64().unwrap() > 1.5);
+    }
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("frame,time,r,g,g6,pairs"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    // bins of 0.02 σ out to L/2 = 5.013 σ: 250 per frame
+    assert_eq!(rows.len(), 4 * 250);
+    for frame in 0..4 {
+        let rows: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] == frame as f64).collect();
+        assert_eq!(rows.len(), 250);
+        // every pair closer than L/2 is counted once; none inside contact
+        let pairs: f64 = rows.iter().map(|r| r[5]).sum();
+        assert!(pairs > 0.0 && pairs <= 64.0 * 63.0 / 2.0);
+        assert!(rows.iter().filter(|r| r[2] < 0.99).all(|r| r[5] == 0.0));
+        assert!(rows.iter().all(|r| r[4].abs() <= 1.0 + 1e-12));
+    }
+
+    // the CSV is never overwritten, and neither is the input
+    assert_one_line_error(
+        &["structure", FIXTURE, "--csv", csv_arg],
+        "refusing to overwrite",
+    );
+    assert_one_line_error(
+        &["structure", FIXTURE, "--csv", FIXTURE],
+        "refusing to overwrite",
+    );
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), text);
+}
+
+#[test]
+fn default_frames_every_ten_mean_free_times_and_the_table() {
+    let v = json(&["structure", FIXTURE, "--json"]);
+    let frames = v["frames"].as_array().unwrap();
+    let t_e = v["mean_free_time"].as_f64().unwrap();
+    let span_te = (v["end_time"].as_f64().unwrap() - v["start_time"].as_f64().unwrap()) / t_e;
+    assert_eq!(frames.len(), (span_te / 10.0).floor() as usize + 1);
+    assert_eq!(frames[0]["time_te"], 0.0);
+    assert_eq!(frames[1]["time_te"], 10.0);
+
+    let out = helfand(&["structure", FIXTURE, "--every-abs", "20"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("Psi6") && text.contains("g_peak"), "{text}");
+    // 44.45 − 1.34 of recorded measurement time: frames at 0 and 20 and 40 after the start
+    assert_eq!(text.lines().count(), 2 + 3, "{text}");
+}
+
+#[test]
+fn bad_times_and_files_are_one_line_errors() {
+    assert_one_line_error(
+        &["structure", FIXTURE, "--from", "1000"],
+        "past the recording's end",
+    );
+    assert_one_line_error(
+        &["structure", FIXTURE, "--from", "20", "--to", "10"],
+        "before --from",
+    );
+    assert_one_line_error(&["structure", FIXTURE, "--every", "0"], "--every");
+    assert_one_line_error(
+        &["structure", FIXTURE, "--every", "1", "--every-abs", "1"],
+        "cannot be used",
+    );
+    assert_one_line_error(&["structure", "no-such-file.mcap"], "no-such-file.mcap");
+}
