@@ -81,6 +81,51 @@
 //! kinetic rate and its jump read off the collision's virial tensor; `layout.rs` aliases the
 //! index) and its Enskog value to `helfand_engine::theory::Enskog` if it has one.
 //!
+//! # Structure of configurations
+//!
+//! [`analyse_structure`] takes one configuration (positions folded into the box, the box) and
+//! gives per-disk ψ₆, Ψ₆, the |ψ₆| histogram, the 6-fold fraction and g(r), g₆(r);
+//! [`ConfigurationReplay`] gives the configurations at increasing times from a snapshot and the
+//! collisions after it (free flight, the physics is not re-run), so a recording's stream or an
+//! engine's [`MeasurementTape`](helfand_engine::MeasurementTape) feeds it alike:
+//!
+//! ```
+//! use helfand_analysis::{analyse_structure, ConfigurationReplay, StructureError, StructureOptions};
+//! use helfand_engine::{run, Lattice, Measure, MeasurementTape, RunPlan, Simulation, SystemConfig};
+//! let config = SystemConfig { n: 100, nu: 0.5, lattice: Lattice::Square, seed: 4 };
+//! let plan = RunPlan { equilibrate_collisions: 2000, measure: Measure::Collisions(5000), sample_dt: None };
+//! let mut tape = MeasurementTape::new();
+//! run(&mut Simulation::new(&config)?, &plan, &mut tape)?;
+//! let start = tape.start.as_ref().unwrap();
+//! let mut replay = ConfigurationReplay::new(start)?;
+//! let mut collisions = tape.collisions.iter().cloned().map(Ok::<_, StructureError>);
+//! let state = replay.snapshot_at(start.time + 1.0, &mut collisions)?;
+//! let s = analyse_structure(&state.positions, state.box_size, &StructureOptions::default())?;
+//! assert!(s.global_psi6 < 0.5 && (s.mean_coordination - 6.0).abs() < 1e-9);
+//! let (r_peak, _) = s.pair_correlation.first_peak().unwrap();
+//! assert!(r_peak >= 1.0); // no disk closer than contact
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! * Neighbours: disks whose Voronoi cells share an edge of nonzero length in the periodic
+//!   configuration. Triangulated (`spade`) with every periodic image within
+//!   [`NEIGHBOUR_MARGIN_SPACINGS`] mean spacings √(A/N) of the box; a disk's bonds are read off
+//!   its original vertex, each bond vector pointing to the image it joins (minimum image across
+//!   the seam). The margin is doubled (up to a whole box) until the bond relation is symmetric.
+//!   A Delaunay edge whose two triangles have the same circumcentre (Voronoi edge shorter than
+//!   [`DEGENERATE_VORONOI_EDGE`] spacings: four co-circular disks, as in a perfect square
+//!   lattice) is not a bond, so a square lattice has 4 neighbours and ψ₆ = 0.
+//! * ψ₆(i) = (1/n_b) Σ exp(6iθ_b), θ_b the bond angle; Ψ₆ = |(1/N) Σ_i ψ₆(i)|; the histogram
+//!   bins |ψ₆| in equal bins over [0, 1].
+//! * g(r): unordered minimum-image pairs per bin of width Δr from r = 0 to min(L_x, L_y)/2,
+//!   divided by the ideal-gas count N ρ' π (r₊² − r₋²)/2 with ρ' = (N − 1)/A (so an uncorrelated
+//!   configuration gives 1 exactly on average). g₆(r) = mean of Re ψ₆(i) ψ₆*(j) over the pairs in
+//!   the bin (0 in an empty bin; the `pairs` count tells): 1 in a perfect crystal.
+//! * Contact value g(σ⁺) ([`PairCorrelation::contact_value`]): the least-squares quadratic in
+//!   r − σ through the bins with centres in (σ, σ + [`CONTACT_FIT_WIDTH`]], at r = σ; averaged
+//!   over configurations ([`PairCorrelation::mean`]) it matches g₂ of Z − 1 = 2ν g₂ within 1 %
+//!   in the tests (ν = 0.5, N = 4096, Δr = 0.01 σ).
+//!
 //! # Conventions (reduced units σ = m = k_BT = 1, d = 2; the project's `docs/physics-notes.md`)
 //!
 //! * Every Helfand moment G is the sum of a kinetic part G_K (free flight; rate dG_K/dt constant
