@@ -75,14 +75,36 @@ fn frames_at_the_documented_times_with_their_keys_and_the_csv() {
         assert!(rows.iter().all(|r| r[4].abs() <= 1.0 + 1e-12));
     }
 
-    // the CSV is never overwritten, and neither is the input
+    // the CSV is not overwritten without --force, and the input never is
     assert_one_line_error(
         &["structure", FIXTURE, "--csv", csv_arg],
-        "refusing to overwrite",
+        "already exists; pass --force",
     );
+    let input_before = std::fs::read(FIXTURE).unwrap();
     assert_one_line_error(
-        &["structure", FIXTURE, "--csv", FIXTURE],
-        "refusing to overwrite",
+        &["structure", FIXTURE, "--csv", FIXTURE, "--force"],
+        "refusing to write over an input",
+    );
+    assert_eq!(std::fs::read(FIXTURE).unwrap(), input_before);
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), text);
+    // with --force the CSV is replaced (by the same content: the analysis is deterministic)
+    let out = helfand(&[
+        "structure",
+        FIXTURE,
+        "--every",
+        "50",
+        "--from",
+        "5",
+        "--to",
+        "160",
+        "--csv",
+        csv_arg,
+        "--force",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(std::fs::read_to_string(&csv).unwrap(), text);
 }

@@ -41,9 +41,13 @@ pub struct StructureArgs {
     /// Bin width of g(r) and g₆(r), in σ.
     #[arg(long, value_name = "DR", default_value_t = StructureOptions::default().bin_width, value_parser = positive, allow_negative_numbers = true)]
     pub bin_width: f64,
-    /// Write g(r) and g₆(r) of every frame to this CSV file (must not exist).
+    /// Write g(r) and g₆(r) of every frame to this CSV file (refused if it exists, unless
+    /// --force; never the recording itself).
     #[arg(long, value_name = "FILE.csv")]
     pub csv: Option<PathBuf>,
+    /// Replace an existing --csv file.
+    #[arg(long, requires = "csv")]
+    pub force: bool,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -99,27 +103,10 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
         bail!("--to is before --from");
     }
 
-    // the CSV is opened before the replay so a refused file fails fast; create_new never
-    // replaces an existing file (the recording itself included)
-    let mut csv = match &args.csv {
-        Some(p) => {
-            let file = std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(p)
-                .map_err(|e| {
-                    if e.kind() == std::io::ErrorKind::AlreadyExists {
-                        anyhow::anyhow!("{} exists; refusing to overwrite it", p.display())
-                    } else {
-                        anyhow::anyhow!("cannot create {}: {e}", p.display())
-                    }
-                })?;
-            let mut w = std::io::BufWriter::new(file);
-            writeln!(w, "frame,time,r,g,g6,pairs")?;
-            Some((p.clone(), w))
-        }
-        None => None,
-    };
+    // a refused output fails before the replay, and never names the input (any spelling)
+    if let Some(p) = &args.csv {
+        crate::output::check_output(p, "--csv", std::slice::from_ref(&path), args.force)?;
+    }
 
     let options = StructureOptions {
         bin_width: args.bin_width,
@@ -138,26 +125,28 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
         let snapshot = replay.snapshot_at(t, &mut collisions)?;
         let structure = analyse_structure(&snapshot.positions, snapshot.box_size, &options)
             .with_context(|| format!("frame at t = {t}"))?;
-        if let Some((p, w)) = &mut csv {
-            let pc = &structure.pair_correlation;
-            for b in 0..pc.r.len() {
-                writeln!(
-                    w,
-                    "{k},{t},{},{},{},{}",
-                    pc.r[b], pc.g[b], pc.g6[b], pc.pairs[b]
-                )
-                .with_context(|| format!("cannot write {}", p.display()))?;
-            }
-        }
         frames.push(Frame {
             time: t,
             since_start_te: offset / t_e,
             structure,
         });
     }
-    if let Some((p, mut w)) = csv {
-        w.flush()
-            .with_context(|| format!("cannot write {}", p.display()))?;
+    if let Some(p) = &args.csv {
+        // written whole under a temporary name and renamed: a failed run leaves no half file
+        crate::output::write_replacing(p, args.force, |w| {
+            writeln!(w, "frame,time,r,g,g6,pairs")?;
+            for (k, f) in frames.iter().enumerate() {
+                let pc = &f.structure.pair_correlation;
+                for b in 0..pc.r.len() {
+                    writeln!(
+                        w,
+                        "{k},{},{},{},{},{}",
+                        f.time, pc.r[b], pc.g[b], pc.g6[b], pc.pairs[b]
+                    )?;
+                }
+            }
+            Ok(())
+        })?;
     }
 
     if args.json {

@@ -92,7 +92,7 @@
 //! ```
 //! use helfand_analysis::{analyse_structure, ConfigurationReplay, StructureError, StructureOptions};
 //! use helfand_engine::{run, Lattice, Measure, MeasurementTape, RunPlan, Simulation, SystemConfig};
-//! let config = SystemConfig { n: 100, nu: 0.5, lattice: Lattice::Square, seed: 4 };
+//! let config = SystemConfig { n: 100, nu: 0.5, lattice: Lattice::Square, seed: 4, cells: None };
 //! let plan = RunPlan { equilibrate_collisions: 2000, measure: Measure::Collisions(5000), sample_dt: None };
 //! let mut tape = MeasurementTape::new();
 //! run(&mut Simulation::new(&config)?, &plan, &mut tape)?;

@@ -150,6 +150,7 @@ fn liquid_at_half_packing_is_disordered_and_its_contact_value_matches_the_pressu
         nu,
         lattice: Lattice::Square,
         seed: 2026,
+        cells: None,
     };
     let mut sim = Simulation::new(&config).unwrap();
     let plan = RunPlan {
@@ -225,6 +226,7 @@ fn configuration_replay_refuses_going_back_and_bad_collisions() {
         nu: 0.4,
         lattice: Lattice::Square,
         seed: 3,
+        cells: None,
     };
     let mut tape = MeasurementTape::new();
     let plan = RunPlan {
