@@ -257,3 +257,81 @@ fn configuration_replay_refuses_going_back_and_bad_collisions() {
         .unwrap_err();
     assert!(err.to_string().contains("disks 64"), "{err}");
 }
+
+/// Global Ψ₆ of the engine's state at each sample of a run from a triangular start (which now
+/// builds its box from the lattice, so the start is a perfect crystal).
+fn psi6_along_a_triangular_run(
+    n: usize,
+    nu: f64,
+    seed: u64,
+    equilibrate_per_disk: u64,
+    measure_per_disk: u64,
+    samples: usize,
+) -> Vec<f64> {
+    let config = SystemConfig {
+        n,
+        nu,
+        lattice: Lattice::Triangular,
+        seed,
+        cells: None,
+    };
+    let mut sim = Simulation::new(&config).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+    let start_psi6 = {
+        let s = sim.state().snapshot();
+        analyse_structure(&s.positions, s.box_size, &StructureOptions::default())
+            .unwrap()
+            .global_psi6
+    };
+    assert!(
+        start_psi6 > 1.0 - 1e-9,
+        "seed {seed}: the start is not a perfect crystal: {start_psi6}"
+    );
+    let measure = measure_per_disk * n as u64 / 2;
+    // the sample interval follows from the expected duration (collision rate ω_E per disk)
+    let t_e = helfand_engine::theory::Enskog::henderson(nu).mean_free_time;
+    let duration = measure as f64 * 2.0 / n as f64 * t_e;
+    let plan = RunPlan {
+        equilibrate_collisions: equilibrate_per_disk * n as u64 / 2,
+        measure: Measure::Collisions(measure),
+        sample_dt: Some(duration / samples as f64),
+    };
+    let mut tape = MeasurementTape::with_samples();
+    run(&mut sim, &plan, &mut tape).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+    assert!(
+        tape.samples.len() >= samples / 2,
+        "seed {seed}: {} samples",
+        tape.samples.len()
+    );
+    tape.samples
+        .iter()
+        .map(|(_, s)| {
+            analyse_structure(&s.positions, s.box_size, &StructureOptions::default())
+                .unwrap()
+                .global_psi6
+        })
+        .collect()
+}
+
+#[test]
+fn a_crystal_at_nu_078_stays_ordered_over_a_run() {
+    // issue 9: a crystal at ν = 0.78 stays above Ψ₆ = 0.7 over a run (here 200 collisions per
+    // disk, about 200 t_E, sampled 10 times)
+    let seed = 78;
+    let psi6 = psi6_along_a_triangular_run(4096, 0.78, seed, 0, 200, 10);
+    let lowest = psi6.iter().copied().fold(f64::INFINITY, f64::min);
+    eprintln!("nu = 0.78, seed {seed}: Ψ₆ along the run {psi6:.3?}");
+    assert!(lowest > 0.7, "seed {seed}: Ψ₆ along the run {psi6:?}");
+}
+
+#[test]
+fn a_triangular_start_at_nu_065_melts() {
+    // issue 9 §1: a triangular start at ν = 0.65 melts, Ψ₆ below 0.1 at N = 4096 (its Z equals
+    // a square start's: crates/helfand-engine/tests/crystal.rs)
+    let seed = 65;
+    let psi6 = psi6_along_a_triangular_run(4096, 0.65, seed, 1000, 100, 4);
+    eprintln!("nu = 0.65, seed {seed}: Ψ₆ after melting {psi6:.3?}");
+    assert!(
+        psi6.iter().all(|&p| p < 0.1),
+        "seed {seed}: Ψ₆ after melting {psi6:?}"
+    );
+}
