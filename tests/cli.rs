@@ -207,3 +207,43 @@ fn a_closed_stdout_pipe_ends_quietly_without_a_panic() {
         );
     }
 }
+
+#[test]
+fn info_warns_and_verify_fails_when_the_run_metadata_differs_from_the_run_message() {
+    // one flipped byte in the helfand.run metadata (outside every chunk, no CRC of its own):
+    // ν 0.5 → 0.6 there, while the CRC-checked run message in chunk 1 still says 0.5
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/recordings/fixtures/n64-nu0.5-seed7.mcap"
+    );
+    let mut bytes = std::fs::read(fixture).unwrap();
+    let at = bytes.windows(9).position(|w| w == b"\"nu\":0.5,").unwrap();
+    bytes[at + 7] = b'6';
+    let dir = common::scratch("metadata-mismatch");
+    let damaged = dir.join("damaged.mcap");
+    std::fs::write(&damaged, &bytes).unwrap();
+    let damaged = damaged.to_str().unwrap();
+
+    let out = helfand(&["info", damaged]);
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stdout.contains("nu = 0.5,"), "{stdout}");
+    assert!(
+        stderr.starts_with("warning: ")
+            && stderr.contains("nu = 0.6 in the metadata, 0.5 in the message"),
+        "{stderr}"
+    );
+    let info = json(&["info", damaged, "--json"]);
+    assert_eq!(info["nu"], 0.5);
+    assert!(info["description_mismatch"].is_string(), "{info}");
+    assert_eq!(
+        json(&["info", fixture, "--json"])["description_mismatch"],
+        serde_json::Value::Null
+    );
+
+    assert_one_line_error(
+        &["verify", damaged],
+        "differs from the run message in chunk 1",
+    );
+}

@@ -19,6 +19,11 @@ pub struct InfoArgs {
 
 pub fn run(args: InfoArgs) -> Result<ExitCode> {
     let rec = Recording::open(super::record::find_recording(&args.file))?;
+    // the metadata copy of the run description is not CRC-protected; the reader took the
+    // message's copy, so the numbers below are right, but the damage is worth knowing
+    if let Some(mismatch) = rec.description_mismatch() {
+        eprintln!("warning: {}: {mismatch}", rec.path().display());
+    }
     let d = rec.description();
     let e = rec.end();
     let span = match (e.start_time, e.end_time.or(e.last_event_time)) {
@@ -51,6 +56,7 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
             "file_bytes": rec.file_bytes(),
             "bytes_per_collision": rec.bytes_per_collision(),
             "description": description,
+            "description_mismatch": rec.description_mismatch(),
         });
         println!("{value}");
         return Ok(ExitCode::SUCCESS);

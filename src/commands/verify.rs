@@ -18,18 +18,20 @@ pub fn run(args: VerifyArgs) -> Result<ExitCode> {
     let rec = Recording::open(super::record::find_recording(&args.file))?;
     let r = verify(&rec)?;
     println!(
-        "ok: {} collisions replayed, {} later snapshots matched ({:.2} s)",
+        "ok: {} collisions replayed, {} later snapshots and {} measurements matched ({:.2} s)",
         r.events,
         r.snapshots_compared,
+        r.measurements_compared,
         started.elapsed().as_secs_f64()
     );
     println!(
-        "largest deviations: ||r_ij| - sigma| {:.1e}, separation {:.1e}, snapshot positions {:.1e}, velocities {:.1e}, relative energy {:.1e} (tolerance {:.0e})",
+        "largest deviations: ||r_ij| - sigma| {:.1e}, separation {:.1e}, snapshot positions {:.1e}, velocities {:.1e}, relative energy {:.1e}, measured kinetic energy {:.1e} (tolerance {:.0e})",
         r.max_contact_error,
         r.max_separation_error,
         r.max_snapshot_position_error,
         r.max_snapshot_velocity_error,
         r.max_energy_error,
+        r.max_measurement_energy_error,
         helfand_record::TOLERANCE
     );
     Ok(ExitCode::SUCCESS)

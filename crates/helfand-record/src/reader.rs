@@ -299,6 +299,7 @@ pub struct Recording {
     end: RunEnd,
     chunks: u32,
     message_counts: HashMap<String, u64>,
+    description_mismatch: Option<String>,
 }
 
 /// Reads the start of a file up to the run description: checks the magic, the profile and the
@@ -386,6 +387,72 @@ fn parse_description(path: &Path, json: &str) -> Result<RunDescription, RecordEr
     }
     serde_json::from_value(value)
         .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))
+}
+
+/// The payload of the first message, when it is the run description (FORMAT.md: the first
+/// message of chunk 1, CRC-checked with its chunk). `None` when the file cannot be read that far
+/// or does not start that way: the comparison is then skipped and streaming reports any damage.
+fn first_run_message(stream: &mut RawStream) -> Option<String> {
+    let message = stream.next_with(&mut |raw| {
+        Ok(match raw {
+            Raw::Message {
+                topic: Some(Topic::Run),
+                data,
+                ..
+            } => Some(String::from_utf8_lossy(data).into_owned()),
+            _ => None,
+        })
+    });
+    message?.ok().flatten()
+}
+
+/// The metadata copy of the run description differs from the message copy: use the message
+/// (CRC-protected) when it parses and say which fields differ.
+fn prefer_run_message(
+    path: &Path,
+    metadata: RunDescription,
+    metadata_json: String,
+    message_json: String,
+) -> (RunDescription, String, Option<String>) {
+    let fields = |json: &str| match serde_json::from_str::<serde_json::Value>(json) {
+        Ok(serde_json::Value::Object(map)) => map,
+        _ => serde_json::Map::new(),
+    };
+    let (meta_fields, message_fields) = (fields(&metadata_json), fields(&message_json));
+    let mut differing: Vec<String> = message_fields
+        .iter()
+        .filter(|(k, v)| meta_fields.get(*k) != Some(*v))
+        .map(|(k, v)| match meta_fields.get(k) {
+            Some(m) => format!("{k} = {m} in the metadata, {v} in the message"),
+            None => format!("{k} missing from the metadata"),
+        })
+        .collect();
+    differing.extend(
+        meta_fields
+            .keys()
+            .filter(|k| !message_fields.contains_key(*k))
+            .map(|k| format!("{k} only in the metadata")),
+    );
+    if differing.is_empty() {
+        differing.push("the texts differ".into());
+    }
+    let differing = differing.join("; ");
+    match parse_description(path, &message_json) {
+        Ok(message) => (
+            message,
+            message_json,
+            Some(format!(
+                "the '{METADATA_RUN}' metadata differs from the run message in chunk 1 ({differing}); using the message (CRC-checked)"
+            )),
+        ),
+        Err(e) => (
+            metadata,
+            metadata_json,
+            Some(format!(
+                "the '{METADATA_RUN}' metadata differs from the run message in chunk 1 ({differing}), which is unreadable ({e}); using the metadata"
+            )),
+        ),
+    }
 }
 
 fn read_exact_at(
@@ -505,6 +572,13 @@ impl Recording {
             .into_iter()
             .filter_map(|(id, n)| topics.get(&id).map(|t| (t.clone(), n)))
             .collect();
+        let (description, description_json, description_mismatch) =
+            match first_run_message(&mut stream) {
+                Some(message) if message != description_json => {
+                    prefer_run_message(path, description, description_json, message)
+                }
+                _ => (description, description_json, None),
+            };
         Ok(Recording {
             path: path.to_path_buf(),
             file_bytes,
@@ -513,6 +587,7 @@ impl Recording {
             end,
             chunks,
             message_counts,
+            description_mismatch,
         })
     }
 
@@ -525,9 +600,16 @@ impl Recording {
     pub fn description(&self) -> &RunDescription {
         &self.description
     }
-    /// The run description exactly as stored.
+    /// The run description exactly as stored (the run message's copy when the two differ).
     pub fn description_json(&self) -> &str {
         &self.description_json
+    }
+    /// How the `helfand.run` metadata record differs from the run-description message in chunk 1,
+    /// if it does. The metadata is outside every chunk and not CRC-protected, the message is, so
+    /// [`description`](Self::description) is the message's copy then; `info` warns and `verify`
+    /// fails on a mismatch.
+    pub fn description_mismatch(&self) -> Option<&str> {
+        self.description_mismatch.as_deref()
     }
     pub fn end(&self) -> &RunEnd {
         &self.end

@@ -5,9 +5,10 @@
 //! says; a gap or a repeat is an error naming both.
 
 use crate::error::RecordError;
-use crate::format::{CollisionBatch, RecordedSnapshot, SnapshotKind};
+use crate::format::{CollisionBatch, Measurement, RecordedSnapshot, SnapshotKind};
 use crate::reader::{Item, Items, Recording, Select};
 use helfand_engine::{Collision, Snapshot};
+use std::collections::VecDeque;
 use std::path::PathBuf;
 
 /// Which snapshot a stream starts from.
@@ -91,6 +92,9 @@ pub struct CollisionStream {
     batch: CollisionBatch,
     pos: usize,
     done: bool,
+    /// Measurements read on the way, in file order, with the event index the stream was at when
+    /// each was read (only collected after [`with_measurements`](Self::with_measurements)).
+    measurements: VecDeque<(u64, Measurement)>,
 }
 
 impl Recording {
@@ -141,6 +145,7 @@ impl Recording {
             events_before_start,
             pos: 0,
             done: false,
+            measurements: VecDeque::new(),
         })
     }
 }
@@ -181,6 +186,24 @@ impl CollisionStream {
             run_end: false,
         });
         Collisions { stream: self }
+    }
+
+    /// Also decodes the measurements (verify checks them against the replay); they queue up in
+    /// [`take_measurement`](Self::take_measurement).
+    pub(crate) fn with_measurements(mut self) -> Self {
+        self.items.select(Select {
+            snapshots: true,
+            batches: true,
+            measurements: true,
+            run_end: false,
+        });
+        self
+    }
+
+    /// The oldest measurement read so far that was not taken, with the index of the next event
+    /// the stream held when it was read (the events of batches read after it are not counted).
+    pub(crate) fn take_measurement(&mut self) -> Option<(u64, Measurement)> {
+        self.measurements.pop_front()
     }
 
     fn order_error(&self, reason: String) -> RecordError {
@@ -266,7 +289,14 @@ impl CollisionStream {
                     }
                     return Some(Ok(Some(s)));
                 }
-                Item::Measurement(_) | Item::RunEnd(_) => {}
+                Item::Measurement(m) => {
+                    let at = self
+                        .batch
+                        .first_event
+                        .saturating_add(self.batch.len() as u64);
+                    self.measurements.push_back((at, m));
+                }
+                Item::RunEnd(_) => {}
             }
         }
     }

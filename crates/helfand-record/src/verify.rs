@@ -1,7 +1,12 @@
-//! Replays a recording from its first snapshot using only recorded data and checks every event.
+//! Replays a recording from its first snapshot using only recorded data and checks every event:
+//! every collision (contact, separation, approach, elastic change), every later snapshot (event
+//! index, positions, velocities, conserved totals), every measurement (where it sits, its time on
+//! the sample grid, its collision counts, kinetic energy and momentum of the replayed state), that
+//! every snapshot value is finite, that a completed or interrupted run ends with its final
+//! snapshot, and that the run description's two copies agree.
 
 use crate::error::RecordError;
-use crate::format::RecordedSnapshot;
+use crate::format::{EndReason, Measurement, RecordedSnapshot, SnapshotKind};
 use crate::reader::Recording;
 use crate::stream::{Event, StreamStart};
 use helfand_engine::moments::PairVelocities;
@@ -28,6 +33,9 @@ pub struct VerifyReport {
     pub max_snapshot_position_error: f64,
     pub max_snapshot_velocity_error: f64,
     pub max_energy_error: f64,
+    pub measurements_compared: u64,
+    /// Largest relative deviation of a measurement's kinetic energy from the replayed one.
+    pub max_measurement_energy_error: f64,
 }
 
 /// The replay state: the engine's free flight plus the conserved totals of the start.
@@ -58,11 +66,23 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
         path: path.clone(),
         message,
     };
+    if let Some(mismatch) = rec.description_mismatch() {
+        return Err(fail(mismatch.to_string()));
+    }
     let d = rec.description();
     let n = d.n;
+    let end_reason = rec.end().reason;
+    // an aborted run is closed without its final state, a recovered file ends at its last complete
+    // event; every other run ends with the end snapshot (also after SIGINT, FORMAT.md §3)
+    let needs_end_snapshot = matches!(end_reason, EndReason::Completed | EndReason::Interrupted);
     let mut report = VerifyReport::default();
     let stream = match rec.stream(StreamStart::FirstSnapshot) {
         Ok(stream) => stream,
+        Err(RecordError::NoStartSnapshot { .. }) if needs_end_snapshot => {
+            return Err(fail(format!(
+                "the run end says {end_reason:?} but the file has no snapshot (a final one is missing)"
+            )))
+        }
         Err(RecordError::NoStartSnapshot { .. }) if rec.events() == 0 => return Ok(report),
         Err(RecordError::NoStartSnapshot { .. }) => {
             return Err(fail(
@@ -85,16 +105,37 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
         energy0,
         momentum0,
     };
-    for event in stream {
-        match event? {
-            Event::Snapshot(s) => {
+    let mut measurements = MeasurementCheck::new(d.sample_dt, n);
+    measurements.snapshot(stream.start());
+    let start_event = stream.snapshot().collisions;
+    let mut ends_with_end_snapshot = stream.start().kind == SnapshotKind::End;
+    let mut stream = stream.with_measurements();
+    loop {
+        let event = stream.next().transpose()?;
+        // the measurements read before this event sit at the replay's current event index
+        let at = start_event + report.events;
+        let next_time = match &event {
+            Some(Event::Collision { collision, .. }) => Some(collision.time),
+            _ => None,
+        };
+        while let Some((file_at, m)) = stream.take_measurement() {
+            measurements
+                .check(&replay, at, file_at, next_time, &m, &mut report)
+                .map_err(&fail)?;
+        }
+        match event {
+            None => break,
+            Some(Event::Snapshot(s)) => {
                 check_shape(&s, n, d.box_size).map_err(&fail)?;
-                check_snapshot(&replay, &s, &mut report).map_err(&fail)?
+                check_snapshot(&replay, &s, &mut report).map_err(&fail)?;
+                measurements.snapshot(&s);
+                ends_with_end_snapshot = s.kind == SnapshotKind::End;
             }
-            Event::Collision { index, collision } => {
+            Some(Event::Collision { index, collision }) => {
                 check_collision(&replay, index, &collision, n, &mut report).map_err(&fail)?;
                 replay.flight.apply(&collision);
                 report.events += 1;
+                ends_with_end_snapshot = false;
             }
         }
     }
@@ -105,7 +146,121 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
             report.events
         )));
     }
+    if needs_end_snapshot && !ends_with_end_snapshot {
+        return Err(fail(format!(
+            "the run end says {end_reason:?} but the file does not end with the final (end) snapshot"
+        )));
+    }
+    if report.measurements_compared != rec.end().measurements {
+        return Err(fail(format!(
+            "the run end says {} measurements but {} were read after the first snapshot",
+            rec.end().measurements,
+            report.measurements_compared
+        )));
+    }
     Ok(report)
+}
+
+/// What the measurements are checked against: the sample grid t₀ + kΔt from the
+/// measurement-start snapshot (time t₀, event index e₀) and the replayed state.
+struct MeasurementCheck {
+    sample_dt: Option<f64>,
+    n: usize,
+    start: Option<(f64, u64)>,
+    /// Index k of the next measurement on the grid.
+    next_k: u64,
+}
+
+impl MeasurementCheck {
+    fn new(sample_dt: Option<f64>, n: usize) -> Self {
+        MeasurementCheck {
+            sample_dt,
+            n,
+            start: None,
+            next_k: 0,
+        }
+    }
+
+    fn snapshot(&mut self, rs: &RecordedSnapshot) {
+        if rs.kind == SnapshotKind::MeasurementStart && self.start.is_none() {
+            self.start = Some((rs.snapshot.time, rs.snapshot.collisions));
+        }
+    }
+
+    /// One measurement, read when the replay had applied every event before `at` (and the file
+    /// was at event `file_at`); `next_time` is the time of event `at`, if there is one.
+    fn check(
+        &mut self,
+        r: &Replay,
+        at: u64,
+        file_at: u64,
+        next_time: Option<f64>,
+        m: &Measurement,
+        report: &mut VerifyReport,
+    ) -> Result<(), String> {
+        let what = format!("measurement at t = {} (collision {})", m.time, m.collisions);
+        let values = [m.time, m.kinetic_energy, m.momentum.x, m.momentum.y];
+        if values.iter().any(|v| !v.is_finite()) || m.z_running.is_some_and(|z| !z.is_finite()) {
+            return Err(format!("{what}: a value is not finite"));
+        }
+        let Some(dt) = self.sample_dt else {
+            return Err(format!(
+                "{what}: the run description has no sample interval (sample_dt is null)"
+            ));
+        };
+        let Some((t0, e0)) = self.start else {
+            return Err(format!(
+                "{what} comes before the measurement-start snapshot"
+            ));
+        };
+        if m.collisions != file_at || file_at != at {
+            return Err(format!(
+                "{what} sits in the file at event {file_at} (events missing or out of order)"
+            ));
+        }
+        if m.collisions.checked_sub(e0) != Some(m.measurement_collisions) {
+            return Err(format!(
+                "{what}: {} measurement-phase collisions, but the measurement phase started at event {e0}",
+                m.measurement_collisions
+            ));
+        }
+        let grid = t0 + self.next_k as f64 * dt;
+        if (m.time - grid).abs() > TOLERANCE * grid.abs().max(1.0) {
+            return Err(format!(
+                "{what} is not on the sample grid: measurement {} should be at t = {grid}",
+                self.next_k
+            ));
+        }
+        // the ordering rule of FORMAT.md §3: after every event before t, before every event at or after t
+        let last = r.flight.time();
+        if m.time < last || next_time.is_some_and(|t| m.time > t) {
+            return Err(format!(
+                "{what} is not between its neighbouring events (t = {last} and {})",
+                next_time.map_or("the end".into(), |t| t.to_string())
+            ));
+        }
+        // free flight keeps both totals, so they are the replayed state's at any time until the
+        // next collision
+        let (e, p) = totals(r.flight.velocities());
+        let de = ((m.kinetic_energy - e) / e.max(f64::MIN_POSITIVE)).abs();
+        report.max_measurement_energy_error = report.max_measurement_energy_error.max(de);
+        if de.is_nan() || de > TOLERANCE {
+            return Err(format!(
+                "{what}: kinetic energy {}, the replayed state has {e} (relative {de:.3e})",
+                m.kinetic_energy
+            ));
+        }
+        let dp = (m.momentum.x - p[0]).abs().max((m.momentum.y - p[1]).abs());
+        if dp.is_nan() || dp > TOLERANCE * (self.n as f64).sqrt().max(1.0) {
+            return Err(format!(
+                "{what}: momentum ({}, {}), the replayed state has {p:?}",
+                m.momentum.x, m.momentum.y
+            ));
+        }
+        self.next_k += 1;
+        report.measurements_compared += 1;
+        Ok(())
+    }
 }
 
 fn what(rs: &RecordedSnapshot) -> String {
@@ -118,6 +273,13 @@ fn what(rs: &RecordedSnapshot) -> String {
 /// A snapshot holds the run's disks in the run's box.
 fn check_shape(rs: &RecordedSnapshot, n: usize, box_size: [f64; 2]) -> Result<(), String> {
     let s = &rs.snapshot;
+    let finite = |v: &[f64; 2]| v[0].is_finite() && v[1].is_finite();
+    if !s.time.is_finite() || !s.positions.iter().all(finite) || !s.velocities.iter().all(finite) {
+        return Err(format!(
+            "{} holds a value that is not finite (time, a position or a velocity)",
+            what(rs)
+        ));
+    }
     if s.positions.len() != n {
         return Err(format!(
             "{} holds {} disks, the run has {n}",
@@ -282,7 +444,184 @@ fn check_collision(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::reader::{Item, Select};
+    use crate::sink::{McapSink, SinkOptions};
     use helfand_engine::Snapshot;
+    use std::path::{Path, PathBuf};
+
+    fn fixture() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../recordings/fixtures/n64-nu0.5-seed7.mcap")
+    }
+
+    /// The fixture written again through the sink (so every CRC is valid) with `edit` applied to
+    /// each message: `None` drops it. The run end is the sink's own, with `reason`.
+    fn rewritten(
+        name: &str,
+        reason: EndReason,
+        mut edit: impl FnMut(Item) -> Option<Item>,
+    ) -> Recording {
+        let rec = Recording::open(fixture()).unwrap();
+        let dir = std::env::temp_dir().join(format!("helfand-verify-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join(format!("{name}.mcap"));
+        let _ = std::fs::remove_file(&out);
+        let mut sink = McapSink::create(&out, rec.description(), SinkOptions::default()).unwrap();
+        for item in rec.items(Select::ALL).unwrap() {
+            match edit(item.unwrap()) {
+                Some(Item::Snapshot(s)) => sink.write_snapshot(&s.snapshot, s.kind).unwrap(),
+                Some(Item::Batch(b)) => {
+                    let events: Vec<Collision> = (0..b.len()).map(|k| b.collision(k)).collect();
+                    sink.write_events(b.first_event, &events).unwrap();
+                }
+                Some(Item::Measurement(m)) => sink.write_measurement(&m).unwrap(),
+                Some(Item::RunEnd(_)) | None => {}
+            }
+        }
+        sink.finish(reason).unwrap();
+        Recording::open(&out).unwrap()
+    }
+
+    fn violation(rec: &Recording) -> String {
+        match verify(rec) {
+            Err(VerifyError::Violation { message, .. }) => message,
+            other => panic!("expected a violation, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_untouched_fixture_rewritten_verifies_with_every_measurement() {
+        let rec = rewritten("same", EndReason::Completed, Some);
+        let report = verify(&rec).unwrap();
+        assert_eq!(report.events, 9920);
+        assert_eq!(report.measurements_compared, rec.end().measurements);
+        assert!(report.measurements_compared > 0);
+        assert!(report.max_measurement_energy_error < 1e-12);
+    }
+
+    #[test]
+    fn a_snapshot_holding_nan_fails() {
+        let mut first = true;
+        let rec = rewritten("nan-start", EndReason::Completed, |item| match item {
+            Item::Snapshot(mut s) if first => {
+                first = false;
+                s.snapshot.velocities[5][1] = f64::NAN;
+                Some(Item::Snapshot(s))
+            }
+            other => Some(other),
+        });
+        let e = violation(&rec);
+        assert!(e.contains("not finite"), "{e}");
+        // a NaN in a later snapshot is named as such, not as a replay deviation
+        let rec = rewritten("nan-end", EndReason::Completed, |item| match item {
+            Item::Snapshot(mut s) if s.kind == SnapshotKind::End => {
+                s.snapshot.positions[3][0] = f64::NAN;
+                Some(Item::Snapshot(s))
+            }
+            other => Some(other),
+        });
+        let e = violation(&rec);
+        assert!(e.contains("not finite"), "{e}");
+    }
+
+    #[test]
+    fn a_completed_or_interrupted_run_without_its_end_snapshot_fails() {
+        for reason in [EndReason::Completed, EndReason::Interrupted] {
+            let rec = rewritten("no-end", reason, |item| match item {
+                Item::Snapshot(s) if s.kind == SnapshotKind::End => None,
+                other => Some(other),
+            });
+            let e = violation(&rec);
+            assert!(
+                e.contains("does not end with the final (end) snapshot"),
+                "{e}"
+            );
+        }
+        // a recovered file ends at its last complete event, without one
+        let rec = rewritten(
+            "no-end-recovered",
+            EndReason::Recovered,
+            |item| match item {
+                Item::Snapshot(s) if s.kind == SnapshotKind::End => None,
+                other => Some(other),
+            },
+        );
+        verify(&rec).unwrap();
+    }
+
+    /// The fixture with measurement `k` edited.
+    fn with_measurement(name: &str, k: usize, edit: impl Fn(&mut Measurement)) -> Recording {
+        let mut seen = 0;
+        rewritten(name, EndReason::Completed, |item| match item {
+            Item::Measurement(mut m) => {
+                if seen == k {
+                    edit(&mut m);
+                }
+                seen += 1;
+                Some(Item::Measurement(m))
+            }
+            other => Some(other),
+        })
+    }
+
+    #[test]
+    fn measurements_must_agree_with_the_replay_and_the_sample_grid() {
+        let e = violation(&with_measurement("ke", 7, |m| {
+            m.kinetic_energy *= 1.0 + 1e-6
+        }));
+        assert!(e.contains("kinetic energy"), "{e}");
+        let e = violation(&with_measurement("p", 7, |m| m.momentum.x += 1e-6));
+        assert!(e.contains("momentum"), "{e}");
+        let e = violation(&with_measurement("grid", 7, |m| m.time += 1e-6));
+        assert!(e.contains("not on the sample grid"), "{e}");
+        let e = violation(&with_measurement("count", 7, |m| m.collisions += 1));
+        assert!(e.contains("sits in the file at event"), "{e}");
+        let e = violation(&with_measurement("phase", 7, |m| {
+            m.measurement_collisions += 1
+        }));
+        assert!(e.contains("measurement-phase collisions"), "{e}");
+        // a measurement left out: the next one is off the grid
+        let mut seen = 0;
+        let rec = rewritten("dropped", EndReason::Completed, |item| match item {
+            Item::Measurement(m) => {
+                seen += 1;
+                (seen != 4).then_some(Item::Measurement(m))
+            }
+            other => Some(other),
+        });
+        let e = violation(&rec);
+        assert!(e.contains("not on the sample grid"), "{e}");
+    }
+
+    #[test]
+    fn a_run_description_metadata_that_differs_from_the_run_message_fails() {
+        // the metadata record is outside every chunk and not CRC-protected: change ν there only
+        let bytes = std::fs::read(fixture()).unwrap();
+        let at = bytes.windows(9).position(|w| w == b"\"nu\":0.5,").unwrap();
+        let mut damaged = bytes.clone();
+        damaged[at + 7] = b'6';
+        let dir = std::env::temp_dir().join(format!("helfand-verify-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("metadata-nu.mcap");
+        std::fs::write(&out, &damaged).unwrap();
+        let rec = Recording::open(&out).unwrap();
+        // the CRC-checked message wins
+        assert_eq!(rec.description().nu, 0.5);
+        assert!(rec.description_json().contains("\"nu\":0.5,"));
+        let mismatch = rec
+            .description_mismatch()
+            .expect("the mismatch is reported");
+        assert!(
+            mismatch.contains("nu = 0.6 in the metadata, 0.5 in the message"),
+            "{mismatch}"
+        );
+        let e = violation(&rec);
+        assert!(e.contains("differs from the run message"), "{e}");
+        // the untouched file has no mismatch
+        assert_eq!(
+            Recording::open(fixture()).unwrap().description_mismatch(),
+            None
+        );
+    }
 
     fn replay() -> Replay {
         let s = Snapshot {
