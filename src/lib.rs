@@ -110,6 +110,76 @@ impl RunSpec {
     }
 }
 
+/// Heap bytes one snapshot costs per disk while it is recorded: the engine's copy (positions,
+/// images, velocities: 40 B/disk) handed to the writer thread, its encoded message, the chunk's
+/// uncompressed buffer and the compressed output (each about as large).
+const RECORDED_SNAPSHOT_BYTES_PER_DISK: u64 = 4 * 40;
+
+impl RunSpec {
+    /// Heap bytes this run needs at its peak: [`helfand_engine::estimated_memory_bytes`] (the
+    /// simulation and the initial state it is built from) plus, when recording, the snapshots on
+    /// their way to the file. The online measurements hold nothing per disk.
+    pub fn estimated_memory_bytes(&self) -> Result<u64, EngineError> {
+        let engine = helfand_engine::estimated_memory_bytes(&self.config, Default::default())?;
+        let recording = match self.recording {
+            Some(_) => self.config.n as u64 * RECORDED_SNAPSHOT_BYTES_PER_DISK,
+            None => 0,
+        };
+        Ok(engine + recording)
+    }
+}
+
+/// A run would not fit in the memory the machine has available.
+#[derive(Debug, thiserror::Error)]
+#[error("this run needs about {} of memory but only {} is available (MemAvailable in /proc/meminfo); use fewer disks or trajectories at once, or --allow-large to run anyway", human_bytes(*.needed), human_bytes(*.available))]
+pub struct MemoryError {
+    pub needed: u64,
+    pub available: u64,
+}
+
+/// Bytes as "1.23 GiB" (binary units, three significant figures).
+pub fn human_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut value = bytes as f64;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    if unit == 0 {
+        format!("{bytes} B")
+    } else {
+        format!("{value:.3} {}", UNITS[unit])
+    }
+}
+
+/// Memory the kernel says can be allocated without swapping: `MemAvailable` of /proc/meminfo
+/// (Linux); `None` elsewhere or when it cannot be read, and the check is then skipped.
+pub fn available_memory_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    parse_mem_available(&text)
+}
+
+fn parse_mem_available(meminfo: &str) -> Option<u64> {
+    let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let mut words = line.split_whitespace().skip(1);
+    let value: u64 = words.next()?.parse().ok()?;
+    match words.next() {
+        Some("kB") => value.checked_mul(1024),
+        _ => None,
+    }
+}
+
+/// Refuses a run needing `needed` bytes when `available` (see [`available_memory_bytes`]) is
+/// known and smaller, before anything is allocated: an oversized run otherwise allocates until
+/// the machine thrashes. `None` (not Linux) passes.
+pub fn check_memory(needed: u64, available: Option<u64>) -> Result<(), MemoryError> {
+    match available {
+        Some(available) if needed > available => Err(MemoryError { needed, available }),
+        _ => Ok(()),
+    }
+}
+
 /// What one run measured.
 #[derive(Debug, Clone)]
 pub struct RunReport {
@@ -217,4 +287,44 @@ pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunRepo
         total_collisions: sim.state().collisions(),
         wall_seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use helfand_engine::{Lattice, SystemConfig};
+
+    #[test]
+    fn mem_available_is_read_in_bytes() {
+        let meminfo =
+            "MemTotal:       24683536 kB\nMemFree:  100 kB\nMemAvailable:   23699804 kB\n";
+        assert_eq!(super::parse_mem_available(meminfo), Some(23699804 * 1024));
+        assert_eq!(super::parse_mem_available("MemTotal: 5 kB\n"), None);
+    }
+
+    #[test]
+    fn an_impossible_run_is_refused_with_its_estimate_before_anything_is_allocated() {
+        // 10⁹ disks need ~146 GiB: refused against 16 GiB available, whatever the machine has
+        let spec = crate::RunSpec::new(
+            SystemConfig {
+                n: 1_000_000_000,
+                nu: 0.5,
+                lattice: Lattice::Square,
+                seed: 1,
+                cells: None,
+            },
+            0.0,
+            crate::Span::CollisionsPerDisk(1.0),
+            crate::Span::EnskogTimes(1.0),
+        );
+        let needed = spec.estimated_memory_bytes().unwrap();
+        assert!(needed > 100 << 30, "{needed}");
+        let e = crate::check_memory(needed, Some(16 << 30)).unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.contains("GiB") && text.contains("16.000 GiB") && text.contains("--allow-large"),
+            "{text}"
+        );
+        crate::check_memory(needed, None).unwrap();
+        crate::check_memory(1 << 20, Some(16 << 30)).unwrap();
+    }
 }

@@ -247,3 +247,24 @@ fn info_warns_and_verify_fails_when_the_run_metadata_differs_from_the_run_messag
         "differs from the run message in chunk 1",
     );
 }
+
+#[test]
+fn a_run_larger_than_the_available_memory_is_refused_with_its_estimate() {
+    // 10⁹ disks need ~146 GiB; it used to allocate until the machine thrashed
+    let Some(available) = helfand::available_memory_bytes() else {
+        eprintln!("skipped: no MemAvailable in /proc/meminfo on this machine");
+        return;
+    };
+    if available > 140 << 30 {
+        eprintln!("skipped: this machine has {available} bytes available");
+        return;
+    }
+    assert_one_line_error(
+        &["simulate", "--n", "1000000000"],
+        "this run needs about 145.866 GiB of memory but only",
+    );
+    assert_one_line_error(
+        &["simulate", "--n", "1000000000"],
+        "--allow-large to run anyway",
+    );
+}

@@ -92,6 +92,10 @@ pub struct SimulateArgs {
     /// When recording: target uncompressed size of the file's chunks, in bytes.
     #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_CHUNK_SIZE, value_parser = chunk_size, requires = "recording")]
     pub chunk_size: u64,
+    /// Run even when the memory estimate exceeds what the machine has available (MemAvailable
+    /// in /proc/meminfo; the check is Linux only).
+    #[arg(long)]
+    pub allow_large: bool,
 }
 
 impl SimulateArgs {
@@ -157,6 +161,21 @@ impl SimulateArgs {
 }
 
 /// Runs one trajectory with a progress bar (if asked) and the SIGINT observer.
+/// Refuses, before anything is allocated, runs whose estimated memory (`concurrent` of them at
+/// once) exceeds what the machine has available, unless --allow-large.
+fn check_memory(args: &SimulateArgs, spec: &RunSpec, concurrent: usize) -> Result<()> {
+    if args.allow_large {
+        return Ok(());
+    }
+    // an invalid configuration is reported by the run itself, with its flag names
+    let Ok(one) = spec.estimated_memory_bytes() else {
+        return Ok(());
+    };
+    let needed = one.saturating_mul(concurrent as u64);
+    helfand::check_memory(needed, helfand::available_memory_bytes())?;
+    Ok(())
+}
+
 fn run_spec(spec: &RunSpec, show_progress: bool) -> Result<RunReport> {
     let stop = super::record::stop_flag()?;
     let plan = &spec.plan;
@@ -223,7 +242,9 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
         .as_deref()
         .map(super::record::resolve_path)
         .transpose()?;
-    let run = run_spec(&args.spec(args.seed, path.as_deref()), true)?;
+    let spec = args.spec(args.seed, path.as_deref());
+    check_memory(&args, &spec, 1)?;
+    let run = run_spec(&spec, true)?;
     if args.json {
         println!("{}", report_json(&run));
     } else {
@@ -291,6 +312,13 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         .map(|k| args.seed.checked_add(k))
         .collect::<Option<_>>()
         .context("--seed + --trajectories overflows")?;
+    // every trajectory has the same size; as many run at once as rayon has threads
+    let concurrent = rayon::current_num_threads().min(seeds.len());
+    check_memory(
+        args,
+        &args.spec(args.seed, Some(&dir.join("estimate"))),
+        concurrent,
+    )?;
     let runs: Vec<Result<RunReport>> = seeds
         .par_iter()
         .map(|&seed| {

@@ -189,9 +189,42 @@ impl SystemConfig {
     /// L_y = rows · a √3/2, so every nearest-neighbour distance is a = √(ν_cp/ν), across the
     /// periodic edges too.
     pub fn initial_state(&self) -> Result<InitialState, EngineError> {
+        let (box_size, a, cols) = self.geometry()?;
+        let n = self.n;
+        let positions = match self.lattice {
+            Lattice::Square => (0..n)
+                .map(|k| [((k % cols) as f64 + 0.5) * a, ((k / cols) as f64 + 0.5) * a])
+                .collect(),
+            Lattice::Triangular => (0..n)
+                .map(|k| {
+                    let (c, r) = (k % cols, k / cols);
+                    let shift = if r % 2 == 1 { 0.5 } else { 0.0 };
+                    [
+                        (c as f64 + 0.25 + shift) * a,
+                        (r as f64 + 0.5) * a * row_height(),
+                    ]
+                })
+                .collect(),
+        };
+        let velocities = maxwell_boltzmann(n, self.seed);
+        Ok(InitialState {
+            box_size,
+            positions,
+            velocities,
+        })
+    }
+
+    /// The box of the initial state, without building the state (checks what
+    /// [`initial_state`](Self::initial_state) checks).
+    pub fn box_size(&self) -> Result<[f64; 2], EngineError> {
+        Ok(self.geometry()?.0)
+    }
+
+    /// Box, lattice spacing a and columns of the start lattice.
+    fn geometry(&self) -> Result<([f64; 2], f64, usize), EngineError> {
         self.validate()?;
         let n = self.n;
-        let (box_size, positions) = match self.lattice {
+        let (box_size, a, cols) = match self.lattice {
             Lattice::Square => {
                 let cols = (n as f64).sqrt().ceil() as usize;
                 let rows = n.div_ceil(cols);
@@ -200,10 +233,7 @@ impl SystemConfig {
                 if a <= 1.0 {
                     return Err(self.too_dense(cols * rows));
                 }
-                let pos = (0..n)
-                    .map(|k| [((k % cols) as f64 + 0.5) * a, ((k / cols) as f64 + 0.5) * a])
-                    .collect();
-                ([cols as f64 * a, rows as f64 * a], pos)
+                ([cols as f64 * a, rows as f64 * a], a, cols)
             }
             Lattice::Triangular => {
                 let [cols, rows] = match self.cells {
@@ -216,17 +246,7 @@ impl SystemConfig {
                 if a <= 1.0 {
                     return Err(self.too_dense(cols * rows));
                 }
-                let pos = (0..n)
-                    .map(|k| {
-                        let (c, r) = (k % cols, k / cols);
-                        let shift = if r % 2 == 1 { 0.5 } else { 0.0 };
-                        [
-                            (c as f64 + 0.25 + shift) * a,
-                            (r as f64 + 0.5) * a * row_height(),
-                        ]
-                    })
-                    .collect();
-                ([cols as f64 * a, rows as f64 * a * row_height()], pos)
+                ([cols as f64 * a, rows as f64 * a * row_height()], a, cols)
             }
         };
         if box_size[0].min(box_size[1]) <= 2.0 {
@@ -238,12 +258,7 @@ impl SystemConfig {
                 ),
             ));
         }
-        let velocities = maxwell_boltzmann(n, self.seed);
-        Ok(InitialState {
-            box_size,
-            positions,
-            velocities,
-        })
+        Ok((box_size, a, cols))
     }
 
     fn no_triangular_fit(&self) -> EngineError {

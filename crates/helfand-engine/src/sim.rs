@@ -140,6 +140,36 @@ impl Simulation<CalendarQueue> {
     }
 }
 
+/// Heap bytes [`Simulation::new`] needs for `config` at its peak, before the first event: the
+/// initial state it is built from (alive while it is built) plus what the simulation keeps
+/// (disks, images, collision counts, event directions, cell grid, calendar queue), from the
+/// sizes of the real arrays and the grid's and queue's own layout rules. A pure function of the
+/// configuration that allocates nothing, so a caller can refuse a run that cannot fit before
+/// allocating any of it. Fails as [`SystemConfig::initial_state`] would.
+///
+/// Not counted: the rare doubling of a dilute grid's cell capacity and the allocator's own
+/// overhead (a few bytes per allocation, a handful of allocations).
+pub fn estimated_memory_bytes(
+    config: &SystemConfig,
+    options: EngineOptions,
+) -> Result<u64, EngineError> {
+    use std::mem::size_of;
+    let box_size = config.box_size()?;
+    let n = config.n as u64;
+    let (cells, _, capacity) = CellGrid::layout(box_size, config.n, options.cell_occupancy);
+    let cells = (cells[0] * cells[1]) as u64;
+    let initial_state = n * 2 * size_of::<[f64; 2]>() as u64;
+    let per_disk = size_of::<Disk>()
+        + size_of::<[i32; 2]>() // images
+        + size_of::<u32>() // collision counts
+        + size_of::<u8>() // direction of the next crossing
+        + size_of::<u32>() // cell of each disk
+        + size_of::<f64>() + 3 * size_of::<u32>(); // queue: key, slot, next, prev
+    let grid = cells * (capacity * size_of::<u32>() + size_of::<u16>()) as u64;
+    let queue_heads = config.n.next_power_of_two().max(16) as u64 * size_of::<u32>() as u64;
+    Ok(initial_state + n * per_disk as u64 + grid + queue_heads)
+}
+
 impl<Q: EventQueue> Simulation<Q> {
     /// A simulation of any state (positions are folded into the box). Fails on overlapping disks,
     /// non-finite values, or a box too small for minimum-image dynamics.

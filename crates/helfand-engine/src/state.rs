@@ -58,6 +58,20 @@ impl CellGrid {
     /// block around a disk can hold a partner, and at low density not so many that empty cells
     /// and cell crossings dominate.
     pub fn new(box_size: [f64; 2], n: usize, occupancy: f64) -> Self {
+        let (cells, width, capacity) = Self::layout(box_size, n, occupancy);
+        CellGrid {
+            cells,
+            width,
+            capacity,
+            members: vec![NONE; cells[0] * cells[1] * capacity],
+            len: vec![0; cells[0] * cells[1]],
+            cell_of: vec![0; n],
+        }
+    }
+
+    /// Cells per side, their width and the slots per cell of a new grid (no allocation, so the
+    /// memory estimate uses the grid's own rule).
+    pub fn layout(box_size: [f64; 2], n: usize, occupancy: f64) -> ([usize; 2], [f64; 2], usize) {
         let density = n as f64 / (box_size[0] * box_size[1]);
         let side = (occupancy / density).sqrt().max(1.0 + 1e-9);
         let cells = [
@@ -67,14 +81,7 @@ impl CellGrid {
         let width = [box_size[0] / cells[0] as f64, box_size[1] / cells[1] as f64];
         let narrow = width[0].max(width[1]) < std::f64::consts::SQRT_2 * (1.0 - 1e-6);
         let capacity = if narrow { 4 } else { 8 };
-        CellGrid {
-            cells,
-            width,
-            capacity,
-            members: vec![NONE; cells[0] * cells[1] * capacity],
-            len: vec![0; cells[0] * cells[1]],
-            cell_of: vec![0; n],
-        }
+        (cells, width, capacity)
     }
 
     #[inline(always)]
