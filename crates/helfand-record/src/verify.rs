@@ -78,10 +78,13 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
     let mut report = VerifyReport::default();
     let stream = match rec.stream(StreamStart::FirstSnapshot) {
         Ok(stream) => stream,
-        Err(RecordError::NoStartSnapshot { .. }) if needs_end_snapshot => {
-            return Err(fail(format!(
-                "the run end says {end_reason:?} but the file has no snapshot (a final one is missing)"
-            )))
+        // an interrupted run whose recording had not begun (SIGINT during an unrecorded
+        // equilibration) leaves a file without any snapshot, FORMAT.md §6; a completed run never
+        Err(RecordError::NoStartSnapshot { .. }) if end_reason == EndReason::Completed => {
+            return Err(fail(
+                "the run end says Completed but the file has no snapshot (a final one is missing)"
+                    .into(),
+            ))
         }
         Err(RecordError::NoStartSnapshot { .. }) if rec.events() == 0 => return Ok(report),
         Err(RecordError::NoStartSnapshot { .. }) => {
@@ -536,6 +539,13 @@ mod tests {
                 "{e}"
             );
         }
+        // SIGINT during an unrecorded equilibration: no snapshot at all, which only a completed
+        // run may not be
+        let rec = rewritten("nothing-interrupted", EndReason::Interrupted, |_| None);
+        assert_eq!(verify(&rec).unwrap().events, 0);
+        let rec = rewritten("nothing-completed", EndReason::Completed, |_| None);
+        let e = violation(&rec);
+        assert!(e.contains("has no snapshot"), "{e}");
         // a recovered file ends at its last complete event, without one
         let rec = rewritten(
             "no-end-recovered",
