@@ -146,7 +146,7 @@ fn dt_scan_and_curves() {
 #[test]
 fn diffusion_window_reaches_the_plateau_or_says_it_does_not() {
     let dir = scratch("dwindow");
-    let record = |name: &str, per_disk: &str| {
+    let record = |name: &str, seed: &str, per_disk: &str| {
         let rec = dir.join(name);
         json(&[
             "simulate",
@@ -155,7 +155,7 @@ fn diffusion_window_reaches_the_plateau_or_says_it_does_not() {
             "--nu",
             "0.3",
             "--seed",
-            "5",
+            seed,
             "--collisions-per-disk",
             per_disk,
             "--record",
@@ -164,7 +164,7 @@ fn diffusion_window_reaches_the_plateau_or_says_it_does_not() {
         ]);
         rec.to_str().unwrap().to_string()
     };
-    let long = record("long.mcap", "1500");
+    let long = record("long.mcap", "5", "1500");
     let a = json(&["analyse", &long, "--json"]);
     let tau = a["box_relaxation_time"].as_f64().unwrap();
     // 64 disks at nu = 0.3: a tenth of the N = 625 box's relaxation time (58.7 t_E), as L^2
@@ -200,7 +200,8 @@ fn diffusion_window_reaches_the_plateau_or_says_it_does_not() {
     assert_eq!(d["shear_viscosity"]["value"], a["shear_viscosity"]["value"]);
     assert_ne!(d["diffusion"]["value"], a["diffusion"]["value"]);
 
-    let short = record("short.mcap", "150");
+    // another seed: `analyse long short` combines them, and one start would be one trajectory
+    let short = record("short.mcap", "6", "150");
     let a = json(&["analyse", &short, "--json"]);
     let w = a["diffusion"]["fit_window"][0].as_f64().unwrap();
     assert!(w < p0, "short run, window {w} vs plateau {p0}");

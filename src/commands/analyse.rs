@@ -7,13 +7,16 @@ use helfand_analysis::{
     combine, write_curves_csv, Analysis, AnalysisOptions, Interval, KineticMode, Replay,
 };
 use helfand_engine::theory::LudingParams;
-use helfand_record::Recording;
-use std::path::{Path, PathBuf};
+use helfand_engine::Snapshot;
+use helfand_record::{CollisionStream, Recording, RunDescription};
+use std::hash::{Hash, Hasher};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Args, Debug)]
 pub struct AnalyseArgs {
-    /// Recordings (.mcap) or folders of them; several recordings are independent trajectories.
+    /// Recordings (.mcap) or folders of them; several recordings are independent trajectories
+    /// (one named twice, or two of the same seed and system, are refused).
     #[arg(required = true, value_name = "RECORDING")]
     pub inputs: Vec<PathBuf>,
     // help text from `dt_help`: it shows the library's default Δt
@@ -135,10 +138,73 @@ fn recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// Replays one recording from its measurement-start snapshot to its end.
-pub fn analyse_recording(path: &Path, options: &AnalysisOptions) -> Result<Analysis> {
-    let recording = Recording::open(path)?;
-    let stream = recording.measurement_stream()?;
+/// What makes two recordings one trajectory: the same start (seed and system). The measurement
+/// phase's length, the equilibration and the sampling are left out on purpose: two runs from the
+/// same start share their trajectory (or a long stretch of it) whatever those are, so their
+/// analyses are not independent and the error over them would be too small (± 0 for copies).
+fn same_start(a: &RunDescription, b: &RunDescription) -> bool {
+    a.seed == b.seed
+        && a.n == b.n
+        && a.nu.to_bits() == b.nu.to_bits()
+        && a.lattice == b.lattice
+        && a.cells == b.cells
+        && a.rng == b.rng
+        && a.box_size.map(f64::to_bits) == b.box_size.map(f64::to_bits)
+}
+
+/// A fingerprint of a snapshot's configuration (time, positions, images, velocities, bit for
+/// bit): equal fingerprints are the same state, whatever the run descriptions say.
+fn snapshot_fingerprint(s: &Snapshot) -> u64 {
+    // SipHash with fixed keys: deterministic, and a chance collision is out of reach
+    let mut h = std::hash::DefaultHasher::new();
+    s.time.to_bits().hash(&mut h);
+    s.collisions.hash(&mut h);
+    for ((p, im), v) in s.positions.iter().zip(&s.images).zip(&s.velocities) {
+        p.map(f64::to_bits).hash(&mut h);
+        im.hash(&mut h);
+        v.map(f64::to_bits).hash(&mut h);
+    }
+    h.finish()
+}
+
+/// Refuses an input named twice (under any spelling) and two recordings of the same run (see
+/// [`same_start`]), naming both files: they are not independent trajectories.
+fn refuse_duplicates(files: &[PathBuf], recordings: &[Recording]) -> Result<()> {
+    let mut canonical: Vec<PathBuf> = Vec::with_capacity(files.len());
+    for (i, f) in files.iter().enumerate() {
+        let c = f
+            .canonicalize()
+            .with_context(|| format!("cannot read {}", f.display()))?;
+        if let Some(j) = canonical.iter().position(|d| *d == c) {
+            bail!(
+                "{} and {} are the same file: one trajectory cannot count twice",
+                files[j].display(),
+                f.display()
+            );
+        }
+        canonical.push(c);
+        let d = recordings[i].description();
+        if let Some(j) = recordings[..i]
+            .iter()
+            .position(|r| same_start(r.description(), d))
+        {
+            bail!(
+                "{} and {} are recordings of the same run (seed {}, N = {}, nu = {}, {} start): \
+                 one trajectory, not two independent ones; analyse recordings of different seeds",
+                files[j].display(),
+                f.display(),
+                d.seed,
+                d.n,
+                d.nu,
+                d.lattice
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Replays one recording's measurement stream (from its measurement-start snapshot) to its end.
+fn replay_stream(stream: CollisionStream, options: &AnalysisOptions) -> Result<Analysis> {
     let mut replay = Replay::new(stream.snapshot(), options)?;
     let end_time = stream.end_time();
     for c in stream.collisions() {
@@ -157,9 +223,32 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
         inputs.extend(args.inputs.iter().cloned());
         crate::output::check_output(path, "--curves", &inputs, args.force)?;
     }
+    // every recording is opened (its summary read) before any is replayed, so that a
+    // duplicate is refused at once
+    let opened = files
+        .iter()
+        .map(|f| Recording::open(f).with_context(|| format!("{}", f.display())))
+        .collect::<Result<Vec<_>>>()?;
+    refuse_duplicates(&files, &opened)?;
     let mut analyses = Vec::with_capacity(files.len());
-    for f in &files {
-        let a = analyse_recording(f, &options).with_context(|| format!("{}", f.display()))?;
+    // start-snapshot fingerprints of the recordings replayed so far: identical content under a
+    // different run description is still one trajectory
+    let mut fingerprints: Vec<u64> = Vec::with_capacity(files.len());
+    for (f, r) in files.iter().zip(&opened) {
+        let stream = r
+            .measurement_stream()
+            .with_context(|| format!("{}", f.display()))?;
+        let fingerprint = snapshot_fingerprint(stream.snapshot());
+        if let Some(j) = fingerprints.iter().position(|&x| x == fingerprint) {
+            bail!(
+                "{} and {} start their measurement from the same state (identical snapshots): \
+                 one trajectory, not two independent ones",
+                files[j].display(),
+                f.display()
+            );
+        }
+        fingerprints.push(fingerprint);
+        let a = replay_stream(stream, &options).with_context(|| format!("{}", f.display()))?;
         analyses.push(a);
     }
     let mut result = combine(&analyses)?;
