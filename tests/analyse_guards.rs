@@ -88,3 +88,152 @@ fn duplicate_trajectories_are_refused_naming_both_files() {
     assert!(se > 0.0, "two seeds, stderr {se}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The notes of a `--json` result, and the notes of its table (the same run, without `--json`)
+/// other than D's window notes.
+fn notes(args: &[&str]) -> (serde_json::Value, Vec<String>, Vec<String>) {
+    let mut with_json = args.to_vec();
+    with_json.push("--json");
+    let a = json(&with_json);
+    let in_json: Vec<String> = a["notes"]
+        .as_array()
+        .map(|n| n.iter().map(|x| x.as_str().unwrap().to_string()).collect())
+        .unwrap_or_default();
+    let out = helfand(args);
+    assert!(out.status.success());
+    let table: Vec<String> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        // D's window notes are the table's too, but not in the JSON's `notes`
+        .filter(|l| l.starts_with("note: ") && !l.starts_with("note: D's"))
+        .map(str::to_string)
+        .collect();
+    (a, in_json, table)
+}
+
+/// Every headline coefficient printed without an error bar is named in a note saying why, and
+/// every negative one in a note saying it is negative.
+fn assert_every_bare_or_negative_value_has_a_note(a: &serde_json::Value, notes: &[String]) {
+    for (key, label) in [
+        ("diffusion", "D"),
+        ("shear_viscosity", "eta"),
+        ("bulk_viscosity", "zeta"),
+        ("heat_conductivity", "lambda"),
+    ] {
+        let c = &a[key];
+        let named = |what: &str| {
+            notes.iter().any(|n| {
+                n.contains(what)
+                    && n.split(':')
+                        .nth(1)
+                        .is_some_and(|head| head.split([',', ' ']).any(|w| w == label))
+            })
+        };
+        if c["stderr"].is_null() {
+            assert!(named("no error bar"), "{label} bare, notes {notes:?}");
+        }
+        if c["value"].as_f64().unwrap() < 0.0 {
+            assert!(named("is negative"), "{label} negative, notes {notes:?}");
+        }
+    }
+}
+
+/// `--dt 100` on a 300 t_E run stretches η's window to three lags, and the slopes come out
+/// without error bars and negative: every one of these facts is a note, in the JSON and the
+/// table. `--max-lag 1` moves η's window, and a window past the longest lag is fitted short:
+/// both say so. A default analysis of a long enough run has no notes at all.
+#[test]
+fn moved_windows_few_lags_bare_and_negative_values_come_with_notes() {
+    let dir = scratch("window-notes");
+    // seed 1: at dt = 100 t_E, eta and zeta come out negative and eta, zeta, lambda bare
+    let rec = record(&dir.join("r.mcap"), "1", "300");
+
+    let (a, in_json, table) = notes(&["analyse", &rec, "--dt", "100"]);
+    assert_eq!(
+        in_json, table,
+        "the JSON and the table carry the same notes"
+    );
+    assert!(
+        in_json
+            .iter()
+            .any(|n| n.contains("was moved to 5.0:300.0 t_E")
+                && n.contains("stretched to 3 grid intervals")),
+        "{in_json:?}"
+    );
+    assert_eq!(a["shear_viscosity"]["fit_lags"], 3);
+    assert!(
+        in_json
+            .iter()
+            .any(|n| n.contains("eta, zeta, lambda rest on 3 lag(s)")),
+        "{in_json:?}"
+    );
+    assert!(a["bulk_viscosity"]["stderr"].is_null());
+    assert!(a["shear_viscosity"]["value"].as_f64().unwrap() < 0.0);
+    assert_every_bare_or_negative_value_has_a_note(&a, &in_json);
+
+    let (a, in_json, table) = notes(&["analyse", &rec, "--max-lag", "1"]);
+    assert_eq!(in_json, table);
+    assert_eq!(a["shear_viscosity"]["fit_window"][1], 1.0);
+    assert!(
+        in_json
+            .iter()
+            .any(|n| n.contains("was moved to 0.2:1.0 t_E")
+                && n.contains("capped at the longest lag (1 t_E)")),
+        "{in_json:?}"
+    );
+    assert_every_bare_or_negative_value_has_a_note(&a, &in_json);
+
+    // a window of the user's own is not moved, but it cannot reach past the lags
+    let (a, in_json, _) = notes(&[
+        "analyse",
+        &rec,
+        "--dt",
+        "1",
+        "--fit-window",
+        "5:200",
+        "--max-lag",
+        "50",
+    ]);
+    assert!(
+        in_json
+            .iter()
+            .any(|n| n.contains("5.0:200.0 t_E of eta, zeta, lambda reaches past the longest lag")),
+        "{in_json:?}"
+    );
+    assert!(
+        !in_json.iter().any(|n| n.contains("was moved")),
+        "{in_json:?}"
+    );
+    assert_every_bare_or_negative_value_has_a_note(&a, &in_json);
+
+    // a dt scan entry with too few lags is named with its dt and mode
+    let (_, in_json, _) = notes(&["analyse", &rec, "--dt-scan", "0.1,6"]);
+    assert!(
+        in_json
+            .iter()
+            .any(|n| n.contains("at dt = 6 t_E (exact)") && n.contains("lag(s)")),
+        "{in_json:?}"
+    );
+
+    // combined, the spread over two trajectories is an error bar: that note goes, the moved
+    // window's stays (once)
+    let rec2 = record(&dir.join("r2.mcap"), "2", "300");
+    let (a, in_json, table) = notes(&["analyse", &rec, &rec2, "--dt", "100"]);
+    assert_eq!(in_json, table);
+    assert!(!a["bulk_viscosity"]["stderr"].is_null());
+    assert!(
+        !in_json.iter().any(|n| n.contains("no error bar")),
+        "{in_json:?}"
+    );
+    assert_eq!(
+        in_json.iter().filter(|n| n.contains("was moved")).count(),
+        1,
+        "{in_json:?}"
+    );
+    assert_every_bare_or_negative_value_has_a_note(&a, &in_json);
+
+    // nothing to say about a plain analysis with error bars everywhere (D's own window notes
+    // are apart: they follow from the JSON's windows)
+    let (a, in_json, _) = notes(&["analyse", &rec]);
+    assert!(a.get("notes").is_none(), "{in_json:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

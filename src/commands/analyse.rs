@@ -265,8 +265,8 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
             .map(|f| f.display().to_string())
             .collect::<Vec<_>>());
         println!("{value}");
-        // the JSON carries the windows; a person piping it still hears about a short D window
-        for note in result.diffusion_window_notes() {
+        // the JSON carries the windows and notes; a person piping it still hears about them
+        for note in result.diffusion_window_notes().iter().chain(&result.notes) {
             eprintln!("helfand analyse: {note}");
         }
     } else {

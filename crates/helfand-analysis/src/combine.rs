@@ -237,7 +237,7 @@ pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
         )?);
     }
     let n_traj: usize = analyses.iter().map(|a| a.trajectories).sum();
-    Ok(Analysis {
+    let mut combined = Analysis {
         n: first.n,
         nu: mean(|a| a.nu),
         box_size: first.box_size,
@@ -269,8 +269,11 @@ pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
             &analyses.iter().map(|a| &a.components).collect::<Vec<_>>(),
         )?,
         dt_scan,
+        notes: Vec::new(),
         curves,
-    })
+    };
+    combined.notes = crate::notes::combined_notes(analyses, &combined);
+    Ok(combined)
 }
 
 /// Writes every curve as CSV rows `coefficient,dt,mode,lag,lag_abs,origins,total,kinetic,
@@ -391,7 +394,7 @@ impl Analysis {
 
     /// A readable plain-text report: one row per coefficient with its error, Enskog ratios
     /// (Henderson and Luding g₂), parts and fit window, then Z, then the notes of
-    /// [`Analysis::diffusion_window_notes`], then the dt scan if any.
+    /// [`Analysis::diffusion_window_notes`] and [`Analysis::notes`], then the dt scan if any.
     pub fn table(&self) -> String {
         let mut s = format!(
             "N = {}, nu = {:.6}, {} trajectory(ies), {:.0} t_E each (t_E = {:.6}), dt = {} t_E ({}), {} time origins\n",
@@ -433,8 +436,8 @@ impl Analysis {
             p.ratio_enskog_luding,
             pm(p.z_from_collision_rate, p.z_from_collision_rate_stderr)
         );
-        for note in self.diffusion_window_notes() {
-            s += &note;
+        for note in self.diffusion_window_notes().iter().chain(&self.notes) {
+            s += note;
             s.push('\n');
         }
         if !self.dt_scan.is_empty() {

@@ -127,7 +127,10 @@
 //!   too, with a note when they differ by more than 3 standard errors and 2 % (no linear regime,
 //!   e.g. caging near crystallization). D's lags reach at least B* whatever `max_lag_te` is.
 //!   Ordinary least squares over the lags inside (denser at short lags, where the increments are
-//!   less noisy). The window used is reported with every coefficient.
+//!   less noisy). The window used is reported with every coefficient, and [`Analysis::notes`]
+//!   says when the automatic window of η, ζ, λ was moved or capped, when a window reaches past
+//!   the lags with data, when a slope rests on fewer than [`MIN_FIT_LAGS`] lags, why a value has
+//!   no error bar, and that a negative coefficient is noise.
 //! * Errors: within a recording, the jackknife over 16–32 time blocks (every sum is kept per
 //!   block of the window's end point); over trajectories, [`combine`] gives the standard deviation
 //!   of the per-trajectory values / √K. Z's error is the Flyvbjerg–Petersen blocking error over
@@ -163,6 +166,7 @@ mod combine;
 mod error;
 mod layout;
 mod multitau;
+mod notes;
 mod observer;
 mod options;
 mod replay;
@@ -172,6 +176,7 @@ mod window;
 
 pub use combine::{combine, write_curves_csv};
 pub use error::AnalysisError;
+pub use notes::MIN_FIT_LAGS;
 pub use observer::ReplayObserver;
 pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT_TE};
 pub use replay::{analyse, Replay};

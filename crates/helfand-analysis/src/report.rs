@@ -4,6 +4,7 @@
 use crate::error::AnalysisError;
 use crate::layout::{SUMS, S_C, S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS};
 use crate::multitau::MultiTau;
+use crate::notes;
 use crate::options::{AnalysisOptions, KineticMode};
 use crate::transport::{ByTransport, Components, Source, Transport};
 use crate::window::{
@@ -190,6 +191,13 @@ pub struct Analysis {
     /// Every Δt of the scan (the headline Δt included) in both modes; empty without a scan.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub dt_scan: Vec<ScanEntry>,
+    /// Notes on numbers to read with care, one line each (JSON `notes`, absent when there are
+    /// none): the automatic window of η, ζ, λ moved or capped, a window reaching past the lags
+    /// with data, a slope over fewer than [`MIN_FIT_LAGS`](crate::MIN_FIT_LAGS) lags, a value
+    /// without an error bar (and why), a negative transport coefficient. D's window notes are
+    /// [`Analysis::diffusion_window_notes`], apart because they follow from the fields above.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
     /// ⟨ΔG²⟩(lag) curves, for a CSV file ([`write_curves_csv`](crate::write_curves_csv)); clear them before serializing
     /// if they are not wanted in the JSON.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -677,7 +685,7 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         tensor_collisional: p.tensor_collisional,
     };
 
-    Ok(Analysis {
+    let mut analysis = Analysis {
         n: f.n,
         nu: f.nu,
         box_size: f.box_size,
@@ -700,6 +708,19 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         pressure,
         components,
         dt_scan,
+        notes: Vec::new(),
         curves,
-    })
+    };
+    // the window's move is known only here, from the options; the other notes follow from the
+    // result (and are recomputed by `combine`)
+    if o.fit_window_te.is_none() {
+        analysis.notes.extend(notes::helfand_window_moved(
+            duration_te,
+            o.max_lag_te,
+            primary_dt_te,
+            window_te,
+        ));
+    }
+    analysis.notes.extend(notes::result_notes(&analysis));
+    Ok(analysis)
 }
