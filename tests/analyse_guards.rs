@@ -237,3 +237,47 @@ fn moved_windows_few_lags_bare_and_negative_values_come_with_notes() {
     assert!(a.get("notes").is_none(), "{in_json:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--dt-scan` covers η, ζ and λ (D and Z do not depend on Δt or the mode): `--help`, the
+/// table and the README say exactly that, and no longer "every coefficient" (issue 11, item 15).
+#[test]
+fn dt_scan_says_what_it_covers() {
+    let out = helfand(&["analyse", "--help"]);
+    let help = String::from_utf8_lossy(&out.stdout).replace(char::is_whitespace, " ");
+    let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        help.contains("--dt-scan <DT_SCAN> Also report eta, zeta and lambda for each of these")
+            && help.contains("D and Z do not depend on Δt or the mode"),
+        "{help}"
+    );
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"))
+        .unwrap()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let scan = readme
+        .split("`--dt-scan LIST`")
+        .nth(1)
+        .expect("the README documents --dt-scan");
+    assert!(scan.starts_with(" η, ζ and λ for each Δt"), "{scan}");
+    assert!(scan[..300].contains("D and Z are left out"), "{scan}");
+
+    let dir = scratch("scan-covers");
+    let rec = record(&dir.join("r.mcap"), "1", "300");
+    let out = helfand(&["analyse", &rec, "--dt-scan", "0.1,1"]);
+    let table = String::from_utf8_lossy(&out.stdout);
+    let header = table
+        .lines()
+        .find(|l| l.starts_with("dt scan"))
+        .expect("a dt scan table");
+    assert!(header.contains("D and Z do not depend on dt"), "{header}");
+    let columns = table
+        .lines()
+        .find(|l| l.contains("dt(t_E)"))
+        .expect("scan columns");
+    assert!(
+        columns.contains("eta/eta_E") && !columns.contains("D/D_E"),
+        "{columns}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -166,6 +166,7 @@ fn bad_arguments_give_one_line_naming_the_argument() {
         (&["bench-record"], "bench-record"),
         (&["bench", "record", "--n", "1"], "--n"),
         (&["bench", "--repeat", "0"], "--repeat"),
+        (&["bench", "--max-n", "1000"], "selects no state"),
         (&["bench", "record", "--repeat", "0"], "--repeat"),
     ];
     for (args, name) in cases {
@@ -206,4 +207,21 @@ fn a_closed_stdout_pipe_ends_quietly_without_a_panic() {
             out.status
         );
     }
+}
+
+/// `helfand bench` runs for minutes: it first says on stderr what it will run and about how long,
+/// and stdout stays the table.
+#[test]
+fn bench_announces_its_plan_and_duration_on_stderr() {
+    let out = helfand(&["bench", "--max-n", "1024", "--repeat", "1"]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("helfand bench: 1 state(s) (N = 1024 at nu = 0.5)")
+            && err.contains("collisions, about 1 s"),
+        "{err}"
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.starts_with("| N | nu |"), "{table}");
+    assert!(table.contains("| 1024 | 0.5 | 2000000 |"), "{table}");
 }

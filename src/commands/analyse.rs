@@ -28,7 +28,9 @@ pub struct AnalyseArgs {
     /// Kinetic increments: exact (event-resolved time integral) or sampled (paper Eq. 11).
     #[arg(long, default_value_t = AnalysisOptions::default().mode)]
     pub mode: KineticMode,
-    /// Also report every coefficient for each of these Δt (in t_E, comma-separated), both modes.
+    /// Also report eta, zeta and lambda for each of these Δt (in t_E, comma-separated), both
+    /// modes. D and Z do not depend on Δt or the mode (D: exact positions on their own grid; Z:
+    /// the virial), so they are the headline values only.
     #[arg(long = "dt-scan", value_name = "DT_SCAN", value_delimiter = ',', value_parser = positive, allow_negative_numbers = true)]
     pub dt_scan_te: Vec<f64>,
     /// Fit window A:B of the slope fits, in t_E [default: automatic, see the docs].

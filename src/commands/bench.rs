@@ -3,7 +3,7 @@
 
 use crate::alloc_count::live_bytes;
 use crate::args::cli_error;
-use anyhow::Result;
+use anyhow::{bail, Result};
 use clap::{Args, Subcommand};
 use helfand_engine::{EngineOptions, Lattice, Limit, Simulation, SystemConfig};
 use std::process::ExitCode;
@@ -27,7 +27,8 @@ pub enum BenchCommand {
 /// Without a subcommand: the engine on the standard states.
 #[derive(Args, Debug)]
 pub struct EngineBenchArgs {
-    /// Only the states with at most this many disks.
+    /// Only the states with at most this many disks (all five take minutes, mostly at 10⁶;
+    /// the plan and its rough duration go to stderr first).
     #[arg(long, default_value_t = 1_000_000)]
     pub max_n: usize,
     /// Collisions per disk to time on each state, at least 2·10⁶ collisions (after 20 per disk
@@ -63,7 +64,73 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
     }
 }
 
+/// Collisions of the warm-up (20 per disk) and of one timed repetition on a state of `n` disks.
+fn collisions_of(args: &EngineBenchArgs, n: usize) -> (u64, u64) {
+    // at least 2·10⁶ collisions: the CPU clock advances in scheduler ticks (~4 ms)
+    let timed = ((args.collisions_per_disk * n as f64 / 2.0) as u64).max(2_000_000);
+    (10 * n as u64, timed)
+}
+
+/// A rough rate of the engine on an idle core, collisions per second, from BENCHMARKS.md
+/// (3.1–2.7 M/s up to 10⁴ disks, 1.3 M/s at 10⁵, 0.4 M/s at 10⁶: cache misses grow with N);
+/// only for the estimate of how long the benchmark takes.
+fn rough_collisions_per_second(n: usize) -> f64 {
+    match n {
+        0..=10_000 => 2.7e6,
+        10_001..=100_000 => 1.3e6,
+        _ => 0.4e6,
+    }
+}
+
+/// What the benchmark will run and about how long it takes, one line for stderr (the table on
+/// stdout stays a table): the full run takes minutes, mostly at 10⁶ disks.
+fn plan(args: &EngineBenchArgs) -> String {
+    let states: Vec<(usize, f64)> = STATES
+        .iter()
+        .copied()
+        .filter(|s| s.0 <= args.max_n)
+        .collect();
+    let mut collisions = 0u64;
+    let mut seconds = 0.0;
+    for &(n, _) in &states {
+        let (warm_up, timed) = collisions_of(args, n);
+        let c = warm_up + u64::from(args.repeat) * timed;
+        collisions += c;
+        // plus the start: about 2 µs per disk to place and sort the disks
+        seconds += c as f64 / rough_collisions_per_second(n) + 2e-6 * n as f64;
+    }
+    let list = states
+        .iter()
+        .map(|(n, nu)| format!("N = {n} at nu = {nu}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let duration = if seconds < 90.0 {
+        format!("{:.0} s", seconds.max(1.0))
+    } else {
+        format!("{:.0} minutes", seconds / 60.0)
+    };
+    format!(
+        "helfand bench: {} state(s) ({list}), each 20 collisions per disk of warm-up and {} timed \
+         run(s) of max({} collisions per disk, 2e6 collisions): {:.2e} collisions, about {duration} \
+         on an idle core (longer on a busy machine; --max-n, --collisions-per-disk and --repeat \
+         make it shorter)",
+        states.len(),
+        args.repeat,
+        args.collisions_per_disk,
+        collisions as f64
+    )
+}
+
 fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
+    if let Some(&(smallest, _)) = STATES.iter().min_by_key(|s| s.0) {
+        if args.max_n < smallest {
+            bail!(
+                "--max-n {} selects no state: the smallest standard state has {smallest} disks",
+                args.max_n
+            );
+        }
+    }
+    eprintln!("{}", plan(&args));
     let options = EngineOptions {
         cell_occupancy: args.cell_occupancy,
     };
@@ -84,9 +151,8 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
         let mut sim: Simulation =
             Simulation::from_state(&config.initial_state().map_err(cli_error)?, options)?;
         let bytes = live_bytes().saturating_sub(before);
-        sim.advance(Limit::Collisions(10 * n as u64), None, &mut ())?;
-        // at least 2·10⁶ collisions: the CPU clock advances in scheduler ticks (~4 ms)
-        let timed = ((args.collisions_per_disk * n as f64 / 2.0) as u64).max(2_000_000);
+        let (warm_up, timed) = collisions_of(&args, n);
+        sim.advance(Limit::Collisions(warm_up), None, &mut ())?;
         let mut best = f64::INFINITY;
         let mut per_collision = (0.0, 0.0);
         for _ in 0..args.repeat {
@@ -114,6 +180,31 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
 
 #[cfg(test)]
 mod tests {
+    /// The default benchmark announces all five states and minutes; a small one seconds.
+    #[test]
+    fn the_plan_names_the_states_and_a_duration() {
+        use super::{plan, EngineBenchArgs};
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            bench: EngineBenchArgs,
+        }
+        let full = plan(&Cli::parse_from(["bench"]).bench);
+        assert!(
+            full.contains("5 state(s)") && full.contains("N = 1000000"),
+            "{full}"
+        );
+        // 1.6·10⁸ collisions at 10⁶ disks alone: 0.4 M/s gives about 7 minutes in all
+        assert!(full.contains("about 7 minutes"), "{full}");
+        let small = plan(&Cli::parse_from(["bench", "--max-n", "1024", "--repeat", "1"]).bench);
+        assert!(
+            small.contains("1 state(s) (N = 1024 at nu = 0.5)"),
+            "{small}"
+        );
+        assert!(small.contains("2.01e6 collisions, about 1 s"), "{small}");
+    }
+
     #[test]
     fn every_standard_state_has_a_triangular_crystal_that_fits() {
         for (n, _) in super::STATES {

@@ -441,7 +441,7 @@ impl Analysis {
             s.push('\n');
         }
         if !self.dt_scan.is_empty() {
-            s += "\ndt scan (ratios to Enskog, Henderson g2):\n";
+            s += "\ndt scan (ratios to Enskog, Henderson g2; D and Z do not depend on dt or the mode):\n";
             let columns: Vec<Transport> = Transport::ALL
                 .into_iter()
                 .filter(|t| t.from_helfand_moments())

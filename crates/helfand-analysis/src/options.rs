@@ -69,7 +69,8 @@ pub struct AnalysisOptions {
     /// Kinetic increments of the headline coefficients. Both modes are always computed on every
     /// grid; this picks the one reported at top level. Default exact.
     pub mode: KineticMode,
-    /// Further Δt values, each analysed in both modes (the paper's Fig. 7 study).
+    /// Further Δt values, each analysed in both modes (the paper's Fig. 7 study): η, ζ and λ,
+    /// the coefficients of the Helfand moments; D and Z do not depend on Δt or the mode.
     pub dt_scan: Vec<Interval>,
     /// Fit window [A, B] in t_E; `None`: automatic (see [`crate::fit_window_auto`] and
     /// [`crate::diffusion_fit_window_auto`]).
