@@ -65,7 +65,7 @@ pub(crate) fn helfand_window_moved(
     ))
 }
 
-/// The notes that follow from a result alone (recomputed after [`combine`](crate::combine)):
+/// The notes that follow from a result alone (recomputed after [`combine`](fn@crate::combine)):
 /// for the headline coefficients and every other entry of the dt scan, slopes over fewer than
 /// [`MIN_FIT_LAGS`] lags, windows reaching past the lags with data (from the curves, when
 /// present), missing error bars, negative values; and a missing error bar of Z.
