@@ -4,6 +4,7 @@ mod alloc_count;
 mod args;
 mod commands;
 mod output;
+mod picture;
 mod progress;
 
 use clap::{Parser, Subcommand};

@@ -144,3 +144,145 @@ fn bad_times_and_files_are_one_line_errors() {
     );
     assert_one_line_error(&["structure", "no-such-file.mcap"], "no-such-file.mcap");
 }
+
+/// Width and height from a PNG's signature and IHDR chunk (the first chunk, by the standard).
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG signature");
+    assert_eq!(&bytes[8..12], &13u32.to_be_bytes(), "IHDR length");
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let be = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    // bit depth 8, colour type 2 (RGB)
+    assert_eq!((bytes[24], bytes[25]), (8, 2));
+    (be(16), be(20))
+}
+
+#[test]
+fn png_of_a_configuration_has_the_documented_size_is_deterministic_and_never_overwrites() {
+    let dir = scratch("structure-png");
+    let png = dir.join("c.png");
+    let png_arg = png.to_str().unwrap();
+    let out = helfand(&["structure", FIXTURE, "--png", png_arg, "--at", "20"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // with no --every/--from/--to the table holds the picture's frame only, at 20 t_E
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().count(), 2 + 1, "{text}");
+    assert!(text.lines().nth(2).unwrap().contains(" 20.000 "), "{text}");
+    let first = std::fs::read(&png).unwrap();
+    // 800 px wide by default; the square box spans 800 − 2·10 px, then 10 px and the 100 px
+    // legend band below it
+    assert_eq!(png_size(&first), (800, 10 + 780 + 10 + 100));
+    // the picture is not empty: ψ₆ colours fill a good part of the box (64 disks at ν = 0.5
+    // cover half the box), so the file is well above a blank image's size
+    assert!(first.len() > 10_000, "{} bytes", first.len());
+
+    // refused over an existing file without --force, which leaves the file as it was
+    assert_one_line_error(
+        &["structure", FIXTURE, "--png", png_arg, "--at", "20"],
+        "already exists; pass --force",
+    );
+    assert_eq!(std::fs::read(&png).unwrap(), first);
+    // deterministic: a second run (with --force) writes the same bytes
+    let out = helfand(&[
+        "structure",
+        FIXTURE,
+        "--png",
+        png_arg,
+        "--at",
+        "20",
+        "--force",
+    ]);
+    assert!(out.status.success());
+    assert_eq!(std::fs::read(&png).unwrap(), first);
+    // the same time given absolutely is the same picture
+    let v = json(&["structure", FIXTURE, "--json", "--every", "1000"]);
+    let t_e = v["mean_free_time"].as_f64().unwrap();
+    let other = dir.join("abs.png");
+    let out = helfand(&[
+        "structure",
+        FIXTURE,
+        "--png",
+        other.to_str().unwrap(),
+        "--at-abs",
+        &format!("{}", 20.0 * t_e),
+        "--png-size",
+        "600",
+    ]);
+    assert!(out.status.success());
+    assert_eq!(
+        png_size(&std::fs::read(&other).unwrap()),
+        (600, 10 + 580 + 10 + 100)
+    );
+    // another time is another configuration, hence another picture
+    let later = dir.join("later.png");
+    let out = helfand(&[
+        "structure",
+        FIXTURE,
+        "--png",
+        later.to_str().unwrap(),
+        "--at",
+        "25",
+    ]);
+    assert!(out.status.success());
+    assert_ne!(std::fs::read(&later).unwrap(), first);
+    // never over the input, even with --force
+    let input_before = std::fs::read(FIXTURE).unwrap();
+    assert_one_line_error(
+        &[
+            "structure",
+            FIXTURE,
+            "--png",
+            FIXTURE,
+            "--at",
+            "1",
+            "--force",
+        ],
+        "refusing to write over an input",
+    );
+    assert_eq!(std::fs::read(FIXTURE).unwrap(), input_before);
+}
+
+#[test]
+fn bad_png_options_are_one_line_errors() {
+    let dir = scratch("structure-png-bad");
+    let png = dir.join("x.png");
+    let png_arg = png.to_str().unwrap();
+    assert_one_line_error(&["structure", FIXTURE, "--png", png_arg], "--at");
+    assert_one_line_error(
+        &["structure", FIXTURE, "--png", png_arg, "--at", "1000"],
+        "past the recording's end",
+    );
+    assert_one_line_error(
+        &[
+            "structure",
+            FIXTURE,
+            "--png",
+            png_arg,
+            "--at",
+            "1",
+            "--at-abs",
+            "1",
+        ],
+        "cannot be used",
+    );
+    assert_one_line_error(&["structure", FIXTURE, "--at", "1"], "--png");
+    assert_one_line_error(
+        &[
+            "structure",
+            FIXTURE,
+            "--png",
+            png_arg,
+            "--at",
+            "1",
+            "--png-size",
+            "100",
+        ],
+        "--png-size",
+    );
+    // --force replaces an output, so it needs one
+    assert_one_line_error(&["structure", FIXTURE, "--force"], "--csv");
+    assert!(!png.exists());
+}

@@ -4,9 +4,10 @@
 
 use crate::args::{non_negative, positive};
 use anyhow::{bail, Context, Result};
-use clap::Args;
+use clap::{ArgGroup, Args};
 use helfand_analysis::{analyse_structure, ConfigurationReplay, Structure, StructureOptions};
 use helfand_engine::theory::Enskog;
+use helfand_engine::Collision;
 use helfand_record::Recording;
 use serde_json::json;
 use std::io::Write;
@@ -17,6 +18,7 @@ use std::process::ExitCode;
 pub const DEFAULT_EVERY_TE: f64 = 10.0;
 
 #[derive(Args, Debug)]
+#[command(group(ArgGroup::new("outputs").args(["csv", "png"]).multiple(true)))]
 pub struct StructureArgs {
     /// The recording (.mcap).
     pub file: PathBuf,
@@ -45,12 +47,39 @@ pub struct StructureArgs {
     /// --force; never the recording itself).
     #[arg(long, value_name = "FILE.csv")]
     pub csv: Option<PathBuf>,
-    /// Replace an existing --csv file.
-    #[arg(long, requires = "csv")]
+    /// Draw the configuration at --at (or --at-abs) to this PNG: disks coloured by ψ₆ (hue: arg ψ₆,
+    /// brightness: |ψ₆|), the box, a legend (refused if it exists, unless --force; never the
+    /// recording itself). Without --every, --from or --to the table has the picture's frame only.
+    #[arg(long, value_name = "FILE.png")]
+    pub png: Option<PathBuf>,
+    /// Time of the --png picture, this many t_E after the measurement start.
+    #[arg(long = "at", value_name = "T_E", value_parser = non_negative, requires = "png", conflicts_with = "at_abs", allow_negative_numbers = true)]
+    pub at_te: Option<f64>,
+    /// Time of the --png picture, this much absolute time after the measurement start instead.
+    #[arg(long, value_name = "T", value_parser = non_negative, requires = "png", allow_negative_numbers = true)]
+    pub at_abs: Option<f64>,
+    /// Width of the --png picture in pixels; the box spans it less 10 px margins, and its height
+    /// follows the box's aspect ratio plus a 100 px legend band.
+    #[arg(long, value_name = "PX", default_value_t = crate::picture::DEFAULT_PICTURE_WIDTH_PX, value_parser = png_width, requires = "png")]
+    pub png_size: u32,
+    /// Replace an existing --csv or --png file.
+    #[arg(long, requires = "outputs")]
     pub force: bool,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+fn png_width(s: &str) -> Result<u32, String> {
+    let range = crate::picture::PICTURE_WIDTH_RANGE_PX;
+    match s.parse::<u32>() {
+        Ok(px) if range.contains(&px) => Ok(px),
+        _ => Err(format!(
+            "must be a whole number of pixels from {} to {}, got {s}",
+            range.start(),
+            range.end()
+        )),
+    }
 }
 
 /// One frame: its absolute time, its time since the measurement start in t_E, its structure.
@@ -85,12 +114,32 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     let every = args
         .every_abs
         .unwrap_or(args.every_te.unwrap_or(DEFAULT_EVERY_TE) * t_e);
-    let from = args
-        .from_abs
-        .or(args.from_te.map(|x| x * t_e))
-        .unwrap_or(0.0);
-    let to = args.to_abs.or(args.to_te.map(|x| x * t_e));
     let span = end - start.time;
+    // the picture's time, past the end an error (no option is silently clamped)
+    let picture_offset = match (&args.png, args.at_abs.or(args.at_te.map(|x| x * t_e))) {
+        (Some(_), None) => bail!("--png needs the time of the picture: --at T_E or --at-abs T"),
+        (_, Some(at)) if at > span * (1.0 + 1e-12) => bail!(
+            "--at is {:.6} t_E after the measurement start, past the recording's end ({:.6} t_E)",
+            at / t_e,
+            span / t_e
+        ),
+        (_, at) => at,
+    };
+
+    let frames_asked = [args.every_te, args.every_abs, args.from_te, args.from_abs]
+        .iter()
+        .chain([&args.to_te, &args.to_abs])
+        .any(Option::is_some);
+    let (from, to) = match picture_offset {
+        // a picture alone: the table has its frame only (not every 10 t_E of a long recording)
+        Some(at) if !frames_asked => (at, Some(at)),
+        _ => (
+            args.from_abs
+                .or(args.from_te.map(|x| x * t_e))
+                .unwrap_or(0.0),
+            args.to_abs.or(args.to_te.map(|x| x * t_e)),
+        ),
+    };
     if from > span {
         bail!(
             "--from is {:.6} t_E after the measurement start, past the recording's end ({:.6} t_E)",
@@ -107,6 +156,16 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     if let Some(p) = &args.csv {
         crate::output::check_output(p, "--csv", std::slice::from_ref(&path), args.force)?;
     }
+    if let Some(p) = &args.png {
+        crate::output::check_output(p, "--png", std::slice::from_ref(&path), args.force)?;
+        if args
+            .csv
+            .as_ref()
+            .is_some_and(|c| crate::output::same_file(c, p))
+        {
+            bail!("--csv and --png name the same file {}", p.display());
+        }
+    }
 
     let options = StructureOptions {
         bin_width: args.bin_width,
@@ -115,11 +174,43 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     let mut replay = ConfigurationReplay::new(&start)?;
     let mut collisions = stream.collisions().map(|c| c.map_err(anyhow::Error::from));
     let mut frames = Vec::new();
+    let mut pending_picture = picture_offset;
+    // the picture's configuration, taken when the frames pass its time (the replay only goes
+    // forward)
+    let take_picture = |replay: &mut ConfigurationReplay,
+                        mut collisions: &mut dyn Iterator<Item = Result<Collision>>,
+                        offset: f64|
+     -> Result<()> {
+        let t = start.time + offset.min(span);
+        let snapshot = replay.snapshot_at(t, &mut collisions)?;
+        let structure = analyse_structure(&snapshot.positions, snapshot.box_size, &options)
+            .with_context(|| format!("picture at t = {t}"))?;
+        let picture = crate::picture::Picture {
+            positions: &snapshot.positions,
+            box_size: snapshot.box_size,
+            psi6: &structure.psi6,
+            caption: [
+                format!("N = {n}, ν = {nu:.4}, Ψ₆ = {:.3}", structure.global_psi6),
+                format!(
+                    "t = {:.2} t_E after the measurement start (t = {t:.2})",
+                    offset / t_e
+                ),
+            ],
+        };
+        let png = args.png.as_ref().expect("a picture time only with --png");
+        crate::output::write_replacing(png, args.force, |w| {
+            crate::picture::write_png(&picture, args.png_size, w)
+        })
+    };
     // frame k at from + k·every (computed from k, so no round-off accumulates over many frames)
     for k in 0u64.. {
         let offset = from + k as f64 * every;
         if offset > last * (1.0 + 1e-12) {
             break;
+        }
+        if let Some(at) = pending_picture.filter(|&at| at <= offset) {
+            take_picture(&mut replay, &mut collisions, at)?;
+            pending_picture = None;
         }
         let t = start.time + offset.min(span);
         let snapshot = replay.snapshot_at(t, &mut collisions)?;
@@ -130,6 +221,9 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
             since_start_te: offset / t_e,
             structure,
         });
+    }
+    if let Some(at) = pending_picture {
+        take_picture(&mut replay, &mut collisions, at)?;
     }
     if let Some(p) = &args.csv {
         // written whole under a temporary name and renamed: a failed run leaves no half file

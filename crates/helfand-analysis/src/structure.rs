@@ -199,6 +199,46 @@ pub fn psi6(neighbours: &[Vec<Bond>]) -> Vec<Complex<f64>> {
         .collect()
 }
 
+/// How a disk's ψ₆ is shown (the `structure --png` picture, later the viewer): the hue in degrees
+/// in [0, 360) is arg ψ₆ (arg 0 red, 120° green, −120° blue; arg ψ₆ = 6θ, so one turn of hue is
+/// 60° of lattice rotation and crystallites of different orientation differ in colour), the
+/// brightness in [0, 1] is |ψ₆| (black: no 6-fold order).
+pub fn psi6_hue_brightness(psi6: Complex<f64>) -> (f64, f64) {
+    let brightness = psi6.norm().clamp(0.0, 1.0);
+    if brightness == 0.0 {
+        // arg 0 is atan2's answer too; said here so a black disk has a defined hue
+        return (0.0, 0.0);
+    }
+    let hue_degrees = psi6.im.atan2(psi6.re).to_degrees().rem_euclid(360.0);
+    // rem_euclid can round −tiny up to exactly 360
+    (
+        if hue_degrees >= 360.0 {
+            0.0
+        } else {
+            hue_degrees
+        },
+        brightness,
+    )
+}
+
+/// [`psi6_hue_brightness`] as 8-bit RGB: full saturation, value = |ψ₆|.
+pub fn psi6_colour(psi6: Complex<f64>) -> [u8; 3] {
+    let (hue_degrees, value) = psi6_hue_brightness(psi6);
+    let sector = hue_degrees / 60.0;
+    // the standard HSV hexcone with saturation 1: one channel at `value`, one at 0, one ramping
+    let ramp = value * (1.0 - (sector.rem_euclid(2.0) - 1.0).abs());
+    let (r, g, b) = match sector as u32 {
+        0 => (value, ramp, 0.0),
+        1 => (ramp, value, 0.0),
+        2 => (0.0, value, ramp),
+        3 => (0.0, ramp, value),
+        4 => (ramp, 0.0, value),
+        _ => (value, 0.0, ramp),
+    };
+    let byte = |x: f64| (x * 255.0).round().clamp(0.0, 255.0) as u8;
+    [byte(r), byte(g), byte(b)]
+}
+
 /// g(r) and g₆(r) in bins of width `bin_width` from r = 0 to min(L_x, L_y)/2 (minimum image).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PairCorrelation {
@@ -504,6 +544,39 @@ impl ConfigurationReplay {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn psi6_colour_shows_orientation_as_hue_and_order_as_brightness() {
+        let polar = |r: f64, degrees: f64| Complex::from_polar(r, degrees.to_radians());
+        // perfect order at the three primary orientations, and arg π between green and blue
+        assert_eq!(psi6_colour(polar(1.0, 0.0)), [255, 0, 0]);
+        assert_eq!(psi6_colour(polar(1.0, 120.0)), [0, 255, 0]);
+        assert_eq!(psi6_colour(polar(1.0, -120.0)), [0, 0, 255]);
+        assert_eq!(psi6_colour(polar(1.0, 180.0)), [0, 255, 255]);
+        assert_eq!(psi6_colour(polar(1.0, 60.0)), [255, 255, 0]);
+        // arg ψ₆ in (−π, π] maps onto hue [0°, 360°): −60° is 300° (magenta)
+        let (hue, brightness) = psi6_hue_brightness(polar(1.0, -60.0));
+        assert!((hue - 300.0).abs() < 1e-9 && (brightness - 1.0).abs() < 1e-12);
+        assert_eq!(psi6_colour(polar(1.0, -60.0)), [255, 0, 255]);
+        // a lattice rotated by 10° has arg ψ₆ = 60°: same colour as hue 60°
+        let bond = Vector2::new(10f64.to_radians().cos(), 10f64.to_radians().sin());
+        let rotated = psi6(&[vec![Bond {
+            disk: 1,
+            vector: bond,
+        }]])[0];
+        assert!((psi6_hue_brightness(rotated).0 - 60.0).abs() < 1e-9);
+        // half the order: half the brightness, same hue; none: black
+        let (hue, brightness) = psi6_hue_brightness(polar(0.5, 120.0));
+        assert!((hue - 120.0).abs() < 1e-9 && (brightness - 0.5).abs() < 1e-12);
+        assert_eq!(psi6_colour(Complex::new(0.5, 0.0)), [128, 0, 0]);
+        assert_eq!(psi6_colour(Complex::new(0.0, 0.0)), [0, 0, 0]);
+        assert_eq!(psi6_hue_brightness(Complex::new(0.0, 0.0)), (0.0, 0.0));
+        // |ψ₆| ≤ 1 always; round-off above 1 is shown as 1
+        assert_eq!(psi6_colour(polar(1.0 + 1e-12, 0.0)), [255, 0, 0]);
+        // a tiny negative imaginary part is hue just below 360°, never 360 itself
+        let (hue, _) = psi6_hue_brightness(Complex::new(1.0, -1e-300));
+        assert!((0.0..360.0).contains(&hue));
+    }
 
     #[test]
     fn voronoi_edge_rule_drops_square_diagonals() {
