@@ -167,3 +167,54 @@ fn draw(picture: &Picture, (width, height): (u32, u32), rgb: &mut [u8]) -> Resul
     root.present().map_err(failed)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The RGB of pixel (x, y) of a `width`-wide buffer.
+    fn pixel(rgb: &[u8], width: u32, (x, y): (u32, u32)) -> [u8; 3] {
+        let at = 3 * (y * width + x) as usize;
+        [rgb[at], rgb[at + 1], rgb[at + 2]]
+    }
+
+    #[test]
+    fn disks_sit_at_their_box_coordinates_in_their_colour_and_wrap_across_edges() {
+        // a 10 σ × 5 σ box, 500 px wide: 48 px per σ, the box 240 px high
+        let box_size = [10.0, 5.0];
+        let (width, height) = picture_size(500, box_size);
+        assert_eq!((width, height), (500, 10 + 240 + 10 + 100));
+        let green = Complex::from_polar(1.0, 120f64.to_radians());
+        let blue = Complex::from_polar(1.0, -120f64.to_radians());
+        // one disk in the middle, one straddling the left edge (x = 0.2 σ) near the bottom
+        let positions = [[5.0, 2.5], [0.2, 1.0]];
+        let psi6 = [green, blue];
+        let picture = Picture {
+            positions: &positions,
+            box_size,
+            psi6: &psi6,
+            caption: ["N = 2".to_string(), "t = 0".to_string()],
+        };
+        let mut rgb = vec![255u8; width as usize * height as usize * 3];
+        draw(&picture, (width, height), &mut rgb).unwrap();
+        let scale = 48.0;
+        // box (x, y) → pixel: 10 px margin, y up
+        let at = |x: f64, y: f64| {
+            (
+                (10.0 + x * scale) as u32,
+                (10.0 + (box_size[1] - y) * scale) as u32,
+            )
+        };
+        assert_eq!(pixel(&rgb, width, at(5.0, 2.5)), [0, 255, 0]);
+        // radius σ/2: inside at 0.45 σ from the centre, outside (white) at 0.55 σ
+        assert_eq!(pixel(&rgb, width, at(5.45, 2.5)), [0, 255, 0]);
+        assert_eq!(pixel(&rgb, width, at(5.0, 2.5 + 0.55)), [255, 255, 255]);
+        // the edge disk shows on both sides of the box
+        assert_eq!(pixel(&rgb, width, at(0.1, 1.0)), [0, 0, 255]);
+        assert_eq!(pixel(&rgb, width, at(9.9, 1.0)), [0, 0, 255]);
+        assert_eq!(pixel(&rgb, width, at(9.5, 1.0)), [255, 255, 255]);
+        // nothing of it in the left margin, which stays white up to the black outline
+        assert_eq!(pixel(&rgb, width, (3, at(0.0, 1.0).1)), [255, 255, 255]);
+        assert_eq!(pixel(&rgb, width, (9, at(0.0, 1.0).1)), [0, 0, 0]);
+    }
+}
