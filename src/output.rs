@@ -1,6 +1,6 @@
 //! Files the commands write besides recordings (`analyse --curves`, `structure --csv` and
-//! `--png`): never over an input, never
-//! over an existing file unless `--force`, and never half-written under the name asked for.
+//! `--png`): never over an input, never over an existing file unless `--force`, and never
+//! half-written under the name asked for.
 
 use anyhow::{bail, Context, Result};
 use std::io::{BufWriter, Write};
