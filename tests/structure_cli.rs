@@ -138,6 +138,24 @@ fn bad_times_and_files_are_one_line_errors() {
         "before --from",
     );
     assert_one_line_error(&["structure", FIXTURE, "--every", "0"], "--every");
+    // a tiny step would loop (and fill the memory) for ever: refused before any replay
+    assert_one_line_error(
+        &["structure", FIXTURE, "--every-abs", "1e-300"],
+        "more than 100000 frames",
+    );
+    assert_one_line_error(
+        &[
+            "structure",
+            FIXTURE,
+            "--from",
+            "100",
+            "--to",
+            "100",
+            "--every-abs",
+            "1e-300",
+        ],
+        "more than 100000 frames",
+    );
     assert_one_line_error(
         &["structure", FIXTURE, "--every", "1", "--every-abs", "1"],
         "cannot be used",

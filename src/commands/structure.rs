@@ -16,6 +16,10 @@ use std::process::ExitCode;
 
 /// Frames every this many t_E when neither `--every` nor `--every-abs` is given.
 pub const DEFAULT_EVERY_TE: f64 = 10.0;
+/// Most frames one command analyses: every frame keeps its ψ₆ per disk and its g(r) until the
+/// output is written, and a tiny `--every` (or one below the round-off of `--from`, which never
+/// advances the frame time) would otherwise run for ever and fill the memory.
+pub const MAX_FRAMES: f64 = 100_000.0;
 
 #[derive(Args, Debug)]
 #[command(group(ArgGroup::new("outputs").args(["csv", "png"]).multiple(true)))]
@@ -150,6 +154,16 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     let last = to.map_or(span, |t| t.min(span));
     if last < from {
         bail!("--to is before --from");
+    }
+    // the frame loop below stops by time; refuse first what it could not finish
+    let frame_count = ((last - from) / every).floor() + 1.0;
+    if !(frame_count <= MAX_FRAMES) || from + every == from {
+        bail!(
+            "--every {:.3e} t_E from {:.6} to {:.6} t_E gives more than {MAX_FRAMES} frames; choose a larger --every or a shorter --from/--to span",
+            every / t_e,
+            from / t_e,
+            last / t_e
+        );
     }
 
     // a refused output fails before the replay, and never names the input (any spelling)
