@@ -16,6 +16,11 @@ pub const DEFAULT_PICTURE_WIDTH_PX: u32 = 800;
 /// Narrowest and widest picture accepted: below 500 px the legend text does not fit, above 8000 px
 /// the image would need hundreds of MB of memory.
 pub const PICTURE_WIDTH_RANGE_PX: std::ops::RangeInclusive<u32> = 500..=8000;
+/// Most pixels a picture may have: that of the widest picture of the most elongated box the
+/// default triangular start makes (8000 px wide, L_y = 2 L_x; about 390 MB of RGB). A box made
+/// much taller by `--cells` would otherwise need gigabytes at any accepted width.
+pub const MAX_PICTURE_PIXELS: u64 =
+    8000 * (2 * MARGIN_PX as u64 + 2 * (8000 - 2 * MARGIN_PX as u64) + LEGEND_PX as u64);
 /// White margin around the box, in pixels.
 const MARGIN_PX: u32 = 10;
 /// Height of the legend band below the box, in pixels.

@@ -304,3 +304,57 @@ fn bad_png_options_are_one_line_errors() {
     assert_one_line_error(&["structure", FIXTURE, "--force"], "--csv");
     assert!(!png.exists());
 }
+
+#[test]
+fn png_of_a_very_tall_box_is_refused_before_it_fills_the_memory() {
+    // --cells 2:256 makes a box 111 times taller than wide: 8000 px across would be 885k px tall
+    let dir = scratch("structure-tall");
+    let rec = dir.join("tall.mcap");
+    let out = helfand(&[
+        "simulate",
+        "--n",
+        "512",
+        "--nu",
+        "0.5",
+        "--lattice",
+        "triangular",
+        "--cells",
+        "2:256",
+        "--equilibrate",
+        "1",
+        "--collisions-per-disk",
+        "1",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let png = dir.join("tall.png");
+    let args = [
+        "structure",
+        rec.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+        "--at",
+        "0",
+        "--png-size",
+        "8000",
+    ];
+    assert_one_line_error(&args, "choose a smaller --png-size");
+    assert!(!png.exists());
+    // 500 px across stays within the limit and is drawn
+    let out = helfand(&[&args[..7], &["500"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        png_size(&std::fs::read(&png).unwrap()).0,
+        500,
+        "the width asked for"
+    );
+}

@@ -63,7 +63,7 @@ pub struct StructureArgs {
     #[arg(long, value_name = "T", value_parser = non_negative, requires = "png", allow_negative_numbers = true)]
     pub at_abs: Option<f64>,
     /// Width of the --png picture in pixels; the box spans it less 10 px margins, and its height
-    /// follows the box's aspect ratio plus a 100 px legend band.
+    /// follows the box's aspect ratio plus a 100 px legend band (at most 128 M pixels in all).
     #[arg(long, value_name = "PX", default_value_t = crate::picture::DEFAULT_PICTURE_WIDTH_PX, value_parser = png_width, requires = "png")]
     pub png_size: u32,
     /// Replace an existing --csv or --png file.
@@ -178,6 +178,13 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
             .is_some_and(|c| crate::output::same_file(c, p))
         {
             bail!("--csv and --png name the same file {}", p.display());
+        }
+        let (width, height) = crate::picture::picture_size(args.png_size, start.box_size);
+        if u64::from(width) * u64::from(height) > crate::picture::MAX_PICTURE_PIXELS {
+            bail!(
+                "--png: a box of {lx:.6} x {ly:.6} would make a picture of {width} x {height} pixels, more than {} M; choose a smaller --png-size",
+                crate::picture::MAX_PICTURE_PIXELS / 1_000_000
+            );
         }
     }
 
