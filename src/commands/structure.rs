@@ -155,9 +155,10 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     if last < from {
         bail!("--to is before --from");
     }
-    // the frame loop below stops by time; refuse first what it could not finish
+    // the frame loop below stops by time; refuse first what it could not finish (a span over a
+    // tiny step is +inf here, never NaN: both are finite and the step is > 0)
     let frame_count = ((last - from) / every).floor() + 1.0;
-    if !(frame_count <= MAX_FRAMES) || from + every == from {
+    if frame_count > MAX_FRAMES || from + every == from {
         bail!(
             "--every {:.3e} t_E from {:.6} to {:.6} t_E gives more than {MAX_FRAMES} frames; choose a larger --every or a shorter --from/--to span",
             every / t_e,
