@@ -470,3 +470,52 @@ fn sigint_without_a_recording_prints_the_measurements_and_exits_130() {
         "no recording was asked for"
     );
 }
+
+#[test]
+fn a_forced_trajectory_stopped_before_measuring_keeps_the_folders_earlier_recording() {
+    let dir = temp_dir("sigint-trajectories-force");
+    let runs = dir.join("runs");
+    std::fs::create_dir_all(&runs).unwrap();
+    let earlier = std::fs::read("recordings/fixtures/n64-nu0.5-seed7.mcap").unwrap();
+    std::fs::write(runs.join("seed-3.mcap"), &earlier).unwrap();
+    // with --force the folder may hold files; the run is stopped during its equilibration
+    let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args([
+            "simulate",
+            "--n",
+            "2000",
+            "--seed",
+            "3",
+            "--equilibrate",
+            "1000000",
+            "--trajectories",
+            "2",
+            "--record-dir",
+            "runs",
+            "--force",
+        ])
+        .current_dir(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    // the earlier seed-3.mcap is untouched, and nothing else is left
+    assert!(
+        std::fs::read(runs.join("seed-3.mcap")).unwrap() == earlier,
+        "{stderr}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&runs)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+}

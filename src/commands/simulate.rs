@@ -86,7 +86,8 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub trajectories: u32,
     /// When recording: replace an existing --record file, or record into a --record-dir folder
-    /// that is not empty (its seed-S.mcap files of these seeds are replaced).
+    /// that is not empty (its seed-S.mcap files of these seeds are replaced, each only by a
+    /// trajectory that reached its measurement phase).
     #[arg(long, requires = "recording")]
     pub force: bool,
     /// When recording: target uncompressed size of the file's chunks, in bytes.
@@ -323,8 +324,20 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         .par_iter()
         .map(|&seed| {
             let path = dir.join(format!("seed-{seed}.mcap"));
-            let run = run_spec(&args.spec(seed, Some(&path)), false)
+            // recorded under a hidden staging name (not *.mcap) and moved to seed-S.mcap only
+            // when it measured: with --force, a run stopped before measuring must not have
+            // replaced the folder's earlier seed-S.mcap by a file that is then deleted
+            let staging = dir.join(format!(".seed-{seed}.mcap.run-{}", std::process::id()));
+            let mut run = run_spec(&args.spec(seed, Some(&staging)), false)
                 .with_context(|| format!("trajectory with seed {seed}"))?;
+            if run.outcome.measured_collisions > 0 {
+                if let Some(r) = &mut run.recording {
+                    std::fs::rename(&staging, &path).with_context(|| {
+                        format!("cannot rename {} to {}", staging.display(), path.display())
+                    })?;
+                    r.path = path.clone();
+                }
+            }
             if run.outcome.measured_collisions == 0 {
                 // a recording without a measurement phase would make `analyse DIR` fail: none
                 // is kept (with --record-equilibration, its equilibration is lost)
