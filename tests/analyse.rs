@@ -147,22 +147,7 @@ fn dt_scan_and_curves() {
 fn diffusion_window_reaches_the_plateau_or_says_it_does_not() {
     let dir = scratch("dwindow");
     let record = |name: &str, seed: &str, per_disk: &str| {
-        let rec = dir.join(name);
-        json(&[
-            "simulate",
-            "--n",
-            "64",
-            "--nu",
-            "0.3",
-            "--seed",
-            seed,
-            "--collisions-per-disk",
-            per_disk,
-            "--record",
-            rec.to_str().unwrap(),
-            "--json",
-        ]);
-        rec.to_str().unwrap().to_string()
+        common::record_small(&dir.join(name), seed, per_disk)
     };
     let long = record("long.mcap", "5", "1500");
     let a = json(&["analyse", &long, "--json"]);

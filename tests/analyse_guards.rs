@@ -4,27 +4,7 @@
 
 mod common;
 
-use common::{assert_one_line_error, helfand, json, scratch};
-use std::path::Path;
-
-/// Records `n` disks at ν = 0.3 from `seed` into `path`.
-fn record(path: &Path, seed: &str, per_disk: &str) -> String {
-    json(&[
-        "simulate",
-        "--n",
-        "64",
-        "--nu",
-        "0.3",
-        "--seed",
-        seed,
-        "--collisions-per-disk",
-        per_disk,
-        "--record",
-        path.to_str().unwrap(),
-        "--json",
-    ]);
-    path.to_str().unwrap().to_string()
-}
+use common::{assert_one_line_error, helfand, json, record_small as record, scratch};
 
 /// One trajectory named twice, under another spelling, copied, or run again from the same seed
 /// is one trajectory: counting it twice gives an error bar of ± 0 (or far too small). Each is

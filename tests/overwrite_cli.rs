@@ -1,44 +1,22 @@
 //! Never lose a file (issue 11): every file the CLI writes refuses an existing path unless
 //! `--force`, never replaces an input, and a run that fails leaves the file at its path as it was.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("helfand-safety-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn helfand_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_helfand"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
+    common::scratch(&format!("safety-{name}"))
 }
 
 fn ok(dir: &Path, args: &[&str]) -> String {
-    let out = helfand_in(dir, args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    common::ok_in(dir, args)
 }
 
 /// A failing command: exit 1 and exactly one line on stderr, which is returned.
 fn fails(dir: &Path, args: &[&str]) -> String {
-    let out = helfand_in(dir, args);
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert_eq!(out.status.code(), Some(1), "{args:?} should fail: {err}");
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{args:?}: one line, got {err}"
-    );
+    let (code, err) = common::fails_in(dir, args);
+    assert_eq!(code, Some(1), "{args:?} should fail with exit 1: {err}");
     err
 }
 
@@ -58,9 +36,9 @@ fn short(extra: &[&str]) -> Vec<String> {
     SHORT.iter().chain(extra).map(|s| s.to_string()).collect()
 }
 
-fn run(dir: &Path, args: &[String]) -> Output {
+fn run(dir: &Path, args: &[String]) -> std::process::Output {
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    helfand_in(dir, &args)
+    common::helfand_in(dir, &args)
 }
 
 #[test]

@@ -1,9 +1,12 @@
 //! End-to-end tests of recording: `simulate --record`, `info`, `verify`, `recover`, the committed
 //! fixture, and stopping a recording run with SIGINT.
 
+mod common;
+
+use common::ok_in as ok;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 const FIXTURE: &str = "recordings/fixtures/n64-nu0.5-seed7.mcap";
@@ -34,41 +37,12 @@ fn root() -> PathBuf {
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("helfand-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn helfand_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_helfand"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let out = helfand_in(dir, args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    common::scratch(&format!("cli-{name}"))
 }
 
 /// A failing command: non-zero exit and exactly one line on stderr, which is returned.
 fn fails(dir: &Path, args: &[&str]) -> String {
-    let out = helfand_in(dir, args);
-    assert!(!out.status.success(), "{args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{args:?}: one line, got {err}"
-    );
-    err
+    common::fails_in(dir, args).1
 }
 
 fn info(dir: &Path, file: &str) -> Value {

@@ -41,3 +41,57 @@ pub fn assert_one_line_error(args: &[&str], needle: &str) {
     assert!(err.contains(needle), "{args:?}: {err}");
     assert!(!err.contains("panicked"), "{args:?}: {err}");
 }
+
+/// Runs `helfand` in the folder `dir` (so bare recording names land in `dir/recordings/`).
+pub fn helfand_in(dir: &std::path::Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Runs `helfand` in `dir`, which must succeed; returns its stdout.
+pub fn ok_in(dir: &std::path::Path, args: &[&str]) -> String {
+    let out = helfand_in(dir, args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Runs `helfand` in `dir`, which must fail with exactly one line on stderr; returns the exit
+/// code and that line.
+pub fn fails_in(dir: &std::path::Path, args: &[&str]) -> (Option<i32>, String) {
+    let out = helfand_in(dir, args);
+    assert!(!out.status.success(), "{args:?} should fail");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: one line, got {err}"
+    );
+    (out.status.code(), err)
+}
+
+/// Records 64 disks at ν = 0.3 from `seed` for `per_disk` collisions per disk into `path`;
+/// returns the path as given.
+pub fn record_small(path: &std::path::Path, seed: &str, per_disk: &str) -> String {
+    json(&[
+        "simulate",
+        "--n",
+        "64",
+        "--nu",
+        "0.3",
+        "--seed",
+        seed,
+        "--collisions-per-disk",
+        per_disk,
+        "--record",
+        path.to_str().unwrap(),
+        "--json",
+    ]);
+    path.to_str().unwrap().to_string()
+}
