@@ -45,6 +45,25 @@ fn fails(dir: &Path, args: &[&str]) -> String {
     common::fails_in(dir, args).1
 }
 
+/// Runs `helfand` in `dir`, sends it SIGINT after 800 ms (the handler is installed before the run
+/// starts, so the run has time to collide), and returns what it printed and its exit status.
+fn interrupted_after_800_ms(dir: &Path, args: &[&str]) -> std::process::Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait_with_output().unwrap()
+}
+
 fn info(dir: &Path, file: &str) -> Value {
     serde_json::from_str(&ok(dir, &["info", file, "--json"])).expect("JSON")
 }
@@ -349,8 +368,9 @@ fn sigint_stops_the_run_with_a_final_snapshot_and_a_non_zero_exit() {
 fn sigint_before_any_trajectory_measures_prints_no_nan_and_names_the_seeds() {
     let dir = temp_dir("sigint-trajectories");
     // an equilibration far longer than the test: every run is stopped before measuring
-    let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
-        .args([
+    let out = interrupted_after_800_ms(
+        &dir,
+        &[
             "simulate",
             "--n",
             "2000",
@@ -362,19 +382,8 @@ fn sigint_before_any_trajectory_measures_prints_no_nan_and_names_the_seeds() {
             "2",
             "--record-dir",
             "runs",
-        ])
-        .current_dir(&dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(800));
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+        ],
+    );
     let (stdout, stderr) = (
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr),
@@ -399,8 +408,10 @@ fn sigint_before_any_trajectory_measures_prints_no_nan_and_names_the_seeds() {
 #[test]
 fn sigint_without_a_recording_prints_the_measurements_and_exits_130() {
     let dir = temp_dir("sigint-bare");
-    let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
-        .args([
+    // the handler is installed before the run starts; give the run time to collide
+    let out = interrupted_after_800_ms(
+        &dir,
+        &[
             "simulate",
             "--n",
             "2000",
@@ -411,20 +422,8 @@ fn sigint_without_a_recording_prints_the_measurements_and_exits_130() {
             "--collisions-per-disk",
             "1000000",
             "--json",
-        ])
-        .current_dir(&dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // the handler is installed before the run starts; give the run time to collide
-    std::thread::sleep(Duration::from_millis(800));
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+        ],
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
@@ -453,8 +452,9 @@ fn a_forced_trajectory_stopped_before_measuring_keeps_the_folders_earlier_record
     let earlier = std::fs::read("recordings/fixtures/n64-nu0.5-seed7.mcap").unwrap();
     std::fs::write(runs.join("seed-3.mcap"), &earlier).unwrap();
     // with --force the folder may hold files; the run is stopped during its equilibration
-    let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
-        .args([
+    let out = interrupted_after_800_ms(
+        &dir,
+        &[
             "simulate",
             "--n",
             "2000",
@@ -467,19 +467,8 @@ fn a_forced_trajectory_stopped_before_measuring_keeps_the_folders_earlier_record
             "--record-dir",
             "runs",
             "--force",
-        ])
-        .current_dir(&dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(800));
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+        ],
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     // the earlier seed-3.mcap is untouched, and nothing else is left
