@@ -276,12 +276,12 @@ fn psi6_along_a_triangular_run(
         cells: None,
     };
     let mut sim = Simulation::new(&config).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
-    let start_psi6 = {
-        let s = sim.state().snapshot();
+    let global_psi6 = |s: &helfand_engine::Snapshot| {
         analyse_structure(&s.positions, s.box_size, &StructureOptions::default())
             .unwrap()
             .global_psi6
     };
+    let start_psi6 = global_psi6(&sim.state().snapshot());
     assert!(
         start_psi6 > 1.0 - 1e-9,
         "seed {seed}: the start is not a perfect crystal: {start_psi6}"
@@ -302,14 +302,7 @@ fn psi6_along_a_triangular_run(
         "seed {seed}: {} samples",
         tape.samples.len()
     );
-    tape.samples
-        .iter()
-        .map(|(_, s)| {
-            analyse_structure(&s.positions, s.box_size, &StructureOptions::default())
-                .unwrap()
-                .global_psi6
-        })
-        .collect()
+    tape.samples.iter().map(|(_, s)| global_psi6(s)).collect()
 }
 
 #[test]
