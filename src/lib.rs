@@ -24,6 +24,8 @@ use helfand_record::{EndReason, RecordError, RecordOptions, Recorder, RecordingS
 use std::path::PathBuf;
 use std::time::Instant;
 
+pub mod sweep;
+
 /// Equilibration length of a run unless told otherwise, in collisions per disk.
 pub const DEFAULT_EQUILIBRATE_PER_DISK: f64 = 100.0;
 /// Measurement length of a run unless told otherwise, in collisions per disk.

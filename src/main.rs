@@ -40,6 +40,12 @@ enum Command {
     Verify(commands::verify::VerifyArgs),
     /// Write a valid recording holding every complete event of a truncated one.
     Recover(commands::recover::RecoverArgs),
+    // sweeps (issue 10)
+    /// A grid of (N, nu) states x K trajectories, in parallel or as a Slurm job array
+    /// (plan/run/collect), resumable, summarized per state.
+    Sweep(Box<commands::sweep::SweepArgs>),
+    /// Run the paper's sweep at a budget (quick: ~20 min on 2 cores; paper: for a cluster).
+    Reproduce(commands::reproduce::ReproduceArgs),
 }
 
 /// Writing into a pipe whose reader is gone (`helfand analyse x.mcap | head -c1`) should end the
@@ -71,6 +77,8 @@ fn main() -> ExitCode {
         Command::Structure(a) => commands::structure::run(a),
         Command::Verify(a) => commands::verify::run(a),
         Command::Recover(a) => commands::recover::run(a),
+        Command::Sweep(a) => commands::sweep::run(*a),
+        Command::Reproduce(a) => commands::reproduce::run(a),
     };
     match result {
         Ok(code) => code,

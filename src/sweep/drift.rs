@@ -1,0 +1,264 @@
+//! Z over the two halves of a measurement phase: the smallest check that a state was still
+//! relaxing when it was measured (a dense state started from a lattice compresses or melts for a
+//! long time, and its pressure drifts while it does).
+
+use helfand_engine::measure::Blocking;
+use helfand_engine::theory::Enskog;
+use helfand_engine::{Collision, Control, Measure, Observer, ObserverResult, Phase, State};
+use serde::{Deserialize, Serialize};
+
+/// Z of one half of the measurement phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HalfZ {
+    pub z: f64,
+    /// Blocking error over blocks of one t_E (as the engine's Z); `None` with fewer than 32 blocks.
+    pub z_stderr: Option<f64>,
+}
+
+/// Z of the first and second half of one run's measurement phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ZHalves {
+    pub first: HalfZ,
+    pub second: HalfZ,
+}
+
+/// An engine observer measuring [`ZHalves`]: the virial Z = 1 + Σ r_ij·δv_i / (2 T N k_BT) of
+/// each half (split at half the planned time, or half the planned collisions), with k_BT of the
+/// phase's start (collisions are elastic). Per collision: one dot product and two comparisons.
+#[derive(Debug, Clone)]
+pub struct ZHalvesObserver {
+    measure: Measure,
+    active: bool,
+    n: f64,
+    temperature: f64,
+    block_time: f64,
+    half: usize,
+    half_start: f64,
+    split_time: f64,
+    split_collisions: u64,
+    collisions: u64,
+    virial: [f64; 2],
+    duration: [f64; 2],
+    block_end: f64,
+    block_virial: f64,
+    blocks: [Blocking; 2],
+}
+
+impl ZHalvesObserver {
+    /// For a run whose measurement phase is `measure`.
+    pub fn new(measure: Measure) -> Self {
+        ZHalvesObserver {
+            measure,
+            active: false,
+            n: 0.0,
+            temperature: 0.0,
+            block_time: f64::INFINITY,
+            half: 0,
+            half_start: 0.0,
+            split_time: f64::INFINITY,
+            split_collisions: u64::MAX,
+            collisions: 0,
+            virial: [0.0; 2],
+            duration: [0.0; 2],
+            block_end: f64::INFINITY,
+            block_virial: 0.0,
+            blocks: Default::default(),
+        }
+    }
+
+    /// Both halves, after the run (`None` if it never measured or a half is empty).
+    pub fn result(&self) -> Option<ZHalves> {
+        let half = |h: usize| {
+            (self.duration[h] > 0.0).then(|| HalfZ {
+                z: 1.0 + self.virial[h] / (2.0 * self.duration[h] * self.n * self.temperature),
+                z_stderr: self.blocks[h].standard_error(),
+            })
+        };
+        Some(ZHalves {
+            first: half(0)?,
+            second: half(1)?,
+        })
+    }
+
+    #[cold]
+    fn close_blocks(&mut self, t: f64) {
+        while t >= self.block_end {
+            let z = 1.0 + self.block_virial / (2.0 * self.block_time * self.n * self.temperature);
+            self.blocks[self.half].push(z);
+            self.block_virial = 0.0;
+            self.block_end += self.block_time;
+        }
+    }
+
+    #[cold]
+    fn split(&mut self, t: f64) {
+        self.duration[0] = t - self.half_start;
+        self.half = 1;
+        self.half_start = t;
+        // the second half's blocks start at the split
+        self.block_virial = 0.0;
+        self.block_end = t + self.block_time;
+    }
+}
+
+impl Observer for ZHalvesObserver {
+    fn phase_started(&mut self, phase: Phase, state: &State) -> ObserverResult {
+        if phase == Phase::Measurement {
+            let t0 = state.time();
+            self.active = true;
+            self.n = state.n() as f64;
+            self.temperature = state.kinetic_energy() / self.n;
+            self.block_time = Enskog::henderson(state.packing_fraction()).mean_free_time;
+            self.block_end = t0 + self.block_time;
+            self.half_start = t0;
+            match self.measure {
+                Measure::Time(t) => self.split_time = t0 + 0.5 * t,
+                Measure::Collisions(c) => self.split_collisions = c / 2,
+            }
+        }
+        Ok(Control::Continue)
+    }
+
+    #[inline]
+    fn collision(&mut self, c: &Collision, _state: &State) -> ObserverResult {
+        if self.active {
+            if self.half == 0
+                && (c.time >= self.split_time || self.collisions == self.split_collisions)
+            {
+                let at = if c.time >= self.split_time {
+                    self.split_time
+                } else {
+                    c.time
+                };
+                self.close_blocks(at);
+                self.split(at);
+            }
+            if c.time >= self.block_end {
+                self.close_blocks(c.time);
+            }
+            let w = c.r_ij[0] * c.dv_i[0] + c.r_ij[1] * c.dv_i[1];
+            self.virial[self.half] += w;
+            self.block_virial += w;
+            self.collisions += 1;
+        }
+        Ok(Control::Continue)
+    }
+
+    fn finished(&mut self, state: &State) -> Result<(), helfand_engine::ObserverError> {
+        if self.active {
+            let end = state.time();
+            if self.half == 0 {
+                // a run stopped before its middle has one half only
+                self.duration[0] = end - self.half_start;
+            } else {
+                self.duration[1] = end - self.half_start;
+            }
+            self.active = false;
+        }
+        Ok(())
+    }
+}
+
+/// The drift check of one state: the halves' Z averaged over its trajectories and whether they
+/// differ by more than [`DRIFT_STANDARD_ERRORS`] standard errors of their difference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Drift {
+    pub z_first_half: f64,
+    pub z_second_half: f64,
+    /// second − first.
+    pub z_difference: f64,
+    /// From the halves' blocking errors (√(Σ σ₁² + σ₂²)/K), or the spread of the differences over
+    /// trajectories / √K if larger (with at least [`OVER_TRAJECTORIES_FROM`] trajectories).
+    /// `None` when neither is available.
+    pub z_difference_stderr: Option<f64>,
+    /// |difference| > [`DRIFT_STANDARD_ERRORS`] × its standard error.
+    pub z_drifts: bool,
+}
+
+/// From this many trajectories on, their spread also enters the drift's standard error.
+pub const OVER_TRAJECTORIES_FROM: usize = 5;
+
+/// How many standard errors apart the halves' Z must be to flag a drift.
+pub const DRIFT_STANDARD_ERRORS: f64 = 3.0;
+
+/// The drift check over the halves of each trajectory of a state.
+pub fn drift_of(halves: &[ZHalves]) -> Option<Drift> {
+    let k = halves.len();
+    if k == 0 {
+        return None;
+    }
+    let mean = |f: &dyn Fn(&ZHalves) -> f64| halves.iter().map(f).sum::<f64>() / k as f64;
+    let first = mean(&|h| h.first.z);
+    let second = mean(&|h| h.second.z);
+    let d = mean(&|h| h.second.z - h.first.z);
+    // within each trajectory the halves' blocking errors (reliable: hundreds of t_E blocks);
+    // over trajectories the spread of the differences, used from OVER_TRAJECTORIES_FROM on (with
+    // two or three a standard deviation is too noisy to test at 3 standard errors); the larger
+    let blocking = halves
+        .iter()
+        .map(|h| match (h.first.z_stderr, h.second.z_stderr) {
+            (Some(a), Some(b)) => Some(a * a + b * b),
+            _ => None,
+        })
+        .sum::<Option<f64>>()
+        .map(|var| var.sqrt() / k as f64);
+    let spread = (k >= OVER_TRAJECTORIES_FROM).then(|| {
+        let var = halves
+            .iter()
+            .map(|h| (h.second.z - h.first.z - d).powi(2))
+            .sum::<f64>()
+            / (k - 1) as f64;
+        (var / k as f64).sqrt()
+    });
+    let stderr = match (blocking, spread) {
+        (Some(a), Some(b)) => Some(a.max(b)),
+        (a, b) => a.or(b),
+    };
+    Some(Drift {
+        z_first_half: first,
+        z_second_half: second,
+        z_difference: d,
+        z_difference_stderr: stderr,
+        z_drifts: stderr.is_some_and(|s| d.abs() > DRIFT_STANDARD_ERRORS * s),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn halves(a: f64, b: f64) -> ZHalves {
+        ZHalves {
+            first: HalfZ {
+                z: a,
+                z_stderr: Some(0.01),
+            },
+            second: HalfZ {
+                z: b,
+                z_stderr: Some(0.01),
+            },
+        }
+    }
+
+    #[test]
+    fn a_drift_is_flagged_only_beyond_three_standard_errors() {
+        // one trajectory: the halves' blocking errors, √2 · 0.01 each way
+        assert!(drift_of(&[halves(4.0, 4.05)]).unwrap().z_drifts);
+        assert!(!drift_of(&[halves(4.0, 4.03)]).unwrap().z_drifts);
+        // several: the blocking errors shrink as 1/√K …
+        let d = drift_of(&[halves(4.0, 4.03), halves(4.0, 4.03), halves(4.0, 4.03)]).unwrap();
+        assert!(d.z_drifts && (d.z_difference - 0.03).abs() < 1e-12, "{d:?}");
+        let d = drift_of(&[halves(4.0, 4.1), halves(4.0, 3.9)]).unwrap();
+        assert!(!d.z_drifts, "{d:?}");
+        // … and from 5 on a larger spread over trajectories wins
+        let spread: Vec<ZHalves> = [0.2, -0.1, 0.15, -0.05, 0.1]
+            .iter()
+            .map(|&x| halves(4.0, 4.0 + x))
+            .collect();
+        let d = drift_of(&spread).unwrap();
+        assert!(
+            !d.z_drifts && d.z_difference_stderr.unwrap() > 0.05,
+            "{d:?}"
+        );
+    }
+}
