@@ -436,3 +436,51 @@ fn ctrl_c_keeps_finished_tasks_and_exits_130() {
     assert!(!a.join("tasks/task-0.json").exists());
     assert!(!a.join("summary.json").exists());
 }
+
+#[test]
+fn above_the_square_lattices_reach_a_state_starts_from_the_triangular_crystal_and_says_so() {
+    // 60 disks fill 64 square sites: the square start reaches ν = 0.736 only
+    let dir = scratch("sweep-lattice");
+    let a = dir.join("a");
+    let out = helfand(&[
+        "sweep",
+        "--out",
+        s(&a),
+        "--n",
+        "60",
+        "--nu",
+        "0.3,0.75",
+        "--equilibrate",
+        "200",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sum = summary(&a);
+    let states = sum["states"].as_array().unwrap();
+    assert_eq!(states[0]["lattice"], "square");
+    assert_eq!(states[1]["lattice"], "triangular");
+    assert!(states[1]["notes"]
+        .to_string()
+        .contains("triangular crystal"));
+    assert!(!states[0]["notes"]
+        .to_string()
+        .contains("triangular crystal"));
+}
+
+#[test]
+fn reproduce_paper_states_its_cost_and_asks_for_yes() {
+    let dir = scratch("sweep-reproduce");
+    let a = dir.join("p");
+    let out = helfand(&["reproduce", "--budget", "paper", "--out", s(&a)]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("estimated cost: 20430 tasks") && err.contains("CPU hours"),
+        "{err}"
+    );
+    assert!(err.contains("pass --yes"), "{err}");
+    assert!(!a.exists(), "nothing planned or started without --yes");
+}

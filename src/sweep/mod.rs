@@ -518,9 +518,11 @@ pub fn run_task(
     }
     let mut replay = ReplayObserver::new(analysis.options());
     let mut halves = ZHalvesObserver::new(spec.plan.measure);
+    // the analyser first, as in a plain run_one + ReplayObserver (the order of the observers
+    // decides how the engine's loop is inlined)
     let report = run_one(
         &spec,
-        &mut (StopOnFlag::new(stop), (&mut replay, &mut halves)),
+        &mut (&mut replay, (&mut halves, StopOnFlag::new(stop))),
     )
     .map_err(|source| SweepError::Run {
         task: task.index,
