@@ -25,9 +25,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-/// Collisions per second of one task (engine + analyser with the default Δt scan) on one core,
-/// measured on this project's 2-core AMD EPYC machine (BENCHMARKS.md, "sweep"): the basis of the
-/// job array's time limit, which is 3 times the longest task's estimate (at least 10 minutes).
+/// Collisions per second of one task (engine + analyser with the default Δt scan) on one core
+/// that the job array's time limit assumes: sweep tasks ran at 2.3 M collisions per CPU-second on
+/// this project's 2-core VM (BENCHMARKS.md, "Sweep"); cluster cores may be slower and shared, so
+/// the limit assumes 1 M/s and is [`SBATCH_TIME_MARGIN`] times the longest task's estimate (at
+/// least 10 minutes).
 pub const SBATCH_COLLISIONS_PER_SECOND: f64 = 1.0e6;
 /// Safety factor of the job array's time limit over the estimate.
 pub const SBATCH_TIME_MARGIN: f64 = 3.0;
@@ -457,6 +459,17 @@ fn run_and_write(
         return Ok(None);
     };
     let text = serde_json::to_string(&result)?;
+    // JSON has no NaN or infinity (serde writes null, which does not read back as a number): a
+    // result that would not load again is refused now, not when it is collected
+    if serde_json::from_str::<TaskResult>(&text).is_err() {
+        bail!(
+            "task {} (N = {}, nu = {}, seed {}): its analysis holds a value that is not a finite number, which a task result (JSON) cannot store; run it longer",
+            task.index,
+            task.n,
+            task.nu,
+            task.seed
+        );
+    }
     // a stale result (of an earlier plan) is replaced; a finished one was never rerun
     write_replacing(&task_path(dir, task), true, |out| {
         Ok(writeln!(out, "{text}")?)

@@ -65,7 +65,7 @@ pub enum SweepError {
         #[source]
         source: RunError,
     },
-    #[error("task {task}: {source}")]
+    #[error("task {task}: {source} (in a sweep: a longer run, --collisions-per-disk or --time, or auto)")]
     Analysis {
         task: usize,
         #[source]
