@@ -405,7 +405,7 @@ fn record_first_keeps_one_recording_per_state() {
 fn ctrl_c_keeps_finished_tasks_and_exits_130() {
     let dir = scratch("sweep-sigint");
     let a = dir.join("a");
-    // one task of about a second, so the signal lands inside it
+    // one task of 5 M collisions (seconds), so the signal lands inside it
     let child = Command::new(env!("CARGO_BIN_EXE_helfand"))
         .args([
             "sweep",
@@ -416,7 +416,7 @@ fn ctrl_c_keeps_finished_tasks_and_exits_130() {
             "--nu",
             "0.5",
             "--time",
-            "20000",
+            "100000",
             "--jobs",
             "1",
         ])

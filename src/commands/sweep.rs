@@ -365,6 +365,20 @@ fn read_plan(dir: &Path) -> Result<SweepPlan> {
             sweep::FORMAT_VERSION
         );
     }
+    if let Some(t) = plan
+        .tasks
+        .iter()
+        .enumerate()
+        .find(|(i, t)| t.index != *i || t.lattice.parse::<helfand_engine::Lattice>().is_err())
+    {
+        bail!(
+            "{}: task {} is malformed (index {}, lattice '{}')",
+            path.display(),
+            t.0,
+            t.1.index,
+            t.1.lattice
+        );
+    }
     Ok(plan)
 }
 

@@ -634,6 +634,12 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
     };
     let mut notes = analysis.diffusion_window_notes();
     if let Some(d) = &drift {
+        if d.z_difference_stderr.is_none() {
+            notes.push(
+                "note: no Z drift check: the halves of the measurement are too short for error bars (fewer than 32 t_E each)"
+                    .into(),
+            );
+        }
         if d.z_drifts {
             notes.push(format!(
                 "note: Z drifts between the halves of the measurement ({:.5} then {:.5}, {:.1} standard errors apart): the state was not equilibrated; equilibrate longer (--equilibrate) or start from the other lattice (--lattice)",
