@@ -31,8 +31,26 @@ pub struct ReproduceArgs {
     pub force: bool,
 }
 
-/// Collisions per second of one task here and now: a short run (N = 625, ν = 0.5, about
-/// 2 · 10⁶ collisions, ~1 s) through the same engine + analyser as every task.
+/// CPU time of the calling thread, in seconds (wall time where there is no such clock): the
+/// cost of a task in CPU hours does not depend on how busy the machine is.
+fn thread_cpu_seconds(wall: std::time::Instant) -> f64 {
+    #[cfg(unix)]
+    {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: clock_gettime writes the timespec it is given
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
+            return t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9;
+        }
+    }
+    wall.elapsed().as_secs_f64()
+}
+
+/// Collisions per CPU-second of one task here: a short run (N = 625, ν = 0.5, about
+/// 2 · 10⁶ collisions, ~1 s) through the same engine + analyser as every task, timed by the
+/// thread's CPU clock (other load on the machine slows the wall clock, not this).
 pub fn measure_throughput() -> Result<f64> {
     let task = Task {
         index: 0,
@@ -46,9 +64,12 @@ pub fn measure_throughput() -> Result<f64> {
         record: false,
     };
     let never = AtomicBool::new(false);
+    let wall = std::time::Instant::now();
+    let t0 = thread_cpu_seconds(wall);
     let r = sweep::run_task(&task, &PlanAnalysis::default(), None, &never)?
         .expect("a run without a stop flag finishes");
-    Ok(r.total_collisions as f64 / r.wall_seconds)
+    let seconds = (thread_cpu_seconds(wall) - t0).max(1e-6);
+    Ok(r.total_collisions as f64 / seconds)
 }
 
 pub fn run(args: ReproduceArgs) -> Result<ExitCode> {

@@ -17,11 +17,10 @@ use helfand::sweep::{
     LatticeChoice, PlanAnalysis, RecordChoice, RunLength, SweepPlan, Task, TaskResult,
 };
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -543,24 +542,33 @@ fn run_unfinished(dir: &Path, plan: &SweepPlan, jobs: Option<u32>) -> Result<boo
         .num_threads(jobs)
         .build()
         .context("cannot start the worker threads")?;
-    let outcome: Vec<Result<bool>> = pool.install(|| {
-        todo.par_iter()
-            .with_max_len(1)
-            .map(|task| {
+    // one worker per job, each taking the next task of the list (largest first) when it is
+    // free: a parallel iterator would split the list in halves and start one worker mid-list
+    let next = AtomicUsize::new(0);
+    let outcome: Mutex<Vec<Result<bool>>> = Mutex::new(Vec::new());
+    pool.scope(|scope| {
+        for _ in 0..jobs.min(todo.len()) {
+            scope.spawn(|_| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&task) = todo.get(i) else { break };
                 if stop.load(Ordering::Relaxed) {
-                    return Ok(false);
+                    break;
                 }
-                let r = run_and_write(dir, plan, task, &stop)?;
-                if r.is_some() {
+                let r = run_and_write(dir, plan, task, &stop);
+                if let Ok(Some(_)) = &r {
                     let mut k = finished.lock().expect("progress lock");
                     *k += 1;
                     bar.inc(task.estimated_collisions().round() as u64);
                     bar.set_message(format!("{k}/{} tasks", todo.len()));
                 }
-                Ok(r.is_some())
-            })
-            .collect()
+                outcome
+                    .lock()
+                    .expect("outcome lock")
+                    .push(r.map(|r| r.is_some()));
+            });
+        }
     });
+    let outcome = outcome.into_inner().expect("outcome lock");
     bar.finish_and_clear();
     let mut errors = Vec::new();
     let mut ran = 0;
@@ -703,7 +711,7 @@ pub fn print_estimate(plan: &SweepPlan, rate: Option<f64>) -> f64 {
     let cpu_hours = collisions / rate / 3600.0;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     eprintln!(
-        "estimated cost: {} tasks, {:.3e} collisions, {:.2} CPU hours at {:.2} M collisions/s per core ({:.2} h of wall time on {cores} cores)",
+        "estimated cost: {} tasks, {:.3e} collisions, {:.2} CPU hours at {:.2} M collisions/s per core ({:.2} h of wall time on {cores} idle cores)",
         plan.tasks.len(),
         collisions,
         cpu_hours,
