@@ -289,6 +289,8 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
 /// Plan (or resume) in `dir`, run every unfinished task, collect: the one-process sweep, also
 /// `helfand reproduce`.
 pub fn sweep_all(dir: &Path, plan: &SweepPlan, force: bool, jobs: Option<u32>) -> Result<ExitCode> {
+    // the Ctrl-C handler first, so a signal during planning is a clean stop too
+    super::record::stop_flag()?;
     write_plan(
         dir,
         plan,
