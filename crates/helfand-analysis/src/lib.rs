@@ -126,6 +126,12 @@
 //!   over configurations ([`PairCorrelation::mean`]) it matches g₂ of Z − 1 = 2ν g₂ within 1 %
 //!   in the tests (ν = 0.5, N = 4096, Δr = 0.01 σ).
 //!
+//! # Fits across states
+//!
+//! [`fit`] holds the weighted least-squares fits of coefficients against ν or N (the paper's
+//! Eq. 32 cubic, the Eq. 33 pole, the Fig. 8 exponential, D(N) as the paper's exponential and
+//! as the finite-box hydrodynamic form), with standard errors and χ²/dof; pure numerics.
+//!
 //! # Conventions (reduced units σ = m = k_BT = 1, d = 2; the project's `docs/physics-notes.md`)
 //!
 //! * Every Helfand moment G is the sum of a kinetic part G_K (free flight; rate dG_K/dt constant
@@ -209,6 +215,7 @@
 
 mod combine;
 mod error;
+pub mod fit;
 mod layout;
 mod multitau;
 mod notes;
