@@ -15,6 +15,14 @@
 //! Stopping on SIGINT is the caller's observer: pass a [`helfand_engine::StopOnFlag`] on a flag
 //! that the caller's signal handler sets; the recording then ends as `interrupted`.
 
+pub mod files;
+pub mod reproduction;
+
+/// A subset of DejaVu Sans (ASCII, Greek, sub/superscript digits, a few math signs; made with
+/// fonttools' pyftsubset, see `assets/fonts/README.md`), so plotters draws text without
+/// font-kit and the system's fontconfig (`structure --png`, `plot`'s PNG figures).
+pub static FONT_DEJAVU_SANS_SUBSET: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+
 use helfand_engine::measure::{Measurements, OnlineMeasurements};
 use helfand_engine::{
     collisions_for, theory::Enskog, EngineError, Measure, Observer, RunOutcome, RunPlan,

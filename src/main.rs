@@ -40,6 +40,13 @@ enum Command {
     Verify(commands::verify::VerifyArgs),
     /// Write a valid recording holding every complete event of a truncated one.
     Recover(commands::recover::RecoverArgs),
+    // --- fits, figures and REPRODUCTION.md of a sweep directory (issue 10 §3, §4) ---
+    /// Fit a sweep directory's summary (Eq. 32 cubics, Eq. 33, Fig. 8, D(N)) with standard errors.
+    Fit(commands::fit::FitArgs),
+    /// Draw the analogues of the paper's figures from a sweep directory (SVG and PNG).
+    Plot(commands::plot::PlotArgs),
+    /// Write REPRODUCTION.md: the paper's numbers beside a sweep's, with verdicts.
+    Report(commands::report::ReportArgs),
 }
 
 /// Writing into a pipe whose reader is gone (`helfand analyse x.mcap | head -c1`) should end the
@@ -71,6 +78,9 @@ fn main() -> ExitCode {
         Command::Structure(a) => commands::structure::run(a),
         Command::Verify(a) => commands::verify::run(a),
         Command::Recover(a) => commands::recover::run(a),
+        Command::Fit(a) => commands::fit::run(a),
+        Command::Plot(a) => commands::plot::run(a),
+        Command::Report(a) => commands::report::run(a),
     };
     match result {
         Ok(code) => code,

@@ -3,7 +3,7 @@
 //! half-written under the name asked for.
 
 use anyhow::{bail, Context, Result};
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 /// The absolute path `path` names, also when it does not exist yet (its folder then does).
@@ -47,27 +47,15 @@ pub fn check_output(path: &Path, flag: &str, inputs: &[PathBuf], force: bool) ->
 
 /// Writes `path` through a temporary name in its folder, renamed into place only when `write`
 /// succeeded: a failed write leaves an existing file as it was. Without `force`, a file that
-/// appeared at `path` meanwhile is not replaced either.
+/// appeared at `path` meanwhile is not replaced either. (The library's
+/// [`helfand::files::write_replacing`], with the path in the error.)
 pub fn write_replacing(
     path: &Path,
     force: bool,
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<()>,
 ) -> Result<()> {
-    let partial = helfand_record::partial_path(path);
-    let result = (|| {
-        let file = std::fs::File::create(&partial)
-            .with_context(|| format!("cannot create {}", partial.display()))?;
-        let mut out = BufWriter::new(file);
-        write(&mut out)?;
-        out.flush()?;
-        check_output(path, "output", &[], force)?;
-        std::fs::rename(&partial, path)
-            .with_context(|| format!("cannot rename {} to {}", partial.display(), path.display()))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
-    }
-    result.with_context(|| format!("cannot write {}", path.display()))
+    helfand::files::write_replacing::<anyhow::Error>(path, force, write)
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// A recording error for the command line: an existing output names the flag that allows

@@ -26,10 +26,8 @@ const MARGIN_PX: u32 = 10;
 /// Height of the legend band below the box, in pixels.
 const LEGEND_PX: u32 = 100;
 
-/// A subset of DejaVu Sans (ASCII, Greek, sub/superscript digits, a few math signs; made with
-/// fonttools' pyftsubset, see `assets/fonts/README.md`), so plotters draws text without
-/// font-kit and the system's fontconfig.
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+/// The DejaVu Sans subset compiled into the library ([`helfand::FONT_DEJAVU_SANS_SUBSET`]).
+static FONT: &[u8] = helfand::FONT_DEJAVU_SANS_SUBSET;
 
 /// One configuration to draw. Lengths in σ.
 pub struct Picture<'a> {

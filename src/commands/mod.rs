@@ -1,9 +1,12 @@
 pub mod analyse;
 pub mod bench;
 pub mod bench_record;
+pub mod fit;
 pub mod info;
+pub mod plot;
 pub mod record;
 pub mod recover;
+pub mod report;
 pub mod simulate;
 pub mod structure;
 pub mod theory;

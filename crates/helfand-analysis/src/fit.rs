@@ -56,6 +56,10 @@ pub struct Fit {
     /// The model, as a formula (`a + b·ν + c·ν² + d·ν³`).
     pub model: String,
     pub parameters: Vec<FitParameter>,
+    /// The parameters' covariance matrix (rows in parameter order), scaled as the standard
+    /// errors are; empty when they are `None`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub covariance: Vec<Vec<f64>>,
     /// Points used.
     pub points: usize,
     /// Smallest and largest x of the points used.
@@ -77,6 +81,21 @@ impl Fit {
     /// The parameter called `name`.
     pub fn parameter(&self, name: &str) -> Option<&FitParameter> {
         self.parameters.iter().find(|p| p.name == name)
+    }
+
+    /// The standard error of g(p) by linear propagation through the covariance, with `gradient`
+    /// = ∂g/∂p at the fitted parameters; `None` without a covariance.
+    pub fn propagated_stderr(&self, gradient: &[f64]) -> Option<f64> {
+        if self.covariance.is_empty() {
+            return None;
+        }
+        let mut var = 0.0;
+        for (i, gi) in gradient.iter().enumerate() {
+            for (j, gj) in gradient.iter().enumerate() {
+                var += gi * self.covariance[i][j] * gj;
+            }
+        }
+        Some(var.max(0.0).sqrt())
     }
 
     /// The values of the parameters, in order.
@@ -193,9 +212,17 @@ fn finish(
     let x_min = data.x.iter().copied().fold(f64::INFINITY, f64::min);
     let x_max = data.x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let reported_chi2 = (data.weighted).then_some(chi2);
+    let k = names.len();
+    let covariance = match scale {
+        Some(s) => (0..k)
+            .map(|i| (0..k).map(|j| covariance[(i, j)] * s).collect())
+            .collect(),
+        None => Vec::new(),
+    };
     Ok(Fit {
         model: model.to_string(),
         parameters,
+        covariance,
         points: data.x.len(),
         x_range: [x_min, x_max],
         chi2: reported_chi2,

@@ -1,0 +1,78 @@
+//! Writing an output file safely: under a hidden temporary name in its folder
+//! ([`helfand_record::partial_path`]), renamed into place only when complete, and never over an
+//! existing file unless `force`. The commands' outputs (`analyse --curves`, `structure --png`,
+//! figures, REPRODUCTION.md) all go through [`write_replacing`].
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Why an output file was not written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputFileError {
+    #[error("output {} already exists; pass --force to overwrite it", path.display())]
+    Exists { path: PathBuf },
+    #[error("cannot create {}: {source}", path.display())]
+    Create {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot rename {} to {}: {source}", from.display(), to.display())]
+    Rename {
+        from: PathBuf,
+        to: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// Writes `path` through a temporary name in its folder, renamed into place only when `write`
+/// succeeded: a failed write leaves an existing file as it was. Without `force`, an existing
+/// file is not replaced, also one that appeared while writing.
+pub fn write_replacing<E: From<OutputFileError>>(
+    path: &Path,
+    force: bool,
+    write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<(), E>,
+) -> Result<(), E> {
+    let exists = || !force && std::fs::symlink_metadata(path).is_ok();
+    if exists() {
+        return Err(OutputFileError::Exists {
+            path: path.to_path_buf(),
+        }
+        .into());
+    }
+    let partial = helfand_record::partial_path(path);
+    let result = (|| {
+        let file = std::fs::File::create(&partial).map_err(|source| OutputFileError::Create {
+            path: partial.clone(),
+            source,
+        })?;
+        let mut out = BufWriter::new(file);
+        write(&mut out)?;
+        out.flush().map_err(|source| OutputFileError::Write {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        if exists() {
+            return Err(OutputFileError::Exists {
+                path: path.to_path_buf(),
+            }
+            .into());
+        }
+        std::fs::rename(&partial, path).map_err(|source| {
+            OutputFileError::Rename {
+                from: partial.clone(),
+                to: path.to_path_buf(),
+                source,
+            }
+            .into()
+        })
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    result
+}

@@ -1,0 +1,948 @@
+//! `helfand plot`: the analogues of the paper's Figs. 1–10 from a sweep directory, as SVG and/or
+//! PNG (plotters; PNG through its bitmap backend with the DejaVu subset compiled into the binary,
+//! as `structure --png`). Each figure is a [`Chart`] (data only), drawn by one renderer for both
+//! formats.
+
+use super::fits::{self, heat_ratio_point, ratio_point, symbol, SweepFits};
+use super::paper;
+use super::summary::{load_state_curves, SweepSummary};
+use super::ReproductionError;
+use helfand_analysis::fit::{cubic, Fit};
+use helfand_analysis::{Analysis, KineticMode, Transport};
+use helfand_engine::theory::{Enskog, LudingParams};
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::coord::Shift;
+use plotters::element::{DashedPathElement, ErrorBar};
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::path::{Path, PathBuf};
+
+/// Width and height of a figure in pixels (PNG) or SVG units.
+pub const FIGURE_SIZE: (u32, u32) = (960, 640);
+
+/// Which files `plot` writes per figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FigureFormat {
+    Svg,
+    Png,
+    Both,
+}
+
+impl FigureFormat {
+    fn extensions(self) -> &'static [&'static str] {
+        match self {
+            FigureFormat::Svg => &["svg"],
+            FigureFormat::Png => &["png"],
+            FigureFormat::Both => &["svg", "png"],
+        }
+    }
+}
+
+/// How one series is drawn.
+#[derive(Debug, Clone)]
+pub enum Style {
+    /// Markers with vertical error bars (`None`: no error bar known for that point); `hollow`
+    /// draws open circles (a second series of the same colour).
+    Points {
+        errors: Vec<Option<f64>>,
+        hollow: bool,
+    },
+    /// A solid line (our fits, theory).
+    Line,
+    /// A dashed line (the paper's fits, second theory).
+    Dashed,
+}
+
+/// One series of a chart.
+#[derive(Debug, Clone)]
+pub struct Series {
+    pub label: String,
+    pub colour: RGBColor,
+    pub data: Vec<(f64, f64)>,
+    pub style: Style,
+}
+
+/// One figure: its file name (without extension), texts, axes and series.
+#[derive(Debug, Clone)]
+pub struct Chart {
+    pub file_stem: String,
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x_log: bool,
+    pub y_log: bool,
+    pub series: Vec<Series>,
+    /// What the figure shows, one sentence (README, REPRODUCTION.md).
+    pub description: String,
+}
+
+/// A figure written, or why it was not.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    pub file_stem: String,
+    pub title: String,
+    pub description: String,
+    /// The files written (empty when skipped).
+    pub files: Vec<PathBuf>,
+    /// Why the figure is missing or incomplete.
+    pub note: Option<String>,
+}
+
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+];
+const GREY: RGBColor = RGBColor(110, 110, 110);
+
+fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+fn grid(from: f64, to: f64, steps: usize) -> Vec<f64> {
+    (0..=steps)
+        .map(|i| from + (to - from) * i as f64 / steps as f64)
+        .collect()
+}
+
+fn log_grid(from: f64, to: f64, steps: usize) -> Vec<f64> {
+    grid(from.ln(), to.ln(), steps)
+        .into_iter()
+        .map(f64::exp)
+        .collect()
+}
+
+fn line(label: impl Into<String>, colour: RGBColor, data: Vec<(f64, f64)>, dashed: bool) -> Series {
+    Series {
+        label: label.into(),
+        colour,
+        data,
+        style: if dashed { Style::Dashed } else { Style::Line },
+    }
+}
+
+fn points(
+    label: impl Into<String>,
+    colour: RGBColor,
+    data: Vec<(f64, f64, Option<f64>)>,
+) -> Series {
+    Series {
+        label: label.into(),
+        colour,
+        data: data.iter().map(|&(x, y, _)| (x, y)).collect(),
+        style: Style::Points {
+            errors: data.iter().map(|&(_, _, e)| e).collect(),
+            hollow: false,
+        },
+    }
+}
+
+fn nu_range(summary: &SweepSummary) -> (f64, f64) {
+    let lo = summary
+        .states
+        .iter()
+        .map(|s| s.nu)
+        .fold(f64::INFINITY, f64::min);
+    let hi = summary
+        .states
+        .iter()
+        .map(|s| s.nu)
+        .fold(f64::NEG_INFINITY, f64::max);
+    (lo.min(0.05), hi.max(0.5))
+}
+
+/// The charts of a sweep (those with data).
+pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Chart>, Vec<Figure>) {
+    let mut charts = Vec::new();
+    let mut skipped = Vec::new();
+    let sizes = summary.sizes();
+    let (nu_lo, nu_hi) = nu_range(summary);
+    let luding = LudingParams::default();
+
+    // Figs. 1 (and the Helfand curves of Fig. 7's kind): scaled curves of the largest N
+    let curve_n = sizes.last().copied();
+    let curve_states: Vec<(f64, Analysis)> = curve_n
+        .map(|n| {
+            summary
+                .states_of(n)
+                .filter_map(|s| load_state_curves(dir, s.n, s.nu).map(|a| (s.nu, a)))
+                .collect()
+        })
+        .unwrap_or_default();
+    for (t, stem, fig) in [
+        (Transport::Diffusion, "fig01-msd", "Fig. 1"),
+        (
+            Transport::ShearViscosity,
+            "fig01-shear-helfand",
+            "Fig. 1 (η)",
+        ),
+        (
+            Transport::HeatConductivity,
+            "fig01-heat-helfand",
+            "Fig. 1 (λ)",
+        ),
+    ] {
+        let title = format!(
+            "{fig} analogue: {} curve scaled by Enskog, N = {}",
+            symbol(t),
+            curve_n.unwrap_or(0)
+        );
+        let description = format!(
+            "the mean-square increment of {} scaled by its Enskog value, prefactor·⟨ΔG²⟩/(X_E t_E), against the lag in t_E for each ν of the largest N (log–log); its slope is X/X_E, the dashed line is Enskog (slope 1). The curves are means over time origins and trajectories and carry no per-lag error bar",
+            symbol(t)
+        );
+        let mut series = Vec::new();
+        let mut lag_hi: f64 = 1.0;
+        let mut lag_lo: f64 = f64::INFINITY;
+        for (i, (nu, a)) in curve_states.iter().enumerate() {
+            let Some(c) = a.curves.iter().find(|c| {
+                c.coefficient == t
+                    && (t == Transport::Diffusion || (c.dt_te == a.dt_te && c.mode == a.mode))
+            }) else {
+                continue;
+            };
+            let enskog = a.coefficients[t].enskog;
+            let data: Vec<(f64, f64)> = c
+                .lag_te
+                .iter()
+                .zip(&c.total)
+                .map(|(&lag, &g)| (lag, c.prefactor * g / (enskog * a.mean_free_time)))
+                .filter(|&(lag, y)| lag > 0.0 && y > 0.0)
+                .collect();
+            if let (Some(f), Some(l)) = (data.first(), data.last()) {
+                lag_lo = lag_lo.min(f.0);
+                lag_hi = lag_hi.max(l.0);
+            }
+            series.push(line(format!("ν = {nu}"), colour(i), data, false));
+        }
+        if series.is_empty() {
+            skipped.push(Figure {
+                file_stem: stem.to_string(),
+                title,
+                description,
+                files: vec![],
+                note: Some("no states/*.json with curves in the sweep directory".to_string()),
+            });
+            continue;
+        }
+        series.push(line(
+            "Enskog (slope 1)",
+            GREY,
+            vec![(lag_lo, lag_lo), (lag_hi, lag_hi)],
+            true,
+        ));
+        charts.push(Chart {
+            file_stem: stem.to_string(),
+            title,
+            x_label: "lag / t_E".to_string(),
+            y_label: if t == Transport::Diffusion {
+                "<|Δr|^2>/(4 D_E t_E)".to_string()
+            } else {
+                format!("prefactor·<ΔG^2>/({}_E t_E)", symbol(t))
+            },
+            x_log: true,
+            y_log: true,
+            series,
+            description,
+        });
+    }
+
+    // Figs. 2/3, 5, 9 and ζ: X/X_E against ν per N
+    for (t, stem, fig) in [
+        (Transport::Diffusion, "fig02-diffusion", "Figs. 2, 3"),
+        (Transport::ShearViscosity, "fig05-shear", "Fig. 5"),
+        (
+            Transport::BulkViscosity,
+            "fig-bulk",
+            "ζ (no figure in the paper)",
+        ),
+        (Transport::HeatConductivity, "fig09-heat", "Fig. 9"),
+    ] {
+        let s = symbol(t);
+        let mut series = Vec::new();
+        for (i, &n) in sizes.iter().enumerate() {
+            let data = summary
+                .states_of(n)
+                .map(|st| {
+                    let p = ratio_point(st, t);
+                    (p.x, p.y, p.sigma)
+                })
+                .collect();
+            series.push(points(format!("N = {n}"), colour(i), data));
+            if let Some(f) = fits
+                .cubic
+                .iter()
+                .find(|e| e.n == Some(n) && e.quantity.starts_with(&format!("{s}/")))
+                .and_then(|e| e.fit.as_ref())
+            {
+                let v = f.values();
+                series.push(line(
+                    format!("Eq. 32 fit, N = {n}"),
+                    colour(i),
+                    grid(f.x_range[0], f.x_range[1], 60)
+                        .into_iter()
+                        .map(|x| (x, cubic(&v, x)))
+                        .collect(),
+                    false,
+                ));
+            }
+        }
+        if t == Transport::Diffusion {
+            for (i, (n, p, _)) in paper::TABLE_I.iter().enumerate() {
+                let colour = sizes
+                    .iter()
+                    .position(|m| m == n)
+                    .map_or(colour(sizes.len() + i), colour);
+                series.push(line(
+                    format!("paper, Table I, N = {n}"),
+                    colour,
+                    grid(0.0, 0.5, 60)
+                        .into_iter()
+                        .map(|x| (x, cubic(p, x)))
+                        .collect(),
+                    true,
+                ));
+            }
+        }
+        let enskog = |nu: f64, g: fn(&Enskog) -> f64| {
+            g(&Enskog::luding(nu, luding)) / g(&Enskog::henderson(nu))
+        };
+        let field: fn(&Enskog) -> f64 = match t {
+            Transport::Diffusion => |e| e.diffusion,
+            Transport::ShearViscosity => |e| e.shear_viscosity,
+            Transport::BulkViscosity => |e| e.bulk_viscosity,
+            Transport::HeatConductivity => |e| e.heat_conductivity,
+        };
+        series.push(line(
+            "Enskog, Henderson g₂",
+            RGBColor(0, 0, 0),
+            vec![(nu_lo, 1.0), (nu_hi, 1.0)],
+            false,
+        ));
+        series.push(line(
+            "Enskog, Luding g₂ (ratio to Henderson)",
+            GREY,
+            grid(nu_lo, nu_hi, 120)
+                .into_iter()
+                .map(|x| (x, enskog(x, field)))
+                .collect(),
+            true,
+        ));
+        charts.push(Chart {
+            file_stem: stem.to_string(),
+            title: format!("{fig} analogue: {s}/{s}_E against ν"),
+            x_label: "packing fraction ν".to_string(),
+            y_label: format!("{s}/{s}_E (Henderson g₂)"),
+            x_log: false,
+            y_log: false,
+            series,
+            description: format!(
+                "{s}/{s}_E (Henderson g₂) against ν for each N with standard errors over trajectories, our Eq. 32 cubic per N over ν ≤ 0.5 (solid){}, Enskog with Henderson's g₂ (1) and Luding's g₂ᴸ (dashed grey)",
+                if t == Transport::Diffusion { ", the paper's Table I cubics (dashed)" } else { "" }
+            ),
+        });
+    }
+
+    // Fig. 6: η/η_E − 1 near ν_η with Eq. 33
+    {
+        let mut series = Vec::new();
+        for (i, &n) in sizes.iter().enumerate() {
+            let data: Vec<(f64, f64, Option<f64>)> = summary
+                .states_of(n)
+                .filter(|s| s.nu >= fits::POLE_NU_FALLBACK_FROM - 1e-12)
+                .map(|s| {
+                    let p = ratio_point(s, Transport::ShearViscosity);
+                    (p.x, p.y - 1.0, p.sigma)
+                })
+                .filter(|p| p.1 > 0.0)
+                .collect();
+            if !data.is_empty() {
+                series.push(points(format!("N = {n}"), colour(i), data));
+            }
+        }
+        for (i, e) in fits.pole.iter().enumerate() {
+            if let Some(f) = &e.fit {
+                let v = f.values();
+                let hi = f.x_range[1].min(v[1] - 0.005);
+                if hi > f.x_range[0] {
+                    let c =
+                        e.n.and_then(|n| sizes.iter().position(|&m| m == n))
+                            .map_or(RGBColor(0, 0, 0), colour);
+                    series.push(line(
+                        format!(
+                            "Eq. 33 fit, {}",
+                            e.n.map_or("all N ≥ 625".to_string(), |n| format!("N = {n}"))
+                        ),
+                        if e.n.is_none() { RGBColor(0, 0, 0) } else { c },
+                        grid(f.x_range[0], hi, 60)
+                            .into_iter()
+                            .map(|x| (x, v[0] / (v[1] - x)))
+                            .collect(),
+                        false,
+                    ));
+                }
+                let _ = i;
+            }
+        }
+        let (c, nu_eta) = (paper::POLE_C.value, paper::POLE_NU_ETA.value);
+        series.push(line(
+            "paper, Eq. 33: 0.037/(0.71 − ν)",
+            GREY,
+            grid(0.5, nu_eta - 0.005, 80)
+                .into_iter()
+                .map(|x| (x, c / (nu_eta - x)))
+                .collect(),
+            true,
+        ));
+        charts.push(Chart {
+            file_stem: "fig06-shear-divergence".to_string(),
+            title: "Fig. 6 analogue: η/η_E − 1 near ν_η".to_string(),
+            x_label: "packing fraction ν".to_string(),
+            y_label: "η/η_E − 1".to_string(),
+            x_log: false,
+            y_log: true,
+            series,
+            description: "η/η_E − 1 (log axis) for the dense states (ν ≥ 0.4, positive values) with our Eq. 33 fits over the dense range and the paper's c = 0.037, ν_η = 0.71 (dashed)".to_string(),
+        });
+    }
+
+    // Fig. 7: the Δt study from the dt scans
+    {
+        let mut series = Vec::new();
+        let mut k = 0;
+        for st in summary
+            .states
+            .iter()
+            .filter(|s| !s.analysis.dt_scan.is_empty())
+        {
+            for (mode, dashed) in [(KineticMode::Exact, false), (KineticMode::Sampled, true)] {
+                let mut data: Vec<(f64, f64, Option<f64>)> = st
+                    .analysis
+                    .dt_scan
+                    .iter()
+                    .filter(|e| e.mode == mode)
+                    .filter_map(|e| {
+                        let c = e.coefficients.get(Transport::ShearViscosity)?;
+                        Some((e.dt_te, c.ratio_enskog, c.ratio_enskog_stderr))
+                    })
+                    .collect();
+                data.sort_by(|a, b| a.0.total_cmp(&b.0));
+                if data.is_empty() {
+                    continue;
+                }
+                let label = match mode {
+                    KineticMode::Exact => format!("N = {}, ν = {}, exact (solid)", st.n, st.nu),
+                    KineticMode::Sampled => format!(
+                        "N = {}, ν = {}, sampled, Eq. 11 (open, dashed)",
+                        st.n, st.nu
+                    ),
+                };
+                series.push(line(
+                    String::new(),
+                    colour(k),
+                    data.iter().map(|p| (p.0, p.1)).collect(),
+                    dashed,
+                ));
+                let mut marks = points(label, colour(k), data);
+                marks.style = Style::Points {
+                    errors: match marks.style {
+                        Style::Points { errors, .. } => errors,
+                        _ => vec![],
+                    },
+                    hollow: dashed,
+                };
+                series.push(marks);
+            }
+            k += 1;
+        }
+        if series.is_empty() {
+            skipped.push(Figure {
+                file_stem: "fig07-dt-scan".to_string(),
+                title: "Fig. 7 analogue".to_string(),
+                description: String::new(),
+                files: vec![],
+                note: Some("no state of the summary has a dt_scan".to_string()),
+            });
+        } else {
+            let dts: Vec<f64> = series
+                .iter()
+                .flat_map(|s| s.data.iter().map(|p| p.0))
+                .collect();
+            let (lo, hi) = (
+                dts.iter().copied().fold(f64::INFINITY, f64::min),
+                dts.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            );
+            series.push(line(
+                "Enskog",
+                RGBColor(0, 0, 0),
+                vec![(lo, 1.0), (hi, 1.0)],
+                false,
+            ));
+            charts.push(Chart {
+                file_stem: "fig07-dt-scan".to_string(),
+                title: "Fig. 7 analogue: η/η_E against the measurement interval Δt".to_string(),
+                x_label: "Δt / t_E".to_string(),
+                y_label: "η/η_E".to_string(),
+                x_log: true,
+                y_log: false,
+                series,
+                description: "η/η_E against the grid interval Δt for each state's dt scan, with exact (event-resolved, solid) and sampled (the paper's Eq. 11, dashed) kinetic increments: the sampled mode drifts once Δt approaches t_E".to_string(),
+            });
+        }
+    }
+
+    // Fig. 8: λ_kin/λ_col on a log axis
+    {
+        let mut series = Vec::new();
+        for (i, &n) in sizes.iter().enumerate() {
+            let data: Vec<(f64, f64, Option<f64>)> = summary
+                .states_of(n)
+                .filter_map(heat_ratio_point)
+                .map(|p| (p.x, p.y, p.sigma))
+                .collect();
+            series.push(points(format!("N = {n}"), colour(i), data));
+            if let Some(f) = fits
+                .heat_ratio
+                .iter()
+                .find(|e| e.n == Some(n))
+                .and_then(|e| e.fit.as_ref())
+            {
+                let v = f.values();
+                series.push(line(
+                    format!("fit A·exp(−ν/b), N = {n}"),
+                    colour(i),
+                    grid(f.x_range[0], f.x_range[1], 60)
+                        .into_iter()
+                        .map(|x| (x, v[0] * (-x / v[1]).exp()))
+                        .collect(),
+                    false,
+                ));
+            }
+        }
+        let (a, b) = (paper::HEAT_RATIO_A.value, paper::HEAT_RATIO_B.value);
+        series.push(line(
+            "paper, Fig. 8: 45·exp(−ν/0.083)",
+            GREY,
+            grid(nu_lo, nu_hi, 80)
+                .into_iter()
+                .map(|x| (x, a * (-x / b).exp()))
+                .collect(),
+            true,
+        ));
+        charts.push(Chart {
+            file_stem: "fig08-heat-ratio".to_string(),
+            title: "Fig. 8 analogue: λ_kin/λ_col against ν".to_string(),
+            x_label: "packing fraction ν".to_string(),
+            y_label: "λ_kin/λ_col (kinetic–kinetic over collisional–collisional part)".to_string(),
+            x_log: false,
+            y_log: true,
+            series,
+            description: "the ratio of the kinetic–kinetic to the collisional–collisional part of λ (log axis) with our fit A·exp(−ν/b) per N and the paper's 45·exp(−ν/0.083) at N = 2401 (dashed)".to_string(),
+        });
+    }
+
+    // Z(ν) against the equations of state
+    {
+        let mut series = Vec::new();
+        for (i, &n) in sizes.iter().enumerate() {
+            let data = summary
+                .states_of(n)
+                .map(|s| (s.nu, s.analysis.pressure.z, s.analysis.pressure.z_stderr))
+                .collect();
+            series.push(points(format!("N = {n}"), colour(i), data));
+        }
+        series.push(line(
+            "Henderson EOS 1 + 2ν g₂",
+            RGBColor(0, 0, 0),
+            grid(nu_lo, nu_hi, 120)
+                .into_iter()
+                .map(|x| (x, Enskog::henderson(x).z))
+                .collect(),
+            false,
+        ));
+        series.push(line(
+            "Luding EOS 1 + 2ν g₂^L",
+            GREY,
+            grid(nu_lo, nu_hi, 120)
+                .into_iter()
+                .map(|x| (x, Enskog::luding(x, luding).z))
+                .collect(),
+            true,
+        ));
+        series.push(points(
+            "accurate fluid references (physics notes)",
+            RGBColor(0, 0, 0),
+            paper::PRESSURE_REFERENCES
+                .iter()
+                .map(|&(nu, z, e)| (nu, z, Some(e)))
+                .collect(),
+        ));
+        charts.push(Chart {
+            file_stem: "fig-pressure".to_string(),
+            title: "Compressibility factor Z = P/(n k_BT) against ν".to_string(),
+            x_label: "packing fraction ν".to_string(),
+            y_label: "Z = P/(n k_BT)".to_string(),
+            x_log: false,
+            y_log: false,
+            series,
+            description: "Z from the virial for each N, Henderson's EOS (solid), Luding's global EOS (dashed) and the accurate fluid-branch references of the physics notes (black)".to_string(),
+        });
+    }
+
+    // Fig. 4: D(N) at ν = 0.5
+    {
+        let study = &fits.size_study;
+        if study.points.is_empty() {
+            skipped.push(Figure {
+                file_stem: "fig04-diffusion-size".to_string(),
+                title: "Fig. 4 analogue".to_string(),
+                description: String::new(),
+                files: vec![],
+                note: Some(format!("no state at ν = {}", study.nu)),
+            });
+        } else {
+            let n_lo = study.points.first().unwrap().0 as f64 * 0.8;
+            let n_hi = study.points.last().unwrap().0 as f64 * 1.25;
+            let ns = log_grid(n_lo, n_hi, 80);
+            let mut series = vec![points(
+                format!("ν = {}", study.nu),
+                colour(0),
+                study
+                    .points
+                    .iter()
+                    .map(|&(n, y, e)| (n as f64, y, e))
+                    .collect(),
+            )];
+            let draw = |f: &Fit, model: &dyn Fn(f64, &[f64]) -> f64| -> Vec<(f64, f64)> {
+                let v = f.values();
+                ns.iter().map(|&n| (n, model(n, &v))).collect()
+            };
+            let exp_model = |n: f64, v: &[f64]| {
+                v[0] - v[1] * (-n / v.get(2).copied().unwrap_or(paper::SIZE_N0.value)).exp()
+            };
+            if let Some(f) = &study.exponential_paper_n0.fit {
+                series.push(line(
+                    "D_inf − D₀·exp(−N/900) (paper's form and N₀)",
+                    colour(1),
+                    draw(f, &exp_model),
+                    true,
+                ));
+            }
+            if let Some(f) = &study.exponential_free_n0.fit {
+                series.push(line(
+                    "D_inf − D₀·exp(−N/N₀), N₀ free",
+                    colour(3),
+                    draw(f, &exp_model),
+                    true,
+                ));
+            }
+            if let (Some(f), Some(s)) = (&study.finite_box.fit, study.predicted_slope_per_ln_l) {
+                let n_ref = study.points.first().unwrap().0 as f64;
+                series.push(line(
+                    "finite-box hydrodynamics, slope from η and D",
+                    colour(2),
+                    draw(f, &|n, v| v[0] + s * 0.5 * (n / n_ref).ln()),
+                    false,
+                ));
+            }
+            charts.push(Chart {
+                file_stem: "fig04-diffusion-size".to_string(),
+                title: format!("Fig. 4 analogue: D/D_E against N at ν = {}", study.nu),
+                x_label: "number of disks N".to_string(),
+                y_label: "D/D_E".to_string(),
+                x_log: true,
+                y_log: false,
+                series,
+                description: "D/D_E against N at ν = 0.5 (log N axis) with the paper's exponential form (N₀ = 900 and free) and the finite-box hydrodynamic ln L form whose slope follows from the measured η and D".to_string(),
+            });
+        }
+    }
+    (charts, skipped)
+}
+
+/// The axis range of `values` with a margin; on a log axis only the positive values count.
+fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite() && (!log || *v > 0.0)) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        let (a, b) = (lo.ln(), hi.ln().max(lo.ln() + 0.1));
+        let m = 0.05 * (b - a);
+        ((a - m).exp(), (b + m).exp())
+    } else {
+        let span = (hi - lo).max(1e-3 * hi.abs().max(1e-12));
+        (lo - 0.05 * span, hi + 0.05 * span)
+    }
+}
+
+type DrawResult = Result<(), String>;
+
+/// A tick label: four significant digits at most, no trailing zeros (log axes put ticks at
+/// values such as 0.30000000000000004).
+fn tick(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    if !(-4..6).contains(&magnitude) {
+        return format!("{v:.1e}");
+    }
+    let decimals = (3 - magnitude).max(0) as usize;
+    let text = format!("{v:.decimals$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
+}
+
+fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> DrawResult {
+    // both backends lay text out with the font (the SVG names it "sans-serif" for the viewer)
+    register_font(
+        "sans-serif",
+        FontStyle::Normal,
+        crate::FONT_DEJAVU_SANS_SUBSET,
+    )
+    .map_err(|_| "the built-in font does not load".to_string())?;
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let xs = chart.series.iter().flat_map(|s| s.data.iter().map(|p| p.0));
+    let ys = chart.series.iter().flat_map(|s| {
+        let errs: Vec<Option<f64>> = match &s.style {
+            Style::Points { errors, .. } => errors.clone(),
+            _ => vec![None; s.data.len()],
+        };
+        s.data
+            .iter()
+            .zip(errs)
+            .flat_map(|(p, e)| {
+                let e = e.unwrap_or(0.0);
+                [p.1 - e, p.1 + e, p.1]
+            })
+            .collect::<Vec<_>>()
+    });
+    let (x0, x1) = axis_range(xs, chart.x_log);
+    let (y0, y1) = axis_range(ys, chart.y_log);
+    match (chart.x_log, chart.y_log) {
+        (false, false) => draw_on(root, chart, x0..x1, y0..y1, (y0, y1)),
+        (true, false) => draw_on(root, chart, (x0..x1).log_scale(), y0..y1, (y0, y1)),
+        (false, true) => draw_on(root, chart, x0..x1, (y0..y1).log_scale(), (y0, y1)),
+        (true, true) => draw_on(
+            root,
+            chart,
+            (x0..x1).log_scale(),
+            (y0..y1).log_scale(),
+            (y0, y1),
+        ),
+    }
+}
+
+fn draw_on<DB, X, Y>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+    x: X,
+    y: Y,
+    (y0, y1): (f64, f64),
+) -> DrawResult
+where
+    DB: DrawingBackend,
+    X: AsRangedCoord<Value = f64>,
+    Y: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let mut cc = ChartBuilder::on(root)
+        .caption(&chart.title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x, y)
+        .map_err(err)?;
+    cc.configure_mesh()
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .x_desc(chart.x_label.as_str())
+        .y_desc(chart.y_label.as_str())
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    let clamp = |v: f64| v.clamp(y0, y1);
+    for s in &chart.series {
+        let c = s.colour;
+        let legend = !s.label.is_empty();
+        match &s.style {
+            Style::Line => {
+                let a = cc
+                    .draw_series(LineSeries::new(s.data.iter().copied(), c.stroke_width(2)))
+                    .map_err(err)?;
+                if legend {
+                    a.label(s.label.as_str()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2))
+                    });
+                }
+            }
+            Style::Dashed => {
+                let a = cc
+                    .draw_series(DashedLineSeries::new(
+                        s.data.iter().copied(),
+                        8,
+                        5,
+                        c.stroke_width(2),
+                    ))
+                    .map_err(err)?;
+                if legend {
+                    a.label(s.label.as_str()).legend(move |(x, y)| {
+                        DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 3, c.stroke_width(2))
+                    });
+                }
+            }
+            Style::Points { errors, hollow } => {
+                let marker = move |p: (f64, f64)| {
+                    if *hollow {
+                        Circle::new(p, 4, c.stroke_width(2))
+                    } else {
+                        Circle::new(p, 4, c.filled())
+                    }
+                };
+                let hollow = *hollow;
+                cc.draw_series(s.data.iter().zip(errors).filter_map(|(&(px, py), e)| {
+                    e.map(|e| {
+                        ErrorBar::new_vertical(
+                            px,
+                            clamp(py - e),
+                            py,
+                            clamp(py + e),
+                            c.stroke_width(1),
+                            8,
+                        )
+                    })
+                }))
+                .map_err(err)?;
+                let a = cc
+                    .draw_series(s.data.iter().map(|&p| marker(p)))
+                    .map_err(err)?;
+                if legend {
+                    a.label(s.label.as_str()).legend(move |(x, y)| {
+                        if hollow {
+                            Circle::new((x + 11, y), 4, c.stroke_width(2))
+                        } else {
+                            Circle::new((x + 11, y), 4, c.filled())
+                        }
+                    });
+                }
+            }
+        }
+    }
+    cc.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// The chart as SVG text.
+pub fn render_svg(chart: &Chart) -> Result<String, ReproductionError> {
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, FIGURE_SIZE).into_drawing_area();
+        draw_chart(&root, chart).map_err(|m| ReproductionError::Plot {
+            figure: chart.file_stem.clone(),
+            message: m,
+        })?;
+    }
+    Ok(text)
+}
+
+/// The chart as PNG bytes (8-bit RGB).
+pub fn render_png(chart: &Chart) -> Result<Vec<u8>, ReproductionError> {
+    let failed = |m: String| ReproductionError::Plot {
+        figure: chart.file_stem.clone(),
+        message: m,
+    };
+    let (w, h) = FIGURE_SIZE;
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        draw_chart(&root, chart).map_err(failed)?;
+    }
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::High);
+    let mut writer = encoder.write_header().map_err(|e| failed(e.to_string()))?;
+    writer
+        .write_image_data(&rgb)
+        .map_err(|e| failed(e.to_string()))?;
+    writer.finish().map_err(|e| failed(e.to_string()))?;
+    Ok(bytes)
+}
+
+/// Draws every figure of the sweep in `dir` into `out_dir` (created if missing) in `format`.
+/// Refuses, before writing anything, when a figure file exists and `force` is false.
+pub fn write_figures(
+    dir: &Path,
+    summary: &SweepSummary,
+    fits: &SweepFits,
+    out_dir: &Path,
+    format: FigureFormat,
+    force: bool,
+) -> Result<Vec<Figure>, ReproductionError> {
+    let (charts, skipped) = charts(dir, summary, fits);
+    std::fs::create_dir_all(out_dir).map_err(|source| ReproductionError::Write {
+        path: out_dir.to_path_buf(),
+        message: source.to_string(),
+    })?;
+    if !force {
+        for c in &charts {
+            for ext in format.extensions() {
+                let path = out_dir.join(format!("{}.{ext}", c.file_stem));
+                if std::fs::symlink_metadata(&path).is_ok() {
+                    return Err(crate::files::OutputFileError::Exists { path }.into());
+                }
+            }
+        }
+    }
+    let mut figures = Vec::new();
+    for c in &charts {
+        let mut files = Vec::new();
+        for ext in format.extensions() {
+            let path = out_dir.join(format!("{}.{ext}", c.file_stem));
+            let bytes = match *ext {
+                "svg" => render_svg(c)?.into_bytes(),
+                _ => render_png(c)?,
+            };
+            crate::files::write_replacing::<ReproductionError>(&path, force, |w| {
+                use std::io::Write;
+                w.write_all(&bytes).map_err(|e| ReproductionError::Write {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })
+            })?;
+            files.push(path);
+        }
+        figures.push(Figure {
+            file_stem: c.file_stem.clone(),
+            title: c.title.clone(),
+            description: c.description.clone(),
+            files,
+            note: None,
+        });
+    }
+    figures.extend(skipped);
+    Ok(figures)
+}

@@ -1,0 +1,337 @@
+//! `helfand fit`, `plot` and `report` on tiny sweep directories in the shape of the sweep
+//! contract (summary.json + states/*.json): one made of real short runs (`run_one` +
+//! `ReplayObserver`, seeds combined with `combine`), one synthetic with known answers.
+//! The directories are stand-ins for `helfand sweep`'s output, not a product.
+
+mod common;
+
+use common::{assert_one_line_error, helfand, scratch};
+use helfand::{run_one, RunSpec, Span};
+use helfand_analysis::{combine, Analysis, AnalysisOptions, Interval, ReplayObserver, Transport};
+use helfand_engine::{Lattice, SystemConfig};
+use serde_json::{json, Value};
+use std::path::Path;
+
+/// One state: `seeds` short runs of N disks at ν, analysed on the fly and combined.
+fn measure(n: usize, nu: f64, seeds: &[u64], scan: bool) -> Analysis {
+    let options = AnalysisOptions {
+        fit_window_te: Some([1.0, 4.0]),
+        max_lag_te: 10.0,
+        dt_scan: if scan {
+            vec![
+                Interval::EnskogTimes(0.1),
+                Interval::EnskogTimes(0.5),
+                Interval::EnskogTimes(1.0),
+            ]
+        } else {
+            vec![]
+        },
+        ..AnalysisOptions::default()
+    };
+    let runs: Vec<Analysis> = seeds
+        .iter()
+        .map(|&seed| {
+            let config = SystemConfig {
+                n,
+                nu,
+                lattice: Lattice::Square,
+                seed,
+                cells: None,
+            };
+            let spec = RunSpec::new(
+                config,
+                50.0,
+                Span::CollisionsPerDisk(400.0),
+                Span::EnskogTimes(1.0),
+            );
+            let mut observer = ReplayObserver::new(options.clone());
+            run_one(&spec, &mut observer).expect("the run works");
+            observer.into_result().expect("the analysis works")
+        })
+        .collect();
+    combine(&runs).expect("the seeds combine")
+}
+
+fn state_json(n: usize, nu: f64, seeds: &[u64], a: &Analysis) -> Value {
+    let mut bare = a.clone();
+    bare.curves.clear();
+    json!({
+        "n": n, "nu": nu, "lattice": "square", "seeds": seeds,
+        "analysis": bare,
+        "drift": {},
+        "notes": [],
+        "a_field_from_the_future": 1,
+    })
+}
+
+fn write_sweep(dir: &Path, states: &[(usize, f64, Vec<u64>, Analysis)], with_curves: bool) {
+    std::fs::create_dir_all(dir.join("states")).unwrap();
+    let summary = json!({
+        "format": "helfand-sweep-summary", "version": 1,
+        "helfand_version": "0.1.0",
+        "commands": ["helfand sweep --n 36,64 --nu 0.1,0.2,0.3,0.5,0.6 --trajectories 2 (test stand-in)"],
+        "missing_tasks": [],
+        "states": states.iter().map(|(n, nu, s, a)| state_json(*n, *nu, s, a)).collect::<Vec<_>>(),
+    });
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary).unwrap(),
+    )
+    .unwrap();
+    if with_curves {
+        for (n, nu, _, a) in states {
+            std::fs::write(
+                dir.join("states").join(format!("n{n}-nu{nu}.json")),
+                serde_json::to_string(a).unwrap(),
+            )
+            .unwrap();
+        }
+    }
+}
+
+fn real_sweep(dir: &Path) {
+    let mut states = Vec::new();
+    for n in [36, 64] {
+        for nu in [0.1, 0.2, 0.3, 0.5, 0.6] {
+            let seeds = vec![1, 2];
+            let a = measure(n, nu, &seeds, nu == 0.3);
+            states.push((n, nu, seeds, a));
+        }
+    }
+    write_sweep(dir, &states, true);
+}
+
+/// Removes a test's folder, unless HELFAND_KEEP_TEST_DIRS is set (to look at the figures).
+fn remove_unless_kept(dir: &Path) {
+    if std::env::var_os("HELFAND_KEEP_TEST_DIRS").is_none() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = helfand(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn fit_plot_report_on_a_tiny_sweep() {
+    let dir = scratch("repro-real");
+    real_sweep(&dir);
+    let d = dir.to_str().unwrap();
+
+    // fit: every fit with ± and χ²/dof, or says why not
+    let text = ok(&["fit", d]);
+    assert!(
+        text.contains("Eq. 32 cubics")
+            && text.contains("Eq. 33")
+            && text.contains("Fig. 8")
+            && text.contains("Fig. 4"),
+        "{text}"
+    );
+    assert!(text.contains(" ± ") && text.contains("χ²/dof"), "{text}");
+    let lambda = text
+        .lines()
+        .find(|l| l.contains("λ_kin/λ_col") && l.contains("N = 64"))
+        .unwrap();
+    assert!(
+        lambda.contains("A = ") && lambda.contains("b = "),
+        "{lambda}"
+    );
+    let v: Value = serde_json::from_str(&ok(&["fit", d, "--json"])).unwrap();
+    assert_eq!(v["fits"]["cubic"].as_array().unwrap().len(), 4 * 2);
+    let ratio = &v["fits"]["heat_ratio"][1]["fit"];
+    // λ_kin/λ_col falls with density: b > 0, A of order the paper's 45
+    let (a, b) = (
+        ratio["parameters"][0]["value"].as_f64().unwrap(),
+        ratio["parameters"][1]["value"].as_f64().unwrap(),
+    );
+    assert!(
+        b > 0.03 && b < 0.3 && a > 5.0 && a < 500.0,
+        "A = {a}, b = {b}"
+    );
+
+    // plot: every figure as valid PNG and SVG; refuses to overwrite without --force
+    let figs = dir.join("figs");
+    let f = figs.to_str().unwrap();
+    let listing = ok(&["plot", d, "--out", f]);
+    for stem in [
+        "fig01-msd",
+        "fig01-shear-helfand",
+        "fig02-diffusion",
+        "fig04-diffusion-size",
+        "fig05-shear",
+        "fig06-shear-divergence",
+        "fig07-dt-scan",
+        "fig08-heat-ratio",
+        "fig09-heat",
+        "fig-bulk",
+        "fig-pressure",
+    ] {
+        let png = std::fs::read(figs.join(format!("{stem}.png")))
+            .unwrap_or_else(|_| panic!("{stem}.png missing: {listing}"));
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}");
+        let svg = std::fs::read_to_string(figs.join(format!("{stem}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{stem}"
+        );
+    }
+    let before = std::fs::read(figs.join("fig02-diffusion.png")).unwrap();
+    assert_one_line_error(&["plot", d, "--out", f], "already exists; pass --force");
+    assert_eq!(
+        std::fs::read(figs.join("fig02-diffusion.png")).unwrap(),
+        before
+    );
+    ok(&["plot", d, "--out", f, "--force", "--format", "svg"]);
+
+    // report: every item has a verdict or "not measured"; figures linked
+    let md_path = dir.join("REPRODUCTION.md");
+    std::fs::create_dir_all(dir.join("figures")).unwrap();
+    ok(&["plot", d, "--format", "png"]);
+    ok(&["report", d]);
+    let md = std::fs::read_to_string(&md_path).unwrap();
+    let table: Vec<&str> = md
+        .split("## Every number of the paper beside ours")
+        .nth(1)
+        .unwrap()
+        .lines()
+        .skip_while(|l| l.is_empty())
+        .take_while(|l| !l.is_empty())
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| item"))
+        .collect();
+    // 16 Table I entries, c, ν_η, A, b, the λ parts' crossing, N₀, the D crossing, λ's maximum, 6 Z
+    assert_eq!(table.len(), 16 + 8 + 6, "{md}");
+    for row in &table {
+        let verdict = row.trim_end_matches('|').rsplit('|').next().unwrap().trim();
+        assert!(
+            verdict.starts_with("agrees")
+                || verdict.starts_with("differs")
+                || verdict == "not measured"
+                || verdict.starts_with("not determined")
+                || verdict.starts_with("no error bar"),
+            "{row}"
+        );
+    }
+    // N = 169…2401 are not in this sweep: Table I is "not measured"; Z at 0.1, 0.3, 0.5 is
+    assert!(table
+        .iter()
+        .filter(|r| r.starts_with("| Table I"))
+        .all(|r| r.ends_with("not measured |")));
+    assert!(table
+        .iter()
+        .any(|r| r.starts_with("| Z at ν = 0.3 ") && !r.ends_with("not measured |")));
+    assert!(
+        md.contains("](figures/fig02-diffusion.png)") && md.contains("VALIDATION.md"),
+        "{md}"
+    );
+    assert!(md.contains("helfand sweep --n 36,64"));
+    assert_one_line_error(&["report", d], "already exists; pass --force");
+    ok(&["report", d, "--force"]);
+
+    // the library entry point of `helfand reproduce`
+    let out = dir.join("repro-out");
+    let r = helfand::reproduction::write_reproduction(&dir, &out, false).unwrap();
+    assert!(r.markdown.exists() && out.join("figures/fig08-heat-ratio.svg").exists());
+    assert!(helfand::reproduction::write_reproduction(&dir, &out, false).is_err());
+    helfand::reproduction::write_reproduction(&dir, &out, true).unwrap();
+    remove_unless_kept(&dir);
+}
+
+/// A synthetic summary with Table I's N = 625 cubic as the data, the paper's Eq. 33 and Fig. 8
+/// curves: the fits recover them and the verdicts agree.
+#[test]
+fn synthetic_summary_recovers_known_answers() {
+    let template = measure(36, 0.3, &[1, 2], false);
+    let table_625 = [1.0299, 0.3367, 9.775, -12.39];
+    let mut states = Vec::new();
+    let nus = [
+        0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.62, 0.64, 0.66, 0.68,
+        0.7,
+    ];
+    for &nu in &nus {
+        let mut a = template.clone();
+        a.nu = nu;
+        a.n = 625;
+        let mut d = a.coefficients[Transport::Diffusion].clone();
+        d.ratio_enskog = helfand_analysis::fit::cubic(&table_625, nu);
+        d.ratio_enskog_stderr = Some(0.002);
+        a.coefficients.insert(Transport::Diffusion, d);
+        let mut eta = a.coefficients[Transport::ShearViscosity].clone();
+        eta.ratio_enskog = 1.0 + 0.037 / (0.71 - nu);
+        eta.ratio_enskog_stderr = Some(0.002 * eta.ratio_enskog);
+        a.coefficients.insert(Transport::ShearViscosity, eta);
+        let mut lam = a.coefficients[Transport::HeatConductivity].clone();
+        lam.collisional = 1.0;
+        lam.kinetic = 45.0 * (-nu / 0.083f64).exp();
+        lam.collisional_stderr = Some(0.001);
+        lam.kinetic_stderr = Some(0.001 * lam.kinetic);
+        a.coefficients.insert(Transport::HeatConductivity, lam);
+        states.push((625, nu, vec![1, 2], a));
+    }
+    let dir = scratch("repro-synthetic");
+    write_sweep(&dir, &states, false);
+    let v: Value = serde_json::from_str(&ok(&["fit", dir.to_str().unwrap(), "--json"])).unwrap();
+    let verdict = |item: &str| {
+        v["paper"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["item"] == item)
+            .unwrap()["verdict"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    for p in ["a", "b", "c", "d"] {
+        assert!(
+            verdict(&format!("Table I, N = 625: {p}")).starts_with("agrees"),
+            "{p}: {v}"
+        );
+    }
+    assert!(verdict("Table I, N = 169: a") == "not measured");
+    assert!(verdict("Eq. 33: c").starts_with("agrees"), "{v}");
+    assert!(verdict("Eq. 33: ν_η").starts_with("agrees"), "{v}");
+    let heat = &v["fits"]["heat_ratio"][0]["fit"]["parameters"];
+    assert!(
+        (heat[0]["value"].as_f64().unwrap() - 45.0).abs() < 0.5,
+        "{heat}"
+    );
+    assert!(
+        (heat[1]["value"].as_f64().unwrap() - 0.083).abs() < 0.001,
+        "{heat}"
+    );
+    // the figures draw without curves files (the curve figures are skipped, with a note)
+    let listing = ok(&["plot", dir.to_str().unwrap(), "--format", "png"]);
+    assert!(listing.contains("fig01-msd: not drawn"), "{listing}");
+    remove_unless_kept(&dir);
+}
+
+#[test]
+fn bad_input_is_a_one_line_error() {
+    let dir = scratch("repro-bad");
+    let d = dir.to_str().unwrap();
+    assert_one_line_error(&["fit", "/nonexistent/sweep"], "is not a directory");
+    assert_one_line_error(&["fit", d], "summary.json");
+    std::fs::write(
+        dir.join("summary.json"),
+        r#"{"format": "helfand-sweep-plan", "version": 1, "tasks": []}"#,
+    )
+    .unwrap();
+    for cmd in ["fit", "plot", "report"] {
+        assert_one_line_error(&[cmd, d], "is not a helfand sweep summary");
+    }
+    std::fs::write(dir.join("summary.json"), "not json").unwrap();
+    assert_one_line_error(&["fit", d], "not valid JSON");
+    std::fs::write(
+        dir.join("summary.json"),
+        r#"{"format": "helfand-sweep-summary", "version": 1, "states": []}"#,
+    )
+    .unwrap();
+    assert_one_line_error(&["report", d], "holds no states");
+    remove_unless_kept(&dir);
+}
