@@ -12,6 +12,13 @@
 //! assert!(!report.interrupted());
 //! ```
 //!
+//! A sweep directory (`summary.json` + `states/*.json`, made by `helfand sweep`) becomes fits,
+//! figures and REPRODUCTION.md through [`reproduction`]: [`reproduction::write_reproduction`]
+//! `(sweep_dir, out_dir, force)` does all three; [`reproduction::fit_sweep`],
+//! [`reproduction::write_figures`] and [`reproduction::reproduction_markdown`] one each. Output
+//! files go through [`files::write_replacing`] (temporary name, rename, no overwrite without
+//! `force`).
+//!
 //! Stopping on SIGINT is the caller's observer: pass a [`helfand_engine::StopOnFlag`] on a flag
 //! that the caller's signal handler sets; the recording then ends as `interrupted`.
 

@@ -96,6 +96,8 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(255, 127, 14),
     RGBColor(140, 86, 75),
 ];
+/// Fig. 10 shows the states from this ν on (the paper's transition region is ν > 0.65).
+pub const FIG10_NU_FROM: f64 = 0.6;
 const GREY: RGBColor = RGBColor(110, 110, 110);
 
 fn colour(i: usize) -> RGBColor {
@@ -363,7 +365,7 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
                 series.push(points(format!("N = {n}"), colour(i), data));
             }
         }
-        for (i, e) in fits.pole.iter().enumerate() {
+        for e in &fits.pole {
             if let Some(f) = &e.fit {
                 let v = f.values();
                 let hi = f.x_range[1].min(v[1] - 0.005);
@@ -374,7 +376,7 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
                     series.push(line(
                         format!(
                             "Eq. 33 fit, {}",
-                            e.n.map_or("all N ≥ 625".to_string(), |n| format!("N = {n}"))
+                            e.n.map_or("all N >= 625".to_string(), |n| format!("N = {n}"))
                         ),
                         if e.n.is_none() { RGBColor(0, 0, 0) } else { c },
                         grid(f.x_range[0], hi, 60)
@@ -384,7 +386,6 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
                         false,
                     ));
                 }
-                let _ = i;
             }
         }
         let (c, nu_eta) = (paper::POLE_C.value, paper::POLE_NU_ETA.value);
@@ -544,13 +545,108 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
         });
     }
 
-    // Z(ν) against the equations of state
+    // Fig. 10: λ/λ_E − 1 of the dense states, with Henderson's g₂ and with Luding's (tagged:
+    // ν_c = 0.71, m₀ = 0.01, as the paper's starred series)
     {
+        let tagged = LudingParams {
+            nu_c: 0.71,
+            m0: 0.01,
+        };
         let mut series = Vec::new();
+        for (i, &n) in sizes.iter().enumerate() {
+            let dense: Vec<_> = summary
+                .states_of(n)
+                .filter(|s| s.nu >= FIG10_NU_FROM - 1e-12)
+                .collect();
+            if dense.is_empty() {
+                continue;
+            }
+            let henderson = dense
+                .iter()
+                .map(|s| {
+                    let p = ratio_point(s, Transport::HeatConductivity);
+                    (p.x, p.y - 1.0, p.sigma)
+                })
+                .collect();
+            series.push(points(
+                format!("N = {n}, Henderson g₂"),
+                colour(i),
+                henderson,
+            ));
+            let luding_data = dense
+                .iter()
+                .map(|s| {
+                    let p = ratio_point(s, Transport::HeatConductivity);
+                    let k = Enskog::henderson(s.nu).heat_conductivity
+                        / Enskog::luding(s.nu, tagged).heat_conductivity;
+                    (p.x, p.y * k - 1.0, p.sigma.map(|e| e * k))
+                })
+                .collect();
+            let mut l = points(
+                format!("N = {n}*, Luding g₂ (ν_c = 0.71, m₀ = 0.01)"),
+                colour(i),
+                luding_data,
+            );
+            if let Style::Points { hollow, .. } = &mut l.style {
+                *hollow = true;
+            }
+            series.push(l);
+        }
+        if series.is_empty() {
+            skipped.push(Figure {
+                file_stem: "fig10-heat-dense".to_string(),
+                title: "Fig. 10 analogue".to_string(),
+                description: String::new(),
+                files: vec![],
+                note: Some(format!("no state at ν ≥ {FIG10_NU_FROM}")),
+            });
+        } else {
+            let hi = summary
+                .states
+                .iter()
+                .map(|s| s.nu)
+                .fold(FIG10_NU_FROM, f64::max);
+            series.push(line(
+                "paper: λ/λ_E − 1 = 0.15",
+                GREY,
+                vec![(FIG10_NU_FROM, 0.15), (hi, 0.15)],
+                true,
+            ));
+            charts.push(Chart {
+                file_stem: "fig10-heat-dense".to_string(),
+                title: "Fig. 10 analogue: λ/λ_E − 1 of the dense states".to_string(),
+                x_label: "packing fraction ν".to_string(),
+                y_label: "λ/λ_E − 1".to_string(),
+                x_log: false,
+                y_log: false,
+                series,
+                description: "λ/λ_E − 1 for ν ≥ 0.6 with Henderson's g₂ (filled) and with Luding's g₂ᴸ at the paper's ν_c = 0.71, m₀ = 0.01 (open, its starred series), and the paper's constant 0.15 (dashed); linear axis, so that negative deviations show".to_string(),
+            });
+        }
+    }
+
+    // Z(ν) against the equations of state, and its ratio to Henderson's (where they differ)
+    for ratio in [false, true] {
+        let scale = |nu: f64| if ratio { Enskog::henderson(nu).z } else { 1.0 };
+        let mut series = Vec::new();
+        let mut refs = points(
+            "accurate fluid references (physics notes)",
+            RGBColor(0, 0, 0),
+            paper::PRESSURE_REFERENCES
+                .iter()
+                .map(|&(nu, z, e)| (nu, z / scale(nu), Some(e / scale(nu))))
+                .collect(),
+        );
+        if let Style::Points { hollow, .. } = &mut refs.style {
+            *hollow = true;
+        }
         for (i, &n) in sizes.iter().enumerate() {
             let data = summary
                 .states_of(n)
-                .map(|s| (s.nu, s.analysis.pressure.z, s.analysis.pressure.z_stderr))
+                .map(|s| {
+                    let p = &s.analysis.pressure;
+                    (s.nu, p.z / scale(s.nu), p.z_stderr.map(|e| e / scale(s.nu)))
+                })
                 .collect();
             series.push(points(format!("N = {n}"), colour(i), data));
         }
@@ -559,7 +655,7 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
             RGBColor(0, 0, 0),
             grid(nu_lo, nu_hi, 120)
                 .into_iter()
-                .map(|x| (x, Enskog::henderson(x).z))
+                .map(|x| (x, Enskog::henderson(x).z / scale(x)))
                 .collect(),
             false,
         ));
@@ -568,27 +664,35 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
             GREY,
             grid(nu_lo, nu_hi, 120)
                 .into_iter()
-                .map(|x| (x, Enskog::luding(x, luding).z))
+                .map(|x| (x, Enskog::luding(x, luding).z / scale(x)))
                 .collect(),
             true,
         ));
-        series.push(points(
-            "accurate fluid references (physics notes)",
-            RGBColor(0, 0, 0),
-            paper::PRESSURE_REFERENCES
-                .iter()
-                .map(|&(nu, z, e)| (nu, z, Some(e)))
-                .collect(),
-        ));
+        series.push(refs);
+        let (stem, title, y_label, description) = if ratio {
+            (
+                "fig-pressure-ratio",
+                "Z over Henderson's EOS against ν",
+                "Z / (1 + 2ν g₂)",
+                "Z divided by Henderson's EOS, to show the deviations: each N, Luding's EOS (dashed) and the accurate references (open circles)",
+            )
+        } else {
+            (
+                "fig-pressure",
+                "Compressibility factor Z = P/(n k_BT) against ν",
+                "Z = P/(n k_BT)",
+                "Z from the virial for each N, Henderson's EOS (solid), Luding's global EOS (dashed) and the accurate fluid-branch references of the physics notes (open circles)",
+            )
+        };
         charts.push(Chart {
-            file_stem: "fig-pressure".to_string(),
-            title: "Compressibility factor Z = P/(n k_BT) against ν".to_string(),
+            file_stem: stem.to_string(),
+            title: title.to_string(),
             x_label: "packing fraction ν".to_string(),
-            y_label: "Z = P/(n k_BT)".to_string(),
+            y_label: y_label.to_string(),
             x_log: false,
             y_log: false,
             series,
-            description: "Z from the virial for each N, Henderson's EOS (solid), Luding's global EOS (dashed) and the accurate fluid-branch references of the physics notes (black)".to_string(),
+            description: description.to_string(),
         });
     }
 
@@ -678,7 +782,14 @@ fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         let m = 0.05 * (b - a);
         ((a - m).exp(), (b + m).exp())
     } else {
-        let span = (hi - lo).max(1e-3 * hi.abs().max(1e-12));
+        // one value (a single state): a window of ±5 % around it
+        let span = if hi - lo > 1e-9 * hi.abs().max(1.0) {
+            hi - lo
+        } else if hi != 0.0 {
+            hi.abs()
+        } else {
+            1.0
+        };
         (lo - 0.05 * span, hi + 0.05 * span)
     }
 }
@@ -688,8 +799,13 @@ type DrawResult = Result<(), String>;
 /// A tick label: four significant digits at most, no trailing zeros (log axes put ticks at
 /// values such as 0.30000000000000004).
 fn tick(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
+    // a tick meant to be 0 can come out as ±1e-17
+    if v.abs() < 1e-12 || !v.is_finite() {
+        return if v.is_finite() {
+            "0".to_string()
+        } else {
+            format!("{v}")
+        };
     }
     let magnitude = v.abs().log10().floor() as i32;
     if !(-4..6).contains(&magnitude) {
@@ -728,9 +844,20 @@ fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) 
             })
             .collect::<Vec<_>>()
     });
-    let (x0, x1) = axis_range(xs, chart.x_log);
-    let (y0, y1) = axis_range(ys, chart.y_log);
-    match (chart.x_log, chart.y_log) {
+    // a log axis spanning less than a decade gets no labelled tick from plotters: draw it linear
+    let xs: Vec<f64> = xs.collect();
+    let ys: Vec<f64> = ys.collect();
+    let decade = |v: &[f64]| {
+        let pos = v.iter().copied().filter(|x| *x > 0.0 && x.is_finite());
+        let lo = pos.clone().fold(f64::INFINITY, f64::min);
+        let hi = pos.fold(f64::NEG_INFINITY, f64::max);
+        hi / lo >= 10.0
+    };
+    let x_log = chart.x_log && decade(&xs);
+    let y_log = chart.y_log && decade(&ys);
+    let (x0, x1) = axis_range(xs.into_iter(), x_log);
+    let (y0, y1) = axis_range(ys.into_iter(), y_log);
+    match (x_log, y_log) {
         (false, false) => draw_on(root, chart, x0..x1, y0..y1, (y0, y1)),
         (true, false) => draw_on(root, chart, (x0..x1).log_scale(), y0..y1, (y0, y1)),
         (false, true) => draw_on(root, chart, x0..x1, (y0..y1).log_scale(), (y0, y1)),
@@ -773,7 +900,7 @@ where
         .y_desc(chart.y_label.as_str())
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
-        .light_line_style(RGBColor(235, 235, 235))
+        .light_line_style(TRANSPARENT)
         .draw()
         .map_err(err)?;
     let clamp = |v: f64| v.clamp(y0, y1);

@@ -1,7 +1,7 @@
 //! The text of `helfand fit` and of REPRODUCTION.md: every fit with ± SE, χ²/dof, range and
 //! notes, and every number of the paper beside ours with a verdict.
 
-use super::fits::{heat_ratio_point, ratio_point, symbol, FitEntry, SweepFits};
+use super::fits::{heat_ratio_point, ratio_point, FitEntry, SweepFits};
 use super::paper::{self, Printed};
 use super::plots::Figure;
 use super::summary::{SweepState, SweepSummary};
@@ -348,7 +348,7 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
         paper::SIZE_N0,
         n0,
         if n0.is_none() {
-            " (needs ≥ 4 sizes at ν = 0.5)"
+            " (needs ≥ 3 sizes at ν = 0.5)"
         } else {
             ""
         },
@@ -668,6 +668,5 @@ pub fn reproduction_markdown(
             }
         }
     }
-    let _ = symbol;
     (md, v)
 }
