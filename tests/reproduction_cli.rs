@@ -64,12 +64,17 @@ fn state_json(n: usize, nu: f64, seeds: &[u64], a: &Analysis) -> Value {
     })
 }
 
-fn write_sweep(dir: &Path, states: &[(usize, f64, Vec<u64>, Analysis)], with_curves: bool) {
+fn write_sweep(
+    dir: &Path,
+    command: &str,
+    states: &[(usize, f64, Vec<u64>, Analysis)],
+    with_curves: bool,
+) {
     std::fs::create_dir_all(dir.join("states")).unwrap();
     let summary = json!({
         "format": "helfand-sweep-summary", "version": 1,
         "helfand_version": "0.1.0",
-        "commands": ["helfand sweep --n 36,64 --nu 0.1,0.2,0.3,0.5,0.6 --trajectories 2 (test stand-in)"],
+        "commands": [command],
         "missing_tasks": [],
         "states": states.iter().map(|(n, nu, s, a)| state_json(*n, *nu, s, a)).collect::<Vec<_>>(),
     });
@@ -98,7 +103,12 @@ fn real_sweep(dir: &Path) {
             states.push((n, nu, seeds, a));
         }
     }
-    write_sweep(dir, &states, true);
+    write_sweep(
+        dir,
+        "helfand sweep --n 36,64 --nu 0.1,0.2,0.3,0.5,0.6 --trajectories 2 (test stand-in)",
+        &states,
+        true,
+    );
 }
 
 /// Removes a test's folder, unless HELFAND_KEEP_TEST_DIRS is set (to look at the figures).
@@ -204,8 +214,9 @@ fn fit_plot_report_on_a_tiny_sweep() {
         .take_while(|l| !l.is_empty())
         .filter(|l| l.starts_with("| ") && !l.starts_with("| item"))
         .collect();
-    // 16 Table I entries, c, ν_η, A, b, the λ parts' crossing, N₀, the D crossing, λ's maximum, 6 Z
-    assert_eq!(table.len(), 16 + 8 + 6, "{md}");
+    // 16 Table I coefficients, 8 Table I values at ν = 0.3 and 0.5, c, ν_η, A, b, the λ parts'
+    // crossing, N₀, the D crossing, λ's maximum, 6 Z
+    assert_eq!(table.len(), 16 + 8 + 8 + 6, "{md}");
     for row in &table {
         let verdict = row.trim_end_matches('|').rsplit('|').next().unwrap().trim();
         assert!(
@@ -274,7 +285,7 @@ fn synthetic_summary_recovers_known_answers() {
         states.push((625, nu, vec![1, 2], a));
     }
     let dir = scratch("repro-synthetic");
-    write_sweep(&dir, &states, false);
+    write_sweep(&dir, "synthetic (test)", &states, false);
     let v: Value = serde_json::from_str(&ok(&["fit", dir.to_str().unwrap(), "--json"])).unwrap();
     let verdict = |item: &str| {
         v["paper"]
@@ -334,4 +345,95 @@ fn bad_input_is_a_one_line_error() {
     .unwrap();
     assert_one_line_error(&["report", d], "holds no states");
     remove_unless_kept(&dir);
+}
+
+/// A stand-in sweep of realistic length (D's plateau reached: automatic windows, runs of at
+/// least 10 plateau windows), for looking at the fits and figures on real data: N = 169 and 625,
+/// ν = 0.05 … 0.7, 4 seeds each, written to `$HELFAND_STANDIN_DIR` (default: a scratch folder,
+/// kept), then `fit`, `plot` and `report` on it. Minutes; results in VALIDATION.md.
+#[test]
+#[ignore]
+fn standin_sweep_of_realistic_length() {
+    use rayon::prelude::*;
+    let dir = std::env::var_os("HELFAND_STANDIN_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| scratch("standin"));
+    let nus = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.68, 0.7];
+    let seeds: Vec<u64> = (1..=4).collect();
+    let tasks: Vec<(usize, f64, u64)> = [169usize, 625]
+        .iter()
+        .flat_map(|&n| {
+            nus.iter()
+                .flat_map(move |&nu| (1..=4u64).map(move |s| (n, nu, s)))
+        })
+        .collect();
+    let start = std::time::Instant::now();
+    let runs: Vec<((usize, f64, u64), Analysis)> = tasks
+        .par_iter()
+        .map(|&(n, nu, seed)| {
+            let scan = (nu - 0.3f64).abs() < 1e-9;
+            let options = AnalysisOptions {
+                dt_scan: if scan {
+                    vec![
+                        Interval::EnskogTimes(0.1),
+                        Interval::EnskogTimes(0.3),
+                        Interval::EnskogTimes(1.0),
+                        Interval::EnskogTimes(2.0),
+                    ]
+                } else {
+                    vec![]
+                },
+                ..AnalysisOptions::default()
+            };
+            // 10 plateau windows: B* = 4 max(10, 3 τ_box) t_E
+            let config = SystemConfig {
+                n,
+                nu,
+                lattice: Lattice::Square,
+                seed: 1000 * seed + n as u64,
+                cells: None,
+            };
+            let box_side = (n as f64 * std::f64::consts::PI / (4.0 * nu)).sqrt();
+            let tau = helfand_analysis::box_relaxation_time(nu, [box_side, box_side]);
+            let run_te = 10.0 * 4.0 * (3.0 * tau).max(10.0);
+            let spec = RunSpec::new(
+                config,
+                500.0,
+                Span::EnskogTimes(run_te),
+                Span::EnskogTimes(1.0),
+            );
+            let mut observer = ReplayObserver::new(options);
+            run_one(&spec, &mut observer).expect("the run works");
+            (
+                (n, nu, seed),
+                observer.into_result().expect("the analysis works"),
+            )
+        })
+        .collect();
+    let mut states = Vec::new();
+    for n in [169usize, 625] {
+        for &nu in &nus {
+            let per: Vec<Analysis> = runs
+                .iter()
+                .filter(|((m, v, _), _)| *m == n && *v == nu)
+                .map(|(_, a)| a.clone())
+                .collect();
+            states.push((n, nu, seeds.clone(), combine(&per).unwrap()));
+        }
+    }
+    write_sweep(
+        &dir,
+        "cargo test --release --test reproduction_cli standin_sweep_of_realistic_length -- --ignored (stand-in for helfand sweep: N = 169, 625; 4 seeds; 10 plateau windows per run)",
+        &states,
+        true,
+    );
+    eprintln!(
+        "{} tasks in {:.0} s wall",
+        tasks.len(),
+        start.elapsed().as_secs_f64()
+    );
+    let d = dir.to_str().unwrap();
+    eprintln!("{}", ok(&["fit", d]));
+    ok(&["plot", d, "--force"]);
+    eprintln!("{}", ok(&["report", d, "--force"]));
 }

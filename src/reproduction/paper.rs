@@ -2,18 +2,29 @@
 //! it is printed (García-Rojo, Luding & Brey 2006, the project's transcription in
 //! `/work/shared/paper`; the notes are `docs/physics-notes.md`).
 
-/// A printed number: value, its uncertainty (`None` when the paper gives none) and where it is.
+/// A printed number: value, its uncertainty (`None` when the paper gives none), the half unit of
+/// its last printed digit (the rounding of a number printed without an uncertainty, taken as
+/// its standard error by the verdicts) and where it is.
 #[derive(Debug, Clone, Copy)]
 pub struct Printed {
     pub value: f64,
     pub stderr: Option<f64>,
+    pub rounding: f64,
     pub source: &'static str,
 }
 
-const fn printed(value: f64, stderr: Option<f64>, source: &'static str) -> Printed {
+impl Printed {
+    /// The uncertainty the verdicts use: the printed one, else the rounding.
+    pub fn uncertainty(&self) -> f64 {
+        self.stderr.unwrap_or(self.rounding)
+    }
+}
+
+const fn printed(value: f64, stderr: Option<f64>, rounding: f64, source: &'static str) -> Printed {
     Printed {
         value,
         stderr,
+        rounding,
         source,
     }
 }
@@ -48,25 +59,27 @@ pub const TABLE_I_SOURCE: &str = "Table I (Sec. III A, Eq. 32)";
 
 /// Eq. 33: η/η_E − 1 = c (ν_η − ν)⁻¹, "with c = 0.037 ± 0.001, and ν_η = 0.71 ± 0.01"
 /// (Sec. III B, text after Eq. 33; N ≥ 625, Fig. 6).
-pub const POLE_C: Printed = printed(0.037, Some(0.001), "Eq. 33, Sec. III B");
-pub const POLE_NU_ETA: Printed = printed(0.71, Some(0.01), "Eq. 33, Sec. III B");
+pub const POLE_C: Printed = printed(0.037, Some(0.001), 0.0005, "Eq. 33, Sec. III B");
+pub const POLE_NU_ETA: Printed = printed(0.71, Some(0.01), 0.005, "Eq. 33, Sec. III B");
 
 /// Fig. 8 caption: "λ_kin/λ_col ≈ 45 · e^(−ν/0.083)" for N = 2401; no uncertainty printed.
-pub const HEAT_RATIO_A: Printed = printed(45.0, None, "Fig. 8 caption (N = 2401)");
-pub const HEAT_RATIO_B: Printed = printed(0.083, None, "Fig. 8 caption (N = 2401)");
+pub const HEAT_RATIO_A: Printed = printed(45.0, None, 0.5, "Fig. 8 caption (N = 2401)");
+pub const HEAT_RATIO_B: Printed = printed(0.083, None, 0.0005, "Fig. 8 caption (N = 2401)");
 /// The N the paper's Fig. 8 fit is for.
 pub const HEAT_RATIO_N: usize = 2401;
 /// Sec. II C: kinetic and collisional parts of λ "are equal for ν ≈ 0.30".
-pub const HEAT_PARTS_EQUAL_NU: Printed = printed(0.30, None, "Sec. II C (text before Fig. 1)");
+pub const HEAT_PARTS_EQUAL_NU: Printed =
+    printed(0.30, None, 0.005, "Sec. II C (text before Fig. 1)");
 
 /// Sec. III A (Fig. 4): at ν = 0.5 "D_∞ − D₀ exp(−N/N₀), with N₀ = 900"; no uncertainty printed.
-pub const SIZE_N0: Printed = printed(900.0, None, "Sec. III A, Fig. 4");
+/// Rounding: "900" read as two significant digits (± 5), the most the printed number supports.
+pub const SIZE_N0: Printed = printed(900.0, None, 5.0, "Sec. III A, Fig. 4");
 
 /// Fig. 2 caption: "D_sim ≅ D_E for ν = 0.69".
-pub const DIFFUSION_CROSSING_NU: Printed = printed(0.69, None, "Fig. 2 caption");
+pub const DIFFUSION_CROSSING_NU: Printed = printed(0.69, None, 0.005, "Fig. 2 caption");
 
 /// Sec. III D (Fig. 9): λ/λ_E "exhibits a maximum around ν ≃ 0.55".
-pub const HEAT_MAXIMUM_NU: Printed = printed(0.55, None, "Sec. III D, Fig. 9");
+pub const HEAT_MAXIMUM_NU: Printed = printed(0.55, None, 0.005, "Sec. III D, Fig. 9");
 
 /// Accurate fluid-branch pressures Z = P/(n k_BT) (physics notes, "Accurate pressure
 /// references"; not from the paper): ν and Z, uncertainty one unit of the last printed digit.

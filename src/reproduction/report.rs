@@ -11,6 +11,9 @@ use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
 
+/// The ν at which our measured D/D_E is compared with Table I's cubic directly.
+pub const TABLE_I_CHECK_NUS: [f64; 2] = [0.3, 0.5];
+
 /// Two values agree when they differ by at most this many combined standard errors.
 pub const AGREEMENT_SE: f64 = 2.0;
 
@@ -70,14 +73,14 @@ fn verdict(
         item: item.into(),
         paper: match p.stderr {
             Some(se) => format!("{} ± {se}", p.value),
-            None => format!("{} (no error printed)", p.value),
+            None => format!("{} (no error printed; rounding ± {})", p.value, p.rounding),
         },
         source: p.source.to_string(),
         ours: match ours {
             Some((v, se)) => format!("{}{note}", pm(v, se)),
             None => format!("—{note}"),
         },
-        verdict: judge(ours, p.value, p.stderr),
+        verdict: judge(ours, p.value, Some(p.uncertainty())),
     }
 }
 
@@ -233,9 +236,39 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
                 Printed {
                     value: coeffs[k],
                     stderr: Some(errs[k]),
+                    rounding: errs[k] / 2.0,
                     source: paper::TABLE_I_SOURCE,
                 },
                 ours.and_then(|f| fit_param(f, name)),
+                "",
+            ));
+        }
+    }
+    // Table I's cubic against our measured D/D_E at ν = 0.3 and 0.5 (a sharper test than the
+    // coefficients, whose errors are large on few states); the cubic's value taken with the
+    // rounding of its coefficients propagated
+    for nu in TABLE_I_CHECK_NUS {
+        for (n, coeffs, errs) in paper::TABLE_I {
+            let ours = summary
+                .states_of(n)
+                .find(|s| (s.nu - nu).abs() < 1e-9)
+                .map(|s| {
+                    let p = ratio_point(s, Transport::Diffusion);
+                    (p.y, p.sigma)
+                });
+            let rounding = (0..4)
+                .map(|k| (errs[k] * nu.powi(k as i32)).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            out.push(verdict(
+                format!("Table I cubic at ν = {nu}, N = {n}: D/D_E"),
+                Printed {
+                    value: (cubic(&coeffs, nu) * 1e4).round() / 1e4,
+                    stderr: Some((rounding * 1e4).ceil() / 1e4),
+                    rounding,
+                    source: paper::TABLE_I_SOURCE,
+                },
+                ours,
                 "",
             ));
         }
@@ -391,6 +424,7 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
             Printed {
                 value: z,
                 stderr: Some(e),
+                rounding: e / 2.0,
                 source: paper::PRESSURE_SOURCE,
             },
             ours,
@@ -513,7 +547,7 @@ pub fn reproduction_markdown(
         "* **D and Table I.** Our D is the plateau of the MSD slope in the finite periodic box: in 2D the slope grows like ln t (the t⁻¹ velocity tail) until the box cuts the tail off, so D grows like ln L with the box. The paper's Table I lies ≈ 0.08 σ√(k_BT/m) above our plateaus at every ν and N measured, no analysis choice reproduces it, and an independently written EDMD gets our values. This is analysed in [VALIDATION.md](VALIDATION.md) (\"The D discrepancy\", \"Density dependence of the gap\") and in the physics notes; we report our plateau and never tune the procedure towards Table I. The cubic coefficients therefore differ by many of the paper's (tiny) printed uncertainties, and so may the D = D_E crossing.\n\
 * **D(N) at ν = 0.5.** The paper reads a saturation D_∞ − D₀ e^(−N/N₀) into its data; hydrodynamics predicts a ln L growth without a limit in 2D. The fits below say which describes our data better.\n\
 * **Eq. 33 and the dense states.** The divergence is fitted over a dense range fixed in advance ({}–{}); with few dense states, or states that are not equilibrated (see the state notes), c and ν_η are poorly constrained: the fit notes say so.\n\
-* **Fig. 8.** The paper's fit is for N = 2401 and prints no uncertainty; ours carries the fit's standard error only.\n\
+* **Numbers printed without an uncertainty** (Fig. 8's 45 and 0.083, N₀ = 900, ν ≈ 0.30, 0.69, 0.55) are given half a unit of their last printed digit as uncertainty; the paper's Fig. 8 fit is for N = 2401, ours for the N named. The D = D_E crossing is interpolated linearly between the two states it falls between, λ's maximum is the vertex of the parabola through the highest state and its neighbours: both depend on the ν grid.\n\
 * **Z.** The pressure references are the accurate fluid-branch values of the physics notes (not the paper); finite-size effects appear near ν ≈ 0.70.\n",
         super::fits::POLE_NU_FROM,
         super::fits::POLE_NU_TO

@@ -78,9 +78,18 @@ impl SweepSummary {
                 path: path.clone(),
                 message: e.to_string(),
             })?;
+        if let Some(s) = summary.states.iter().find(|s| !s.nu.is_finite()) {
+            return Err(ReproductionError::Json {
+                path,
+                message: format!(
+                    "state N = {} has a packing fraction that is not finite",
+                    s.n
+                ),
+            });
+        }
         summary
             .states
-            .sort_by(|a, b| (a.n, a.nu).partial_cmp(&(b.n, b.nu)).unwrap());
+            .sort_by(|a, b| a.n.cmp(&b.n).then(a.nu.total_cmp(&b.nu)));
         Ok(summary)
     }
 
