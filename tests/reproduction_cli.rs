@@ -55,6 +55,9 @@ fn measure(n: usize, nu: f64, seeds: &[u64], scan: bool) -> Analysis {
 fn state_json(n: usize, nu: f64, seeds: &[u64], a: &Analysis) -> Value {
     let mut bare = a.clone();
     bare.curves.clear();
+    // the reader ignores fields it does not know, inside the analysis too
+    let mut bare = serde_json::to_value(&bare).unwrap();
+    bare["psi6_drift_from_a_later_version"] = json!({"first_half": 0.1});
     json!({
         "n": n, "nu": nu, "lattice": "square", "seeds": seeds,
         "analysis": bare,

@@ -1073,3 +1073,25 @@ pub fn write_figures(
     figures.extend(skipped);
     Ok(figures)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick(0.300_000_000_000_000_04), "0.3");
+        assert_eq!(tick(-5.6e-17), "0");
+        assert_eq!(tick(2000.0), "2000");
+        assert_eq!(tick(0.0125), "0.0125");
+        assert_eq!(tick(1.0e7), "1.0e7");
+    }
+
+    #[test]
+    fn a_single_value_gets_a_window_around_it() {
+        let (lo, hi) = axis_range([0.6].into_iter(), false);
+        assert!(lo < 0.6 && hi > 0.6 && hi - lo > 0.05, "{lo} {hi}");
+        let (lo, hi) = axis_range([0.1, -1.0, 10.0].into_iter(), true);
+        assert!(lo > 0.0 && lo < 0.1 && hi > 10.0, "{lo} {hi}");
+    }
+}

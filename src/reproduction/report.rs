@@ -704,3 +704,29 @@ pub fn reproduction_markdown(
     }
     (md, v)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_carry_the_digits_of_their_error_bar() {
+        assert_eq!(pm(1.234_56, Some(0.012)), "1.235 ± 0.012");
+        assert_eq!(pm(40.21, Some(1.3)), "40.2 ± 1.3");
+        assert_eq!(pm(2.0, None), "2.0000 (no error bar)");
+    }
+
+    #[test]
+    fn verdicts_count_combined_standard_errors() {
+        assert_eq!(
+            judge(Some((1.0, Some(0.03))), 1.05, Some(0.04)),
+            "agrees (1.0 SE)"
+        );
+        assert_eq!(
+            judge(Some((1.49, Some(0.02))), 1.6761, Some(0.0004)),
+            "differs (9.3 SE)"
+        );
+        assert_eq!(judge(None, 1.0, None), "not measured");
+        assert!(judge(Some((1.0, None)), 1.1, None).starts_with("no error bar"));
+    }
+}
