@@ -3,6 +3,7 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
+use helfand::reproduction::plots::Chart;
 use helfand::reproduction::{self, Figure};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -23,8 +24,9 @@ pub struct ReportArgs {
     pub force: bool,
 }
 
-/// The figures `plot` wrote into `dir`, by name.
-fn figures_in(dir: &Path) -> Vec<Figure> {
+/// The figures `plot` wrote into `dir`, by name, with the titles and descriptions of the charts
+/// of this sweep (`charts`).
+fn figures_in(dir: &Path, charts: &[Chart]) -> Vec<Figure> {
     let mut stems: Vec<String> = std::fs::read_dir(dir)
         .into_iter()
         .flatten()
@@ -39,16 +41,23 @@ fn figures_in(dir: &Path) -> Vec<Figure> {
     stems.dedup();
     stems
         .into_iter()
-        .map(|stem| Figure {
-            files: ["png", "svg"]
-                .iter()
-                .map(|e| dir.join(format!("{stem}.{e}")))
-                .filter(|p| p.exists())
-                .collect(),
-            title: stem.clone(),
-            description: "see README.md, \"helfand plot\"".to_string(),
-            file_stem: stem,
-            note: None,
+        .map(|stem| {
+            let chart = charts.iter().find(|c| c.file_stem == stem);
+            Figure {
+                files: ["png", "svg"]
+                    .iter()
+                    .map(|e| dir.join(format!("{stem}.{e}")))
+                    .filter(|p| p.exists())
+                    .collect(),
+                title: chart.map_or(stem.clone(), |c| c.title.clone()),
+                description: chart.map_or(
+                    "a figure of this folder (README.md, \"helfand plot\", says what each shows)"
+                        .to_string(),
+                    |c| c.description.clone(),
+                ),
+                file_stem: stem,
+                note: None,
+            }
         })
         .collect()
 }
@@ -69,7 +78,8 @@ pub fn run(args: ReportArgs) -> Result<ExitCode> {
         _ => PathBuf::from("."),
     };
     let link_dir = args.figures.unwrap_or_else(|| PathBuf::from("figures"));
-    let figures = figures_in(&base.join(&link_dir));
+    let (charts, _) = reproduction::plots::charts(&args.dir, &summary, &fits);
+    let figures = figures_in(&base.join(&link_dir), &charts);
     let (text, verdicts) =
         reproduction::reproduction_markdown(&args.dir, &summary, &fits, &figures, Some(&link_dir));
     reproduction::write_text(&out, args.force, &text)?;

@@ -459,6 +459,14 @@ fn state_row(s: &SweepState) -> String {
     )
 }
 
+fn capitalised(text: &str) -> String {
+    let mut chars = text.chars();
+    match chars.next() {
+        Some(c) => c.to_uppercase().chain(chars).collect(),
+        None => String::new(),
+    }
+}
+
 /// REPRODUCTION.md for the sweep in `sweep_dir`, linking `figures` (relative to the markdown
 /// file through `figure_dir` when given), and its verdicts.
 pub fn reproduction_markdown(
@@ -686,7 +694,7 @@ pub fn reproduction_markdown(
                     w,
                     "### {}\n\n{} ({}).\n\n![{}]({})\n",
                     f.title,
-                    f.description,
+                    capitalised(&f.description),
                     all.join(", "),
                     f.file_stem,
                     link(p)
