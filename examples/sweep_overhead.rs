@@ -11,16 +11,9 @@ use helfand::sweep::{
 use helfand_analysis::ReplayObserver;
 use std::sync::atomic::AtomicBool;
 
+/// CPU time of this thread (the examples run on Linux, where the clock exists).
 fn thread_cpu_seconds() -> f64 {
-    let mut t = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes the timespec it is given
-    unsafe {
-        libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t);
-    }
-    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+    helfand_record::thread_cpu_seconds().expect("CLOCK_THREAD_CPUTIME_ID is available")
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

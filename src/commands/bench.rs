@@ -53,7 +53,7 @@ pub const STATES: [(usize, f64); 5] = [
 
 /// CPU time of this thread, so other processes on the machine do not count; wall time since
 /// `fallback` where that is unavailable.
-fn cpu_seconds(fallback: Instant) -> f64 {
+pub fn cpu_seconds(fallback: Instant) -> f64 {
     helfand_record::thread_cpu_seconds().unwrap_or_else(|| fallback.elapsed().as_secs_f64())
 }
 

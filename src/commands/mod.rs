@@ -1,10 +1,13 @@
 pub mod analyse;
 pub mod bench;
 pub mod bench_record;
+pub mod fit;
 pub mod info;
+pub mod plot;
 pub mod record;
 pub mod recover;
 pub mod reproduce;
+pub mod report;
 pub mod simulate;
 pub mod structure;
 pub mod sweep;

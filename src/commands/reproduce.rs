@@ -1,6 +1,7 @@
 //! `helfand reproduce --budget quick|paper`: plans, runs and collects the budget's sweep
 //! ([`helfand::sweep::budget`]) in one process, after printing its estimated cost from a
-//! throughput measured on this machine.
+//! throughput measured on this machine, then writes REPRODUCTION.md and the figures
+//! ([`helfand::reproduction::write_reproduction`]).
 
 use anyhow::{bail, Result};
 use clap::Args;
@@ -26,26 +27,13 @@ pub struct ReproduceArgs {
     /// Tasks at once (default: the cores available).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub jobs: Option<u32>,
-    /// Replace a DIR/sweep.json that holds a different sweep.
+    /// Replace a DIR/sweep.json that holds a different sweep, and an existing REPRODUCTION.md
+    /// or figures.
     #[arg(long)]
     pub force: bool,
-}
-
-/// CPU time of the calling thread, in seconds (wall time where there is no such clock): the
-/// cost of a task in CPU hours does not depend on how busy the machine is.
-fn thread_cpu_seconds(wall: std::time::Instant) -> f64 {
-    #[cfg(unix)]
-    {
-        let mut t = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: clock_gettime writes the timespec it is given
-        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
-            return t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9;
-        }
-    }
-    wall.elapsed().as_secs_f64()
+    /// Where REPRODUCTION.md and figures/ go (default: the sweep directory).
+    #[arg(long, value_name = "DIR")]
+    pub report_dir: Option<PathBuf>,
 }
 
 /// Collisions per CPU-second of one task here: a short run (N = 625, ν = 0.5, about
@@ -65,10 +53,10 @@ pub fn measure_throughput() -> Result<f64> {
     };
     let never = AtomicBool::new(false);
     let wall = std::time::Instant::now();
-    let t0 = thread_cpu_seconds(wall);
+    let t0 = super::bench::cpu_seconds(wall);
     let r = sweep::run_task(&task, &PlanAnalysis::default(), None, &never)?
         .expect("a run without a stop flag finishes");
-    let seconds = (thread_cpu_seconds(wall) - t0).max(1e-6);
+    let seconds = (super::bench::cpu_seconds(wall) - t0).max(1e-6);
     Ok(r.total_collisions as f64 / seconds)
 }
 
@@ -87,5 +75,19 @@ pub fn run(args: ReproduceArgs) -> Result<ExitCode> {
             args.budget.name()
         );
     }
-    super::sweep::sweep_all(&dir, &plan, args.force, args.jobs)
+    let code = super::sweep::sweep_all(&dir, &plan, args.force, args.jobs)?;
+    if code != ExitCode::SUCCESS {
+        // interrupted (130) or tasks missing: the sweep resumes on the next call; a report of
+        // part of the budget would read like a result
+        return Ok(code);
+    }
+    let report_dir = args.report_dir.unwrap_or_else(|| dir.clone());
+    let written = helfand::reproduction::write_reproduction(&dir, &report_dir, args.force)?;
+    println!(
+        "wrote {} and {} figures in {}",
+        written.markdown.display(),
+        written.figures.len(),
+        report_dir.join("figures").display()
+    );
+    Ok(ExitCode::SUCCESS)
 }
