@@ -1,0 +1,4 @@
+//! Rerun view of helfand recordings (placeholder while the dependency builds).
+#![cfg(feature = "rerun")]
+
+pub use rerun;
