@@ -228,9 +228,10 @@ pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT_TE};
 pub use replay::{analyse, Replay};
 pub use report::{Analysis, Coefficient, Curve, Pressure, ScanEntry, SlopeHalves};
 pub use structure::{
-    analyse_structure, delaunay_neighbours, pair_correlation, psi6, psi6_colour,
-    psi6_hue_brightness, Bond, ConfigurationReplay, PairCorrelation, Structure, StructureError,
-    StructureOptions, CONTACT_FIT_WIDTH, DEGENERATE_VORONOI_EDGE, NEIGHBOUR_MARGIN_SPACINGS,
+    analyse_structure, delaunay_neighbours, orientational_order, pair_correlation, psi6,
+    psi6_colour, psi6_hue_brightness, Bond, ConfigurationReplay, OrientationalOrder,
+    PairCorrelation, Structure, StructureError, StructureOptions, CONTACT_FIT_WIDTH,
+    DEGENERATE_VORONOI_EDGE, NEIGHBOUR_MARGIN_SPACINGS,
 };
 pub use transport::{ByTransport, Components, Transport};
 pub use window::{

@@ -199,7 +199,7 @@ pub fn psi6(neighbours: &[Vec<Bond>]) -> Vec<Complex<f64>> {
         .collect()
 }
 
-/// How a disk's ψ₆ is shown (the `structure --png` picture, later the viewer): the hue in degrees
+/// How a disk's ψ₆ is shown (the `structure --png` picture and the Rerun viewer, `helfand view`): the hue in degrees
 /// in [0, 360) is arg ψ₆ (arg 0 red, 120° green, −120° blue; arg ψ₆ = 6θ, so one turn of hue is
 /// 60° of lattice rotation and crystallites of different orientation differ in colour), the
 /// brightness in [0, 1] is |ψ₆| (black: no 6-fold order).
@@ -441,25 +441,54 @@ pub fn analyse_structure(
             "the |ψ₆| histogram needs at least one bin".into(),
         ));
     }
+    let order = orientational_order(positions, box_size)?;
+    let mut histogram = vec![0u64; options.psi6_bins];
+    for p in &order.psi6 {
+        let k = ((p.norm() * options.psi6_bins as f64) as usize).min(options.psi6_bins - 1);
+        histogram[k] += 1;
+    }
+    let pair_correlation = pair_correlation(positions, box_size, &order.psi6, options.bin_width)?;
+    Ok(Structure {
+        global_psi6: order.global_psi6,
+        six_fold_fraction: order.six_fold_fraction,
+        mean_coordination: order.mean_coordination,
+        psi6_abs_histogram: histogram,
+        psi6: order.psi6,
+        pair_correlation,
+    })
+}
+
+/// The bond-orientational order of one configuration without its pair correlations (which cost
+/// O(N²)): what the viewer shows per frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrientationalOrder {
+    /// Per-disk ψ₆.
+    pub psi6: Vec<Complex<f64>>,
+    /// Ψ₆ = |(1/N) Σ ψ₆(i)|.
+    pub global_psi6: f64,
+    /// Fraction of disks with exactly 6 Voronoi neighbours.
+    pub six_fold_fraction: f64,
+    /// Mean number of Voronoi neighbours.
+    pub mean_coordination: f64,
+}
+
+/// Neighbours, ψ₆, Ψ₆ and the 6-fold fraction of a configuration (the part of
+/// [`analyse_structure`] that is linear in N).
+pub fn orientational_order(
+    positions: &[[f64; 2]],
+    box_size: [f64; 2],
+) -> Result<OrientationalOrder, StructureError> {
     let neighbours = delaunay_neighbours(positions, box_size)?;
     let psi6 = psi6(&neighbours);
     let n = positions.len() as f64;
     let mean: Complex<f64> = psi6.iter().sum::<Complex<f64>>() / n;
     let six = neighbours.iter().filter(|b| b.len() == 6).count();
     let bonds: usize = neighbours.iter().map(Vec::len).sum();
-    let mut histogram = vec![0u64; options.psi6_bins];
-    for p in &psi6 {
-        let k = ((p.norm() * options.psi6_bins as f64) as usize).min(options.psi6_bins - 1);
-        histogram[k] += 1;
-    }
-    let pair_correlation = pair_correlation(positions, box_size, &psi6, options.bin_width)?;
-    Ok(Structure {
+    Ok(OrientationalOrder {
+        psi6,
         global_psi6: mean.norm(),
         six_fold_fraction: six as f64 / n,
         mean_coordination: bonds as f64 / n,
-        psi6_abs_histogram: histogram,
-        psi6,
-        pair_correlation,
     })
 }
 
