@@ -1,5 +1,5 @@
 //! Files the commands write besides recordings (`analyse --curves`, `structure --csv` and
-//! `--png`): never over an input, never over an existing file unless `--force`, and never
+//! `--png`, `view --save`): never over an input, never over an existing file unless `--force`, and never
 //! half-written under the name asked for.
 
 use anyhow::{bail, Context, Result};
@@ -53,13 +53,26 @@ pub fn write_replacing(
     force: bool,
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<()>,
 ) -> Result<()> {
-    let partial = helfand_record::partial_path(path);
-    let result = (|| {
-        let file = std::fs::File::create(&partial)
+    write_replacing_with(path, force, |partial| {
+        let file = std::fs::File::create(partial)
             .with_context(|| format!("cannot create {}", partial.display()))?;
         let mut out = BufWriter::new(file);
         write(&mut out)?;
         out.flush()?;
+        Ok(())
+    })
+}
+
+/// [`write_replacing`] for a writer that opens the file itself (Rerun's file sink): `write`
+/// creates and completes the file at the temporary path it is given.
+pub fn write_replacing_with(
+    path: &Path,
+    force: bool,
+    write: impl FnOnce(&Path) -> Result<()>,
+) -> Result<()> {
+    let partial = helfand_record::partial_path(path);
+    let result = (|| {
+        write(&partial)?;
         check_output(path, "output", &[], force)?;
         std::fs::rename(&partial, path)
             .with_context(|| format!("cannot rename {} to {}", partial.display(), path.display()))

@@ -93,14 +93,13 @@ struct Frame {
     structure: Structure,
 }
 
-pub fn run(args: StructureArgs) -> Result<ExitCode> {
-    let path = super::record::find_recording(&args.file);
-    let recording = Recording::open(&path)?;
-    let stream = recording.measurement_stream()?;
-    let start = stream.snapshot().clone();
-    let end = stream
-        .end_time()
-        .with_context(|| format!("{}: the recording has no end time", path.display()))?;
+/// ν, k_BT and t_E of a recording's measurement-start snapshot: t_E as in `analyse`, Henderson's
+/// g₂ at the recording's ν, scaled with √(k_BT). Shared with `view`, so both place their frames
+/// alike.
+pub(crate) fn recording_clock(
+    start: &helfand_engine::Snapshot,
+    path: &std::path::Path,
+) -> Result<(f64, f64, f64)> {
     let n = start.positions.len();
     let [lx, ly] = start.box_size;
     let nu = n as f64 * std::f64::consts::PI / 4.0 / (lx * ly);
@@ -113,8 +112,24 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     if temperature.is_nan() || temperature <= 0.0 {
         bail!("{}: all disks are at rest", path.display());
     }
-    // t_E as in `analyse`: Henderson's g₂ at the recording's ν, scaled with √(k_BT)
-    let t_e = Enskog::henderson(nu).mean_free_time / temperature.sqrt();
+    Ok((
+        nu,
+        temperature,
+        Enskog::henderson(nu).mean_free_time / temperature.sqrt(),
+    ))
+}
+
+pub fn run(args: StructureArgs) -> Result<ExitCode> {
+    let path = super::record::find_recording(&args.file);
+    let recording = Recording::open(&path)?;
+    let stream = recording.measurement_stream()?;
+    let start = stream.snapshot().clone();
+    let end = stream
+        .end_time()
+        .with_context(|| format!("{}: the recording has no end time", path.display()))?;
+    let n = start.positions.len();
+    let [lx, ly] = start.box_size;
+    let (nu, temperature, t_e) = recording_clock(&start, &path)?;
     let every = args
         .every_abs
         .unwrap_or(args.every_te.unwrap_or(DEFAULT_EVERY_TE) * t_e);
