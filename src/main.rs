@@ -36,6 +36,9 @@ enum Command {
     Analyse(commands::analyse::AnalyseArgs),
     /// Bond-orientational order (psi6) and g(r), g6(r) of a recording's configurations over time.
     Structure(commands::structure::StructureArgs),
+    /// Show a recording in Rerun (disks coloured by psi6, collisions, Z) or write it as an .rrd
+    /// file; needs a build with `--features viz`.
+    View(commands::view::ViewArgs),
     /// Replay a recording from its first snapshot and check every collision.
     Verify(commands::verify::VerifyArgs),
     /// Write a valid recording holding every complete event of a truncated one.
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => commands::bench::run(a),
         Command::Info(a) => commands::info::run(a),
         Command::Structure(a) => commands::structure::run(a),
+        Command::View(a) => commands::view::run(a),
         Command::Verify(a) => commands::verify::run(a),
         Command::Recover(a) => commands::recover::run(a),
     };

@@ -8,3 +8,5 @@ pub mod simulate;
 pub mod structure;
 pub mod theory;
 pub mod verify;
+pub mod view;
+pub mod view_live;

@@ -97,6 +97,21 @@ pub struct SimulateArgs {
     /// in /proc/meminfo; the check is Linux only).
     #[arg(long)]
     pub allow_large: bool,
+    /// Stream the run live to a Rerun viewer spawned from `rerun` on PATH (as `helfand view`:
+    /// disks coloured by ψ₆, collisions, Ψ₆, Z; needs a build with `--features viz`, a display
+    /// and a GPU).
+    #[arg(long, group = "viewing")]
+    pub view: bool,
+    /// Stream the run live to a running Rerun viewer or server at this gRPC URL instead, e.g.
+    /// rerun+http://127.0.0.1:9876/proxy.
+    #[arg(long, value_name = "URL", group = "viewing")]
+    pub view_connect: Option<String>,
+    /// Frame interval of the live view, in Enskog mean free times t_E [default: 2].
+    #[arg(long = "view-every", value_name = "T_E", value_parser = positive, requires = "viewing", conflicts_with = "view_every_abs", allow_negative_numbers = true)]
+    pub view_every_te: Option<f64>,
+    /// Frame interval of the live view, in absolute simulated time.
+    #[arg(long, value_name = "T", value_parser = positive, requires = "viewing", allow_negative_numbers = true)]
+    pub view_every_abs: Option<f64>,
 }
 
 impl SimulateArgs {
@@ -177,7 +192,11 @@ fn check_memory(args: &SimulateArgs, spec: &RunSpec, concurrent: usize) -> Resul
     Ok(())
 }
 
-fn run_spec(spec: &RunSpec, show_progress: bool) -> Result<RunReport> {
+fn run_spec(
+    spec: &RunSpec,
+    show_progress: bool,
+    live: &mut super::view_live::Live,
+) -> Result<RunReport> {
     let stop = super::record::stop_flag()?;
     let plan = &spec.plan;
     let goal = match plan.measure {
@@ -185,7 +204,7 @@ fn run_spec(spec: &RunSpec, show_progress: bool) -> Result<RunReport> {
         Measure::Time(t) => Goal::Time(t),
     };
     let mut progress = show_progress.then(|| Progress::new(goal));
-    run_one(spec, &mut (StopOnFlag::new(&stop), &mut progress)).map_err(cli_error)
+    run_one(spec, &mut ((StopOnFlag::new(&stop), &mut progress), live)).map_err(cli_error)
 }
 
 fn report_json(r: &RunReport) -> serde_json::Value {
@@ -230,6 +249,9 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
     // the handler first, so that a SIGINT at any later moment stops the run cleanly
     super::record::stop_flag()?;
     if args.trajectories > 1 {
+        if args.view || args.view_connect.is_some() {
+            bail!("--view and --view-connect show one run; they do not go with --trajectories");
+        }
         return run_many(&args);
     }
     if let Some(dir) = &args.record_dir {
@@ -245,7 +267,11 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
         .transpose()?;
     let spec = args.spec(args.seed, path.as_deref());
     check_memory(&args, &spec, 1)?;
-    let run = run_spec(&spec, true)?;
+    // without the viz feature the live view is `()`, the engine's "observes nothing"
+    #[cfg_attr(not(feature = "viz"), allow(clippy::let_unit_value))]
+    let mut live = super::view_live::live_view(&args)?;
+    let run = run_spec(&spec, true, &mut live)?;
+    super::view_live::finish(live)?;
     if args.json {
         println!("{}", report_json(&run));
     } else {
@@ -328,8 +354,12 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             // when it measured: with --force, a run stopped before measuring must not have
             // replaced the folder's earlier seed-S.mcap by a file that is then deleted
             let staging = dir.join(format!(".seed-{seed}.mcap.run-{}", std::process::id()));
-            let mut run = run_spec(&args.spec(seed, Some(&staging)), false)
-                .with_context(|| format!("trajectory with seed {seed}"))?;
+            let mut run = run_spec(
+                &args.spec(seed, Some(&staging)),
+                false,
+                &mut Default::default(),
+            )
+            .with_context(|| format!("trajectory with seed {seed}"))?;
             if run.outcome.measured_collisions > 0 {
                 if let Some(r) = &mut run.recording {
                     std::fs::rename(&staging, &path).with_context(|| {
