@@ -192,15 +192,31 @@ fn two_views_of_one_recording_hold_the_same_data() {
             "20",
         ]);
     }
-    let (ca, cb) = (recording_chunks(&a), recording_chunks(&b));
-    assert!(!ca.is_empty());
+    // the same chunks (row ids zeroed), in any order: Rerun's batcher flushes its entities in
+    // hash-map order
+    let (ca, mut cb) = (recording_chunks(&a), recording_chunks(&b));
+    assert!(ca.len() > 10);
     assert_eq!(ca.len(), cb.len());
-    for (x, y) in ca.iter().zip(&cb) {
-        assert!(x == y, "chunk of {} differs", x.entity_path());
+    for x in &ca {
+        let k = cb.iter().position(|y| x == y);
+        assert!(
+            k.is_some(),
+            "a chunk of {} is not in the second view",
+            x.entity_path()
+        );
+        cb.swap_remove(k.unwrap());
     }
+    // the bytes differ: row and chunk ids come from the clock, the blueprint has random ids
+    assert_ne!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     if let Some(rerun_cli) = rerun_cli() {
         let compare = Command::new(rerun_cli)
-            .args(["rrd", "compare", a.to_str().unwrap(), b.to_str().unwrap()])
+            .args([
+                "rrd",
+                "compare",
+                "--unordered",
+                a.to_str().unwrap(),
+                b.to_str().unwrap(),
+            ])
             .output()
             .unwrap();
         assert!(
@@ -313,11 +329,22 @@ fn simulate_streams_the_same_entities_to_a_headless_rerun() {
         }
         size = now;
     }
-    // SAFETY: kill(2) on the process group of the child this test started
+    // SIGINT (Ctrl-C) makes `rerun --save` finish the file (its footer); SIGKILL if it does not
+    // stop within 10 s. SAFETY: kill(2) on the process group of the child this test started
+    let group = -(server.id() as i32);
     unsafe {
-        libc::kill(-(server.id() as i32), libc::SIGTERM);
+        libc::kill(group, libc::SIGINT);
     }
-    let _ = server.wait();
+    let stopped = (0..100).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        server.try_wait().is_ok_and(|s| s.is_some())
+    });
+    if !stopped {
+        unsafe {
+            libc::kill(group, libc::SIGKILL);
+        }
+        let _ = server.wait();
+    }
     let chunks = recording_chunks(&rrd);
     let disks = rows(&chunks, &rerun::Points2D::descriptor_positions());
     let counts = &disks["/box/disks"].0;
@@ -335,9 +362,21 @@ fn simulate_streams_the_same_entities_to_a_headless_rerun() {
     ] {
         assert!(scalars.contains_key(plot), "{plot} missing: {scalars:?}");
     }
+    // `rerun --save` writes the stream as it arrives and no footer (which `helfand view --save`
+    // files have): verify the data without it
     let verify = Command::new(rerun_cli)
-        .args(["rrd", "verify", rrd.to_str().unwrap()])
+        .args([
+            "rrd",
+            "verify",
+            "--check-footers",
+            "false",
+            rrd.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
-    assert!(verify.status.success());
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify (stopped by SIGINT: {stopped}): {}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
 }

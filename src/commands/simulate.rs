@@ -271,7 +271,8 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
     #[cfg_attr(not(feature = "viz"), allow(clippy::let_unit_value))]
     let mut live = super::view_live::live_view(&args)?;
     let run = run_spec(&spec, true, &mut live)?;
-    super::view_live::finish(live)?;
+    // what the viewer did not receive is an error, reported after the run's results
+    let viewed = super::view_live::finish(live);
     if args.json {
         println!("{}", report_json(&run));
     } else {
@@ -286,6 +287,7 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
             );
         }
     }
+    viewed?;
     if run.interrupted() {
         match &run.recording {
             _ if run.outcome.measured_collisions == 0 => eprintln!(
