@@ -8,8 +8,9 @@ pub use with_viz::{run, ViewArgs};
 #[cfg(not(feature = "viz"))]
 pub use without_viz::{run, ViewArgs};
 
-/// Frames every this many t_E when neither `--every` nor `--every-abs` is given: 500 frames of a
-/// default run (1000 collisions per disk ≈ 1000 t_E), about 25 MB at N = 4096.
+/// Frames every this many t_E when neither `--every` nor `--every-abs` is given: a default run of
+/// N = 4096 at ν = 0.72 (1000 collisions per disk, ~1400 t_E) gives 706 frames, a 53 MB .rrd
+/// (~75 KB a frame: f32 positions, colours and the collision rings).
 #[cfg(feature = "viz")]
 pub const DEFAULT_VIEW_EVERY_TE: f64 = 2.0;
 
