@@ -37,6 +37,30 @@ pub fn write_replacing<E: From<OutputFileError>>(
     force: bool,
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<(), E>,
 ) -> Result<(), E> {
+    write_replacing_with(path, force, |partial| {
+        let file = std::fs::File::create(partial).map_err(|source| OutputFileError::Create {
+            path: partial.to_path_buf(),
+            source,
+        })?;
+        let mut out = BufWriter::new(file);
+        write(&mut out)?;
+        out.flush().map_err(|source| {
+            OutputFileError::Write {
+                path: path.to_path_buf(),
+                source,
+            }
+            .into()
+        })
+    })
+}
+
+/// [`write_replacing`] for a writer that opens the file itself (Rerun's file sink): `write`
+/// creates and completes the file at the temporary path it is given.
+pub fn write_replacing_with<E: From<OutputFileError>>(
+    path: &Path,
+    force: bool,
+    write: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
     let exists = || !force && std::fs::symlink_metadata(path).is_ok();
     if exists() {
         return Err(OutputFileError::Exists {
@@ -46,16 +70,7 @@ pub fn write_replacing<E: From<OutputFileError>>(
     }
     let partial = helfand_record::partial_path(path);
     let result = (|| {
-        let file = std::fs::File::create(&partial).map_err(|source| OutputFileError::Create {
-            path: partial.clone(),
-            source,
-        })?;
-        let mut out = BufWriter::new(file);
-        write(&mut out)?;
-        out.flush().map_err(|source| OutputFileError::Write {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        write(&partial)?;
         if exists() {
             return Err(OutputFileError::Exists {
                 path: path.to_path_buf(),

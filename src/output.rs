@@ -1,5 +1,5 @@
 //! Files the commands write besides recordings (`analyse --curves`, `structure --csv` and
-//! `--png`): never over an input, never over an existing file unless `--force`, and never
+//! `--png`, `view --save`): never over an input, never over an existing file unless `--force`, and never
 //! half-written under the name asked for.
 
 use anyhow::{bail, Context, Result};
@@ -55,6 +55,18 @@ pub fn write_replacing(
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<()>,
 ) -> Result<()> {
     helfand::files::write_replacing::<anyhow::Error>(path, force, write)
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// [`write_replacing`] for a writer that opens the file itself (Rerun's file sink): `write`
+/// creates and completes the file at the temporary path it is given.
+#[cfg_attr(not(feature = "viz"), allow(dead_code))]
+pub fn write_replacing_with(
+    path: &Path,
+    force: bool,
+    write: impl FnOnce(&Path) -> Result<()>,
+) -> Result<()> {
+    helfand::files::write_replacing_with::<anyhow::Error>(path, force, write)
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
