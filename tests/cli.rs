@@ -168,6 +168,19 @@ fn bad_arguments_give_one_line_naming_the_argument() {
         (&["bench", "--repeat", "0"], "--repeat"),
         (&["bench", "--max-n", "1000"], "selects no state"),
         (&["bench", "record", "--repeat", "0"], "--repeat"),
+        (&["bench", "--n", "1000"], "--nu"),
+        (&["bench", "--nu", "0.5"], "--n"),
+        (
+            &["bench", "--n", "1024", "--nu", "0.5", "--max-n", "10"],
+            "--max-n",
+        ),
+        (
+            &["bench", "--n", "1009", "--nu", "0.5"],
+            "use N = 1008 or 1012",
+        ),
+        (&["bench", "--n", "1", "--nu", "0.5"], "--n"),
+        (&["bench", "--n", "1024", "--nu", "0.95"], "--nu"),
+        (&["bench", "--n", "1024", "--nu", "nan"], "--nu"),
     ];
     for (args, name) in cases {
         assert_one_line_error(args, name);
@@ -285,4 +298,19 @@ fn bench_announces_its_plan_and_duration_on_stderr() {
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.starts_with("| N | nu |"), "{table}");
     assert!(table.contains("| 1024 | 0.5 | 2000000 |"), "{table}");
+}
+
+/// `bench --n N --nu NU` times that one state and nothing else.
+#[test]
+fn bench_times_one_state_given_by_n_and_nu() {
+    let out = helfand(&["bench", "--n", "1008", "--nu", "0.6", "--repeat", "1"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> = table.lines().skip(2).collect();
+    assert_eq!(rows.len(), 1, "{table}");
+    assert!(rows[0].starts_with("| 1008 | 0.6 | 2000000 |"), "{table}");
 }

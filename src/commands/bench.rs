@@ -29,8 +29,15 @@ pub enum BenchCommand {
 pub struct EngineBenchArgs {
     /// Only the states with at most this many disks (all five take minutes, mostly at 10⁶;
     /// the plan and its rough duration go to stderr first).
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 1_000_000, conflicts_with = "n")]
     pub max_n: usize,
+    /// Time this one state instead of the standard ones: N disks (with `--nu`; triangular start,
+    /// same method as the standard states).
+    #[arg(long, requires = "nu")]
+    pub n: Option<usize>,
+    /// Packing fraction of the one state of `--n`.
+    #[arg(long, requires = "n")]
+    pub nu: Option<f64>,
     /// Collisions per disk to time on each state, at least 2·10⁶ collisions (after 20 per disk
     /// of warm-up).
     #[arg(long, default_value_t = 100.0)]
@@ -85,11 +92,7 @@ fn rough_collisions_per_second(n: usize) -> f64 {
 /// What the benchmark will run and about how long it takes, one line for stderr (the table on
 /// stdout stays a table): the full run takes minutes, mostly at 10⁶ disks.
 fn plan(args: &EngineBenchArgs) -> String {
-    let states: Vec<(usize, f64)> = STATES
-        .iter()
-        .copied()
-        .filter(|s| s.0 <= args.max_n)
-        .collect();
+    let states = states(args);
     let mut collisions = 0u64;
     let mut seconds = 0.0;
     for &(n, _) in &states {
@@ -121,8 +124,38 @@ fn plan(args: &EngineBenchArgs) -> String {
     )
 }
 
+/// The states to time: the one of `--n`/`--nu`, or the standard ones up to `--max-n`.
+fn states(args: &EngineBenchArgs) -> Vec<(usize, f64)> {
+    match (args.n, args.nu) {
+        (Some(n), Some(nu)) => vec![(n, nu)],
+        _ => STATES
+            .iter()
+            .copied()
+            .filter(|s| s.0 <= args.max_n)
+            .collect(),
+    }
+}
+
 fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
-    if let Some(&(smallest, _)) = STATES.iter().min_by_key(|s| s.0) {
+    if let (Some(n), Some(nu)) = (args.n, args.nu) {
+        // the configuration checks ν's range and whether N has a triangular crystal; check it
+        // before the plan is announced, so a bad state is one error line and nothing else
+        let config = SystemConfig {
+            n,
+            nu,
+            lattice: Lattice::Triangular,
+            seed: 1,
+            cells: None,
+        };
+        config.box_size().map_err(|e| {
+            // bench has no --cells: drop the engine's hint at it, keep the nearest good N
+            let e = cli_error(e);
+            match e.to_string().split_once(", or give the cells") {
+                Some((named_fix, _)) => anyhow::anyhow!("{named_fix}"),
+                None => e,
+            }
+        })?;
+    } else if let Some(&(smallest, _)) = STATES.iter().min_by_key(|s| s.0) {
         if args.max_n < smallest {
             bail!(
                 "--max-n {} selects no state: the smallest standard state has {smallest} disks",
@@ -139,7 +172,7 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
     let origin = Instant::now();
-    for &(n, nu) in STATES.iter().filter(|s| s.0 <= args.max_n) {
+    for (n, nu) in states(&args) {
         let config = SystemConfig {
             n,
             nu,
@@ -203,6 +236,32 @@ mod tests {
             "{small}"
         );
         assert!(small.contains("2.01e6 collisions, about 1 s"), "{small}");
+    }
+
+    /// `--n`/`--nu` replace the standard states by that one state; without them `--max-n` picks.
+    #[test]
+    fn one_state_from_n_and_nu_replaces_the_standard_states() {
+        use super::{states, EngineBenchArgs};
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            bench: EngineBenchArgs,
+        }
+        let parse = |args: &[&str]| Cli::try_parse_from(args).map(|c| c.bench);
+        let one = parse(&["bench", "--n", "4096", "--nu", "0.7"]).unwrap();
+        assert_eq!(states(&one), vec![(4096, 0.7)]);
+        let plan = super::plan(&one);
+        assert!(plan.contains("1 state(s) (N = 4096 at nu = 0.7)"), "{plan}");
+        let standard = parse(&["bench", "--max-n", "10000"]).unwrap();
+        assert_eq!(
+            states(&standard),
+            vec![(1024, 0.5), (10_000, 0.5), (10_000, 0.7)]
+        );
+        // each needs the other, and a single state has no --max-n
+        assert!(parse(&["bench", "--n", "4096"]).is_err());
+        assert!(parse(&["bench", "--nu", "0.5"]).is_err());
+        assert!(parse(&["bench", "--n", "4096", "--nu", "0.5", "--max-n", "10"]).is_err());
     }
 
     #[test]
