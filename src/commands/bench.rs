@@ -48,10 +48,6 @@ pub struct EngineBenchArgs {
     /// Target disks per cell (tuning; cells are never narrower than sigma).
     #[arg(long, default_value_t = EngineOptions::default().cell_occupancy)]
     pub cell_occupancy: f64,
-    /// Tuning: how many queue buckets ahead the engine prefetches a coming event's neighbours
-    /// (0 = off; only applied from 400 000 disks up).
-    #[arg(long, default_value_t = EngineOptions::default().prefetch_buckets)]
-    pub prefetch_buckets: u64,
 }
 
 pub const STATES: [(usize, f64); 5] = [
@@ -170,7 +166,6 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
     eprintln!("{}", plan(&args));
     let options = EngineOptions {
         cell_occupancy: args.cell_occupancy,
-        prefetch_buckets: args.prefetch_buckets,
     };
     println!(
         "| N | nu | collisions timed | CPU s | M collisions / CPU s | heap bytes/disk | crossings/collision | stale/collision |"

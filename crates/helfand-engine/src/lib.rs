@@ -43,6 +43,6 @@ pub use queue::{CalendarQueue, EventQueue, HeapQueue, ReferenceQueue};
 pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
 pub use sim::{
     estimated_memory_bytes, pair_collision_time, Advanced, EngineOptions, EventCounters, Limit,
-    SampleClock, Simulation, PREFETCH_MIN_DISKS,
+    SampleClock, Simulation,
 };
 pub use state::{Neumaier, Snapshot, State};

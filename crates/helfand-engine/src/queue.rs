@@ -17,31 +17,6 @@ pub trait EventQueue {
     fn set(&mut self, id: u32, time: f64);
     /// The id with the earliest (time, id), and its time.
     fn min(&mut self) -> (u32, f64);
-    /// A hint for prefetching, never a promise: an id whose key lies about `ahead` steps of the
-    /// queue's own granularity after the minimum (for the calendar queue, the first key filed
-    /// `ahead` buckets on), if one is at hand without a search. Never changes what `min` returns.
-    #[inline(always)]
-    fn upcoming(&self, _ahead: u64) -> Option<u32> {
-        None
-    }
-    /// Asks the processor to fetch the queue's own records of `id` (a hint, like `upcoming`).
-    #[inline(always)]
-    fn prefetch(&self, _id: u32) {}
-}
-
-/// Asks the processor to bring the cache line holding `value` into all cache levels: a hint, no
-/// effect on results (and none at all off x86-64).
-#[inline(always)]
-pub(crate) fn prefetch_line<T>(value: &T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch never faults and reads nothing observable; the pointer comes from a
-    // reference.
-    unsafe {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        _mm_prefetch::<_MM_HINT_T0>((value as *const T).cast::<i8>());
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = value;
 }
 
 #[inline(always)]
@@ -373,24 +348,6 @@ impl EventQueue for CalendarQueue {
         let m = self.scan(head).expect("non-empty bucket");
         self.cached = Some(m);
         m
-    }
-
-    #[inline(always)]
-    fn upcoming(&self, ahead: u64) -> Option<u32> {
-        let bucket = self.current + ahead;
-        if bucket >= self.year_end {
-            return None;
-        }
-        let head = self.heads[(bucket & self.mask) as usize];
-        (head != NIL).then_some(head)
-    }
-
-    #[inline(always)]
-    fn prefetch(&self, id: u32) {
-        if let (Some(key), Some(next)) = (self.keys.get(id as usize), self.next.get(id as usize)) {
-            prefetch_line(key);
-            prefetch_line(next);
-        }
     }
 }
 

@@ -14,23 +14,12 @@ const CONTACT_TOLERANCE: f64 = 1e-7;
 /// Internal clocks are rebased once they pass this many time units, so that every time stored in
 /// the engine stays small and its absolute round-off bounded.
 const REBASE_AFTER: f64 = 64.0;
-/// Below this many disks the engine does not prefetch ([`EngineOptions::prefetch_buckets`]):
-/// measured to cost 11–25 % at N ≤ 10⁵ and to gain ~20 % at 10⁶; between the two (≈ 13 and
-/// 130 MB of state) it was not measured, so the switch sits in the middle.
-pub const PREFETCH_MIN_DISKS: usize = 400_000;
 
 /// Tuning knobs that change speed, never physics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineOptions {
     /// Target mean number of disks per cell (cells are never narrower than σ).
     pub cell_occupancy: f64,
-    /// How far ahead in the queue (in buckets, about two events each) the loop prefetches the
-    /// neighbours of a coming event; its cells and partner are fetched 2 buckets and its own disk
-    /// 4 buckets earlier. 0 turns prefetching off. Applied only to systems of at least
-    /// [`PREFETCH_MIN_DISKS`] disks: at N = 10⁶ it gains ~20 %, but where the state still fits
-    /// the caches the prefetches are pure overhead (−25 % at N = 10⁴, −11 % at 10⁵;
-    /// BENCHMARKS.md, issue 12).
-    pub prefetch_buckets: u64,
 }
 
 impl Default for EngineOptions {
@@ -38,7 +27,6 @@ impl Default for EngineOptions {
         EngineOptions {
             // measured: cells of side σ beat 1.25 σ by ~7 % at ν = 0.5 (BENCHMARKS.md)
             cell_occupancy: 0.5,
-            prefetch_buckets: 16,
         }
     }
 }
@@ -135,8 +123,6 @@ pub struct Simulation<Q: EventQueue = CalendarQueue> {
     /// Internal time of the last event and how many events happened at exactly that time.
     stall: (f64, u64),
     counters: EventCounters,
-    /// [`EngineOptions::prefetch_buckets`].
-    prefetch_buckets: u64,
 }
 
 /// How many events of each kind the loop processed (collisions are counted in the state).
@@ -264,11 +250,6 @@ impl<Q: EventQueue> Simulation<Q> {
             queue: Q::new(n),
             stall: (0.0, 0),
             counters: EventCounters::default(),
-            prefetch_buckets: if n >= PREFETCH_MIN_DISKS {
-                options.prefetch_buckets
-            } else {
-                0
-            },
         };
         for i in 0..n {
             sim.predict(i);
@@ -309,9 +290,6 @@ impl<Q: EventQueue> Simulation<Q> {
                 return Ok(Advanced::LimitReached);
             }
             let (i, t) = self.queue.min();
-            if self.prefetch_buckets > 0 {
-                self.prefetch_ahead(self.prefetch_buckets);
-            }
             if let Some(clock) = samples.as_deref_mut() {
                 let ts = clock.next_time();
                 if ts - self.state.epoch <= t && ts <= end_time {
@@ -364,65 +342,6 @@ impl<Q: EventQueue> Simulation<Q> {
             }
             if control == Control::Stop {
                 return Ok(Advanced::StoppedByObserver);
-            }
-        }
-    }
-
-    /// Overlaps the cache misses of the coming events with the work of this one: events come in
-    /// time order and hop randomly through space, so at large N each waits on several DRAM
-    /// misses one after another, but the next events are already filed in the queue. Three
-    /// stages, each one a few buckets nearer and relying on what the previous one fetched: the
-    /// disk's line, its cell and its queue records; then its partner's line and count and its
-    /// 3 × 3 block of cells; then the disks in that block. Only hints: nothing here changes a result.
-    #[inline(always)]
-    fn prefetch_ahead(&self, neighbours_ahead: u64) {
-        use crate::queue::prefetch_line;
-        let s = &self.state;
-        let grid = &s.grid;
-        if let Some(id) = self.queue.upcoming(neighbours_ahead + 4) {
-            if let (Some(d), Some(c)) = (s.disks.get(id as usize), grid.cell_of.get(id as usize)) {
-                prefetch_line(d);
-                prefetch_line(c);
-                self.queue.prefetch(id);
-            }
-        }
-        if let Some(id) = self.queue.upcoming(neighbours_ahead + 2) {
-            // the partner of its pending collision: its count decides whether the prediction is
-            // stale, its line is read if it is not
-            let partner = s.disks.get(id as usize).map_or(NONE, |d| d.partner) as usize;
-            if let (Some(d), Some(c)) = (s.disks.get(partner), s.counts.get(partner)) {
-                prefetch_line(d);
-                prefetch_line(c);
-            }
-            if let Some(&packed) = grid.cell_of.get(id as usize) {
-                let (cx, cy) = CellGrid::coords(packed);
-                for oy in [-1, 0, 1] {
-                    let (row, _) = self.neighbour(cx, cy, -1, oy);
-                    // the row's three cells are adjacent unless it wraps; the first and last
-                    // cover it
-                    let (last, _) = self.neighbour(cx, cy, 1, oy);
-                    for c in [row, last] {
-                        if let (Some(m), Some(l)) =
-                            (grid.members.get(c * grid.capacity), grid.len.get(c))
-                        {
-                            prefetch_line(m);
-                            prefetch_line(l);
-                        }
-                    }
-                }
-            }
-        }
-        if let Some(id) = self.queue.upcoming(neighbours_ahead) {
-            if let Some(&packed) = grid.cell_of.get(id as usize) {
-                let (cx, cy) = CellGrid::coords(packed);
-                for k in 0..9 {
-                    let (c, _) = self.neighbour(cx, cy, k % 3 - 1, k / 3 - 1);
-                    for &member in grid.members(c) {
-                        if let Some(d) = s.disks.get(member as usize) {
-                            prefetch_line(d);
-                        }
-                    }
-                }
             }
         }
     }

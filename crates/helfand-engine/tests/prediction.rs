@@ -129,7 +129,6 @@ fn two_disks_in_a_small_box_meet_directly_and_through_the_boundary() {
     for occupancy in [0.1, 0.5, 4.0] {
         let options = EngineOptions {
             cell_occupancy: occupancy,
-            ..EngineOptions::default()
         };
         let mut sim: Simulation = Simulation::from_state(&init, options).unwrap();
         let mut log = Log::default();

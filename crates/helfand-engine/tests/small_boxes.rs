@@ -51,7 +51,6 @@ fn no_missed_collisions_in_small_boxes() {
                 }
                 let options = EngineOptions {
                     cell_occupancy: occupancy,
-                    ..EngineOptions::default()
                 };
                 let mut fast: Simulation = Simulation::from_state(&init, options).unwrap();
                 let mut checker = ContactChecker::default();
