@@ -21,12 +21,12 @@ pub const DEFAULT_EVERY_TE: f64 = 10.0;
 /// advances the frame time) would otherwise run for ever and fill the memory.
 pub const MAX_FRAMES: f64 = 100_000.0;
 
-#[derive(Args, Debug)]
-#[command(group(ArgGroup::new("outputs").args(["csv", "png"]).multiple(true)))]
-pub struct StructureArgs {
-    /// The recording (.mcap).
-    pub file: PathBuf,
-    /// A frame every this many Enskog mean free times t_E [default: 10].
+/// Which configurations of a recording to rebuild (`structure` and `view`): a frame every
+/// `--every` from `--from` to `--to`, in Enskog mean free times t_E after the measurement start,
+/// or their `-abs` twins in absolute simulated time.
+#[derive(Args, Debug, Clone, Default)]
+pub struct FrameTimes {
+    /// A frame every this many Enskog mean free times t_E [default: 10 for structure, 2 for view].
     #[arg(long = "every", value_name = "T_E", value_parser = positive, conflicts_with = "every_abs", allow_negative_numbers = true)]
     pub every_te: Option<f64>,
     /// A frame every this much absolute simulated time instead.
@@ -44,6 +44,59 @@ pub struct StructureArgs {
     /// No frame later than this much absolute time after the measurement start instead.
     #[arg(long, value_name = "T", value_parser = non_negative, allow_negative_numbers = true)]
     pub to_abs: Option<f64>,
+}
+
+impl FrameTimes {
+    /// True if any of the six options was given.
+    pub fn any_given(&self) -> bool {
+        [self.every_te, self.every_abs, self.from_te, self.from_abs]
+            .iter()
+            .chain([&self.to_te, &self.to_abs])
+            .any(Option::is_some)
+    }
+
+    /// The frame interval in absolute time; `default_te` t_E when neither option is given.
+    pub fn every(&self, default_te: f64, t_e: f64) -> f64 {
+        self.every_abs
+            .unwrap_or(self.every_te.unwrap_or(default_te) * t_e)
+    }
+
+    /// The first and the last frame time after the measurement start, in absolute time, within
+    /// a recording whose measurement lasts `span`: `--from` past the end, or `--to` before
+    /// `--from`, is an error (no option is silently clamped; `--to` past the end means the end).
+    pub fn span(&self, span: f64, t_e: f64) -> Result<(f64, f64)> {
+        let from = self
+            .from_abs
+            .or(self.from_te.map(|x| x * t_e))
+            .unwrap_or(0.0);
+        let to = self.to_abs.or(self.to_te.map(|x| x * t_e));
+        check_frame_span(from, to, span, t_e)
+    }
+}
+
+/// See [`FrameTimes::span`].
+fn check_frame_span(from: f64, to: Option<f64>, span: f64, t_e: f64) -> Result<(f64, f64)> {
+    if from > span {
+        bail!(
+            "--from is {:.6} t_E after the measurement start, past the recording's end ({:.6} t_E)",
+            from / t_e,
+            span / t_e
+        );
+    }
+    let last = to.map_or(span, |t| t.min(span));
+    if last < from {
+        bail!("--to is before --from");
+    }
+    Ok((from, last))
+}
+
+#[derive(Args, Debug)]
+#[command(group(ArgGroup::new("outputs").args(["csv", "png"]).multiple(true)))]
+pub struct StructureArgs {
+    /// The recording (.mcap).
+    pub file: PathBuf,
+    #[command(flatten)]
+    pub frames: FrameTimes,
     /// Bin width of g(r) and g₆(r), in σ.
     #[arg(long, value_name = "DR", default_value_t = StructureOptions::default().bin_width, value_parser = positive, allow_negative_numbers = true)]
     pub bin_width: f64,
@@ -130,9 +183,7 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     let n = start.positions.len();
     let [lx, ly] = start.box_size;
     let (nu, temperature, t_e) = recording_clock(&start, &path)?;
-    let every = args
-        .every_abs
-        .unwrap_or(args.every_te.unwrap_or(DEFAULT_EVERY_TE) * t_e);
+    let every = args.frames.every(DEFAULT_EVERY_TE, t_e);
     let span = end - start.time;
     // the picture's time, past the end an error (no option is silently clamped)
     let picture_offset = match (&args.png, args.at_abs.or(args.at_te.map(|x| x * t_e))) {
@@ -145,31 +196,11 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
         (_, at) => at,
     };
 
-    let frames_asked = [args.every_te, args.every_abs, args.from_te, args.from_abs]
-        .iter()
-        .chain([&args.to_te, &args.to_abs])
-        .any(Option::is_some);
-    let (from, to) = match picture_offset {
+    let (from, last) = match picture_offset {
         // a picture alone: the table has its frame only (not every 10 t_E of a long recording)
-        Some(at) if !frames_asked => (at, Some(at)),
-        _ => (
-            args.from_abs
-                .or(args.from_te.map(|x| x * t_e))
-                .unwrap_or(0.0),
-            args.to_abs.or(args.to_te.map(|x| x * t_e)),
-        ),
+        Some(at) if !args.frames.any_given() => check_frame_span(at, Some(at), span, t_e)?,
+        _ => args.frames.span(span, t_e)?,
     };
-    if from > span {
-        bail!(
-            "--from is {:.6} t_E after the measurement start, past the recording's end ({:.6} t_E)",
-            from / t_e,
-            span / t_e
-        );
-    }
-    let last = to.map_or(span, |t| t.min(span));
-    if last < from {
-        bail!("--to is before --from");
-    }
     // the frame loop below stops by time; refuse first what it could not finish (a span over a
     // tiny step is +inf here, never NaN: both are finite and the step is > 0)
     let frame_count = ((last - from) / every).floor() + 1.0;

@@ -40,7 +40,6 @@ mod without_viz {
 #[cfg(feature = "viz")]
 mod with_viz {
     use super::DEFAULT_VIEW_EVERY_TE;
-    use crate::args::{non_negative, positive};
     use anyhow::{bail, Context, Result};
     use clap::{ArgGroup, Args};
     use helfand_analysis::ConfigurationReplay;
@@ -69,24 +68,8 @@ mod with_viz {
         /// rerun+http://127.0.0.1:9876/proxy.
         #[arg(long, value_name = "URL")]
         pub connect: Option<String>,
-        /// A frame every this many Enskog mean free times t_E [default: 2].
-        #[arg(long = "every", value_name = "T_E", value_parser = positive, conflicts_with = "every_abs", allow_negative_numbers = true)]
-        pub every_te: Option<f64>,
-        /// A frame every this much absolute simulated time instead.
-        #[arg(long, value_name = "T", value_parser = positive, allow_negative_numbers = true)]
-        pub every_abs: Option<f64>,
-        /// First frame this many t_E after the measurement start [default: 0].
-        #[arg(long = "from", value_name = "T_E", value_parser = non_negative, conflicts_with = "from_abs", allow_negative_numbers = true)]
-        pub from_te: Option<f64>,
-        /// First frame this much absolute time after the measurement start instead.
-        #[arg(long, value_name = "T", value_parser = non_negative, allow_negative_numbers = true)]
-        pub from_abs: Option<f64>,
-        /// No frame later than this many t_E after the measurement start [default: the end].
-        #[arg(long = "to", value_name = "T_E", value_parser = non_negative, conflicts_with = "to_abs", allow_negative_numbers = true)]
-        pub to_te: Option<f64>,
-        /// No frame later than this much absolute time after the measurement start instead.
-        #[arg(long, value_name = "T", value_parser = non_negative, allow_negative_numbers = true)]
-        pub to_abs: Option<f64>,
+        #[command(flatten)]
+        pub frames: crate::commands::structure::FrameTimes,
         /// Also show each disk's velocity as an arrow (velocity × 0.5 time units).
         #[arg(long)]
         pub velocities: bool,
@@ -147,28 +130,9 @@ mod with_viz {
             .with_context(|| format!("{}: the recording has no end time", path.display()))?;
         let n = start.positions.len();
         let (_, _, t_e) = crate::commands::structure::recording_clock(&start, &path)?;
-        let every = args
-            .every_abs
-            .unwrap_or(args.every_te.unwrap_or(DEFAULT_VIEW_EVERY_TE) * t_e);
+        let every = args.frames.every(DEFAULT_VIEW_EVERY_TE, t_e);
         let span = end - start.time;
-        let from = args
-            .from_abs
-            .or(args.from_te.map(|x| x * t_e))
-            .unwrap_or(0.0);
-        if from > span {
-            bail!(
-                "--from is {:.6} t_E after the measurement start, past the recording's end ({:.6} t_E)",
-                from / t_e,
-                span / t_e
-            );
-        }
-        let last = args
-            .to_abs
-            .or(args.to_te.map(|x| x * t_e))
-            .map_or(span, |t| t.min(span));
-        if last < from {
-            bail!("--to is before --from");
-        }
+        let (from, last) = args.frames.span(span, t_e)?;
         let frame_count = ((last - from) / every).floor() + 1.0;
         if frame_count * n as f64 > MAX_DISK_FRAMES || from + every == from {
             bail!(

@@ -164,8 +164,9 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
     let (nu_lo, nu_hi) = nu_range(summary);
     let luding = LudingParams::default();
 
-    // Figs. 1 (and the Helfand curves of Fig. 7's kind): scaled curves of the largest N
-    let curve_n = sizes.last().copied();
+    // Figs. 1 (and the Helfand curves of Fig. 7's kind): scaled curves of the largest N of the
+    // widest density sweep
+    let curve_n = summary.density_sweep_size();
     let curve_states: Vec<(f64, Analysis)> = curve_n
         .map(|n| {
             summary
@@ -193,7 +194,7 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
             curve_n.unwrap_or(0)
         );
         let description = format!(
-            "the mean-square increment of {} scaled by its Enskog value, prefactor·⟨ΔG²⟩/(X_E t_E), against the lag in t_E for each ν of the largest N (log–log); its slope is X/X_E, the dashed line is Enskog (slope 1). The curves are means over time origins and trajectories and carry no per-lag error bar",
+            "the mean-square increment of {} scaled by its Enskog value, prefactor·⟨ΔG²⟩/(X_E t_E), against the lag in t_E for each ν of the largest N with a full ν grid (log–log); its slope is X/X_E, the dashed line is Enskog (slope 1). The curves are means over time origins and trajectories and carry no per-lag error bar",
             symbol(t)
         );
         let mut series = Vec::new();

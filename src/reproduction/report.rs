@@ -162,10 +162,6 @@ pub fn fits_text(fits: &SweepFits) -> String {
     out
 }
 
-fn largest_size(summary: &SweepSummary) -> Option<usize> {
-    summary.sizes().last().copied()
-}
-
 /// Where D/D_E crosses 1 between neighbouring states of size `n` (linear interpolation; SE from
 /// the two points' errors): the first downward crossing above ν = 0.5.
 fn diffusion_crossing(summary: &SweepSummary, n: usize) -> Option<(f64, Option<f64>)> {
@@ -386,8 +382,8 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
             ""
         },
     ));
-    // Fig. 2 and Fig. 9, at the largest N
-    let big = largest_size(summary);
+    // Fig. 2, Fig. 9 and Z, at the largest N of the widest density sweep
+    let big = summary.density_sweep_size();
     let at = big.map_or(String::new(), |n| format!(" (N = {n})"));
     let crossing = big.and_then(|n| diffusion_crossing(summary, n));
     out.push(verdict(

@@ -100,6 +100,17 @@ impl SweepSummary {
         n
     }
 
+    /// The largest N among those with the most states: the size of the widest density sweep
+    /// (a size run at one ν only, as the D(N) states, has too few states for a curve in ν).
+    pub fn density_sweep_size(&self) -> Option<usize> {
+        let sizes = self.sizes();
+        let most = sizes.iter().map(|&n| self.states_of(n).count()).max()?;
+        sizes
+            .into_iter()
+            .filter(|&n| self.states_of(n).count() == most)
+            .max()
+    }
+
     /// The states of size `n`, by ν.
     pub fn states_of(&self, n: usize) -> impl Iterator<Item = &SweepState> {
         self.states.iter().filter(move |s| s.n == n)
