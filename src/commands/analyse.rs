@@ -206,14 +206,20 @@ fn refuse_duplicates(files: &[PathBuf], recordings: &[Recording]) -> Result<()> 
 }
 
 /// Replays one recording's measurement stream (from its measurement-start snapshot) to its end.
-fn replay_stream(stream: CollisionStream, options: &AnalysisOptions) -> Result<Analysis> {
-    let mut replay = Replay::new(stream.snapshot(), options)?;
+/// Errors of the analysis name `path`; those of reading it do already.
+fn replay_stream(
+    stream: CollisionStream,
+    options: &AnalysisOptions,
+    path: &std::path::Path,
+) -> Result<Analysis> {
+    let name = || path.display().to_string();
+    let mut replay = Replay::new(stream.snapshot(), options).with_context(name)?;
     let end_time = stream.end_time();
     for c in stream.collisions() {
-        replay.push(&c?)?;
+        replay.push(&c?).with_context(name)?;
     }
     let end = end_time.unwrap_or(replay.time()).max(replay.time());
-    Ok(replay.finish(end)?)
+    replay.finish(end).with_context(name)
 }
 
 pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
@@ -227,19 +233,18 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
     }
     // every recording is opened (its summary read) before any is replayed, so that a
     // duplicate is refused at once
+    // (a RecordError names its file already: no context, or the path would print twice)
     let opened = files
         .iter()
-        .map(|f| Recording::open(f).with_context(|| format!("{}", f.display())))
-        .collect::<Result<Vec<_>>>()?;
+        .map(Recording::open)
+        .collect::<Result<Vec<_>, _>>()?;
     refuse_duplicates(&files, &opened)?;
     let mut analyses = Vec::with_capacity(files.len());
     // start-snapshot fingerprints of the recordings replayed so far: identical content under a
     // different run description is still one trajectory
     let mut fingerprints: Vec<u64> = Vec::with_capacity(files.len());
     for (f, r) in files.iter().zip(&opened) {
-        let stream = r
-            .measurement_stream()
-            .with_context(|| format!("{}", f.display()))?;
+        let stream = r.measurement_stream()?;
         let fingerprint = snapshot_fingerprint(stream.snapshot());
         if let Some(j) = fingerprints.iter().position(|&x| x == fingerprint) {
             bail!(
@@ -250,7 +255,7 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
             );
         }
         fingerprints.push(fingerprint);
-        let a = replay_stream(stream, &options).with_context(|| format!("{}", f.display()))?;
+        let a = replay_stream(stream, &options, f)?;
         analyses.push(a);
     }
     let mut result = combine(&analyses)?;

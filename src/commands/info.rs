@@ -57,6 +57,8 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
             "bytes_per_collision": rec.bytes_per_collision(),
             "description": description,
             "description_mismatch": rec.description_mismatch(),
+            // a file written by `recover` around damage: where events were lost (FORMAT.md §6.1)
+            "gaps": e.gaps,
         });
         println!("{value}");
         return Ok(ExitCode::SUCCESS);
@@ -94,6 +96,15 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         e.end_event.unwrap_or(0),
         e.reason
     );
+    if !e.gaps.is_empty() {
+        println!(
+            "segments: {} (recovered around damage; replays do not cross a gap)",
+            e.gaps.iter().filter(|g| g.from_event.is_some()).count() + 1
+        );
+        for gap in &e.gaps {
+            println!("  gap: {}", gap.describe());
+        }
+    }
     println!(
         "snapshots: {}, measurements: {}, collision batches: {}, chunks: {}",
         rec.message_count(Topic::Snapshot.name()),

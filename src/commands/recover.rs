@@ -33,9 +33,35 @@ pub fn run(args: RecoverArgs) -> Result<ExitCode> {
         r.stats.path.display(),
         r.stats.bytes
     );
-    match r.input_problem {
-        Some(p) => println!("input stopped at: {p}"),
-        None => println!("the input was read to its end"),
+    use helfand_record::DescriptionSource;
+    match r.description_source {
+        DescriptionSource::Both => {}
+        DescriptionSource::Message => println!(
+            "the 'helfand.run' metadata was damaged, missing or different: used the run message in chunk 1 (CRC-checked)"
+        ),
+        DescriptionSource::Metadata => println!(
+            "chunk 1 was damaged: used the run description of the 'helfand.run' metadata (not CRC-checked)"
+        ),
+    }
+    for d in &r.damaged {
+        println!(
+            "damaged: bytes {}..{} of the input ({})",
+            d.start_byte, d.end_byte, d.reason
+        );
+    }
+    for gap in &r.stats.end.gaps {
+        println!("gap: {}", gap.describe());
+    }
+    if r.unreplayable_events > 0 {
+        println!(
+            "no snapshot follows the last damage: {} intact collision events after it cannot be replayed from a known state and are left out",
+            r.unreplayable_events
+        );
+    }
+    match (r.input_problem, r.damaged.is_empty()) {
+        (None, _) => println!("the input was read to its end"),
+        (Some(p), true) => println!("input problem: {p}"),
+        (Some(_), false) => {}
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -27,13 +27,15 @@ pub enum RecordError {
         recoverable_events: u64,
         file_bytes: u64,
     },
-    #[error("{path}: checksum mismatch in {what} (stored {stored:08x}, computed {computed:08x}); the file is corrupt")]
+    #[error("{path}: checksum mismatch in {what} (stored {stored:08x}, computed {computed:08x}); the file is corrupt: `helfand recover` saves its intact chunks")]
     ChecksumMismatch {
         path: PathBuf,
         what: String,
         stored: u32,
         computed: u32,
     },
+    #[error("{path} was recovered around damage and has a gap after its starting snapshot ({gap}); a replay does not bridge a gap (the time series would jump over the lost events), so it is refused: `helfand info` lists the segments, `helfand verify` checks each")]
+    Gap { path: PathBuf, gap: String },
     #[error("{path} has no {what} to replay from")]
     NoStartSnapshot { path: PathBuf, what: &'static str },
     #[error("{path}: malformed recording: {reason}")]

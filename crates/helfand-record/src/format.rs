@@ -576,7 +576,8 @@ pub struct RunEnd {
     pub reason: EndReason,
     /// Collision events in the file.
     pub events: u64,
-    /// Index of the first recorded event and one past the last (events = end − first).
+    /// Index of the first recorded event and one past the last (events = end − first, unless
+    /// the file has [`gaps`](Self::gaps)).
     pub first_event: Option<u64>,
     pub end_event: Option<u64>,
     pub first_event_time: Option<f64>,
@@ -589,6 +590,50 @@ pub struct RunEnd {
     pub measurements: u64,
     /// Events whose dv_factor reproduces the engine's dv_i only to about one ulp.
     pub dv_inexact: u64,
+    /// Only in a file written by `helfand recover` from a damaged one: where events were lost,
+    /// in file order. Each gap ends at a snapshot from which the next segment of the file starts
+    /// (FORMAT.md §6.1). Absent (empty) in every other file, so their bytes do not change.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gaps: Vec<Gap>,
+}
+
+/// Events lost in a recovered file: the file continues from the snapshot at event `to_event`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Gap {
+    /// The first lost event: one past the last event kept before the gap; `None` when nothing
+    /// before the gap was kept (the file's beginning was lost).
+    pub from_event: Option<u64>,
+    /// Time of the last event or snapshot kept before the gap, if any.
+    pub from_time: Option<f64>,
+    /// Event index of the snapshot the next segment starts from (its first event, if it has any).
+    pub to_event: u64,
+    /// Time of that snapshot.
+    pub to_time: f64,
+}
+
+impl Gap {
+    /// Events lost in the gap (`None` when the file's beginning was lost: unknown).
+    pub fn lost_events(&self) -> Option<u64> {
+        self.from_event.map(|f| self.to_event.saturating_sub(f))
+    }
+
+    /// One line saying what was lost.
+    pub fn describe(&self) -> String {
+        match (self.from_event, self.from_time) {
+            (Some(f), Some(t)) => format!(
+                "events {f}..{} lost (t = {t} to {}); continues from the snapshot at t = {}",
+                self.to_event, self.to_time, self.to_time
+            ),
+            (Some(f), None) => format!(
+                "events {f}..{} lost; continues from the snapshot at t = {}",
+                self.to_event, self.to_time
+            ),
+            _ => format!(
+                "the beginning was lost; the file starts from the snapshot at t = {} (event {})",
+                self.to_time, self.to_event
+            ),
+        }
+    }
 }
 
 #[cfg(test)]

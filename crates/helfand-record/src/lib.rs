@@ -24,6 +24,7 @@ mod parallel;
 mod reader;
 mod recorder;
 mod recover;
+mod salvage;
 pub mod schemas;
 mod sink;
 mod stream;
@@ -31,13 +32,13 @@ mod verify;
 
 pub use error::RecordError;
 pub use format::{
-    CollisionBatch, EndReason, HelfandMoments, Measurement, Parts, RecordedSnapshot,
+    CollisionBatch, EndReason, Gap, HelfandMoments, Measurement, Parts, RecordedSnapshot,
     RunDescription, RunEnd, SnapshotKind, Topic, TopicSpec, FORMAT_VERSION, TOPICS,
 };
 pub use moments::MomentAccumulator;
 pub use reader::{Item, Items, Recording, Select};
 pub use recorder::{describe, thread_cpu_seconds, RecordOptions, Recorder};
-pub use recover::{recover, recover_with, RecoverReport};
+pub use recover::{recover, recover_with, Damage, DescriptionSource, RecoverReport};
 pub use sink::{
     partial_path, McapSink, RecordingStats, SinkOptions, DEFAULT_CHUNK_SIZE,
     DEFAULT_COMPRESSION_LEVEL, MIN_CHUNK_SIZE,

@@ -24,7 +24,6 @@ pub(crate) enum Raw<'a> {
     Metadata(Metadata),
     Message {
         topic: Option<Topic>,
-        log_time: u64,
         data: &'a [u8],
     },
 }
@@ -140,7 +139,6 @@ impl RawStream {
                             )));
                         }
                         let channel = u16::from_le_bytes([data[0], data[1]]);
-                        let log_time = u64::from_le_bytes(data[6..14].try_into().expect("8 bytes"));
                         let topic = self.topics.get(&channel).copied();
                         let payload = &data[22..];
                         if topic == Some(Topic::Collisions) {
@@ -150,7 +148,6 @@ impl RawStream {
                         }
                         return Some(f(Raw::Message {
                             topic,
-                            log_time,
                             data: payload,
                         }));
                     }
@@ -365,7 +362,7 @@ pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStre
     Ok((description, json, stream))
 }
 
-fn parse_description(path: &Path, json: &str) -> Result<RunDescription, RecordError> {
+pub(crate) fn parse_description(path: &Path, json: &str) -> Result<RunDescription, RecordError> {
     let value: serde_json::Value = serde_json::from_str(json)
         .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))?;
     if value.get("format").and_then(|f| f.as_str()) != Some(FORMAT_NAME) {

@@ -1,24 +1,68 @@
-//! Rewrites a truncated (or otherwise damaged) recording as a valid one holding every complete event.
+//! Rewrites a truncated or damaged recording as a valid one holding every event that can still
+//! be replayed: the events of every intact chunk, in segments separated by the gaps where chunks
+//! were damaged (FORMAT.md §6.1).
 
 use crate::error::RecordError;
-use crate::format::Topic;
-use crate::format::{CollisionBatch, EndReason};
-use crate::reader::{read_start, Raw};
+use crate::format::{
+    CollisionBatch, EndReason, Gap, RecordedSnapshot, SnapshotKind, Topic, FORMAT_NAME,
+    METADATA_RUN, PROFILE,
+};
+use crate::salvage::{chunk_records, Piece, Scanner};
 use crate::sink::{McapSink, RecordingStats, SinkOptions};
+use mcap::records::{op, Record};
+use std::collections::HashMap;
 use std::path::Path;
 
 /// What `recover` did.
 #[derive(Debug, Clone)]
 pub struct RecoverReport {
+    /// The new file; `stats.end.gaps` lists the gaps between its segments.
     pub stats: RecordingStats,
-    /// Why reading the input stopped: `None` if it was read to its end.
+    /// Why reading the input stopped or skipped: the first problem met, `None` if the input was
+    /// read to its end without one.
     pub input_problem: Option<String>,
+    /// Every damaged byte range of the input, with why it could not be read.
+    pub damaged: Vec<Damage>,
+    /// Collision events of intact chunks that are not in the output because no snapshot follows
+    /// them after a gap (a replay needs a known state to start from).
+    pub unreplayable_events: u64,
+    /// Where the run description came from.
+    pub description_source: DescriptionSource,
+}
+
+/// A byte range of the input that could not be read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Damage {
+    pub start_byte: u64,
+    pub end_byte: u64,
+    pub reason: String,
+}
+
+/// Which copy of the run description `recover` used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DescriptionSource {
+    /// The run message in chunk 1 (CRC-checked), which the metadata copy matched.
+    Both,
+    /// The run message in chunk 1; the metadata copy was damaged, missing or different.
+    Message,
+    /// Only the metadata copy (chunk 1 was damaged).
+    Metadata,
 }
 
 /// Writes every complete event of `broken` into a new recording `out`, which must not exist yet
 /// (see [`recover_with`]).
 pub fn recover(broken: &Path, out: &Path) -> Result<RecoverReport, RecordError> {
     recover_with(broken, out, false)
+}
+
+/// Where the copying is: in a segment (events must continue it) or in a gap (everything is
+/// skipped until the next snapshot).
+enum Phase {
+    Copying,
+    InGap {
+        from_event: Option<u64>,
+        from_time: Option<f64>,
+    },
 }
 
 /// [`recover`], replacing an existing `out` if `overwrite` (never the input itself). `out` is
@@ -38,57 +82,343 @@ pub fn recover_with(
             "the output must be a different file than the input",
         ));
     }
-    let (_, json, mut stream) = read_start(broken)?;
+    let mut scanner = Scanner::open(broken)?;
+    let mut head = [0u8; 8];
+    let magic_ok = std::fs::File::open(broken)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+        .is_ok()
+        && head == *mcap::MAGIC;
+
+    // the pieces up to and including the first chunk: header, run metadata, chunk 1
+    let mut damaged = Vec::new();
+    let mut metadata_json = None;
+    let mut pending = Vec::new();
+    let not_helfand = |reason: String| RecordError::NotHelfand {
+        path: broken.to_path_buf(),
+        reason,
+    };
+    while let Some(piece) = scanner.next_piece()? {
+        match piece {
+            Piece::Header { profile } if profile != PROFILE => {
+                return Err(not_helfand(format!("its profile is '{profile}'")))
+            }
+            Piece::Header { .. } => {}
+            Piece::Metadata(m) if m.name == METADATA_RUN && metadata_json.is_none() => {
+                metadata_json = m.metadata.get("json").cloned()
+            }
+            Piece::Metadata(_) => {}
+            Piece::Damaged { start, end, reason } => {
+                damaged.push(Damage {
+                    start_byte: start,
+                    end_byte: end,
+                    reason,
+                });
+                pending.push(None);
+            }
+            Piece::Chunk(data) => {
+                pending.push(Some(data));
+                break;
+            }
+        }
+    }
+    // the run message is the first message of chunk 1 (FORMAT.md §2), CRC-checked with it
+    let message_json = pending.iter().flatten().next().and_then(|data| {
+        chunk_records(data)
+            .find(|(opcode, _)| *opcode == op::MESSAGE)
+            .and_then(|(_, body)| body.get(22..))
+            .and_then(|payload| String::from_utf8(payload.to_vec()).ok())
+            .filter(|json| is_run_description(json))
+    });
+    let metadata_json = metadata_json.filter(|json| is_run_description(json));
+    let (json, description_source) =
+        match (message_json, metadata_json) {
+            (Some(m), Some(d)) if m == d => (m, DescriptionSource::Both),
+            (Some(m), _) => (m, DescriptionSource::Message),
+            (None, Some(d)) => (d, DescriptionSource::Metadata),
+            (None, None) if !magic_ok => {
+                return Err(RecordError::NotMcap {
+                    path: broken.to_path_buf(),
+                })
+            }
+            (None, None) => return Err(match damaged.first() {
+                Some(d) if scanner.file_bytes() < 4096 || d.end_byte == scanner.file_bytes() => {
+                    RecordError::Truncated {
+                        path: broken.to_path_buf(),
+                        reason: format!("the file ends before the run description ({})", d.reason),
+                        recoverable_events: 0,
+                        file_bytes: scanner.file_bytes(),
+                    }
+                }
+                _ => not_helfand(
+                    "neither the 'helfand.run' metadata nor the run message in chunk 1 is readable"
+                        .into(),
+                ),
+            }),
+        };
+    // validates the version and the fields before anything is written
+    crate::reader::parse_description(broken, &json)?;
+
     let options = SinkOptions {
         max_flush_interval: None,
         overwrite,
         ..SinkOptions::default()
     };
     let mut sink = McapSink::create_with_json(out, &json, options)?;
-    let mut input_problem = None;
-    loop {
-        let r = stream.next_with(&mut |raw| {
-            let Raw::Message {
-                topic: Some(topic),
-                log_time,
-                data,
-            } = raw
-            else {
-                return Ok(());
-            };
-            match topic {
-                Topic::Collisions => {
-                    let b = CollisionBatch::decode(data).map_err(|e| {
-                        RecordError::malformed(broken, format!("collision batch: {e}"))
-                    })?;
-                    sink.write_batch_raw(&b, data, log_time)
-                }
-                Topic::Snapshot => {
-                    let s = crate::format::RecordedSnapshot::decode(data)
-                        .map_err(|e| RecordError::malformed(broken, format!("snapshot: {e}")))?;
-                    sink.write_snapshot_raw(s.snapshot.time, data, log_time)
-                }
-                // the sink writes its own run description and run end
-                Topic::Run | Topic::RunEnd => Ok(()),
-                // every other channel is copied as it is
-                topic => sink.write_raw(topic, data, log_time),
+    // the writer's channel ids follow Topic::ALL from 1 (sink.rs); used when chunk 1, which
+    // holds the channel records, is lost
+    let mut topics: HashMap<u16, Topic> = Topic::ALL
+        .into_iter()
+        .enumerate()
+        .map(|(k, t)| (k as u16 + 1, t))
+        .collect();
+    let mut copier = Copier {
+        broken,
+        phase: Phase::Copying,
+        expected: None,
+        last_time: None,
+        unreplayable_events: 0,
+        skipped: 0,
+        held: Vec::new(),
+        notes: Vec::new(),
+        started: false,
+    };
+    let mut handle = |copier: &mut Copier, sink: &mut McapSink, piece: Option<Vec<u8>>| match piece
+    {
+        None => {
+            copier.damage();
+            Ok(())
+        }
+        Some(data) => copier.chunk(sink, &mut topics, &data),
+    };
+    for piece in pending {
+        handle(&mut copier, &mut sink, piece)?;
+    }
+    while let Some(piece) = scanner.next_piece()? {
+        match piece {
+            Piece::Chunk(data) => handle(&mut copier, &mut sink, Some(data))?,
+            Piece::Damaged { start, end, reason } => {
+                damaged.push(Damage {
+                    start_byte: start,
+                    end_byte: end,
+                    reason,
+                });
+                // a cut at the very end loses only what was in flight: no gap follows it
+                handle(&mut copier, &mut sink, None)?;
             }
-        });
-        match r {
-            None => break,
-            Some(Ok(())) => {}
-            Some(Err(e @ RecordError::Write { .. })) | Some(Err(e @ RecordError::Io { .. })) => {
-                return Err(e)
-            }
-            Some(Err(e)) => {
-                input_problem = Some(e.to_string());
-                break;
-            }
+            Piece::Header { .. } | Piece::Metadata(_) => {}
         }
     }
+    if let Phase::InGap { .. } = copier.phase {
+        copier.unreplayable_events += copier.skipped;
+    }
+    let input_problem = damaged
+        .first()
+        .map(|d| format!("{} at byte {}", d.reason, d.start_byte))
+        .or_else(|| copier.notes.first().cloned());
     let stats = sink.finish(EndReason::Recovered)?;
     Ok(RecoverReport {
         stats,
         input_problem,
+        damaged,
+        unreplayable_events: copier.unreplayable_events,
+        description_source,
     })
+}
+
+fn is_run_description(json: &str) -> bool {
+    serde_json::from_str::<serde_json::Value>(json)
+        .ok()
+        .and_then(|v| v.get("format")?.as_str().map(|f| f == FORMAT_NAME))
+        .unwrap_or(false)
+}
+
+/// Copies the messages of intact chunks into the sink, segment by segment.
+struct Copier<'a> {
+    broken: &'a Path,
+    phase: Phase,
+    /// The next event the current segment continues with (None before the first batch or
+    /// snapshot).
+    expected: Option<u64>,
+    /// Time of the last event or snapshot written.
+    last_time: Option<f64>,
+    unreplayable_events: u64,
+    /// Events of intact chunks skipped in the current gap.
+    skipped: u64,
+    /// Messages other than batches and snapshots met in a gap: written if the segment turns out
+    /// to continue (the damage held no event), dropped if a new segment starts.
+    held: Vec<(Topic, u64, Vec<u8>)>,
+    /// Problems met inside intact chunks (missing or repeated batches).
+    notes: Vec<String>,
+    /// Whether anything of the simulation (a snapshot or batch) was written yet.
+    started: bool,
+}
+
+impl Copier<'_> {
+    /// A damaged piece: what follows must start again from a snapshot.
+    fn damage(&mut self) {
+        if let Phase::Copying = self.phase {
+            self.phase = Phase::InGap {
+                from_event: self.expected,
+                from_time: self.last_time,
+            };
+        }
+    }
+
+    fn chunk(
+        &mut self,
+        sink: &mut McapSink,
+        topics: &mut HashMap<u16, Topic>,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        for (opcode, body) in chunk_records(data) {
+            match opcode {
+                op::CHANNEL => {
+                    if let Ok(Record::Channel(c)) = mcap::parse_record(opcode, body) {
+                        if let Some(t) = Topic::from_name(&c.topic) {
+                            topics.insert(c.id, t);
+                        }
+                    }
+                }
+                op::MESSAGE if body.len() >= 22 => {
+                    let channel = u16::from_le_bytes([body[0], body[1]]);
+                    let log_time = u64::from_le_bytes(body[6..14].try_into().expect("8 bytes"));
+                    if let Some(&topic) = topics.get(&channel) {
+                        self.message(sink, topic, log_time, &body[22..])?;
+                    }
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    fn message(
+        &mut self,
+        sink: &mut McapSink,
+        topic: Topic,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        let malformed = |what: &str, e: String| {
+            RecordError::malformed(self.broken, format!("{what} in an intact chunk: {e}"))
+        };
+        match topic {
+            // the sink writes its own run description and run end
+            Topic::Run | Topic::RunEnd => Ok(()),
+            Topic::Collisions => {
+                let b =
+                    CollisionBatch::decode(data).map_err(|e| malformed("collision batch", e))?;
+                if b.is_empty() {
+                    return Ok(());
+                }
+                let n = b.len() as u64;
+                if let Phase::InGap { from_event, .. } = self.phase {
+                    if from_event != Some(b.first_event) {
+                        self.skipped += n;
+                        return Ok(());
+                    }
+                    // the damage held no event (a message index, a chunk of measurements):
+                    // the segment simply continues
+                    self.phase = Phase::Copying;
+                    for (topic, log_time, data) in std::mem::take(&mut self.held) {
+                        sink.write_raw(topic, &data, log_time)?;
+                    }
+                }
+                match self.expected {
+                    Some(e) if b.first_event > e => {
+                        // a batch missing inside intact chunks (CRCs valid): a gap like damage
+                        self.notes.push(format!(
+                            "events {e}..{} are missing from the input",
+                            b.first_event
+                        ));
+                        self.damage();
+                        self.skipped += n;
+                        Ok(())
+                    }
+                    Some(e) if b.first_event < e => {
+                        self.notes.push(format!(
+                            "events {}..{} are repeated in the input; the repeat is left out",
+                            b.first_event,
+                            (b.first_event + n).min(e)
+                        ));
+                        Ok(())
+                    }
+                    _ if !self.started => {
+                        // events before the first snapshot cannot be replayed
+                        self.skipped += n;
+                        Ok(())
+                    }
+                    _ => {
+                        self.expected = Some(b.first_event + n);
+                        self.last_time = Some(b.time[b.len() - 1]);
+                        sink.write_batch_raw(&b, data, log_time)
+                    }
+                }
+            }
+            Topic::Snapshot => {
+                let s = RecordedSnapshot::decode(data).map_err(|e| malformed("snapshot", e))?;
+                let (at, time) = (s.snapshot.collisions, s.snapshot.time);
+                match self.phase {
+                    Phase::InGap {
+                        from_event,
+                        from_time,
+                    } => {
+                        if from_event.is_some_and(|f| at < f) {
+                            // older than what was kept: not a place to continue from
+                            return Ok(());
+                        }
+                        // nothing replayable lost: the damage held no event, or it came
+                        // before the file's first snapshot (header, run metadata)
+                        let file_start = !self.started
+                            && self.skipped == 0
+                            && matches!(
+                                s.kind,
+                                SnapshotKind::RecordingStart | SnapshotKind::MeasurementStart
+                            );
+                        if from_event != Some(at) && !file_start {
+                            sink.begin_segment(Gap {
+                                from_event,
+                                from_time,
+                                to_event: at,
+                                to_time: time,
+                            });
+                        }
+                        self.phase = Phase::Copying;
+                        self.skipped = 0;
+                        self.held.clear();
+                    }
+                    Phase::Copying => match self.expected {
+                        Some(e) if at > e => {
+                            self.notes
+                                .push(format!("events {e}..{at} are missing from the input"));
+                            sink.begin_segment(Gap {
+                                from_event: Some(e),
+                                from_time: self.last_time,
+                                to_event: at,
+                                to_time: time,
+                            });
+                        }
+                        Some(e) if at < e => {
+                            self.notes.push(format!(
+                                "a snapshot at event {at} comes after event {e}; left out"
+                            ));
+                            return Ok(());
+                        }
+                        _ => {}
+                    },
+                }
+                self.started = true;
+                self.expected = Some(at);
+                self.last_time = Some(time);
+                sink.write_snapshot_raw(time, data, log_time)
+            }
+            topic => match self.phase {
+                Phase::InGap { .. } => {
+                    self.held.push((topic, log_time, data.to_vec()));
+                    Ok(())
+                }
+                Phase::Copying => sink.write_raw(topic, data, log_time),
+            },
+        }
+    }
 }

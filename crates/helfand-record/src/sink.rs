@@ -228,6 +228,7 @@ impl McapSink {
                 snapshots: 0,
                 measurements: 0,
                 dv_inexact: 0,
+                gaps: Vec::new(),
             },
             options,
             messages: 0,
@@ -263,6 +264,13 @@ impl McapSink {
         self.writer
             .write_to_known_channel(&header, data)
             .map_err(|e| RecordError::write(&self.path, e))
+    }
+
+    /// Starts a new segment after events were lost (used by recover): the gap goes into the run
+    /// end, and the next batch must start at `gap.to_event`, where the snapshot written next is.
+    pub(crate) fn begin_segment(&mut self, gap: Gap) {
+        self.end.end_event = Some(gap.to_event);
+        self.end.gaps.push(gap);
     }
 
     fn note_batch(&mut self, first: u64, n: u64, t0: f64, t1: f64) -> Result<(), RecordError> {

@@ -5,7 +5,7 @@
 //! says; a gap or a repeat is an error naming both.
 
 use crate::error::RecordError;
-use crate::format::{CollisionBatch, Measurement, RecordedSnapshot, SnapshotKind};
+use crate::format::{CollisionBatch, Gap, Measurement, RecordedSnapshot, SnapshotKind};
 use crate::reader::{Item, Items, Recording, Select};
 use helfand_engine::{Collision, Snapshot};
 use std::collections::VecDeque;
@@ -95,6 +95,9 @@ pub struct CollisionStream {
     /// Measurements read on the way, in file order, with the event index the stream was at when
     /// each was read (only collected after [`with_measurements`](Self::with_measurements)).
     measurements: VecDeque<(u64, Measurement)>,
+    /// The gaps of a recovered file that the stream may jump (only verify's stream: every other
+    /// stream refuses a file with a gap after its start when it is opened).
+    gaps: Vec<Gap>,
 }
 
 impl Recording {
@@ -106,6 +109,30 @@ impl Recording {
     /// The chosen starting snapshot and every event after it. Reads the file up to that
     /// snapshot (without decoding the collision batches before it).
     pub fn stream(&self, start: StreamStart) -> Result<CollisionStream, RecordError> {
+        let stream = self.stream_across_gaps(start)?;
+        let from = stream.start.snapshot.collisions;
+        // a gap that starts inside the replayed range (one before the start is harmless: the
+        // stream skips those events anyway)
+        if let Some(gap) = stream
+            .gaps
+            .iter()
+            .find(|g| g.from_event.is_some() && g.to_event > from)
+        {
+            return Err(RecordError::Gap {
+                path: self.path().to_path_buf(),
+                gap: gap.describe(),
+            });
+        }
+        Ok(stream)
+    }
+
+    /// [`stream`](Self::stream) that continues across the gaps of a recovered file: at the
+    /// snapshot after a gap the stream jumps to that snapshot's event index (verify replays each
+    /// segment from its snapshot).
+    pub(crate) fn stream_across_gaps(
+        &self,
+        start: StreamStart,
+    ) -> Result<CollisionStream, RecordError> {
         let mut items = self.items(Select {
             snapshots: true,
             batches: false,
@@ -146,6 +173,7 @@ impl Recording {
             pos: 0,
             done: false,
             measurements: VecDeque::new(),
+            gaps: self.end().gaps.clone(),
         })
     }
 }
@@ -280,7 +308,18 @@ impl CollisionStream {
                 }
                 Item::Snapshot(s) => {
                     let at = self.next_event();
-                    if s.snapshot.collisions != at {
+                    let gap = self
+                        .gaps
+                        .iter()
+                        .any(|g| g.from_event == Some(at) && g.to_event == s.snapshot.collisions);
+                    if gap {
+                        // the next segment of a recovered file: its events follow this snapshot
+                        self.batch = CollisionBatch {
+                            first_event: s.snapshot.collisions,
+                            ..CollisionBatch::default()
+                        };
+                        self.pos = 0;
+                    } else if s.snapshot.collisions != at {
                         self.done = true;
                         return Some(Err(self.order_error(format!(
                             "snapshot at t = {} is at event {}, the stream at event {at} (events missing or repeated)",

@@ -36,6 +36,8 @@ pub struct VerifyReport {
     pub measurements_compared: u64,
     /// Largest relative deviation of a measurement's kinetic energy from the replayed one.
     pub max_measurement_energy_error: f64,
+    /// Segments after the first (a recovered file with gaps: each replayed from its snapshot).
+    pub segments: u64,
 }
 
 /// The replay state: the engine's free flight plus the conserved totals of the start.
@@ -76,7 +78,7 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
     // event; every other run ends with the end snapshot (also after SIGINT, FORMAT.md §3)
     let needs_end_snapshot = matches!(end_reason, EndReason::Completed | EndReason::Interrupted);
     let mut report = VerifyReport::default();
-    let stream = match rec.stream(StreamStart::FirstSnapshot) {
+    let stream = match rec.stream_across_gaps(StreamStart::FirstSnapshot) {
         Ok(stream) => stream,
         // an interrupted run whose recording had not begun (SIGINT during an unrecorded
         // equilibration) leaves a file without any snapshot, FORMAT.md §6; a completed run never
@@ -110,13 +112,14 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
     };
     let mut measurements = MeasurementCheck::new(d.sample_dt, n);
     measurements.snapshot(stream.start());
-    let start_event = stream.snapshot().collisions;
+    // index of the next event of the replay (jumps at the snapshot after a gap)
+    let mut next_index = stream.snapshot().collisions;
     let mut ends_with_end_snapshot = stream.start().kind == SnapshotKind::End;
     let mut stream = stream.with_measurements();
     loop {
         let event = stream.next().transpose()?;
         // the measurements read before this event sit at the replay's current event index
-        let at = start_event + report.events;
+        let at = next_index;
         let next_time = match &event {
             Some(Event::Collision { collision, .. }) => Some(collision.time),
             _ => None,
@@ -128,6 +131,21 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
         }
         match event {
             None => break,
+            Some(Event::Snapshot(s)) if s.snapshot.collisions != next_index => {
+                // the stream only jumps at a gap the run end lists: the next segment starts
+                // from this snapshot; energy and momentum are still the start's
+                check_shape(&s, n, d.box_size).map_err(&fail)?;
+                let flight =
+                    FreeFlight::from_snapshot(&s.snapshot).map_err(|e| fail(e.to_string()))?;
+                let (e, p) = totals(flight.velocities());
+                check_totals(&what(&s), e, p, &replay, n).map_err(&fail)?;
+                replay.flight = flight;
+                next_index = s.snapshot.collisions;
+                report.segments += 1;
+                measurements.gap();
+                measurements.snapshot(&s);
+                ends_with_end_snapshot = s.kind == SnapshotKind::End;
+            }
             Some(Event::Snapshot(s)) => {
                 check_shape(&s, n, d.box_size).map_err(&fail)?;
                 check_snapshot(&replay, &s, &mut report).map_err(&fail)?;
@@ -138,6 +156,7 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
                 check_collision(&replay, index, &collision, n, &mut report).map_err(&fail)?;
                 replay.flight.apply(&collision);
                 report.events += 1;
+                next_index = index + 1;
                 ends_with_end_snapshot = false;
             }
         }
@@ -170,8 +189,11 @@ struct MeasurementCheck {
     sample_dt: Option<f64>,
     n: usize,
     start: Option<(f64, u64)>,
-    /// Index k of the next measurement on the grid.
-    next_k: u64,
+    /// Index k of the next measurement on the grid; `None` after a gap (the next measurement
+    /// may be any later point of the grid).
+    next_k: Option<u64>,
+    /// Index of the last measurement checked.
+    last_k: Option<u64>,
 }
 
 impl MeasurementCheck {
@@ -180,8 +202,14 @@ impl MeasurementCheck {
             sample_dt,
             n,
             start: None,
-            next_k: 0,
+            next_k: Some(0),
+            last_k: None,
         }
+    }
+
+    /// Measurements were lost in a gap of a recovered file.
+    fn gap(&mut self) {
+        self.next_k = None;
     }
 
     fn snapshot(&mut self, rs: &RecordedSnapshot) {
@@ -227,11 +255,23 @@ impl MeasurementCheck {
                 m.measurement_collisions
             ));
         }
-        let grid = t0 + self.next_k as f64 * dt;
+        let k = match self.next_k {
+            Some(k) => k,
+            // after a gap: the nearest point of the grid, later than the last one checked
+            None => {
+                let k = ((m.time - t0) / dt).round().max(0.0) as u64;
+                if self.last_k.is_some_and(|last| k <= last) {
+                    return Err(format!(
+                        "{what} after a gap is not later on the sample grid than the one before"
+                    ));
+                }
+                k
+            }
+        };
+        let grid = t0 + k as f64 * dt;
         if (m.time - grid).abs() > TOLERANCE * grid.abs().max(1.0) {
             return Err(format!(
-                "{what} is not on the sample grid: measurement {} should be at t = {grid}",
-                self.next_k
+                "{what} is not on the sample grid: measurement {k} should be at t = {grid}"
             ));
         }
         // the ordering rule of FORMAT.md §3: after every event before t, before every event at or after t
@@ -260,7 +300,8 @@ impl MeasurementCheck {
                 m.momentum.x, m.momentum.y
             ));
         }
-        self.next_k += 1;
+        self.next_k = Some(k + 1);
+        self.last_k = Some(k);
         report.measurements_compared += 1;
         Ok(())
     }
@@ -339,11 +380,19 @@ fn check_snapshot(
             dev.velocity
         ));
     }
-    let n = s.positions.len();
     let (e, p) = totals(r.flight.velocities());
+    report.max_energy_error = report
+        .max_energy_error
+        .max(((e - r.energy0) / r.energy0).abs());
+    check_totals(&what, e, p, r, s.positions.len())?;
+    report.snapshots_compared += 1;
+    Ok(())
+}
+
+/// Total energy and momentum `e`, `p` of a snapshot are the start's.
+fn check_totals(what: &str, e: f64, p: [f64; 2], r: &Replay, n: usize) -> Result<(), String> {
     let de = ((e - r.energy0) / r.energy0).abs();
-    report.max_energy_error = report.max_energy_error.max(de);
-    if de > TOLERANCE {
+    if de.is_nan() || de > TOLERANCE {
         return Err(format!(
             "{what}: total energy {e} differs from the start's {} (relative {de:.3e})",
             r.energy0
@@ -352,13 +401,12 @@ fn check_snapshot(
     let dp = (p[0] - r.momentum0[0])
         .abs()
         .max((p[1] - r.momentum0[1]).abs());
-    if dp > TOLERANCE * (n as f64).sqrt().max(1.0) {
+    if dp.is_nan() || dp > TOLERANCE * (n as f64).sqrt().max(1.0) {
         return Err(format!(
             "{what}: total momentum {p:?} differs from the start's {:?}",
             r.momentum0
         ));
     }
-    report.snapshots_compared += 1;
     Ok(())
 }
 
