@@ -74,3 +74,79 @@ impl Observer for Progress {
         Ok(())
     }
 }
+
+/// A bar over a count known in advance (the events `analyse` replays), shown once the work has
+/// taken about a second: a replay with a tiny `--dt` evaluates many sample points per event
+/// and can take minutes.
+pub struct CountProgress {
+    total: u64,
+    done: u64,
+    started: Instant,
+    bar: Option<ProgressBar>,
+}
+
+impl CountProgress {
+    pub fn new(total: u64) -> Self {
+        CountProgress {
+            total: total.max(1),
+            done: 0,
+            started: Instant::now(),
+            bar: None,
+        }
+    }
+
+    /// One more unit done; the clock is read every 1024 units.
+    #[inline]
+    pub fn tick(&mut self) {
+        self.done += 1;
+        if self.done % 1024 == 0 {
+            self.update();
+        }
+    }
+
+    /// Fraction done, in [0, 1].
+    pub fn fraction(&self) -> f64 {
+        (self.done as f64 / self.total as f64).clamp(0.0, 1.0)
+    }
+
+    fn update(&mut self) {
+        if self.bar.is_none() && self.started.elapsed() > Duration::from_secs(1) {
+            let bar = ProgressBar::new(1000);
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} [{elapsed_precise}] {wide_bar} {percent}% eta {eta} (replaying)",
+                )
+                .expect("valid template"),
+            );
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_position((self.fraction() * 1000.0) as u64);
+        }
+    }
+
+    pub fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CountProgress;
+
+    #[test]
+    fn the_count_bar_reaches_one_at_its_total_and_stays_there() {
+        let mut p = CountProgress::new(4096);
+        for _ in 0..2048 {
+            p.tick();
+        }
+        assert_eq!(p.fraction(), 0.5);
+        for _ in 0..4096 {
+            p.tick();
+        }
+        assert_eq!(p.fraction(), 1.0);
+        p.finish();
+    }
+}

@@ -211,12 +211,14 @@ fn replay_stream(
     stream: CollisionStream,
     options: &AnalysisOptions,
     path: &std::path::Path,
+    progress: &mut crate::progress::CountProgress,
 ) -> Result<Analysis> {
     let name = || path.display().to_string();
     let mut replay = Replay::new(stream.snapshot(), options).with_context(name)?;
     let end_time = stream.end_time();
     for c in stream.collisions() {
         replay.push(&c?).with_context(name)?;
+        progress.tick();
     }
     let end = end_time.unwrap_or(replay.time()).max(replay.time());
     replay.finish(end).with_context(name)
@@ -240,6 +242,8 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
         .collect::<Result<Vec<_>, _>>()?;
     refuse_duplicates(&files, &opened)?;
     let mut analyses = Vec::with_capacity(files.len());
+    // every event of every file (the measurement phase is most of them)
+    let mut progress = crate::progress::CountProgress::new(opened.iter().map(|r| r.events()).sum());
     // start-snapshot fingerprints of the recordings replayed so far: identical content under a
     // different run description is still one trajectory
     let mut fingerprints: Vec<u64> = Vec::with_capacity(files.len());
@@ -255,9 +259,10 @@ pub fn run(args: AnalyseArgs) -> Result<ExitCode> {
             );
         }
         fingerprints.push(fingerprint);
-        let a = replay_stream(stream, &options, f)?;
+        let a = replay_stream(stream, &options, f, &mut progress)?;
         analyses.push(a);
     }
+    progress.finish();
     let mut result = combine(&analyses)?;
     if let Some(path) = &args.curves {
         crate::output::write_replacing(path, args.force, |out| {

@@ -87,7 +87,7 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
             "not recorded"
         },
         measure,
-        d.sample_dt.map_or("none".into(), |t| format!("{t:.6}"))
+        d.sample_dt.map_or("none".into(), |t| format!("{t}"))
     );
     println!(
         "collisions: {} (events {}..{}), end: {:?}",

@@ -5,6 +5,7 @@ pub mod info;
 pub mod record;
 pub mod recover;
 pub mod simulate;
+pub mod simulate_limits;
 pub mod structure;
 pub mod theory;
 pub mod verify;

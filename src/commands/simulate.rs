@@ -229,6 +229,7 @@ fn report_json(r: &RunReport) -> serde_json::Value {
 pub fn run(args: SimulateArgs) -> Result<ExitCode> {
     // the handler first, so that a SIGINT at any later moment stops the run cleanly
     super::record::stop_flag()?;
+    super::simulate_limits::check(&args)?;
     if args.trajectories > 1 {
         return run_many(&args);
     }
@@ -442,12 +443,14 @@ fn print_table(run: &RunReport) {
         config.n, config.nu, config.lattice, config.seed
     );
     println!(
-        "box {:.4} x {:.4}, equilibration {} collisions, sample interval {:.4} ({:.4} t_E)",
+        "box {:.4} x {:.4}, equilibration {} collisions, sample interval {:.4} ({} t_E)",
         box_size[0],
         box_size[1],
         plan.equilibrate_collisions,
         plan.sample_dt.unwrap_or(f64::NAN),
-        plan.sample_dt.unwrap_or(f64::NAN) / m.enskog.mean_free_time
+        super::simulate_limits::shortest_12(
+            plan.sample_dt.unwrap_or(f64::NAN) / m.enskog.mean_free_time
+        )
     );
     println!();
     if run.interrupted() && run.outcome.measured_collisions == 0 {

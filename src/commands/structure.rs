@@ -2,6 +2,7 @@
 //! configurations at chosen times, rebuilt from its measurement-start snapshot and collisions
 //! (free flight between collisions, never by re-running the physics).
 
+use super::simulate_limits::shortest_12 as short;
 use crate::args::{non_negative, positive};
 use anyhow::{bail, Context, Result};
 use clap::{ArgGroup, Args};
@@ -123,9 +124,9 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     let picture_offset = match (&args.png, args.at_abs.or(args.at_te.map(|x| x * t_e))) {
         (Some(_), None) => bail!("--png needs the time of the picture: --at T_E or --at-abs T"),
         (_, Some(at)) if at > span * (1.0 + 1e-12) => bail!(
-            "--at is {:.6} t_E after the measurement start, past the recording's end ({:.6} t_E)",
-            at / t_e,
-            span / t_e
+            "--at is {} t_E after the measurement start, past the recording's end ({} t_E)",
+            short(at / t_e),
+            short(span / t_e)
         ),
         (_, at) => at,
     };
@@ -146,9 +147,9 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     };
     if from > span {
         bail!(
-            "--from is {:.6} t_E after the measurement start, past the recording's end ({:.6} t_E)",
-            from / t_e,
-            span / t_e
+            "--from is {} t_E after the measurement start, past the recording's end ({} t_E)",
+            short(from / t_e),
+            short(span / t_e)
         );
     }
     let last = to.map_or(span, |t| t.min(span));
@@ -160,10 +161,10 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     let frame_count = ((last - from) / every).floor() + 1.0;
     if frame_count > MAX_FRAMES || from + every == from {
         bail!(
-            "--every {:.3e} t_E from {:.6} to {:.6} t_E gives more than {MAX_FRAMES} frames; choose a larger --every or a shorter --from/--to span",
-            every / t_e,
-            from / t_e,
-            last / t_e
+            "--every {} t_E from {} to {} t_E gives more than {MAX_FRAMES} frames; choose a larger --every or a shorter --from/--to span",
+            short(every / t_e),
+            short(from / t_e),
+            short(last / t_e)
         );
     }
 
@@ -298,7 +299,7 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
         println!("{value}");
     } else {
         println!(
-            "helfand structure: {}, N = {n}, nu = {nu:.6}, t_E = {t_e:.6}, {} frame(s)",
+            "helfand structure: {}, N = {n}, nu = {nu}, t_E = {t_e:.6}, {} frame(s)",
             path.display(),
             frames.len()
         );

@@ -19,6 +19,16 @@ pub enum Lattice {
     Triangular,
 }
 
+/// Lowest packing fraction simulated: a dilute gas is valid physics, but collisions are predicted
+/// across cells whose side grows as 1/√ν, where the discriminant b² − v²(r² − σ²) loses digits
+/// to cancellation (and times grow as 1/ν). Measured (`simulate --n 400 --collisions-per-disk
+/// 50`, seeds 1–6): ν = 1e-5 and 1e-6 run, ν = 3e-7 stops every time with an overlap of
+/// 1.0–1.5e-9 σ, just over the 1e-9 σ tolerance; since that error grows as 1/ν, 1e-6 keeps a
+/// margin of about 3.
+/// (A cancellation-free form, v²σ² − (r × v)², would lower it, but changes every predicted
+/// time in its last bits and so every recorded fixture.)
+pub const MIN_PACKING: f64 = 1e-6;
+
 impl Lattice {
     /// Highest packing fraction a full lattice of this kind reaches.
     pub fn max_packing(self) -> f64 {
@@ -147,6 +157,18 @@ impl SystemConfig {
                 ),
             ));
         }
+        if self.nu < MIN_PACKING {
+            return Err(EngineError::config(
+                "nu",
+                format!(
+                    "{:?} is below {MIN_PACKING:?}, the most dilute state this engine simulates \
+                     within its 1e-9 sigma overlap tolerance (the round-off of collision times \
+                     predicted across its cells grows as 1/nu: at nu = 3e-7 disks 'overlap' by \
+                     1.2e-9 sigma)",
+                    self.nu
+                ),
+            ));
+        }
         if let Some([columns, rows]) = self.cells {
             if self.lattice != Lattice::Triangular {
                 return Err(EngineError::config(
@@ -172,7 +194,7 @@ impl SystemConfig {
             return Err(EngineError::config(
                 "nu",
                 format!(
-                    "{} is not below {:.6}, the limit of a {} lattice",
+                    "{} is not below {}, the limit of a {} lattice",
                     self.nu, limit, self.lattice
                 ),
             ));

@@ -32,7 +32,7 @@ pub mod theory;
 
 pub use config::{
     nearest_triangular_n, triangular_aspect, triangular_cells, InitialState, Lattice, SystemConfig,
-    MAX_TRIANGULAR_ASPECT, RNG_NAME,
+    MAX_TRIANGULAR_ASPECT, MIN_PACKING, RNG_NAME,
 };
 pub use error::{EngineError, ObserverError};
 pub use flight::{Deviation, FlightDisk, FreeFlight, SnapshotError};

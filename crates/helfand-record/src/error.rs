@@ -59,10 +59,39 @@ impl RecordError {
             reason: reason.into(),
         }
     }
+    /// A write of the MCAP writer failed: the reason with its causes (the mcap crate's own text
+    /// hides the I/O error), and for a full disk what to do.
+    pub(crate) fn write_mcap(path: &std::path::Path, e: mcap::McapError) -> Self {
+        let mut reason = e.to_string();
+        let mut full = false;
+        let mut source = std::error::Error::source(&e);
+        while let Some(s) = source {
+            if let Some(io) = s.downcast_ref::<std::io::Error>() {
+                full |= is_disk_full(io);
+            }
+            reason.push_str(&format!(": {s}"));
+            source = s.source();
+        }
+        if full {
+            reason = format!(
+                "no space left on device ({reason}); free some space: `helfand recover` makes a valid recording of the events that reached the file"
+            );
+        }
+        RecordError::write(path, reason)
+    }
+
     pub(crate) fn write(path: &std::path::Path, reason: impl std::fmt::Display) -> Self {
         RecordError::Write {
             path: path.to_path_buf(),
             reason: reason.to_string(),
         }
     }
+}
+
+/// ENOSPC (or EDQUOT, a full quota).
+pub(crate) fn is_disk_full(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded
+    ) || matches!(e.raw_os_error(), Some(28) | Some(122))
 }

@@ -198,7 +198,6 @@ pub(crate) struct RawMessage<'a> {
 /// The consumer side: messages of known topics in file order.
 pub(crate) struct ParallelStream {
     path: PathBuf,
-    file_bytes: u64,
     done: Receiver<(u64, Done)>,
     pending: BTreeMap<u64, Done>,
     next_seq: u64,
@@ -211,7 +210,7 @@ pub(crate) struct ParallelStream {
 }
 
 impl ParallelStream {
-    pub fn open(path: &Path, file_bytes: u64) -> Self {
+    pub fn open(path: &Path) -> Self {
         let (jobs_tx, jobs_rx) = mpsc::sync_channel(WORKERS);
         let (done_tx, done_rx) = mpsc::sync_channel(2 * WORKERS);
         let jobs_rx = Arc::new(Mutex::new(jobs_rx));
@@ -223,7 +222,6 @@ impl ParallelStream {
         std::thread::spawn(move || producer(p, jobs_tx, done_tx));
         ParallelStream {
             path: path.to_path_buf(),
-            file_bytes,
             done: done_rx,
             pending: BTreeMap::new(),
             next_seq: 0,
@@ -246,12 +244,16 @@ impl ParallelStream {
                         Ok(true)
                     }
                     Done::End => Ok(false),
-                    Done::Truncated => Err(RecordError::Truncated {
-                        path: self.path.clone(),
-                        reason: "the file ends in the middle of a record".into(),
-                        recoverable_events: self.events,
-                        file_bytes: self.file_bytes,
-                    }),
+                    // only complete files (footer read at open) are streamed this way, so a
+                    // record reaching past the end is a corrupt length field, not a cut
+                    Done::Truncated => Err(RecordError::malformed(
+                        &self.path,
+                        format!(
+                            "{} after event {}; `helfand recover` saves the intact chunks",
+                            crate::reader::CORRUPT_LENGTH,
+                            self.events
+                        ),
+                    )),
                     Done::Failed(e) => Err(e),
                 };
             }

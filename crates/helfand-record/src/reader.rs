@@ -16,6 +16,20 @@ use std::path::{Path, PathBuf};
 /// Bytes of the footer record plus the closing magic.
 const FOOTER_AND_MAGIC: u64 = 1 + 8 + 20 + 8;
 
+/// What a record reaching past the end of a file that has its footer means.
+pub(crate) const CORRUPT_LENGTH: &str =
+    "a record's length field is corrupt (the record reaches past the end of the file, which has its footer, so the file is not cut short)";
+
+/// Whether the file ends with the MCAP magic (its footer was written).
+fn ends_with_magic(file: &mut File, len: u64) -> bool {
+    let mut tail = [0u8; 8];
+    len >= 16
+        && file.seek(SeekFrom::Start(len - 8)).is_ok()
+        && file.read_exact(&mut tail).is_ok()
+        && file.seek(SeekFrom::Start(0)).is_ok()
+        && tail == *mcap::MAGIC
+}
+
 /// A raw item of the record stream.
 pub(crate) enum Raw<'a> {
     Header {
@@ -37,14 +51,17 @@ pub(crate) struct RawStream {
     topics: HashMap<u16, Topic>,
     done: bool,
     file_bytes: u64,
+    /// The file ends with the MCAP magic: a record reaching past its end is a corrupt length.
+    complete: bool,
     /// Collision events handed out so far (all from complete, checked chunks).
     pub events: u64,
 }
 
 impl RawStream {
     pub fn open(path: &Path) -> Result<Self, RecordError> {
-        let file = File::open(path).map_err(|e| RecordError::io(path, e))?;
+        let mut file = File::open(path).map_err(|e| RecordError::io(path, e))?;
         let file_bytes = file.metadata().map_err(|e| RecordError::io(path, e))?.len();
+        let complete = ends_with_magic(&mut file, file_bytes);
         let options = LinearReaderOptions::default()
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
@@ -57,6 +74,7 @@ impl RawStream {
             topics: HashMap::new(),
             done: false,
             file_bytes,
+            complete,
             events: 0,
         })
     }
@@ -64,6 +82,15 @@ impl RawStream {
     fn convert(&self, e: McapError) -> RecordError {
         let path = self.path.clone();
         match e {
+            McapError::UnexpectedEof | McapError::UnexpectedEoc if self.complete => {
+                RecordError::malformed(
+                    &self.path,
+                    format!(
+                        "{CORRUPT_LENGTH} after event {}; `helfand recover` saves the intact chunks",
+                        self.events
+                    ),
+                )
+            }
             McapError::UnexpectedEof | McapError::UnexpectedEoc => RecordError::Truncated {
                 path,
                 reason: "the file ends in the middle of a record".into(),
@@ -348,7 +375,7 @@ pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStre
                 "no '{METADATA_RUN}' metadata record before the first message"
             )))
         }
-        Some(Err(RecordError::Truncated { .. })) => {
+        Some(Err(RecordError::Truncated { .. })) if !stream.complete => {
             return Err(RecordError::Truncated {
                 path: path.to_path_buf(),
                 reason: "the file ends before the run description".into(),
@@ -628,7 +655,7 @@ impl Recording {
     /// The decoded messages of the chosen topics, streamed in file order.
     pub fn items(&self, select: Select) -> Result<Items, RecordError> {
         Ok(Items {
-            stream: ParallelStream::open(&self.path, self.file_bytes),
+            stream: ParallelStream::open(&self.path),
             select,
             path: self.path.clone(),
         })

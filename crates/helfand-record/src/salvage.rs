@@ -183,11 +183,12 @@ impl Scanner {
 
     /// After damage at `start`: a Damaged piece up to the next intact chunk (or the end).
     fn damaged(&mut self, start: u64, reason: String) -> Result<Piece, RecordError> {
-        let end = match self.resync(start + 1)? {
-            Some(at) => at,
+        let (end, reason) = match self.resync(start + 1)? {
+            Some(at) => (at, reason),
             None => {
                 self.done = true;
-                self.len
+                // nothing intact after it: a file cut short (or damaged to its end)
+                (self.len, format!("{reason}; no intact chunk follows (the file is cut short or damaged to its end)"))
             }
         };
         self.pos = end;

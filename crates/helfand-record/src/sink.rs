@@ -167,7 +167,7 @@ impl McapSink {
             file,
             written: written.clone(),
         };
-        let w = |e: mcap::McapError| RecordError::write(path, e);
+        let w = |e: mcap::McapError| RecordError::write_mcap(path, e);
         let opts = WriteOptions::new()
             .profile(PROFILE)
             .library(format!("helfand-record/{}", env!("CARGO_PKG_VERSION")))
@@ -263,7 +263,7 @@ impl McapSink {
         self.max_log_time = self.max_log_time.max(log_time);
         self.writer
             .write_to_known_channel(&header, data)
-            .map_err(|e| RecordError::write(&self.path, e))
+            .map_err(|e| RecordError::write_mcap(&self.path, e))
     }
 
     /// Starts a new segment after events were lost (used by recover): the gap goes into the run
@@ -389,7 +389,7 @@ impl McapSink {
         {
             self.writer
                 .flush()
-                .map_err(|e| RecordError::write(&self.path, e))?;
+                .map_err(|e| RecordError::write_mcap(&self.path, e))?;
             self.last_bytes = self.written.load(Ordering::Relaxed);
             self.last_change = now;
             self.messages_at_change = self.messages;
@@ -418,7 +418,7 @@ impl McapSink {
         // last batch (recovered, aborted) ends at that batch's log time
         let end_log_time = log_time(t).max(self.max_log_time);
         self.message(Topic::RunEnd, end_log_time, json.as_bytes())?;
-        let w = |e: mcap::McapError| RecordError::write(&self.path, e);
+        let w = |e: mcap::McapError| RecordError::write_mcap(&self.path, e);
         self.writer
             .write_metadata(&json_metadata(METADATA_RUN_END, &json))
             .map_err(w)?;

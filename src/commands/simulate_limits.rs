@@ -1,0 +1,106 @@
+//! Limits on a `simulate` plan, checked before anything is allocated: a run that would measure
+//! no collision (it can only print NaN), or take samples so dense that it crawls and fills the
+//! disk, is refused with a one-line reason; samples far denser than collisions get a warning.
+
+use super::simulate::SimulateArgs;
+use anyhow::{bail, Result};
+use helfand_engine::theory::Enskog;
+use helfand_engine::MIN_PACKING;
+
+/// Most samples one run may take: each sums over every disk, and a recording writes a ~0.6 kB
+/// measurement message per sample (10⁷ samples: ~6 GB).
+pub const MAX_SAMPLES: f64 = 1e7;
+
+/// Checks the measurement phase: its expected collisions (a disk collides once per t_E on
+/// average, so a span of T is N·T/(2 t_E) collisions) and its samples.
+pub fn check(args: &SimulateArgs) -> Result<()> {
+    // the engine refuses such a nu itself (with its reason; NaN is refused by the parser)
+    if args.nu < MIN_PACKING {
+        return Ok(());
+    }
+    let t_e = Enskog::henderson(args.nu).mean_free_time;
+    let n = args.n as f64;
+    let (collisions, time, what) = match (args.time_te, args.time_abs) {
+        (Some(t_te), _) => (
+            n * t_te / 2.0,
+            t_te * t_e,
+            format!("--time {}", shortest(t_te)),
+        ),
+        (None, Some(t)) => (
+            n * t / (2.0 * t_e),
+            t,
+            format!("--time-abs {}", shortest(t)),
+        ),
+        (None, None) => {
+            let c = args.measure_per_disk;
+            (
+                n * c / 2.0,
+                c * t_e,
+                format!("--collisions-per-disk {}", shortest(c)),
+            )
+        }
+    };
+    if collisions < 1.0 {
+        bail!(
+            "{what} with N = {} measures about {} collisions: nothing to measure (every result \
+             would be NaN); measure at least {} collisions per disk",
+            args.n,
+            estimate(collisions),
+            shortest(2.0 / n)
+        );
+    }
+    let dt = match args.sample_dt_abs {
+        Some(dt) => dt,
+        None => args.sample_dt_te * t_e,
+    };
+    let samples = time / dt;
+    let sample_arg = match args.sample_dt_abs {
+        Some(dt) => format!("--sample-dt-abs {}", shortest(dt)),
+        None => format!("--sample-dt {}", shortest(args.sample_dt_te)),
+    };
+    if samples > MAX_SAMPLES {
+        bail!(
+            "{sample_arg} takes about {} samples over the measurement ({what}), more than {} \
+             (each sums over every disk; recorded, each is a ~0.6 kB message): use a larger \
+             interval",
+            estimate(samples),
+            shortest(MAX_SAMPLES)
+        );
+    }
+    if samples > 10.0 * collisions {
+        eprintln!(
+            "warning: {sample_arg} takes about {} samples for about {} collisions: far more \
+             samples than collisions, which cost time and add no information",
+            estimate(samples),
+            estimate(collisions)
+        );
+    }
+    Ok(())
+}
+
+/// A float in its shortest round-trip form, with an exponent when it is very large or small
+/// (1e-9, 0.05, 37, 1e7).
+fn shortest(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// A value computed from what the user gave (a time in t_E converted to absolute time and back)
+/// in its shortest form after rounding to 12 significant digits, so the round-off of the
+/// conversion does not show: 1.0000000000000002 prints as 1, 0.30000000000000004 as 0.3.
+pub fn shortest_12(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    shortest(format!("{x:.11e}").parse().unwrap_or(x))
+}
+
+/// An estimate, to two significant digits.
+fn estimate(x: f64) -> String {
+    let e = format!("{x:.1e}");
+    // back through f64 so "5.0e-2" prints as 0.05 and "1.0e12" as 1e12
+    shortest(e.parse().unwrap_or(x))
+}
