@@ -16,6 +16,9 @@ use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 
 const WORKERS: usize = 2;
+/// Largest uncompressed chunk accepted (the reader's record length limit too): chunks are ~1 MiB,
+/// a snapshot of 10⁷ disks 400 MB.
+const MAX_CHUNK_BYTES: u64 = 1 << 31;
 
 struct Job {
     seq: u64,
@@ -152,6 +155,16 @@ fn worker(path: PathBuf, jobs: Arc<Mutex<Receiver<Job>>>, done: SyncSender<(u64,
 fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done {
     let records = match job.compression.as_str() {
         "" => job.data.clone(),
+        // the size field is not CRC-protected: a corrupt one must not allocate exabytes
+        "zstd" if job.uncompressed_size > MAX_CHUNK_BYTES => {
+            return Done::Failed(RecordError::malformed(
+                path,
+                format!(
+                    "chunk {} claims an uncompressed size of {} bytes, more than {MAX_CHUNK_BYTES} (a corrupt header)",
+                    job.seq, job.uncompressed_size
+                ),
+            ))
+        }
         "zstd" => {
             let mut out = Vec::with_capacity(job.uncompressed_size as usize);
             if let Err(e) = z.decompress_to_buffer(&job.data, &mut out) {

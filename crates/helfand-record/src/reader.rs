@@ -240,6 +240,8 @@ pub struct Items {
     stream: ParallelStream,
     select: Select,
     path: PathBuf,
+    /// Time of the last snapshot read (decoded or not).
+    pub(crate) last_snapshot_time: Option<f64>,
 }
 
 impl Items {
@@ -270,11 +272,11 @@ impl Iterator for Items {
                             let b = CollisionBatch::decode(data)
                                 .map_err(|e| bad("collision batch", e))?;
                             let n = b.len() as u64;
-                            (Some(Item::Batch(b)), n)
+                            (Some(Item::Batch(b)), n, None)
                         } else {
                             let (_, n) = CollisionBatch::peek(data)
                                 .map_err(|e| bad("collision batch", e))?;
-                            (None, n)
+                            (None, n, None)
                         }
                     }
                     Topic::Snapshot if select.snapshots => (
@@ -282,13 +284,23 @@ impl Iterator for Items {
                             RecordedSnapshot::decode(data).map_err(|e| bad("snapshot", e))?,
                         )),
                         0,
+                        None,
                     ),
+                    // not decoded, but its time is noted (FORMAT.md §5.1: the first field, after
+                    // the 4-byte CDR header): a stream checks the last one against the run end
+                    Topic::Snapshot => {
+                        let time = data
+                            .get(4..12)
+                            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")));
+                        (None, 0, time)
+                    }
                     Topic::Measurement if select.measurements => (
                         Some(Item::Measurement(
                             serde_json::from_slice(data)
                                 .map_err(|e| bad("measurement", e.to_string()))?,
                         )),
                         0,
+                        None,
                     ),
                     Topic::RunEnd if select.run_end => (
                         Some(Item::RunEnd(
@@ -296,12 +308,19 @@ impl Iterator for Items {
                                 .map_err(|e| bad("run end", e.to_string()))?,
                         )),
                         0,
+                        None,
                     ),
-                    _ => (None, 0),
+                    _ => (None, 0, None),
                 })
             })?;
             match r {
-                Ok((item, events)) => {
+                Ok((item, events, snapshot_time)) => {
+                    if let Some(Item::Snapshot(s)) = &item {
+                        self.last_snapshot_time = Some(s.snapshot.time);
+                    }
+                    if snapshot_time.is_some() {
+                        self.last_snapshot_time = snapshot_time;
+                    }
                     self.stream.events += events;
                     if let Some(item) = item {
                         return Some(Ok(item));
@@ -327,8 +346,9 @@ pub struct Recording {
 }
 
 /// Reads the start of a file up to the run description: checks the magic, the profile and the
-/// format version. Returns the description (parsed and as stored) and the stream positioned after it.
-pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStream), RecordError> {
+/// format version. Returns the description as stored (parsed by the caller, which may prefer the
+/// run message of chunk 1) and the stream positioned after it.
+pub(crate) fn read_start(path: &Path) -> Result<(String, RawStream), RecordError> {
     let mut file = File::open(path).map_err(|e| RecordError::io(path, e))?;
     let mut magic = [0u8; 8];
     let mut got = 0;
@@ -385,8 +405,7 @@ pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStre
         }
         Some(Err(e)) => return Err(e),
     };
-    let description = parse_description(path, &json)?;
-    Ok((description, json, stream))
+    Ok((json, stream))
 }
 
 pub(crate) fn parse_description(path: &Path, json: &str) -> Result<RunDescription, RecordError> {
@@ -409,8 +428,24 @@ pub(crate) fn parse_description(path: &Path, json: &str) -> Result<RunDescriptio
             supported: FORMAT_VERSION,
         });
     }
-    serde_json::from_value(value)
-        .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))
+    let d: RunDescription = serde_json::from_value(value)
+        .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))?;
+    // nu, N and the box are written together (nu = N pi sigma^2 / (4 L_x L_y)); a change to one
+    // would make every Enskog-normalised result wrong
+    let [lx, ly] = d.box_size;
+    let nu_of_box = d.n as f64 * std::f64::consts::PI / (4.0 * lx * ly);
+    // written so that NaN anywhere is inconsistent
+    let consistent = lx > 0.0 && ly > 0.0 && (d.nu / nu_of_box - 1.0).abs() <= 1e-9;
+    if !consistent {
+        return Err(RecordError::malformed(
+            path,
+            format!(
+                "run description: nu = {} does not match N = {} disks in its box {lx} x {ly} (nu = {nu_of_box})",
+                d.nu, d.n
+            ),
+        ));
+    }
+    Ok(d)
 }
 
 /// The payload of the first message, when it is the run description (FORMAT.md: the first
@@ -498,7 +533,8 @@ impl Recording {
     /// [`RecordError::ChecksumMismatch`]. Chunk checksums are checked while streaming.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, RecordError> {
         let path = path.as_ref();
-        let (description, description_json, mut stream) = read_start(path)?;
+        let (metadata_json, mut stream) = read_start(path)?;
+        let metadata = parse_description(path, &metadata_json);
         let mut file = File::open(path).map_err(|e| RecordError::io(path, e))?;
         let file_bytes = file.metadata().map_err(|e| RecordError::io(path, e))?.len();
         let truncated = |stream: &mut RawStream, reason: &str| -> RecordError {
@@ -597,11 +633,23 @@ impl Recording {
             .filter_map(|(id, n)| topics.get(&id).map(|t| (t.clone(), n)))
             .collect();
         let (description, description_json, description_mismatch) =
-            match first_run_message(&mut stream) {
-                Some(message) if message != description_json => {
-                    prefer_run_message(path, description, description_json, message)
+            match (metadata, first_run_message(&mut stream)) {
+                (Ok(d), Some(message)) if message != metadata_json => {
+                    prefer_run_message(path, d, metadata_json, message)
                 }
-                _ => (description, description_json, None),
+                (Ok(d), _) => (d, metadata_json, None),
+                // the metadata copy is unusable (not CRC-protected): the message may be fine
+                (Err(e), Some(message)) => match parse_description(path, &message) {
+                    Ok(d) => (
+                        d,
+                        message,
+                        Some(format!(
+                            "the '{METADATA_RUN}' metadata is unusable ({e}); using the run message in chunk 1 (CRC-checked)"
+                        )),
+                    ),
+                    Err(_) => return Err(e),
+                },
+                (Err(e), None) => return Err(e),
             };
         Ok(Recording {
             path: path.to_path_buf(),
@@ -658,6 +706,7 @@ impl Recording {
             stream: ParallelStream::open(&self.path),
             select,
             path: self.path.clone(),
+            last_snapshot_time: None,
         })
     }
 

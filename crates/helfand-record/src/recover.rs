@@ -91,6 +91,7 @@ pub fn recover_with(
 
     // the pieces up to and including the first chunk: header, run metadata, chunk 1
     let mut damaged = Vec::new();
+    let mut foreign_profile = None;
     let mut metadata_json = None;
     let mut pending = Vec::new();
     let not_helfand = |reason: String| RecordError::NotHelfand {
@@ -99,9 +100,8 @@ pub fn recover_with(
     };
     while let Some(piece) = scanner.next_piece()? {
         match piece {
-            Piece::Header { profile } if profile != PROFILE => {
-                return Err(not_helfand(format!("its profile is '{profile}'")))
-            }
+            // a damaged profile is not fatal when a run description is found (checked below)
+            Piece::Header { profile } if profile != PROFILE => foreign_profile = Some(profile),
             Piece::Header { .. } => {}
             Piece::Metadata(m) if m.name == METADATA_RUN && metadata_json.is_none() => {
                 metadata_json = m.metadata.get("json").cloned()
@@ -135,6 +135,12 @@ pub fn recover_with(
             (Some(m), Some(d)) if m == d => (m, DescriptionSource::Both),
             (Some(m), _) => (m, DescriptionSource::Message),
             (None, Some(d)) => (d, DescriptionSource::Metadata),
+            (None, None) if foreign_profile.is_some() => {
+                return Err(not_helfand(format!(
+                    "its profile is '{}'",
+                    foreign_profile.unwrap_or_default()
+                )))
+            }
             (None, None) if !magic_ok => {
                 return Err(RecordError::NotMcap {
                     path: broken.to_path_buf(),
@@ -179,6 +185,7 @@ pub fn recover_with(
         unreplayable_events: 0,
         skipped: 0,
         held: Vec::new(),
+        measurement_started: false,
         notes: Vec::new(),
         started: false,
     };
@@ -244,9 +251,11 @@ struct Copier<'a> {
     unreplayable_events: u64,
     /// Events of intact chunks skipped in the current gap.
     skipped: u64,
-    /// Messages other than batches and snapshots met in a gap: written if the segment turns out
-    /// to continue (the damage held no event), dropped if a new segment starts.
-    held: Vec<(Topic, u64, Vec<u8>)>,
+    /// Measurements met in a gap, with the event index each sits at: written if the segment
+    /// turns out to continue there (the damage held no event), dropped if a new segment starts.
+    held: Vec<(Option<u64>, u64, Vec<u8>)>,
+    /// The measurement-start snapshot was written (measurements count from it).
+    measurement_started: bool,
     /// Problems met inside intact chunks (missing or repeated batches).
     notes: Vec<String>,
     /// Whether anything of the simulation (a snapshot or batch) was written yet.
@@ -320,8 +329,10 @@ impl Copier<'_> {
                     // the damage held no event (a message index, a chunk of measurements):
                     // the segment simply continues
                     self.phase = Phase::Copying;
-                    for (topic, log_time, data) in std::mem::take(&mut self.held) {
-                        sink.write_raw(topic, &data, log_time)?;
+                    for (at, log_time, data) in std::mem::take(&mut self.held) {
+                        if at == Some(b.first_event) {
+                            sink.write_raw(Topic::Measurement, &data, log_time)?;
+                        }
                     }
                 }
                 match self.expected {
@@ -408,17 +419,41 @@ impl Copier<'_> {
                     },
                 }
                 self.started = true;
+                self.measurement_started |= s.kind == SnapshotKind::MeasurementStart;
                 self.expected = Some(at);
                 self.last_time = Some(time);
                 sink.write_snapshot_raw(time, data, log_time)
             }
-            topic => match self.phase {
-                Phase::InGap { .. } => {
-                    self.held.push((topic, log_time, data.to_vec()));
-                    Ok(())
+            Topic::Measurement => {
+                // a measurement sits at event `collisions` and counts from the measurement-start
+                // snapshot: without that snapshot, or after events the file lacks, it cannot be
+                // checked or used
+                let at = serde_json::from_slice::<serde_json::Value>(data)
+                    .ok()
+                    .and_then(|v| v.get("collisions")?.as_u64());
+                if !self.measurement_started {
+                    return Ok(());
                 }
-                Phase::Copying => sink.write_raw(topic, data, log_time),
-            },
+                match self.phase {
+                    Phase::InGap { .. } => {
+                        self.held.push((at, log_time, data.to_vec()));
+                        Ok(())
+                    }
+                    Phase::Copying if at.is_some() && at == self.expected => {
+                        sink.write_raw(Topic::Measurement, data, log_time)
+                    }
+                    Phase::Copying => {
+                        // events before it are missing (a batch lost inside intact chunks)
+                        self.notes.push(format!(
+                            "a measurement at event {} follows event {:?}: events are missing",
+                            at.map_or("?".into(), |a| a.to_string()),
+                            self.expected
+                        ));
+                        self.damage();
+                        Ok(())
+                    }
+                }
+            }
         }
     }
 }

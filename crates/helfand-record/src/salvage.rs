@@ -42,6 +42,11 @@ pub(crate) struct Scanner {
     file: File,
     len: u64,
     pos: u64,
+    /// End of the last intact chunk (or of the magic): the last offset known to be a record
+    /// boundary. The lengths of other records are not CRC-protected, so after damage the search
+    /// for the next chunk starts here, not where the damage showed (a corrupt but plausible
+    /// header length would otherwise make the scan jump over chunk 1).
+    trusted: u64,
     done: bool,
     decompressor: zstd::bulk::Decompressor<'static>,
 }
@@ -75,6 +80,7 @@ impl Scanner {
             file,
             len,
             pos: 8,
+            trusted: 8,
             done: false,
             decompressor,
         })
@@ -183,6 +189,8 @@ impl Scanner {
 
     /// After damage at `start`: a Damaged piece up to the next intact chunk (or the end).
     fn damaged(&mut self, start: u64, reason: String) -> Result<Piece, RecordError> {
+        // search from the last trusted boundary (see `trusted`); the damage is reported from there
+        let start = start.min(self.trusted);
         let (end, reason) = match self.resync(start + 1)? {
             Some(at) => (at, reason),
             None => {
@@ -216,6 +224,7 @@ impl Scanner {
                 return Ok(Some(match self.try_chunk(at)? {
                     Ok((data, size)) => {
                         self.pos = at + size;
+                        self.trusted = self.pos;
                         Piece::Chunk(data)
                     }
                     Err(reason) => self.damaged(at, reason)?,

@@ -152,6 +152,20 @@ impl Recording {
                 Some(Ok(_)) => {}
             }
         };
+        let d = self.description();
+        if first.snapshot.positions.len() != d.n || first.snapshot.box_size != d.box_size {
+            return Err(RecordError::malformed(
+                self.path(),
+                format!(
+                    "the snapshot at t = {} holds {} disks in a box {:?}; the run description says N = {} in {:?}",
+                    first.snapshot.time,
+                    first.snapshot.positions.len(),
+                    first.snapshot.box_size,
+                    d.n,
+                    d.box_size
+                ),
+            ));
+        }
         let events_before_start = items.events_read();
         items.select(Select {
             snapshots: true,
@@ -283,10 +297,15 @@ impl CollisionStream {
                 None => {
                     self.done = true;
                     let at = self.next_event();
-                    return match self.end_event {
-                        Some(end) if end != at => Some(Err(self.order_error(format!(
+                    return match (self.end_event, self.end_time, self.items.last_snapshot_time) {
+                        (Some(end), ..) if end != at => Some(Err(self.order_error(format!(
                             "the file ends at event {at}, its run end at event {end} (events missing or repeated)"
                         )))),
+                        // a replay runs to the run end's end_time: it must be the last snapshot's
+                        (_, Some(end), Some(last)) if end != last => Some(Err(RecordError::malformed(
+                            &self.path,
+                            format!("the run end says the last snapshot is at t = {end}, the file's is at t = {last}"),
+                        ))),
                         _ => None,
                     };
                 }

@@ -430,7 +430,9 @@ fn writer_refuses_bad_options_with_clear_errors() {
 fn an_idle_open_chunk_is_flushed_within_the_interval() {
     let cfg = config(50, 0.3, Lattice::Square, 51);
     let plan = plan(0.3, 0, 1000);
-    let d = helfand_record::describe(&cfg, &plan, [10.0, 10.0], &RecordOptions::default());
+    // the box of N = 50 at nu = 0.3 (a reader checks that nu, N and the box agree)
+    let side = (50.0 * std::f64::consts::PI / (4.0 * 0.3)).sqrt();
+    let d = helfand_record::describe(&cfg, &plan, [side, side], &RecordOptions::default());
     let path = temp("durable.mcap");
     let options = SinkOptions {
         max_flush_interval: Some(std::time::Duration::from_millis(50)),
