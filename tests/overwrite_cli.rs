@@ -58,8 +58,29 @@ fn a_failing_run_over_a_good_recording_leaves_it_as_it_was() {
     );
     let keep = dir.join("recordings/keep.mcap");
     let good = std::fs::read(&keep).unwrap();
-    // the example of the issue: a run that fails (the disks overlap at this dilution)
-    let failing = [
+    // a run that would complete, not told to overwrite
+    let err = fails(
+        &dir,
+        &[
+            "simulate",
+            "--n",
+            "100",
+            "--equilibrate",
+            "10",
+            "--record",
+            "keep.mcap",
+        ],
+    );
+    assert!(
+        err.contains("recordings/keep.mcap already exists") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&keep).unwrap(), good);
+    // the example of the issue, told to overwrite: nu = 1e-8 used to fail mid-run (disks
+    // "overlap" at this dilution); it is now refused before it starts. Either way the good file
+    // is untouched. (A run failing mid-way while recording: the full-disk test of
+    // tests/messages_cli.rs.)
+    let forced = [
         "simulate",
         "--n",
         "100",
@@ -71,18 +92,10 @@ fn a_failing_run_over_a_good_recording_leaves_it_as_it_was() {
         "1e6",
         "--record",
         "keep.mcap",
+        "--force",
     ];
-    let err = fails(&dir, &failing);
-    assert!(
-        err.contains("recordings/keep.mcap already exists") && err.contains("--force"),
-        "{err}"
-    );
-    assert_eq!(std::fs::read(&keep).unwrap(), good);
-    // told to overwrite, the run still fails and says why; the good file is untouched
-    let mut forced = failing.to_vec();
-    forced.push("--force");
     let err = fails(&dir, &forced);
-    assert!(err.contains("overlap"), "{err}");
+    assert!(err.contains("is below 1e-6"), "{err}");
     assert_eq!(std::fs::read(&keep).unwrap(), good);
     assert_eq!(
         names(&dir.join("recordings")),

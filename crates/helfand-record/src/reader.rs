@@ -640,13 +640,13 @@ impl Recording {
                 (Ok(d), _) => (d, metadata_json, None),
                 // the metadata copy is unusable (not CRC-protected): the message may be fine
                 (Err(e), Some(message)) => match parse_description(path, &message) {
-                    Ok(d) => (
-                        d,
-                        message,
-                        Some(format!(
-                            "the '{METADATA_RUN}' metadata is unusable ({e}); using the run message in chunk 1 (CRC-checked)"
-                        )),
-                    ),
+                    Ok(d) => {
+                        // name the differing fields as for a usable copy, then why it is not
+                        let (d, json, note) = prefer_run_message(path, d, metadata_json, message);
+                        let note =
+                            note.map(|n| format!("{n}; the metadata copy is unusable ({e})"));
+                        (d, json, note)
+                    }
                     Err(_) => return Err(e),
                 },
                 (Err(e), None) => return Err(e),

@@ -670,12 +670,13 @@ mod tests {
             .expect("the mismatch is reported");
         // nu = 0.6 does not fit N and the box: the metadata copy cannot even be used
         assert!(
-            mismatch.contains("metadata is unusable")
+            mismatch.contains("nu = 0.6 in the metadata, 0.5 in the message")
+                && mismatch.contains("metadata copy is unusable")
                 && mismatch.contains("nu = 0.6 does not match"),
             "{mismatch}"
         );
         let e = violation(&rec);
-        assert!(e.contains("using the run message in chunk 1"), "{e}");
+        assert!(e.contains("differs from the run message"), "{e}");
         // the untouched file has no mismatch
         assert_eq!(
             Recording::open(fixture()).unwrap().description_mismatch(),
