@@ -200,3 +200,30 @@ fn a_full_disk_says_so_and_recover_saves_the_file() {
     let out = helfand(&["verify", saved.to_str().unwrap()]);
     assert!(out.status.success(), "{out:?}");
 }
+
+/// `recover` past a damaged chunk (issue 11 item 5) through the CLI: it names the damaged bytes
+/// and the gap, `info` lists the segments, `verify` passes, `analyse` refuses to bridge the gap.
+#[test]
+fn recover_reports_the_gap_and_analyse_refuses_to_bridge_it() {
+    let dir = scratch("recover-gap");
+    let mut bytes = std::fs::read(fixture()).unwrap();
+    bytes[142_627 + 20_000] ^= 0x55; // inside the fixture's fourth chunk
+    let broken = dir.join("flipped.mcap");
+    std::fs::write(&broken, &bytes).unwrap();
+    let fixed = dir.join("fixed.mcap");
+    let (b, f) = (broken.to_str().unwrap(), fixed.to_str().unwrap());
+    let out = helfand(&["recover", b, f]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{out:?}");
+    assert!(text.contains("recovered 8926 collisions"), "{text}");
+    assert!(
+        text.contains("damaged: bytes 142627..189752 of the input (chunk checksum mismatch)"),
+        "{text}"
+    );
+    assert!(text.contains("gap: events 2900..3894 lost"), "{text}");
+    let out = helfand(&["info", f]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("segments: 2"), "{text}");
+    assert!(helfand(&["verify", f]).status.success());
+    assert_one_line_error(&["analyse", f], "does not bridge a gap");
+}

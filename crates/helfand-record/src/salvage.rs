@@ -189,9 +189,10 @@ impl Scanner {
 
     /// After damage at `start`: a Damaged piece up to the next intact chunk (or the end).
     fn damaged(&mut self, start: u64, reason: String) -> Result<Piece, RecordError> {
-        // search from the last trusted boundary (see `trusted`); the damage is reported from there
-        let start = start.min(self.trusted);
-        let (end, reason) = match self.resync(start + 1)? {
+        // search from the last trusted boundary (see `trusted`); the damage is reported from where
+        // it showed, unless an intact chunk was found before that (a length that jumped over it)
+        let from = start.min(self.trusted);
+        let (end, reason) = match self.resync(from + 1)? {
             Some(at) => (at, reason),
             None => {
                 self.done = true;
@@ -200,6 +201,7 @@ impl Scanner {
             }
         };
         self.pos = end;
+        let start = if end < start { from } else { start };
         Ok(Piece::Damaged { start, end, reason })
     }
 
