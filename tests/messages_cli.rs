@@ -224,6 +224,11 @@ fn recover_reports_the_gap_and_analyse_refuses_to_bridge_it() {
     let out = helfand(&["info", f]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("segments: 2"), "{text}");
-    assert!(helfand(&["verify", f]).status.success());
+    let out = helfand(&["verify", f]);
+    assert!(out.status.success(), "{out:?}");
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("2 segments (a recovered file with gaps)"),
+        "{out:?}"
+    );
     assert_one_line_error(&["analyse", f], "does not bridge a gap");
 }

@@ -24,6 +24,12 @@ pub fn run(args: VerifyArgs) -> Result<ExitCode> {
         r.measurements_compared,
         started.elapsed().as_secs_f64()
     );
+    if r.segments > 0 {
+        println!(
+            "{} segments (a recovered file with gaps): each replayed from its first snapshot, whose energy and momentum match the start",
+            r.segments + 1
+        );
+    }
     println!(
         "largest deviations: ||r_ij| - sigma| {:.1e}, separation {:.1e}, snapshot positions {:.1e}, velocities {:.1e}, relative energy {:.1e}, measured kinetic energy {:.1e} (tolerance {:.0e})",
         r.max_contact_error,
