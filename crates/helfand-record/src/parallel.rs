@@ -188,7 +188,9 @@ fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done 
             format!("chunk {} has the wrong uncompressed size", job.seq),
         ));
     }
-    if job.crc != 0 {
+    // MCAP lets a writer store CRC 0 for "not computed"; helfand's writer always computes it,
+    // so 0 is checked like any value (a zeroed field must not switch the check off)
+    {
         let computed = crc32fast::hash(&records);
         if computed != job.crc {
             return Done::Failed(RecordError::ChecksumMismatch {

@@ -578,7 +578,8 @@ impl Recording {
             summary_start,
             file_bytes - 8 - summary_start,
         )?;
-        if summary_crc != 0 {
+        // 0 ("not computed" in MCAP) is checked too: helfand always writes the CRC
+        {
             let computed = crc32fast::hash(&summary[..summary.len() - 4]);
             if computed != summary_crc {
                 return Err(RecordError::ChecksumMismatch {

@@ -151,7 +151,8 @@ impl Scanner {
                 )))
             }
         };
-        if crc != 0 && crc32fast::hash(&data) != crc {
+        // a stored 0 is checked too (parallel.rs: helfand always writes the CRC)
+        if crc32fast::hash(&data) != crc {
             return Ok(Err("chunk checksum mismatch".into()));
         }
         Ok(Ok((data, 9 + length)))

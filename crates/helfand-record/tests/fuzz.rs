@@ -12,7 +12,8 @@
 
 use helfand_engine::{theory::Enskog, Lattice, Measure, RunPlan, Simulation, SystemConfig};
 use helfand_record::{
-    recover, verify, EndReason, Item, RecordOptions, Recorder, Recording, Select, SinkOptions,
+    recover, verify, DescriptionSource, EndReason, Item, RecordOptions, Recorder, Recording,
+    Select, SinkOptions,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -147,15 +148,29 @@ fn exercise(input: &Path, out: &Path, recover_too: bool) -> String {
     if recover_too {
         let _ = std::fs::remove_file(out);
         match recover(input, out) {
-            Ok(_) => {
-                let ok = Recording::open(out)
-                    .map(|r| verify(&r).is_ok())
-                    .unwrap_or(false);
-                outcome += if ok {
+            // with chunk 1 lost, the run description comes from the metadata copy, which no CRC
+            // protects: recover says so, and verify of the output is then only required to fail
+            // cleanly if the copy was damaged
+            Ok(r) if r.description_source == DescriptionSource::Metadata => {
+                let valid = Recording::open(out).is_ok_and(|r| verify(&r).is_ok());
+                outcome += if valid {
                     "; recovered"
                 } else {
-                    "; recovered, NOT VALID"
+                    "; recovered from a damaged metadata copy, does not verify"
                 };
+            }
+            Ok(_) => {
+                let problem = match Recording::open(out) {
+                    Ok(r) => verify(&r).err().map(|e| e.to_string()),
+                    Err(e) => Some(e.to_string()),
+                };
+                match problem {
+                    None => outcome += "; recovered",
+                    Some(p) => {
+                        eprintln!("recovered file does not verify: {p}");
+                        outcome += "; recovered, NOT VALID";
+                    }
+                }
             }
             Err(_) => outcome += "; not recoverable",
         }
@@ -241,7 +256,15 @@ fn a_million_mutated_recordings_never_panic_or_hang() {
         let result = std::panic::catch_unwind(|| exercise(&input, &out, recover_too));
         slowest = slowest.max((one.elapsed(), k));
         match result {
-            Ok(outcome) => *tally.entry(outcome).or_insert(0) += 1,
+            Ok(outcome) => {
+                if outcome.contains("NOT VALID") {
+                    let keep = std::env::temp_dir()
+                        .join(format!("helfand-fuzz-invalid-seed{seed}-{k}.mcap"));
+                    std::fs::write(&keep, &bytes).unwrap();
+                    eprintln!("  (input {k}, kept as {})", keep.display());
+                }
+                *tally.entry(outcome).or_insert(0) += 1
+            }
             Err(_) => {
                 panics += 1;
                 let keep =
