@@ -593,3 +593,31 @@ fn a_closed_stdout_is_a_quiet_exit() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+/// A chunk whose CRC field is zeroed ("not computed" in MCAP) and whose data is damaged: helfand
+/// always writes the CRC, so 0 is checked like any value and the garbage is never replayed (the
+/// fuzzer found `analyse` printing numbers from such a chunk with exit 0).
+#[test]
+fn a_zeroed_chunk_crc_does_not_switch_the_check_off() {
+    let dir = scratch("fault-crc0");
+    let reference = reference();
+    let mut bytes = std::fs::read(fixture()).unwrap();
+    let chunks: Vec<_> = records(&bytes)
+        .into_iter()
+        .filter(|r| r.0 == 0x06)
+        .collect();
+    let (_, at, len) = chunks[3];
+    // the chunk body: start and end times (16 bytes), uncompressed size (8), then the CRC
+    let crc = at + 9 + 24;
+    bytes[crc..crc + 4].fill(0);
+    bytes[at + len / 2] ^= 0x10;
+    let p = write(&dir, "crc0.mcap", &bytes);
+    let outcome = exercise("zeroed chunk CRC and a damaged chunk", &p, &reference);
+    assert_eq!(&outcome[1..], ["error", "error", "ok"], "seed {SEED}");
+    let a = run("crc0", &["analyse", p.to_str().unwrap()]);
+    assert!(
+        a.stderr.contains("checksum mismatch in chunk"),
+        "{}",
+        a.stderr
+    );
+}
