@@ -67,10 +67,13 @@ fn producer(path: PathBuf, jobs: SyncSender<Job>, done: SyncSender<(u64, Done)>)
         Ok(f) => f,
         Err(e) => return finish(seq, Done::Failed(RecordError::io(&path, e))),
     };
+    // no record is longer than the file: a corrupt length field must not make the reader
+    // allocate up to the 2 GiB limit before it meets the end (the fuzzer: 1.9 GB for 32 kB)
+    let file_bytes = file.metadata().map_or(1 << 31, |m| m.len());
     let options = LinearReaderOptions::default()
         .with_emit_chunks(true)
         .with_validate_data_section_crc(true)
-        .with_record_length_limit(1 << 31);
+        .with_record_length_limit(file_bytes.min(1 << 31) as usize);
     let mut reader = LinearReader::new_with_options(options);
     while let Some(event) = reader.next_event() {
         match event {
@@ -107,9 +110,10 @@ fn producer(path: PathBuf, jobs: SyncSender<Job>, done: SyncSender<(u64, Done)>)
                     return; // the consumer went away
                 }
             }
-            Err(McapError::UnexpectedEof) | Err(McapError::UnexpectedEoc) => {
-                return finish(seq, Done::Truncated)
-            }
+            // (the length limit is the file's size: a longer record reaches past its end)
+            Err(McapError::UnexpectedEof)
+            | Err(McapError::UnexpectedEoc)
+            | Err(McapError::RecordTooLarge { .. }) => return finish(seq, Done::Truncated),
             Err(McapError::BadDataCrc { saved, calculated }) => {
                 return finish(
                     seq,

@@ -66,6 +66,9 @@ impl RawStream {
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
+            // (this reader decompresses chunks itself, and the limit also bounds their
+            // uncompressed size, which may exceed the file's: not capped at the file size as in
+            // parallel.rs)
             .with_record_length_limit(1 << 31);
         Ok(RawStream {
             path: path.to_path_buf(),
@@ -82,7 +85,12 @@ impl RawStream {
     fn convert(&self, e: McapError) -> RecordError {
         let path = self.path.clone();
         match e {
-            McapError::UnexpectedEof | McapError::UnexpectedEoc if self.complete => {
+            // the length limit is the file's size: a longer record reaches past its end
+            McapError::UnexpectedEof
+            | McapError::UnexpectedEoc
+            | McapError::RecordTooLarge { .. }
+                if self.complete =>
+            {
                 RecordError::malformed(
                     &self.path,
                     format!(
@@ -91,7 +99,9 @@ impl RawStream {
                     ),
                 )
             }
-            McapError::UnexpectedEof | McapError::UnexpectedEoc => RecordError::Truncated {
+            McapError::UnexpectedEof
+            | McapError::UnexpectedEoc
+            | McapError::RecordTooLarge { .. } => RecordError::Truncated {
                 path,
                 reason: "the file ends in the middle of a record".into(),
                 recoverable_events: self.events,
