@@ -9,6 +9,7 @@ pub mod recover;
 pub mod report;
 pub mod reproduce;
 pub mod simulate;
+pub mod simulate_limits;
 pub mod structure;
 pub mod sweep;
 pub mod theory;

@@ -40,6 +40,7 @@ mod without_viz {
 #[cfg(feature = "viz")]
 mod with_viz {
     use super::DEFAULT_VIEW_EVERY_TE;
+    use crate::commands::simulate_limits::shortest_12 as short;
     use anyhow::{bail, Context, Result};
     use clap::{ArgGroup, Args};
     use helfand_analysis::ConfigurationReplay;
@@ -136,10 +137,10 @@ mod with_viz {
         let frame_count = ((last - from) / every).floor() + 1.0;
         if frame_count * n as f64 > MAX_DISK_FRAMES || from + every == from {
             bail!(
-                "--every {:.3e} t_E from {:.6} to {:.6} t_E gives {frame_count:.0} frames of {n} disks, more than {MAX_DISK_FRAMES:.0} disk positions; choose a larger --every or a shorter --from/--to span",
-                every / t_e,
-                from / t_e,
-                last / t_e
+                "--every {} t_E from {} to {} t_E gives {frame_count:.0} frames of {n} disks, more than {MAX_DISK_FRAMES:.0} disk positions; choose a larger --every or a shorter --from/--to span",
+                short(every / t_e),
+                short(from / t_e),
+                short(last / t_e)
             );
         }
         let sink = match (&args.save, &args.connect) {

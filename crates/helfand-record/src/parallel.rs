@@ -16,6 +16,9 @@ use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 
 const WORKERS: usize = 2;
+/// Largest uncompressed chunk accepted (the reader's record length limit too): chunks are ~1 MiB,
+/// a snapshot of 10⁷ disks 400 MB.
+const MAX_CHUNK_BYTES: u64 = 1 << 31;
 
 struct Job {
     seq: u64,
@@ -64,10 +67,13 @@ fn producer(path: PathBuf, jobs: SyncSender<Job>, done: SyncSender<(u64, Done)>)
         Ok(f) => f,
         Err(e) => return finish(seq, Done::Failed(RecordError::io(&path, e))),
     };
+    // no record is longer than the file: a corrupt length field must not make the reader
+    // allocate up to the 2 GiB limit before it meets the end (the fuzzer: 1.9 GB for 32 kB)
+    let file_bytes = file.metadata().map_or(1 << 31, |m| m.len());
     let options = LinearReaderOptions::default()
         .with_emit_chunks(true)
         .with_validate_data_section_crc(true)
-        .with_record_length_limit(1 << 31);
+        .with_record_length_limit(file_bytes.min(1 << 31) as usize);
     let mut reader = LinearReader::new_with_options(options);
     while let Some(event) = reader.next_event() {
         match event {
@@ -104,9 +110,10 @@ fn producer(path: PathBuf, jobs: SyncSender<Job>, done: SyncSender<(u64, Done)>)
                     return; // the consumer went away
                 }
             }
-            Err(McapError::UnexpectedEof) | Err(McapError::UnexpectedEoc) => {
-                return finish(seq, Done::Truncated)
-            }
+            // (the length limit is the file's size: a longer record reaches past its end)
+            Err(McapError::UnexpectedEof)
+            | Err(McapError::UnexpectedEoc)
+            | Err(McapError::RecordTooLarge { .. }) => return finish(seq, Done::Truncated),
             Err(McapError::BadDataCrc { saved, calculated }) => {
                 return finish(
                     seq,
@@ -152,6 +159,16 @@ fn worker(path: PathBuf, jobs: Arc<Mutex<Receiver<Job>>>, done: SyncSender<(u64,
 fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done {
     let records = match job.compression.as_str() {
         "" => job.data.clone(),
+        // the size field is not CRC-protected: a corrupt one must not allocate exabytes
+        "zstd" if job.uncompressed_size > MAX_CHUNK_BYTES => {
+            return Done::Failed(RecordError::malformed(
+                path,
+                format!(
+                    "chunk {} claims an uncompressed size of {} bytes, more than {MAX_CHUNK_BYTES} (a corrupt header)",
+                    job.seq, job.uncompressed_size
+                ),
+            ))
+        }
         "zstd" => {
             let mut out = Vec::with_capacity(job.uncompressed_size as usize);
             if let Err(e) = z.decompress_to_buffer(&job.data, &mut out) {
@@ -175,7 +192,9 @@ fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done 
             format!("chunk {} has the wrong uncompressed size", job.seq),
         ));
     }
-    if job.crc != 0 {
+    // MCAP lets a writer store CRC 0 for "not computed"; helfand's writer always computes it,
+    // so 0 is checked like any value (a zeroed field must not switch the check off)
+    {
         let computed = crc32fast::hash(&records);
         if computed != job.crc {
             return Done::Failed(RecordError::ChecksumMismatch {
@@ -198,7 +217,6 @@ pub(crate) struct RawMessage<'a> {
 /// The consumer side: messages of known topics in file order.
 pub(crate) struct ParallelStream {
     path: PathBuf,
-    file_bytes: u64,
     done: Receiver<(u64, Done)>,
     pending: BTreeMap<u64, Done>,
     next_seq: u64,
@@ -211,7 +229,7 @@ pub(crate) struct ParallelStream {
 }
 
 impl ParallelStream {
-    pub fn open(path: &Path, file_bytes: u64) -> Self {
+    pub fn open(path: &Path) -> Self {
         let (jobs_tx, jobs_rx) = mpsc::sync_channel(WORKERS);
         let (done_tx, done_rx) = mpsc::sync_channel(2 * WORKERS);
         let jobs_rx = Arc::new(Mutex::new(jobs_rx));
@@ -223,7 +241,6 @@ impl ParallelStream {
         std::thread::spawn(move || producer(p, jobs_tx, done_tx));
         ParallelStream {
             path: path.to_path_buf(),
-            file_bytes,
             done: done_rx,
             pending: BTreeMap::new(),
             next_seq: 0,
@@ -246,12 +263,16 @@ impl ParallelStream {
                         Ok(true)
                     }
                     Done::End => Ok(false),
-                    Done::Truncated => Err(RecordError::Truncated {
-                        path: self.path.clone(),
-                        reason: "the file ends in the middle of a record".into(),
-                        recoverable_events: self.events,
-                        file_bytes: self.file_bytes,
-                    }),
+                    // only complete files (footer read at open) are streamed this way, so a
+                    // record reaching past the end is a corrupt length field, not a cut
+                    Done::Truncated => Err(RecordError::malformed(
+                        &self.path,
+                        format!(
+                            "{} after event {}; `helfand recover` saves the intact chunks",
+                            crate::reader::CORRUPT_LENGTH,
+                            self.events
+                        ),
+                    )),
                     Done::Failed(e) => Err(e),
                 };
             }

@@ -16,6 +16,20 @@ use std::path::{Path, PathBuf};
 /// Bytes of the footer record plus the closing magic.
 const FOOTER_AND_MAGIC: u64 = 1 + 8 + 20 + 8;
 
+/// What a record reaching past the end of a file that has its footer means.
+pub(crate) const CORRUPT_LENGTH: &str =
+    "a record's length field is corrupt (the record reaches past the end of the file, which has its footer, so the file is not cut short)";
+
+/// Whether the file ends with the MCAP magic (its footer was written).
+fn ends_with_magic(file: &mut File, len: u64) -> bool {
+    let mut tail = [0u8; 8];
+    len >= 16
+        && file.seek(SeekFrom::Start(len - 8)).is_ok()
+        && file.read_exact(&mut tail).is_ok()
+        && file.seek(SeekFrom::Start(0)).is_ok()
+        && tail == *mcap::MAGIC
+}
+
 /// A raw item of the record stream.
 pub(crate) enum Raw<'a> {
     Header {
@@ -24,7 +38,6 @@ pub(crate) enum Raw<'a> {
     Metadata(Metadata),
     Message {
         topic: Option<Topic>,
-        log_time: u64,
         data: &'a [u8],
     },
 }
@@ -38,18 +51,24 @@ pub(crate) struct RawStream {
     topics: HashMap<u16, Topic>,
     done: bool,
     file_bytes: u64,
+    /// The file ends with the MCAP magic: a record reaching past its end is a corrupt length.
+    complete: bool,
     /// Collision events handed out so far (all from complete, checked chunks).
     pub events: u64,
 }
 
 impl RawStream {
     pub fn open(path: &Path) -> Result<Self, RecordError> {
-        let file = File::open(path).map_err(|e| RecordError::io(path, e))?;
+        let mut file = File::open(path).map_err(|e| RecordError::io(path, e))?;
         let file_bytes = file.metadata().map_err(|e| RecordError::io(path, e))?.len();
+        let complete = ends_with_magic(&mut file, file_bytes);
         let options = LinearReaderOptions::default()
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
+            // (this reader decompresses chunks itself, and the limit also bounds their
+            // uncompressed size, which may exceed the file's: not capped at the file size as in
+            // parallel.rs)
             .with_record_length_limit(1 << 31);
         Ok(RawStream {
             path: path.to_path_buf(),
@@ -58,6 +77,7 @@ impl RawStream {
             topics: HashMap::new(),
             done: false,
             file_bytes,
+            complete,
             events: 0,
         })
     }
@@ -65,7 +85,23 @@ impl RawStream {
     fn convert(&self, e: McapError) -> RecordError {
         let path = self.path.clone();
         match e {
-            McapError::UnexpectedEof | McapError::UnexpectedEoc => RecordError::Truncated {
+            // the length limit is the file's size: a longer record reaches past its end
+            McapError::UnexpectedEof
+            | McapError::UnexpectedEoc
+            | McapError::RecordTooLarge { .. }
+                if self.complete =>
+            {
+                RecordError::malformed(
+                    &self.path,
+                    format!(
+                        "{CORRUPT_LENGTH} after event {}; `helfand recover` saves the intact chunks",
+                        self.events
+                    ),
+                )
+            }
+            McapError::UnexpectedEof
+            | McapError::UnexpectedEoc
+            | McapError::RecordTooLarge { .. } => RecordError::Truncated {
                 path,
                 reason: "the file ends in the middle of a record".into(),
                 recoverable_events: self.events,
@@ -140,7 +176,6 @@ impl RawStream {
                             )));
                         }
                         let channel = u16::from_le_bytes([data[0], data[1]]);
-                        let log_time = u64::from_le_bytes(data[6..14].try_into().expect("8 bytes"));
                         let topic = self.topics.get(&channel).copied();
                         let payload = &data[22..];
                         if topic == Some(Topic::Collisions) {
@@ -150,7 +185,6 @@ impl RawStream {
                         }
                         return Some(f(Raw::Message {
                             topic,
-                            log_time,
                             data: payload,
                         }));
                     }
@@ -216,6 +250,8 @@ pub struct Items {
     stream: ParallelStream,
     select: Select,
     path: PathBuf,
+    /// Time of the last snapshot read (decoded or not).
+    pub(crate) last_snapshot_time: Option<f64>,
 }
 
 impl Items {
@@ -246,11 +282,11 @@ impl Iterator for Items {
                             let b = CollisionBatch::decode(data)
                                 .map_err(|e| bad("collision batch", e))?;
                             let n = b.len() as u64;
-                            (Some(Item::Batch(b)), n)
+                            (Some(Item::Batch(b)), n, None)
                         } else {
                             let (_, n) = CollisionBatch::peek(data)
                                 .map_err(|e| bad("collision batch", e))?;
-                            (None, n)
+                            (None, n, None)
                         }
                     }
                     Topic::Snapshot if select.snapshots => (
@@ -258,13 +294,23 @@ impl Iterator for Items {
                             RecordedSnapshot::decode(data).map_err(|e| bad("snapshot", e))?,
                         )),
                         0,
+                        None,
                     ),
+                    // not decoded, but its time is noted (FORMAT.md §5.1: the first field, after
+                    // the 4-byte CDR header): a stream checks the last one against the run end
+                    Topic::Snapshot => {
+                        let time = data
+                            .get(4..12)
+                            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")));
+                        (None, 0, time)
+                    }
                     Topic::Measurement if select.measurements => (
                         Some(Item::Measurement(
                             serde_json::from_slice(data)
                                 .map_err(|e| bad("measurement", e.to_string()))?,
                         )),
                         0,
+                        None,
                     ),
                     Topic::RunEnd if select.run_end => (
                         Some(Item::RunEnd(
@@ -272,12 +318,19 @@ impl Iterator for Items {
                                 .map_err(|e| bad("run end", e.to_string()))?,
                         )),
                         0,
+                        None,
                     ),
-                    _ => (None, 0),
+                    _ => (None, 0, None),
                 })
             })?;
             match r {
-                Ok((item, events)) => {
+                Ok((item, events, snapshot_time)) => {
+                    if let Some(Item::Snapshot(s)) = &item {
+                        self.last_snapshot_time = Some(s.snapshot.time);
+                    }
+                    if snapshot_time.is_some() {
+                        self.last_snapshot_time = snapshot_time;
+                    }
                     self.stream.events += events;
                     if let Some(item) = item {
                         return Some(Ok(item));
@@ -303,8 +356,9 @@ pub struct Recording {
 }
 
 /// Reads the start of a file up to the run description: checks the magic, the profile and the
-/// format version. Returns the description (parsed and as stored) and the stream positioned after it.
-pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStream), RecordError> {
+/// format version. Returns the description as stored (parsed by the caller, which may prefer the
+/// run message of chunk 1) and the stream positioned after it.
+pub(crate) fn read_start(path: &Path) -> Result<(String, RawStream), RecordError> {
     let mut file = File::open(path).map_err(|e| RecordError::io(path, e))?;
     let mut magic = [0u8; 8];
     let mut got = 0;
@@ -351,7 +405,7 @@ pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStre
                 "no '{METADATA_RUN}' metadata record before the first message"
             )))
         }
-        Some(Err(RecordError::Truncated { .. })) => {
+        Some(Err(RecordError::Truncated { .. })) if !stream.complete => {
             return Err(RecordError::Truncated {
                 path: path.to_path_buf(),
                 reason: "the file ends before the run description".into(),
@@ -361,11 +415,10 @@ pub(crate) fn read_start(path: &Path) -> Result<(RunDescription, String, RawStre
         }
         Some(Err(e)) => return Err(e),
     };
-    let description = parse_description(path, &json)?;
-    Ok((description, json, stream))
+    Ok((json, stream))
 }
 
-fn parse_description(path: &Path, json: &str) -> Result<RunDescription, RecordError> {
+pub(crate) fn parse_description(path: &Path, json: &str) -> Result<RunDescription, RecordError> {
     let value: serde_json::Value = serde_json::from_str(json)
         .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))?;
     if value.get("format").and_then(|f| f.as_str()) != Some(FORMAT_NAME) {
@@ -385,8 +438,24 @@ fn parse_description(path: &Path, json: &str) -> Result<RunDescription, RecordEr
             supported: FORMAT_VERSION,
         });
     }
-    serde_json::from_value(value)
-        .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))
+    let d: RunDescription = serde_json::from_value(value)
+        .map_err(|e| RecordError::malformed(path, format!("run description: {e}")))?;
+    // nu, N and the box are written together (nu = N pi sigma^2 / (4 L_x L_y)); a change to one
+    // would make every Enskog-normalised result wrong
+    let [lx, ly] = d.box_size;
+    let nu_of_box = d.n as f64 * std::f64::consts::PI / (4.0 * lx * ly);
+    // written so that NaN anywhere is inconsistent
+    let consistent = lx > 0.0 && ly > 0.0 && (d.nu / nu_of_box - 1.0).abs() <= 1e-9;
+    if !consistent {
+        return Err(RecordError::malformed(
+            path,
+            format!(
+                "run description: nu = {} does not match N = {} disks in its box {lx} x {ly} (nu = {nu_of_box})",
+                d.nu, d.n
+            ),
+        ));
+    }
+    Ok(d)
 }
 
 /// The payload of the first message, when it is the run description (FORMAT.md: the first
@@ -474,7 +543,8 @@ impl Recording {
     /// [`RecordError::ChecksumMismatch`]. Chunk checksums are checked while streaming.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, RecordError> {
         let path = path.as_ref();
-        let (description, description_json, mut stream) = read_start(path)?;
+        let (metadata_json, mut stream) = read_start(path)?;
+        let metadata = parse_description(path, &metadata_json);
         let mut file = File::open(path).map_err(|e| RecordError::io(path, e))?;
         let file_bytes = file.metadata().map_err(|e| RecordError::io(path, e))?.len();
         let truncated = |stream: &mut RawStream, reason: &str| -> RecordError {
@@ -518,7 +588,8 @@ impl Recording {
             summary_start,
             file_bytes - 8 - summary_start,
         )?;
-        if summary_crc != 0 {
+        // 0 ("not computed" in MCAP) is checked too: helfand always writes the CRC
+        {
             let computed = crc32fast::hash(&summary[..summary.len() - 4]);
             if computed != summary_crc {
                 return Err(RecordError::ChecksumMismatch {
@@ -573,11 +644,23 @@ impl Recording {
             .filter_map(|(id, n)| topics.get(&id).map(|t| (t.clone(), n)))
             .collect();
         let (description, description_json, description_mismatch) =
-            match first_run_message(&mut stream) {
-                Some(message) if message != description_json => {
-                    prefer_run_message(path, description, description_json, message)
+            match (metadata, first_run_message(&mut stream)) {
+                (Ok(d), Some(message)) if message != metadata_json => {
+                    prefer_run_message(path, d, metadata_json, message)
                 }
-                _ => (description, description_json, None),
+                (Ok(d), _) => (d, metadata_json, None),
+                // the metadata copy is unusable (not CRC-protected): the message may be fine
+                (Err(e), Some(message)) => match parse_description(path, &message) {
+                    Ok(d) => {
+                        // name the differing fields as for a usable copy, then why it is not
+                        let (d, json, note) = prefer_run_message(path, d, metadata_json, message);
+                        let note =
+                            note.map(|n| format!("{n}; the metadata copy is unusable ({e})"));
+                        (d, json, note)
+                    }
+                    Err(_) => return Err(e),
+                },
+                (Err(e), None) => return Err(e),
             };
         Ok(Recording {
             path: path.to_path_buf(),
@@ -631,9 +714,10 @@ impl Recording {
     /// The decoded messages of the chosen topics, streamed in file order.
     pub fn items(&self, select: Select) -> Result<Items, RecordError> {
         Ok(Items {
-            stream: ParallelStream::open(&self.path, self.file_bytes),
+            stream: ParallelStream::open(&self.path),
             select,
             path: self.path.clone(),
+            last_snapshot_time: None,
         })
     }
 

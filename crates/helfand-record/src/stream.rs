@@ -5,7 +5,7 @@
 //! says; a gap or a repeat is an error naming both.
 
 use crate::error::RecordError;
-use crate::format::{CollisionBatch, Measurement, RecordedSnapshot, SnapshotKind};
+use crate::format::{CollisionBatch, Gap, Measurement, RecordedSnapshot, SnapshotKind};
 use crate::reader::{Item, Items, Recording, Select};
 use helfand_engine::{Collision, Snapshot};
 use std::collections::VecDeque;
@@ -95,6 +95,9 @@ pub struct CollisionStream {
     /// Measurements read on the way, in file order, with the event index the stream was at when
     /// each was read (only collected after [`with_measurements`](Self::with_measurements)).
     measurements: VecDeque<(u64, Measurement)>,
+    /// The gaps of a recovered file that the stream may jump (only verify's stream: every other
+    /// stream refuses a file with a gap after its start when it is opened).
+    gaps: Vec<Gap>,
 }
 
 impl Recording {
@@ -106,6 +109,30 @@ impl Recording {
     /// The chosen starting snapshot and every event after it. Reads the file up to that
     /// snapshot (without decoding the collision batches before it).
     pub fn stream(&self, start: StreamStart) -> Result<CollisionStream, RecordError> {
+        let stream = self.stream_across_gaps(start)?;
+        let from = stream.start.snapshot.collisions;
+        // a gap that starts inside the replayed range (one before the start is harmless: the
+        // stream skips those events anyway)
+        if let Some(gap) = stream
+            .gaps
+            .iter()
+            .find(|g| g.from_event.is_some() && g.to_event > from)
+        {
+            return Err(RecordError::Gap {
+                path: self.path().to_path_buf(),
+                gap: gap.describe(),
+            });
+        }
+        Ok(stream)
+    }
+
+    /// [`stream`](Self::stream) that continues across the gaps of a recovered file: at the
+    /// snapshot after a gap the stream jumps to that snapshot's event index (verify replays each
+    /// segment from its snapshot).
+    pub(crate) fn stream_across_gaps(
+        &self,
+        start: StreamStart,
+    ) -> Result<CollisionStream, RecordError> {
         let mut items = self.items(Select {
             snapshots: true,
             batches: false,
@@ -125,6 +152,20 @@ impl Recording {
                 Some(Ok(_)) => {}
             }
         };
+        let d = self.description();
+        if first.snapshot.positions.len() != d.n || first.snapshot.box_size != d.box_size {
+            return Err(RecordError::malformed(
+                self.path(),
+                format!(
+                    "the snapshot at t = {} holds {} disks in a box {:?}; the run description says N = {} in {:?}",
+                    first.snapshot.time,
+                    first.snapshot.positions.len(),
+                    first.snapshot.box_size,
+                    d.n,
+                    d.box_size
+                ),
+            ));
+        }
         let events_before_start = items.events_read();
         items.select(Select {
             snapshots: true,
@@ -146,6 +187,7 @@ impl Recording {
             pos: 0,
             done: false,
             measurements: VecDeque::new(),
+            gaps: self.end().gaps.clone(),
         })
     }
 }
@@ -255,10 +297,15 @@ impl CollisionStream {
                 None => {
                     self.done = true;
                     let at = self.next_event();
-                    return match self.end_event {
-                        Some(end) if end != at => Some(Err(self.order_error(format!(
+                    return match (self.end_event, self.end_time, self.items.last_snapshot_time) {
+                        (Some(end), ..) if end != at => Some(Err(self.order_error(format!(
                             "the file ends at event {at}, its run end at event {end} (events missing or repeated)"
                         )))),
+                        // a replay runs to the run end's end_time: it must be the last snapshot's
+                        (_, Some(end), Some(last)) if end != last => Some(Err(RecordError::malformed(
+                            &self.path,
+                            format!("the run end says the last snapshot is at t = {end}, the file's is at t = {last}"),
+                        ))),
                         _ => None,
                     };
                 }
@@ -280,7 +327,18 @@ impl CollisionStream {
                 }
                 Item::Snapshot(s) => {
                     let at = self.next_event();
-                    if s.snapshot.collisions != at {
+                    let gap = self
+                        .gaps
+                        .iter()
+                        .any(|g| g.from_event == Some(at) && g.to_event == s.snapshot.collisions);
+                    if gap {
+                        // the next segment of a recovered file: its events follow this snapshot
+                        self.batch = CollisionBatch {
+                            first_event: s.snapshot.collisions,
+                            ..CollisionBatch::default()
+                        };
+                        self.pos = 0;
+                    } else if s.snapshot.collisions != at {
                         self.done = true;
                         return Some(Err(self.order_error(format!(
                             "snapshot at t = {} is at event {}, the stream at event {at} (events missing or repeated)",
