@@ -636,17 +636,18 @@ fn collect(dir: &Path, plan: &SweepPlan, partial: bool) -> Result<ExitCode> {
         Ok(())
     })?;
     print_table(&summary);
-    let cpu_seconds: f64 = results.iter().map(|r| r.wall_seconds).sum();
+    // wall time of each task (on a busy machine larger than its CPU time)
+    let task_seconds: f64 = results.iter().map(|r| r.wall_seconds).sum();
     let collisions: u64 = results.iter().map(|r| r.total_collisions).sum();
     eprintln!(
-        "collected {} of {} tasks into {} ({} states): {:.3} M collisions in {:.1} CPU-s of the tasks ({:.2} M collisions/s per task)",
+        "collected {} of {} tasks into {} ({} states): {:.3} M collisions in {:.1} s of task wall time ({:.2} M collisions per task-second)",
         results.len(),
         plan.tasks.len(),
         dir.join("summary.json").display(),
         summary.states.len(),
         collisions as f64 / 1e6,
-        cpu_seconds,
-        collisions as f64 / cpu_seconds.max(1e-9) / 1e6
+        task_seconds,
+        collisions as f64 / task_seconds.max(1e-9) / 1e6
     );
     if !summary.missing_tasks.is_empty() {
         let list: Vec<String> = summary
