@@ -84,6 +84,18 @@ fn verdict(
     }
 }
 
+/// `note` plus, for a fit whose χ²/dof is far above 1, that its standard errors understate the
+/// uncertainty (so a verdict in standard errors from it reads as too sharp).
+fn with_fit_quality(note: &str, fit: Option<&Fit>) -> String {
+    match fit {
+        Some(f) if f.is_poor() => format!(
+            "{note} (poor fit, χ²/dof = {:.1}: the ± understates the uncertainty)",
+            f.chi2_per_dof.unwrap_or(f64::NAN)
+        ),
+        _ => note.to_string(),
+    }
+}
+
 /// One fit as text lines: model, parameters ± SE, χ²/dof, points, range and notes.
 pub fn fit_text(e: &FitEntry) -> String {
     let mut s = format!(
@@ -236,7 +248,7 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
                     source: paper::TABLE_I_SOURCE,
                 },
                 ours.and_then(|f| fit_param(f, name)),
-                "",
+                &with_fit_quality("", ours),
             ));
         }
     }
@@ -298,6 +310,7 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
         )
     });
     let pole_fit = pole.and_then(|e| e.fit.as_ref());
+    let pole_note = with_fit_quality(&pole_note, pole_fit);
     for (item, printed, name) in [
         ("Eq. 33: c", paper::POLE_C, "c"),
         ("Eq. 33: ν_η", paper::POLE_NU_ETA, "nu_eta"),
@@ -337,6 +350,7 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
         }
     });
     let heat_fit = heat.and_then(|e| e.fit.as_ref());
+    let heat_note = with_fit_quality(&heat_note, heat_fit);
     out.push(verdict(
         "Fig. 8: A of λ_kin/λ_col = A·exp(−ν/b)",
         paper::HEAT_RATIO_A,
@@ -366,20 +380,16 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
         &heat_note,
     ));
     // Fig. 4
-    let n0 = fits
-        .size_study
-        .exponential_free_n0
-        .fit
-        .as_ref()
-        .and_then(|f| fit_param(f, "N0"));
+    let n0_fit = fits.size_study.exponential_free_n0.fit.as_ref();
+    let n0 = n0_fit.and_then(|f| fit_param(f, "N0"));
     out.push(verdict(
         "Fig. 4: N₀ of D_∞ − D₀·exp(−N/N₀) at ν = 0.5",
         paper::SIZE_N0,
         n0,
-        if n0.is_none() {
-            " (needs ≥ 3 sizes at ν = 0.5)"
+        &if n0.is_none() {
+            " (needs ≥ 3 sizes at ν = 0.5)".to_string()
         } else {
-            ""
+            with_fit_quality("", n0_fit)
         },
     ));
     // Fig. 2, Fig. 9 and Z, at the largest N of the widest density sweep

@@ -209,6 +209,12 @@ fn finish(
             names.len()
         ));
     }
+    if data.weighted && dof > 0 && chi2 / dof as f64 > poor_fit_threshold(dof) {
+        notes.push(format!(
+            "{POOR_FIT_NOTE}: χ²/dof = {:.1} for {dof} dof; the model does not describe the points within their error bars, so the standard errors (taken at face value, not rescaled) understate the parameters' uncertainty",
+            chi2 / dof as f64
+        ));
+    }
     let x_min = data.x.iter().copied().fold(f64::INFINITY, f64::min);
     let x_max = data.x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let reported_chi2 = (data.weighted).then_some(chi2);
@@ -232,6 +238,22 @@ fn finish(
         unweighted_points_left_out: data.left_out,
         notes,
     })
+}
+
+/// The start of the note a fit carries when its χ²/dof is far above 1 ([`poor_fit_threshold`]).
+pub const POOR_FIT_NOTE: &str = "poor fit";
+
+/// χ²/dof above which a weighted fit is called poor: 1 + 3·√(2/dof), three standard deviations of
+/// χ²/dof above its mean for `dof` degrees of freedom (normal approximation).
+pub fn poor_fit_threshold(dof: usize) -> f64 {
+    1.0 + 3.0 * (2.0 / dof as f64).sqrt()
+}
+
+impl Fit {
+    /// True if the fit carries the [`POOR_FIT_NOTE`].
+    pub fn is_poor(&self) -> bool {
+        self.notes.iter().any(|n| n.starts_with(POOR_FIT_NOTE))
+    }
 }
 
 fn check_count(model: &str, data: &Prepared, needed: usize) -> Result<(), FitError> {
@@ -573,6 +595,25 @@ mod tests {
         }
         assert!(fit.chi2.unwrap() < 1e-12);
         assert_eq!(fit.dof, 6);
+    }
+
+    #[test]
+    fn a_model_that_misses_the_points_is_called_a_poor_fit() {
+        // a cubic through points of a steep exponential, with small error bars: χ²/dof ≫ 1
+        let points: Vec<FitPoint> = nus(0.05, 0.7, 12)
+            .into_iter()
+            .map(|x| FitPoint::new(x, (8.0 * x).exp(), Some(0.01)))
+            .collect();
+        let poor = fit_cubic(&points).unwrap();
+        assert!(poor.chi2_per_dof.unwrap() > poor_fit_threshold(poor.dof));
+        assert!(poor.is_poor(), "{:?}", poor.notes);
+        // the same model on its own curve is not
+        let truth = [1.0, 0.5, 2.0, -1.0];
+        let good: Vec<FitPoint> = nus(0.05, 0.7, 12)
+            .into_iter()
+            .map(|x| FitPoint::new(x, cubic(&truth, x), Some(0.01)))
+            .collect();
+        assert!(!fit_cubic(&good).unwrap().is_poor());
     }
 
     /// The pull (fitted − true)/SE of every parameter over many seeded noisy data sets has mean ≈ 0
