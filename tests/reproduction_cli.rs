@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{assert_one_line_error, helfand, scratch};
+use common::{assert_one_line_error, ok, scratch};
 use helfand::{run_one, RunSpec, Span};
 use helfand_analysis::{combine, Analysis, AnalysisOptions, Interval, ReplayObserver, Transport};
 use helfand_engine::{Lattice, SystemConfig};
@@ -119,16 +119,6 @@ fn remove_unless_kept(dir: &Path) {
     if std::env::var_os("HELFAND_KEEP_TEST_DIRS").is_none() {
         let _ = std::fs::remove_dir_all(dir);
     }
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = helfand(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
 }
 
 #[test]

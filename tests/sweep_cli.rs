@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{assert_one_line_error, helfand, scratch};
+use common::{assert_one_line_error, helfand, ok, scratch};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -19,16 +19,6 @@ const GRID: [&str; 8] = [
     "--seed",
     "7",
 ];
-
-fn ok(args: &[&str]) -> String {
-    let out = helfand(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

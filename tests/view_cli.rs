@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{assert_one_line_error, helfand, scratch};
+use common::{assert_one_line_error, helfand, ok, scratch};
 use helfand_viz::rerun;
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
@@ -71,23 +71,13 @@ fn rows(
     out
 }
 
-fn view(args: &[&str]) -> String {
-    let out = helfand(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
 #[test]
 fn saved_view_has_one_points2d_of_n_disks_per_frame_and_the_documented_entities() {
     let dir = scratch("view-save");
     let rrd = dir.join("v.rrd");
     let rrd_arg = rrd.to_str().unwrap();
     // frames at 0, 50, …, 250 t_E after the measurement start (which lasts ~300 t_E) → 6
-    let printed = view(&[
+    let printed = ok(&[
         "view",
         FIXTURE,
         "--save",
@@ -183,7 +173,7 @@ fn two_views_of_one_recording_hold_the_same_data() {
     let dir = scratch("view-deterministic");
     let (a, b) = (dir.join("a.rrd"), dir.join("b.rrd"));
     for p in [&a, &b] {
-        view(&[
+        ok(&[
             "view",
             FIXTURE,
             "--save",
@@ -236,7 +226,7 @@ fn save_refuses_existing_files_and_inputs_and_needs_a_sink() {
     let rrd_arg = rrd.to_str().unwrap();
     assert_one_line_error(&["view", FIXTURE, "--save", rrd_arg], "--force");
     assert_eq!(std::fs::read(&rrd).unwrap(), b"keep");
-    view(&[
+    ok(&[
         "view", FIXTURE, "--save", rrd_arg, "--force", "--every", "100",
     ]);
     assert!(std::fs::metadata(&rrd).unwrap().len() > 1000);

@@ -13,6 +13,17 @@ pub fn helfand(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+/// Runs `helfand`, which must succeed; returns its stdout.
+pub fn ok(args: &[&str]) -> String {
+    let out = helfand(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
 /// Runs `helfand`, which must succeed and print one JSON object.
 pub fn json(args: &[&str]) -> Value {
     let out = helfand(args);
