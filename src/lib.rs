@@ -32,8 +32,8 @@ pub static FONT_DEJAVU_SANS_SUBSET: &[u8] = include_bytes!("../assets/fonts/Deja
 
 use helfand_engine::measure::{Measurements, OnlineMeasurements};
 use helfand_engine::{
-    collisions_for, theory::Enskog, EngineError, Measure, Observer, RunOutcome, RunPlan,
-    Simulation, SystemConfig,
+    collisions_for, theory::Enskog, Checkpoint, EngineError, Measure, Observer, RunOutcome,
+    RunPlan, Simulation, Snapshot, SystemConfig,
 };
 use helfand_record::{EndReason, RecordError, RecordOptions, Recorder, RecordingStats};
 use std::path::PathBuf;
@@ -77,6 +77,20 @@ pub struct RunSpec {
     pub config: SystemConfig,
     pub plan: RunPlan,
     pub recording: Option<RecordingSpec>,
+    /// Where the run starts: the configuration's initial state, or an earlier run's end.
+    pub start: RunStart,
+}
+
+/// The state a run starts from.
+#[derive(Debug, Clone, Default)]
+pub enum RunStart {
+    /// The configuration's initial lattice and velocities ([`SystemConfig::initial_state`]).
+    #[default]
+    Initial,
+    /// An earlier run's engine checkpoint: the run continues it exactly.
+    Checkpoint(Box<Checkpoint>),
+    /// An earlier run's snapshot: a fresh start from its positions and velocities.
+    Snapshot(Box<Snapshot>),
 }
 
 /// Where and how to record a run.
@@ -112,7 +126,13 @@ impl RunSpec {
             config,
             plan,
             recording: None,
+            start: RunStart::Initial,
         }
+    }
+
+    /// The same run, started from `start` instead of the initial state.
+    pub fn starting_from(self, start: RunStart) -> Self {
+        RunSpec { start, ..self }
     }
 
     /// The same run, recorded.
@@ -247,7 +267,11 @@ pub enum RunError {
 /// recording's end reason is the run's: completed, or interrupted if an observer stopped it.
 pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunReport, RunError> {
     let config = spec.config.clone();
-    let mut sim = Simulation::new(&config)?;
+    let mut sim = match &spec.start {
+        RunStart::Initial => Simulation::new(&config)?,
+        RunStart::Checkpoint(c) => Simulation::from_checkpoint(c)?,
+        RunStart::Snapshot(s) => Simulation::from_snapshot(s, Default::default())?,
+    };
     let box_size = sim.state().box_size();
     let mut measurements = OnlineMeasurements::new(config.nu);
     let mut recorder = match &spec.recording {
@@ -291,8 +315,9 @@ pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunRepo
             };
         }
     };
+    // the engine state the run ended in goes into the file, for an exact `simulate --resume`
     let recording = recorder
-        .map(|r| r.finish(EndReason::of_run(&outcome)))
+        .map(|r| r.finish_with(EndReason::of_run(&outcome), Some(&sim.checkpoint())))
         .transpose()?;
     Ok(RunReport {
         config,

@@ -115,7 +115,7 @@ fn a_corrupt_length_field_is_not_called_truncated() {
     let dir = scratch("corrupt-length");
     let mut bytes = std::fs::read(fixture()).unwrap();
     // the fixture's fourth chunk record (FORMAT.md §1: opcode 0x06, then its u64 length)
-    let chunk = 142_627;
+    let chunk = 141_949;
     assert_eq!(bytes[chunk], 0x06, "the fixture's fourth chunk");
     bytes[chunk + 4] ^= 0x01;
     let broken = dir.join("length.mcap");
@@ -140,7 +140,7 @@ fn analyse_names_a_path_once() {
     assert_eq!(err.matches("missing.mcap").count(), 1, "{err}");
     // a damaged file too (the error of the reader names it already)
     let mut bytes = std::fs::read(fixture()).unwrap();
-    bytes[142_627 + 20_000] ^= 0x55;
+    bytes[141_949 + 20_000] ^= 0x55;
     let broken = dir.join("flipped.mcap");
     std::fs::write(&broken, &bytes).unwrap();
     let out = helfand(&["analyse", broken.to_str().unwrap()]);
@@ -207,7 +207,7 @@ fn a_full_disk_says_so_and_recover_saves_the_file() {
 fn recover_reports_the_gap_and_analyse_refuses_to_bridge_it() {
     let dir = scratch("recover-gap");
     let mut bytes = std::fs::read(fixture()).unwrap();
-    bytes[142_627 + 20_000] ^= 0x55; // inside the fixture's fourth chunk
+    bytes[141_949 + 20_000] ^= 0x55; // inside the fixture's fourth chunk
     let broken = dir.join("flipped.mcap");
     std::fs::write(&broken, &bytes).unwrap();
     let fixed = dir.join("fixed.mcap");
@@ -215,12 +215,12 @@ fn recover_reports_the_gap_and_analyse_refuses_to_bridge_it() {
     let out = helfand(&["recover", b, f]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{out:?}");
-    assert!(text.contains("recovered 8926 collisions"), "{text}");
+    assert!(text.contains("recovered 8896 collisions"), "{text}");
     assert!(
-        text.contains("damaged: bytes 142627..189752 of the input (chunk checksum mismatch)"),
+        text.contains("damaged: bytes 141949..189123 of the input (chunk checksum mismatch)"),
         "{text}"
     );
-    assert!(text.contains("gap: events 2900..3894 lost"), "{text}");
+    assert!(text.contains("gap: events 2870..3894 lost"), "{text}");
     let out = helfand(&["info", f]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("segments: 2"), "{text}");

@@ -8,6 +8,7 @@ pub mod record;
 pub mod recover;
 pub mod report;
 pub mod reproduce;
+pub mod resume;
 pub mod simulate;
 pub mod simulate_limits;
 pub mod structure;

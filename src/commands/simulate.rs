@@ -9,11 +9,11 @@ use crate::progress::{Goal, Progress};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use helfand::{
-    run_one, RunReport, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK, DEFAULT_MEASURE_PER_DISK,
-    DEFAULT_SAMPLE_DT_TE,
+    run_one, RunReport, RunSpec, RunStart, Span, DEFAULT_EQUILIBRATE_PER_DISK,
+    DEFAULT_MEASURE_PER_DISK, DEFAULT_SAMPLE_DT_TE,
 };
 use helfand_engine::{Lattice, Measure, StopOnFlag, SystemConfig};
-use helfand_record::{RecordOptions, SinkOptions, DEFAULT_CHUNK_SIZE};
+use helfand_record::{ParentRun, RecordOptions, SinkOptions, DEFAULT_CHUNK_SIZE};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -44,9 +44,18 @@ pub struct SimulateArgs {
     /// Seed of the velocity generator.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Equilibration length in collisions per disk (each collision counts for both disks).
-    #[arg(long = "equilibrate", value_name = "C", default_value_t = DEFAULT_EQUILIBRATE_PER_DISK, value_parser = non_negative, allow_negative_numbers = true)]
-    pub equilibrate_per_disk: f64,
+    /// Equilibration length in collisions per disk (each collision counts for both disks)
+    /// [default: 100; 0 with --resume].
+    #[arg(long = "equilibrate", value_name = "C", value_parser = non_negative, allow_negative_numbers = true)]
+    pub equilibrate_per_disk: Option<f64>,
+    /// Continue the run recorded in REC.mcap from its end, with N, ν, lattice and seed taken
+    /// from it: exactly (the collisions are those the recorded run would have gone on with)
+    /// when the file ends with an engine checkpoint, as every completed or interrupted recording
+    /// does; else, with a note, afresh from its last snapshot. The new recording (--record)
+    /// names its parent and the event index it starts at; event indices and times go on from
+    /// the parent's.
+    #[arg(long, value_name = "REC.mcap", conflicts_with_all = ["n", "nu", "lattice", "cells", "seed", "record_dir"])]
+    pub resume: Option<PathBuf>,
     /// Measurement length in collisions per disk.
     #[arg(long = "collisions-per-disk", value_name = "C", default_value_t = DEFAULT_MEASURE_PER_DISK, value_parser = positive, conflicts_with_all = ["time_te", "time_abs"], allow_negative_numbers = true)]
     pub measure_per_disk: f64,
@@ -112,9 +121,26 @@ pub struct SimulateArgs {
     /// Frame interval of the live view, in absolute simulated time.
     #[arg(long, value_name = "T", value_parser = positive, requires = "viewing", allow_negative_numbers = true)]
     pub view_every_abs: Option<f64>,
+    /// With --resume: the state the run starts from (set from the recording, not a flag).
+    #[arg(skip)]
+    pub start: RunStart,
+    /// With --resume: the parent named in the new recording's run description.
+    #[arg(skip)]
+    pub parent: Option<ParentRun>,
 }
 
 impl SimulateArgs {
+    /// The equilibration in collisions per disk: as given, else the default (none for a resumed
+    /// run, whose parent was equilibrated).
+    pub fn equilibrate(&self) -> f64 {
+        let default = if self.resume.is_some() {
+            0.0
+        } else {
+            DEFAULT_EQUILIBRATE_PER_DISK
+        };
+        self.equilibrate_per_disk.unwrap_or(default)
+    }
+
     pub fn config(&self, seed: u64) -> SystemConfig {
         SystemConfig {
             n: self.n,
@@ -153,10 +179,11 @@ impl SimulateArgs {
     pub fn spec(&self, seed: u64, record: Option<&Path>) -> RunSpec {
         let spec = RunSpec::new(
             self.config(seed),
-            self.equilibrate_per_disk,
+            self.equilibrate(),
             self.measure(),
             self.sample_dt(),
-        );
+        )
+        .starting_from(self.start.clone());
         match record {
             Some(path) => spec.recorded(
                 path,
@@ -168,6 +195,7 @@ impl SimulateArgs {
                         overwrite: self.force,
                         ..SinkOptions::default()
                     },
+                    parent: self.parent.clone(),
                     ..RecordOptions::default()
                 },
             ),
@@ -207,7 +235,7 @@ fn run_spec(
     run_one(spec, &mut ((StopOnFlag::new(&stop), &mut progress), live)).map_err(cli_error)
 }
 
-fn report_json(r: &RunReport) -> serde_json::Value {
+fn report_json(r: &RunReport, parent: Option<&ParentRun>) -> serde_json::Value {
     let (config, plan, m) = (&r.config, &r.plan, &r.measurements);
     json!({
         "n": config.n,
@@ -242,12 +270,14 @@ fn report_json(r: &RunReport) -> serde_json::Value {
         "collisions_per_second": r.collisions_per_second(),
         "interrupted": r.interrupted(),
         "recording": r.recording.as_ref().map(super::record::summary_json),
+        "resumed_from": parent,
     })
 }
 
-pub fn run(args: SimulateArgs) -> Result<ExitCode> {
+pub fn run(mut args: SimulateArgs) -> Result<ExitCode> {
     // the handler first, so that a SIGINT at any later moment stops the run cleanly
     super::record::stop_flag()?;
+    super::resume::prepare(&mut args)?;
     super::simulate_limits::check(&args)?;
     if args.trajectories > 1 {
         if args.view || args.view_connect.is_some() {
@@ -275,8 +305,11 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode> {
     // what the viewer did not receive is an error, reported after the run's results
     let viewed = super::view_live::finish(live);
     if args.json {
-        println!("{}", report_json(&run));
+        println!("{}", report_json(&run, args.parent.as_ref()));
     } else {
+        if let Some(p) = &args.parent {
+            println!("{}", resumed_line(p));
+        }
         print_table(&run);
         if let Some(r) = &run.recording {
             println!(
@@ -417,7 +450,7 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             "record_dir": dir.display().to_string(),
             "z_virial_mean": mean,
             "z_virial_stderr_over_trajectories": se,
-            "runs": runs.iter().map(report_json).collect::<Vec<_>>(),
+            "runs": runs.iter().map(|r| report_json(r, None)).collect::<Vec<_>>(),
         });
         println!("{value}");
     } else {
@@ -454,6 +487,17 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn resumed_line(p: &ParentRun) -> String {
+    let how = match p.continuation {
+        helfand_record::Continuation::Checkpoint => "its exact continuation",
+        helfand_record::Continuation::Snapshot => "afresh from its last snapshot",
+    };
+    format!(
+        "resumed from {} at event {}, t = {}: {how}",
+        p.file, p.event_index, p.time
+    )
 }
 
 fn tensor(p: [f64; 3]) -> serde_json::Value {

@@ -30,6 +30,11 @@ pub fn run(args: VerifyArgs) -> Result<ExitCode> {
             r.segments + 1
         );
     }
+    if r.checkpoint_checked {
+        println!(
+            "engine checkpoint: restores the end snapshot's state exactly (simulate --resume continues this run bit for bit)"
+        );
+    }
     println!(
         "largest deviations: ||r_ij| - sigma| {:.1e}, separation {:.1e}, snapshot positions {:.1e}, velocities {:.1e}, relative energy {:.1e}, measured kinetic energy {:.1e} (tolerance {:.0e})",
         r.max_contact_error,

@@ -36,7 +36,11 @@ pub fn live_view(args: &SimulateArgs) -> Result<Live> {
         "# helfand simulate (live)\n\nN = {}, ν = {}, {} lattice, seed {}; equilibration {} \
          collisions per disk, then the measurement phase.\n\nFrames every {every:.6} time \
          units (the first collision at or after each multiple), from the run's start.\n",
-        args.n, args.nu, args.lattice, args.seed, args.equilibrate_per_disk
+        args.n,
+        args.nu,
+        args.lattice,
+        args.seed,
+        args.equilibrate()
     );
     // a live run is its own recording to Rerun (random id): two runs are two recordings
     let rec = open_stream(&sink, None)?;

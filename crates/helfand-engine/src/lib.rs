@@ -42,7 +42,7 @@ pub use observer::{
 pub use queue::{CalendarQueue, EventQueue, HeapQueue, ReferenceQueue};
 pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
 pub use sim::{
-    estimated_memory_bytes, pair_collision_time, Advanced, EngineOptions, EventCounters, Limit,
-    SampleClock, Simulation,
+    estimated_memory_bytes, pair_collision_time, Advanced, Checkpoint, EngineOptions,
+    EventCounters, Limit, SampleClock, Simulation,
 };
 pub use state::{Neumaier, Snapshot, State};

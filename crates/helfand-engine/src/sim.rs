@@ -5,7 +5,10 @@ use crate::config::{InitialState, SystemConfig};
 use crate::error::EngineError;
 use crate::observer::{Collision, Control, Observer, Phase};
 use crate::queue::{CalendarQueue, EventQueue};
-use crate::state::{CellGrid, Disk, State, NONE};
+use crate::state::{CellGrid, Disk, Snapshot, State, NONE};
+
+mod checkpoint;
+pub use checkpoint::Checkpoint;
 
 /// Overlap allowed before the state is declared inconsistent: distance < σ(1 − 1e-9).
 const OVERLAP_TOLERANCE: f64 = 1e-9;

@@ -28,6 +28,7 @@ pub enum Topic {
     Collisions,
     Measurement,
     RunEnd,
+    Checkpoint,
 }
 
 /// How one topic appears in the file.
@@ -80,16 +81,24 @@ pub const TOPICS: [TopicSpec; Topic::COUNT] = [
         schema: crate::schemas::RUN_END_SCHEMA,
         message_encoding: "json",
     },
+    TopicSpec {
+        name: "/helfand/checkpoint",
+        schema_name: CHECKPOINT_SCHEMA_NAME,
+        schema_encoding: "ros2msg",
+        schema: CHECKPOINT_SCHEMA,
+        message_encoding: "cdr",
+    },
 ];
 
 impl Topic {
     /// Every topic, in channel order.
-    pub const ALL: [Topic; 5] = [
+    pub const ALL: [Topic; 6] = [
         Topic::Run,
         Topic::Snapshot,
         Topic::Collisions,
         Topic::Measurement,
         Topic::RunEnd,
+        Topic::Checkpoint,
     ];
     pub const COUNT: usize = Self::ALL.len();
 
@@ -128,6 +137,36 @@ int32[] image_y
 float64[] vx          # velocities
 float64[] vy
 uint8 kind            # 0 recording start, 1 measurement start, 2 periodic, 3 end
+";
+
+pub const CHECKPOINT_SCHEMA_NAME: &str = "helfand_msgs/msg/EngineCheckpoint";
+pub const CHECKPOINT_SCHEMA: &str = "\
+# The engine's whole internal state at the end of a run, for an exact continuation (simulate --resume).
+float64 box_x
+float64 box_y
+float64 epoch               # simulated time = epoch + internal time
+float64 now                 # internal time now
+uint64 collisions           # collisions executed = index of the next event
+float64 stall_time          # internal time of the last event
+uint64 stall_events         # events at exactly stall_time
+uint32 cells_x              # cells of the grid per side
+uint32 cells_y
+uint32 cell_capacity        # slots per cell
+float64[] x                 # position at the disk's own clock t (internal time)
+float64[] y
+float64[] vx
+float64[] vy
+float64[] t
+float64[] collision         # predicted collision (internal time, inf for none)
+float64[] crossing          # next cell crossing (internal time)
+uint32[] partner            # partner of the predicted collision (4294967295 for none)
+uint32[] partner_count      # the partner's collision count when predicted
+uint32[] count              # the disk's collision count (wrapping)
+int32[] image_x             # periodic image counters
+int32[] image_y
+uint8[] direction           # next crossing: 0 +x, 1 -x, 2 +y, 3 -y
+uint32[] cell               # cell, packed (cy << 16) | cx
+uint32[] slot               # slot in the cell's list
 ";
 
 pub const BATCH_SCHEMA_NAME: &str = "helfand_msgs/msg/CollisionBatch";
@@ -217,6 +256,10 @@ impl<'a> Cdr<'a> {
     pub fn u8(&mut self, x: u8) {
         self.buf.push(x);
     }
+    pub fn u32(&mut self, x: u32) {
+        self.align(4);
+        self.buf.extend_from_slice(&x.to_le_bytes());
+    }
     pub fn u64(&mut self, x: u64) {
         self.align(8);
         self.buf.extend_from_slice(&x.to_le_bytes());
@@ -247,6 +290,10 @@ impl<'a> Cdr<'a> {
         for x in xs {
             self.buf.extend_from_slice(&x.to_le_bytes());
         }
+    }
+    pub fn u8s(&mut self, xs: &[u8]) {
+        self.len(xs.len());
+        self.buf.extend_from_slice(xs);
     }
 }
 
@@ -288,6 +335,12 @@ impl<'a> CdrReader<'a> {
     pub fn u8(&mut self) -> CdrResult<u8> {
         Ok(self.take(1)?[0])
     }
+    pub fn u32(&mut self) -> CdrResult<u32> {
+        self.align(4);
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().expect("4 bytes"),
+        ))
+    }
     pub fn u64(&mut self) -> CdrResult<u64> {
         self.align(8);
         Ok(u64::from_le_bytes(
@@ -324,6 +377,75 @@ impl<'a> CdrReader<'a> {
     pub fn i32s(&mut self) -> CdrResult<Vec<i32>> {
         Ok(self.u32s()?.into_iter().map(|x| x as i32).collect())
     }
+    pub fn u8s(&mut self) -> CdrResult<Vec<u8>> {
+        let n = self.len()?;
+        Ok(self.take(n)?.to_vec())
+    }
+}
+
+/// The engine checkpoint message (`/helfand/checkpoint`): [`helfand_engine::Checkpoint`] field by
+/// field. Decoding checks only the layout; whether the state is one the engine can continue is
+/// [`helfand_engine::Simulation::from_checkpoint`]'s to say.
+pub fn encode_checkpoint(c: &helfand_engine::Checkpoint, buf: &mut Vec<u8>) {
+    let mut cdr = Cdr::new(buf);
+    cdr.f64(c.box_size[0]);
+    cdr.f64(c.box_size[1]);
+    cdr.f64(c.epoch);
+    cdr.f64(c.now);
+    cdr.u64(c.collisions);
+    cdr.f64(c.stall_time);
+    cdr.u64(c.stall_events);
+    cdr.u32(c.cells[0]);
+    cdr.u32(c.cells[1]);
+    cdr.u32(c.cell_capacity);
+    for column in [&c.x, &c.y, &c.vx, &c.vy, &c.t, &c.collision, &c.crossing] {
+        cdr.f64s(column.iter().copied());
+    }
+    for column in [&c.partner, &c.partner_count, &c.count] {
+        cdr.u32s(column.iter().copied());
+    }
+    cdr.i32s(c.image_x.iter().copied());
+    cdr.i32s(c.image_y.iter().copied());
+    cdr.u8s(&c.direction);
+    cdr.u32s(c.cell.iter().copied());
+    cdr.u32s(c.slot.iter().copied());
+}
+
+/// The mirror of [`encode_checkpoint`].
+pub fn decode_checkpoint(data: &[u8]) -> CdrResult<helfand_engine::Checkpoint> {
+    let mut r = CdrReader::new(data)?;
+    let box_size = [r.f64()?, r.f64()?];
+    let (epoch, now) = (r.f64()?, r.f64()?);
+    let collisions = r.u64()?;
+    let stall_time = r.f64()?;
+    let stall_events = r.u64()?;
+    let cells = [r.u32()?, r.u32()?];
+    let cell_capacity = r.u32()?;
+    Ok(helfand_engine::Checkpoint {
+        box_size,
+        epoch,
+        now,
+        collisions,
+        stall_time,
+        stall_events,
+        cells,
+        cell_capacity,
+        x: r.f64s()?,
+        y: r.f64s()?,
+        vx: r.f64s()?,
+        vy: r.f64s()?,
+        t: r.f64s()?,
+        collision: r.f64s()?,
+        crossing: r.f64s()?,
+        partner: r.u32s()?,
+        partner_count: r.u32s()?,
+        count: r.u32s()?,
+        image_x: r.i32s()?,
+        image_y: r.i32s()?,
+        direction: r.u8s()?,
+        cell: r.u32s()?,
+        slot: r.u32s()?,
+    })
 }
 
 /// One batch of collision events as stored (structure of arrays).
@@ -510,6 +632,35 @@ pub struct RunDescription {
     pub batch_size: u32,
     /// Enskog predictions with Henderson's g₂ at `nu`.
     pub enskog: helfand_engine::theory::Enskog,
+    /// The recording this run continues (`simulate --resume`); absent for a run from its
+    /// initial state, so older files read unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<ParentRun>,
+}
+
+/// Where a resumed run starts: its parent recording and the state it continues from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParentRun {
+    /// The parent recording's file name, as it was given.
+    pub file: String,
+    /// The parent's end: the event index of this run's first collision, and the time.
+    pub event_index: u64,
+    pub time: f64,
+    /// `checkpoint`: continued from the parent's engine checkpoint, so the collisions are
+    /// exactly those the parent run would have gone on with; `snapshot`: started afresh from the
+    /// parent's last snapshot (the parent has no checkpoint), a new trajectory of that state.
+    pub continuation: Continuation,
+    /// The parent's run description had its own parent (a chain of resumed runs): its file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grandparent: Option<String>,
+}
+
+/// How a resumed run continues its parent ([`ParentRun::continuation`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Continuation {
+    Checkpoint,
+    Snapshot,
 }
 
 /// One periodic measurement (JSON).
@@ -659,7 +810,8 @@ mod tests {
             | Topic::Snapshot
             | Topic::Collisions
             | Topic::Measurement
-            | Topic::RunEnd => t,
+            | Topic::RunEnd
+            | Topic::Checkpoint => t,
         };
         for t in [
             Topic::Run,
@@ -667,12 +819,45 @@ mod tests {
             Topic::Collisions,
             Topic::Measurement,
             Topic::RunEnd,
+            Topic::Checkpoint,
         ] {
             assert!(
                 Topic::ALL.contains(&every(t)),
                 "{t:?} is missing from Topic::ALL"
             );
         }
+    }
+
+    #[test]
+    fn checkpoint_round_trips_and_its_header_matches_format_md() {
+        use helfand_engine::{Simulation, SystemConfig};
+        let config = SystemConfig {
+            n: 50,
+            nu: 0.4,
+            lattice: helfand_engine::Lattice::Square,
+            seed: 2,
+            cells: None,
+        };
+        let mut sim = Simulation::new(&config).unwrap();
+        sim.advance(helfand_engine::Limit::Collisions(2000), None, &mut ())
+            .unwrap();
+        let c = sim.checkpoint();
+        let mut buf = Vec::new();
+        encode_checkpoint(&c, &mut buf);
+        assert_eq!(decode_checkpoint(&buf).unwrap(), c);
+        // FORMAT.md §5.3: scalars at 0..68, the first sequence's count at 68, x from 72
+        let at = |offset: usize, len: usize| &buf[4 + offset..4 + offset + len];
+        assert_eq!(at(0, 8), c.box_size[0].to_le_bytes());
+        assert_eq!(at(24, 8), c.now.to_le_bytes());
+        assert_eq!(at(32, 8), c.collisions.to_le_bytes());
+        assert_eq!(at(64, 4), c.cell_capacity.to_le_bytes());
+        assert_eq!(at(68, 4), 50u32.to_le_bytes());
+        assert_eq!(at(72, 8), c.x[0].to_le_bytes());
+        // 7 float64, 3 uint32, 2 int32, 1 uint8 and 2 uint32 sequences of n, with their counts
+        let n = 50;
+        assert!(buf.len() >= 4 + 72 + 7 * 8 * n + 7 * 4 * n + n);
+        // a cut payload is an error, not a panic
+        assert!(decode_checkpoint(&buf[..buf.len() - 3]).is_err());
     }
 
     #[test]

@@ -32,11 +32,12 @@ mod verify;
 
 pub use error::RecordError;
 pub use format::{
-    CollisionBatch, EndReason, Gap, HelfandMoments, Measurement, Parts, RecordedSnapshot,
-    RunDescription, RunEnd, SnapshotKind, Topic, TopicSpec, FORMAT_VERSION, TOPICS,
+    decode_checkpoint, encode_checkpoint, CollisionBatch, Continuation, EndReason, Gap,
+    HelfandMoments, Measurement, ParentRun, Parts, RecordedSnapshot, RunDescription, RunEnd,
+    SnapshotKind, Topic, TopicSpec, FORMAT_VERSION, TOPICS,
 };
 pub use moments::MomentAccumulator;
-pub use reader::{Item, Items, Recording, Select};
+pub use reader::{EndState, Item, Items, Recording, Select};
 pub use recorder::{describe, thread_cpu_seconds, RecordOptions, Recorder};
 pub use recover::{recover, recover_with, Damage, DescriptionSource, RecoverReport};
 pub use sink::{

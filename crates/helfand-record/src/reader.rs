@@ -754,4 +754,43 @@ impl Recording {
             Err(e) => Some(Err(e)),
         }))
     }
+
+    /// Where a continuation of this recording starts: its last snapshot and the engine
+    /// checkpoint written right after it (`None` for a run that did not end normally, a file
+    /// recovered past a gap, or one written before checkpoints existed). Reads the whole file
+    /// (snapshots and checkpoint are decoded, batches skipped).
+    pub fn end_state(&self) -> Result<EndState, RecordError> {
+        let mut stream = ParallelStream::open(&self.path);
+        let path = self.path.clone();
+        let mut end = EndState::default();
+        while let Some(r) = stream.next_with(&mut |raw| {
+            let bad = |what: &str, e: String| RecordError::malformed(&path, format!("{what}: {e}"));
+            match raw.topic {
+                Topic::Snapshot => Ok(Some(Item::Snapshot(
+                    RecordedSnapshot::decode(raw.data).map_err(|e| bad("snapshot", e))?,
+                ))),
+                Topic::Checkpoint => {
+                    let c = crate::format::decode_checkpoint(raw.data)
+                        .map_err(|e| bad("engine checkpoint", e))?;
+                    end.checkpoint = Some(c);
+                    Ok(None)
+                }
+                _ => Ok(None),
+            }
+        }) {
+            if let Some(Item::Snapshot(s)) = r? {
+                // a checkpoint belongs to the snapshot right before it
+                end.checkpoint = None;
+                end.last_snapshot = Some(s);
+            }
+        }
+        Ok(end)
+    }
+}
+
+/// The last state of a recording ([`Recording::end_state`]).
+#[derive(Debug, Clone, Default)]
+pub struct EndState {
+    pub last_snapshot: Option<RecordedSnapshot>,
+    pub checkpoint: Option<helfand_engine::Checkpoint>,
 }

@@ -9,8 +9,8 @@ use crate::format::*;
 use crate::moments::MomentAccumulator;
 use crate::sink::{McapSink, RecordingStats, SinkOptions};
 use helfand_engine::{
-    theory::Enskog, Collision, Control, Measure, Observer, ObserverError, ObserverResult, Phase,
-    RunOutcome, RunPlan, Snapshot, State, SystemConfig, RNG_NAME,
+    theory::Enskog, Checkpoint, Collision, Control, Measure, Observer, ObserverError,
+    ObserverResult, Phase, RunOutcome, RunPlan, Snapshot, State, SystemConfig, RNG_NAME,
 };
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
@@ -47,6 +47,8 @@ pub struct RecordOptions {
     /// Events per collision batch message.
     pub batch_size: usize,
     pub sink: SinkOptions,
+    /// The recording a resumed run continues, named in the run description.
+    pub parent: Option<ParentRun>,
 }
 
 impl Default for RecordOptions {
@@ -56,6 +58,7 @@ impl Default for RecordOptions {
             snapshot_every: None,
             batch_size: 4096,
             sink: SinkOptions::default(),
+            parent: None,
         }
     }
 }
@@ -93,6 +96,7 @@ pub fn describe(
         snapshot_every: options.snapshot_every,
         batch_size: options.batch_size as u32,
         enskog: Enskog::henderson(config.nu),
+        parent: options.parent.clone(),
     }
 }
 
@@ -100,6 +104,7 @@ enum ToWriter {
     Batch(u64, Vec<Collision>),
     Snapshot(Box<Snapshot>, SnapshotKind),
     Measurement(Box<Measurement>),
+    Checkpoint(Box<Checkpoint>),
     End(EndReason),
 }
 
@@ -134,6 +139,7 @@ fn writer_loop(
             }
             Ok(ToWriter::Snapshot(s, kind)) => sink.write_snapshot(&s, kind)?,
             Ok(ToWriter::Measurement(m)) => sink.write_measurement(&m)?,
+            Ok(ToWriter::Checkpoint(c)) => sink.write_checkpoint(&c)?,
             Ok(ToWriter::End(reason)) => return sink.finish(reason),
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => return sink.finish(EndReason::Aborted),
@@ -260,12 +266,32 @@ impl Recorder {
     /// Writes the run end with `reason` (see [`EndReason::of_run`]), waits for the file to be
     /// complete and returns what it holds. After a run that failed (so `finished` was never called)
     /// pass [`EndReason::Aborted`]: the file is closed without a final snapshot.
-    pub fn finish(mut self, reason: EndReason) -> Result<RecordingStats, RecordError> {
+    pub fn finish(self, reason: EndReason) -> Result<RecordingStats, RecordError> {
+        self.finish_with(reason, None)
+    }
+
+    /// [`Recorder::finish`], writing first the engine's `checkpoint` of the state the run ended
+    /// in (after the end snapshot: `simulate --resume` continues from it exactly). Pass it only
+    /// for a run that completed or was interrupted between events; it is left out when the file
+    /// has no end snapshot (nothing of the run was recorded).
+    pub fn finish_with(
+        mut self,
+        reason: EndReason,
+        checkpoint: Option<&Checkpoint>,
+    ) -> Result<RecordingStats, RecordError> {
         if let Some(r) = self.result.take() {
             return r;
         }
         if self.flush_batch().is_err() {
             return self.result.take().expect("send failure stores the error");
+        }
+        if let Some(c) = checkpoint.filter(|_| self.active && reason != EndReason::Aborted) {
+            if self
+                .send(ToWriter::Checkpoint(Box::new(c.clone())))
+                .is_err()
+            {
+                return self.result.take().expect("send failure stores the error");
+            }
         }
         if self.send(ToWriter::End(reason)).is_err() {
             return self.result.take().expect("send failure stores the error");

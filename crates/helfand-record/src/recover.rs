@@ -57,6 +57,7 @@ pub fn recover(broken: &Path, out: &Path) -> Result<RecoverReport, RecordError> 
 
 /// Where the copying is: in a segment (events must continue it) or in a gap (everything is
 /// skipped until the next snapshot).
+#[derive(Clone, Copy)]
 enum Phase {
     Copying,
     InGap {
@@ -423,6 +424,24 @@ impl Copier<'_> {
                 self.expected = Some(at);
                 self.last_time = Some(time);
                 sink.write_snapshot_raw(time, data, log_time)
+            }
+            Topic::Checkpoint => {
+                // the engine state after the last event: kept only where it still is that (the
+                // events up to it were all copied, no gap since), else resuming from it would
+                // skip what the recovered file lacks
+                let at = crate::format::decode_checkpoint(data).map(|c| c.collisions);
+                match (self.phase, at) {
+                    (Phase::Copying, Ok(at)) if Some(at) == self.expected => {
+                        sink.write_raw(Topic::Checkpoint, data, log_time)
+                    }
+                    _ => {
+                        self.notes.push(
+                            "the engine checkpoint is left out: it does not follow the last event kept"
+                                .into(),
+                        );
+                        Ok(())
+                    }
+                }
             }
             Topic::Measurement => {
                 // a measurement sits at event `collisions` and counts from the measurement-start

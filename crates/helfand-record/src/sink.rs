@@ -353,6 +353,16 @@ impl McapSink {
         self.message(Topic::Snapshot, log_time, data)
     }
 
+    /// The engine checkpoint, right after the end snapshot (FORMAT.md §5.3).
+    pub fn write_checkpoint(&mut self, c: &helfand_engine::Checkpoint) -> Result<(), RecordError> {
+        let mut buf = std::mem::take(&mut self.buf);
+        crate::format::encode_checkpoint(c, &mut buf);
+        let log_time = log_time(c.time()).max(self.max_log_time);
+        let r = self.message(Topic::Checkpoint, log_time, &buf);
+        self.buf = buf;
+        r
+    }
+
     pub fn write_measurement(&mut self, m: &Measurement) -> Result<(), RecordError> {
         let json = serde_json::to_vec(m).expect("serialisable");
         self.write_raw(Topic::Measurement, &json, log_time(m.time))

@@ -3,14 +3,15 @@
 //! index, positions, velocities, conserved totals), every measurement (where it sits, its time on
 //! the sample grid, its collision counts, kinetic energy and momentum of the replayed state), that
 //! every snapshot value is finite, that a completed or interrupted run ends with its final
-//! snapshot, and that the run description's two copies agree.
+//! snapshot, that the run description's two copies agree, and that an engine checkpoint restores
+//! the end snapshot's state exactly.
 
 use crate::error::RecordError;
-use crate::format::{EndReason, Measurement, RecordedSnapshot, SnapshotKind};
+use crate::format::{EndReason, Measurement, RecordedSnapshot, SnapshotKind, Topic};
 use crate::reader::Recording;
 use crate::stream::{Event, StreamStart};
 use helfand_engine::moments::PairVelocities;
-use helfand_engine::{Collision, FreeFlight, Neumaier};
+use helfand_engine::{CalendarQueue, Collision, FreeFlight, Neumaier, Simulation};
 
 /// Tolerance of every check (σ = 1 units; relative for energies).
 pub const TOLERANCE: f64 = 1e-9;
@@ -38,6 +39,9 @@ pub struct VerifyReport {
     pub max_measurement_energy_error: f64,
     /// Segments after the first (a recovered file with gaps: each replayed from its snapshot).
     pub segments: u64,
+    /// The file holds an engine checkpoint, and the state it restores is the end snapshot's
+    /// exactly.
+    pub checkpoint_checked: bool,
 }
 
 /// The replay state: the engine's free flight plus the conserved totals of the start.
@@ -179,6 +183,28 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
             rec.end().measurements,
             report.measurements_compared
         )));
+    }
+    if rec.message_count(Topic::Checkpoint.name()) > 0 {
+        // a second pass over the file (decompression only): the checkpoint is what `simulate
+        // --resume` continues from, so it must be the engine state of the end snapshot, exactly
+        let end = rec.end_state()?;
+        match (end.checkpoint, end.last_snapshot) {
+            (Some(c), Some(s)) if s.kind == SnapshotKind::End => {
+                let sim = Simulation::<CalendarQueue>::from_checkpoint(&c)
+                    .map_err(|e| fail(format!("the engine checkpoint: {e}")))?;
+                if sim.state().snapshot() != s.snapshot {
+                    return Err(fail(
+                        "the engine checkpoint does not restore the end snapshot's state".into(),
+                    ));
+                }
+                report.checkpoint_checked = true;
+            }
+            _ => {
+                return Err(fail(
+                    "the engine checkpoint does not come right after the end snapshot".into(),
+                ))
+            }
+        }
     }
     Ok(report)
 }

@@ -63,6 +63,7 @@ fn seed_file(dir: &Path) -> Vec<u8> {
             max_flush_interval: None,
             ..SinkOptions::default()
         },
+        ..RecordOptions::default()
     };
     let mut rec = Recorder::create(&path, &cfg, &plan, sim.state().box_size(), options).unwrap();
     let outcome = helfand_engine::run(&mut sim, &plan, &mut rec).unwrap();

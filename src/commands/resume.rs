@@ -1,0 +1,124 @@
+//! `simulate --resume REC`: the state a run continues from, read from a recording's end.
+
+use super::simulate::SimulateArgs;
+use anyhow::{bail, Context, Result};
+use helfand::RunStart;
+use helfand_engine::{CalendarQueue, Lattice, Simulation};
+use helfand_record::{Continuation, EndReason, ParentRun, Recording, SnapshotKind};
+
+/// Reads the end of the recording `--resume` names and makes `args` a run that continues it:
+/// N, ν, lattice, seed and cells from its run description, the start (checkpoint, else last
+/// snapshot) and the parent for the new run description. Prints a note when the continuation
+/// cannot be exact.
+pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
+    let Some(given) = args.resume.clone() else {
+        return Ok(());
+    };
+    if args.trajectories > 1 {
+        bail!("--resume continues one run; it does not go with --trajectories");
+    }
+    let path = super::record::find_recording(&given);
+    let rec = Recording::open(&path)?;
+    if let Some(out) = &args.record {
+        let out = super::record::resolve_path(out)?;
+        let same = match (path.canonicalize(), out.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        };
+        if same {
+            bail!(
+                "--record {} is the recording being resumed; record the continuation into a new file",
+                out.display()
+            );
+        }
+    }
+    let d = rec.description();
+    if rec.end().reason == EndReason::Aborted {
+        bail!(
+            "{} ended as aborted (the simulation failed), so its last state is not trusted; resume a recording that completed or was interrupted",
+            path.display()
+        );
+    }
+    let lattice: Lattice = d
+        .lattice
+        .parse()
+        .map_err(|e| anyhow::anyhow!("{}: lattice {:?}: {e}", path.display(), d.lattice))?;
+    let end = rec
+        .end_state()
+        .with_context(|| format!("cannot read the end of {}", path.display()))?;
+    let (start, continuation, index, time) = match (end.checkpoint, end.last_snapshot) {
+        (Some(c), _) => {
+            if c.n() != d.n || c.box_size != d.box_size {
+                bail!(
+                    "{}: its engine checkpoint ({} disks, box {:?}) does not match its run description ({} disks, box {:?})",
+                    path.display(),
+                    c.n(),
+                    c.box_size,
+                    d.n,
+                    d.box_size
+                );
+            }
+            // checked here, so a damaged checkpoint is reported as such, not as a failed run
+            Simulation::<CalendarQueue>::from_checkpoint(&c).map_err(|e| {
+                anyhow::anyhow!(
+                    "{}: its engine checkpoint is damaged ({e}); `helfand verify` checks the file",
+                    path.display()
+                )
+            })?;
+            let (index, time) = (c.collisions, c.time());
+            (
+                RunStart::Checkpoint(Box::new(c)),
+                Continuation::Checkpoint,
+                index,
+                time,
+            )
+        }
+        (None, Some(s)) => {
+            let snapshot = s.snapshot;
+            if snapshot.positions.len() != d.n {
+                bail!(
+                    "{}: its last snapshot holds {} disks, its run description {}",
+                    path.display(),
+                    snapshot.positions.len(),
+                    d.n
+                );
+            }
+            let why = if s.kind == SnapshotKind::End {
+                "it has no engine checkpoint (written before checkpoints existed, or recovered)"
+            } else {
+                "it does not end with its final snapshot (a cut or recovered file)"
+            };
+            eprintln!(
+                "note: {} cannot be continued exactly: {why}. Starting afresh from its last snapshot (event {}, t = {}): a new trajectory of that state, not the collisions the recorded run went on with.",
+                path.display(),
+                snapshot.collisions,
+                snapshot.time
+            );
+            let (index, time) = (snapshot.collisions, snapshot.time);
+            (
+                RunStart::Snapshot(Box::new(snapshot)),
+                Continuation::Snapshot,
+                index,
+                time,
+            )
+        }
+        (None, None) => bail!(
+            "{} holds no snapshot to continue from (nothing of the run was recorded)",
+            path.display()
+        ),
+    };
+    args.n = d.n;
+    args.nu = d.nu;
+    args.lattice = lattice;
+    args.seed = d.seed;
+    args.cells = d.cells;
+    args.start = start;
+    args.parent = Some(ParentRun {
+        file: given.display().to_string(),
+        event_index: index,
+        time,
+        continuation,
+        grandparent: d.parent.as_ref().map(|p| p.file.clone()),
+    });
+    Ok(())
+}
