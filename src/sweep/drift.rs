@@ -7,6 +7,8 @@ use helfand_engine::theory::Enskog;
 use helfand_engine::{Collision, Control, Measure, Observer, ObserverResult, Phase, State};
 use serde::{Deserialize, Serialize};
 
+use super::order_drift::{psi6_difference, psi6_drift_floor, psi6_drifts, Psi6Halves};
+
 /// Z of one half of the measurement phase.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HalfZ {
@@ -173,6 +175,28 @@ pub struct Drift {
     pub z_difference_stderr: Option<f64>,
     /// |difference| > [`DRIFT_STANDARD_ERRORS`] × its standard error.
     pub z_drifts: bool,
+    /// Global Ψ₆ of the first half, mean over trajectories ([`super::order_drift`]); `None` when
+    /// a trajectory has no Ψ₆ halves (task files written before the Ψ₆ check, a half without a
+    /// frame). Read as `None` from summaries written before.
+    #[serde(default)]
+    pub psi6_first_half: Option<f64>,
+    #[serde(default)]
+    pub psi6_second_half: Option<f64>,
+    /// second − first.
+    #[serde(default)]
+    pub psi6_difference: Option<f64>,
+    /// From the halves' frame scatter (√(Σ σ₁² + σ₂²)/K with σ = scatter/√frames), or the
+    /// spread of the differences over trajectories / √K if larger (from
+    /// [`OVER_TRAJECTORIES_FROM`] trajectories on).
+    #[serde(default)]
+    pub psi6_difference_stderr: Option<f64>,
+    /// The absolute floor |ΔΨ₆| must also exceed ([`super::psi6_drift_floor`] of the state's N).
+    #[serde(default)]
+    pub psi6_drift_floor: Option<f64>,
+    /// |ΔΨ₆| > [`super::PSI6_DRIFT_STANDARD_ERRORS`] × its standard error and
+    /// |ΔΨ₆| > `psi6_drift_floor` ([`super::psi6_drifts`]).
+    #[serde(default)]
+    pub psi6_drifts: bool,
 }
 
 /// From this many trajectories on, their spread also enters the drift's standard error.
@@ -181,8 +205,9 @@ pub const OVER_TRAJECTORIES_FROM: usize = 5;
 /// How many standard errors apart the halves' Z must be to flag a drift.
 pub const DRIFT_STANDARD_ERRORS: f64 = 3.0;
 
-/// The drift check over the halves of each trajectory of a state.
-pub fn drift_of(halves: &[ZHalves]) -> Option<Drift> {
+/// The drift check over the halves of each trajectory of a state of `n` disks: Z from `halves`,
+/// Ψ₆ from `psi6_halves` (one per trajectory, or empty for no Ψ₆ check).
+pub fn drift_of(halves: &[ZHalves], psi6_halves: &[Psi6Halves], n: usize) -> Option<Drift> {
     let k = halves.len();
     if k == 0 {
         return None;
@@ -214,12 +239,19 @@ pub fn drift_of(halves: &[ZHalves]) -> Option<Drift> {
         (Some(a), Some(b)) => Some(a.max(b)),
         (a, b) => a.or(b),
     };
+    let psi6 = psi6_difference(psi6_halves);
     Some(Drift {
         z_first_half: first,
         z_second_half: second,
         z_difference: d,
         z_difference_stderr: stderr,
         z_drifts: stderr.is_some_and(|s| d.abs() > DRIFT_STANDARD_ERRORS * s),
+        psi6_first_half: psi6.map(|p| p.0),
+        psi6_second_half: psi6.map(|p| p.1),
+        psi6_difference: psi6.map(|p| p.2),
+        psi6_difference_stderr: psi6.and_then(|p| p.3),
+        psi6_drift_floor: psi6.map(|_| psi6_drift_floor(n)),
+        psi6_drifts: psi6.is_some_and(|p| psi6_drifts(p.2, p.3, n)),
     })
 }
 
@@ -243,19 +275,24 @@ mod tests {
     #[test]
     fn a_drift_is_flagged_only_beyond_three_standard_errors() {
         // one trajectory: the halves' blocking errors, √2 · 0.01 each way
-        assert!(drift_of(&[halves(4.0, 4.05)]).unwrap().z_drifts);
-        assert!(!drift_of(&[halves(4.0, 4.03)]).unwrap().z_drifts);
+        assert!(drift_of(&[halves(4.0, 4.05)], &[], 100).unwrap().z_drifts);
+        assert!(!drift_of(&[halves(4.0, 4.03)], &[], 100).unwrap().z_drifts);
         // several: the blocking errors shrink as 1/√K …
-        let d = drift_of(&[halves(4.0, 4.03), halves(4.0, 4.03), halves(4.0, 4.03)]).unwrap();
+        let d = drift_of(
+            &[halves(4.0, 4.03), halves(4.0, 4.03), halves(4.0, 4.03)],
+            &[],
+            100,
+        )
+        .unwrap();
         assert!(d.z_drifts && (d.z_difference - 0.03).abs() < 1e-12, "{d:?}");
-        let d = drift_of(&[halves(4.0, 4.1), halves(4.0, 3.9)]).unwrap();
+        let d = drift_of(&[halves(4.0, 4.1), halves(4.0, 3.9)], &[], 100).unwrap();
         assert!(!d.z_drifts, "{d:?}");
         // … and from 5 on a larger spread over trajectories wins
         let spread: Vec<ZHalves> = [0.2, -0.1, 0.15, -0.05, 0.1]
             .iter()
             .map(|&x| halves(4.0, 4.0 + x))
             .collect();
-        let d = drift_of(&spread).unwrap();
+        let d = drift_of(&spread, &[], 100).unwrap();
         assert!(
             !d.z_drifts && d.z_difference_stderr.unwrap() > 0.05,
             "{d:?}"

@@ -15,8 +15,13 @@
 pub mod budget;
 mod drift;
 pub mod grid;
+mod order_drift;
 
 pub use drift::{drift_of, Drift, HalfZ, ZHalves, ZHalvesObserver, DRIFT_STANDARD_ERRORS};
+pub use order_drift::{
+    psi6_difference, psi6_drift_floor, psi6_drifts, HalfPsi6, Psi6Halves, Psi6HalvesObserver,
+    PSI6_DRIFT_FLOOR, PSI6_DRIFT_STANDARD_ERRORS, PSI6_FRAMES_PER_HALF,
+};
 
 use crate::{run_one, RunError, RunSpec, Span, DEFAULT_SAMPLE_DT_TE};
 use helfand_analysis::{
@@ -494,6 +499,10 @@ pub struct TaskResult {
     pub analysis: Analysis,
     /// Z over the two halves of the measurement phase.
     pub z_halves: Option<ZHalves>,
+    /// Global Ψ₆ over the two halves ([`Psi6HalvesObserver`]); `None` in task files written
+    /// before the Ψ₆ check, which still collect (their state gets no Ψ₆ check).
+    #[serde(default)]
+    pub psi6_halves: Option<Psi6Halves>,
     /// Collisions of both phases.
     pub total_collisions: u64,
     /// Wall time of the run (engine + analysis); not carried into the summary, which must not
@@ -501,7 +510,7 @@ pub struct TaskResult {
     pub wall_seconds: f64,
 }
 
-/// Runs one task: the engine feeds the analysis and the Z-halves check directly; a recording is
+/// Runs one task: the engine feeds the analysis and the Z- and Ψ₆-halves checks directly; a recording is
 /// kept at `recording` if given (an existing file there, left by an unfinished earlier attempt of
 /// the task, is replaced). `Ok(None)` when `stop` was set before the task finished.
 pub fn run_task(
@@ -518,11 +527,15 @@ pub fn run_task(
     }
     let mut replay = ReplayObserver::new(analysis.options());
     let mut halves = ZHalvesObserver::new(spec.plan.measure);
+    let mut psi6 = Psi6HalvesObserver::new(spec.plan.measure);
     // the analyser first, as in a plain run_one + ReplayObserver (the order of the observers
-    // decides how the engine's loop is inlined)
+    // decides how the engine's loop is inlined); the Ψ₆ observer acts only at samples
     let report = run_one(
         &spec,
-        &mut (&mut replay, (&mut halves, StopOnFlag::new(stop))),
+        &mut (
+            &mut replay,
+            ((&mut halves, &mut psi6), StopOnFlag::new(stop)),
+        ),
     )
     .map_err(|source| SweepError::Run {
         task: task.index,
@@ -547,6 +560,7 @@ pub fn run_task(
         task: task.clone(),
         analysis,
         z_halves: halves.result(),
+        psi6_halves: psi6.result(),
         total_collisions: report.total_collisions,
         wall_seconds: report.wall_seconds,
     }))
@@ -627,8 +641,16 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
         source,
     })?;
     let halves: Vec<ZHalves> = done.iter().filter_map(|r| r.z_halves).collect();
+    // Ψ₆ only when every trajectory has it (a state mixing task files from before the Ψ₆ check
+    // with newer ones gets none rather than a mean over some of its seeds)
+    let psi6_halves: Vec<Psi6Halves> = done.iter().filter_map(|r| r.psi6_halves).collect();
+    let psi6_halves = if psi6_halves.len() == done.len() {
+        psi6_halves
+    } else {
+        Vec::new()
+    };
     let drift = if halves.len() == done.len() {
-        drift_of(&halves)
+        drift_of(&halves, &psi6_halves, first.n)
     } else {
         None
     };
@@ -647,6 +669,24 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
                 d.z_second_half,
                 d.z_difference.abs() / d.z_difference_stderr.unwrap_or(f64::NAN)
             ));
+        }
+        match (d.psi6_first_half, d.psi6_second_half, d.psi6_difference) {
+            (Some(a), Some(b), Some(diff)) if d.psi6_drifts => notes.push(format!(
+                "note: Ψ₆ drifts between the halves of the measurement ({:.4} then {:.4}, {:.1} standard errors and more than the floor {:.3} apart): the ordering was still changing (a crystal melting or growing); equilibrate longer (--equilibrate) or start from the other lattice (--lattice)",
+                a,
+                b,
+                diff.abs() / d.psi6_difference_stderr.unwrap_or(f64::NAN),
+                d.psi6_drift_floor.unwrap_or(f64::NAN)
+            )),
+            (Some(_), Some(_), Some(_)) if d.psi6_difference_stderr.is_none() => notes.push(
+                "note: no Ψ₆ drift check: a half of the measurement has fewer than 2 configurations (sample times) for an error bar"
+                    .into(),
+            ),
+            (Some(_), Some(_), Some(_)) => {}
+            _ => notes.push(
+                "note: no Ψ₆ drift check (a trajectory has no Ψ₆ halves: a task result written before the check, or a half without a sample time)"
+                    .into(),
+            ),
         }
     } else {
         notes.push("note: no Z drift check (a trajectory has no complete halves)".into());
@@ -720,6 +760,10 @@ pub fn csv_header() -> String {
         "z_second_half",
         "z_difference_stderr",
         "z_drifts",
+        "psi6_first_half",
+        "psi6_second_half",
+        "psi6_difference_stderr",
+        "psi6_drifts",
         "notes",
     ] {
         cols.push(c.into());
@@ -779,8 +823,15 @@ pub fn csv_row(s: &StateSummary) -> String {
             d.z_second_half.to_string(),
             opt(d.z_difference_stderr),
             d.z_drifts.to_string(),
+            opt(d.psi6_first_half),
+            opt(d.psi6_second_half),
+            opt(d.psi6_difference_stderr),
+            // "" without a Ψ₆ check, as the numbers
+            d.psi6_first_half
+                .map(|_| d.psi6_drifts.to_string())
+                .unwrap_or_default(),
         ]),
-        None => cols.extend(std::iter::repeat_n(String::new(), 4)),
+        None => cols.extend(std::iter::repeat_n(String::new(), 8)),
     }
     // one field: quoted, inner quotes doubled, notes joined by " | "
     let notes = s
