@@ -298,4 +298,18 @@ mod tests {
             "{d:?}"
         );
     }
+
+    #[test]
+    fn a_drift_written_before_the_psi6_check_still_reads() {
+        // from reproduction/quick/summary.json (N = 169, ν = 0.05)
+        let old = r#"{"z_first_half": 1.1083081940066803, "z_second_half": 1.1080655160727446,
+            "z_difference": -0.00024267793393604556,
+            "z_difference_stderr": 0.0002766392352854558, "z_drifts": false}"#;
+        let d: Drift = serde_json::from_str(old).unwrap();
+        assert_eq!(d.z_first_half, 1.1083081940066803);
+        assert!(d.psi6_first_half.is_none() && d.psi6_drift_floor.is_none() && !d.psi6_drifts);
+        // and the Z check alone, without Ψ₆ halves, fills no Ψ₆ field
+        let z_only = drift_of(&[halves(4.0, 4.0)], &[], 100).unwrap();
+        assert!(z_only.psi6_difference.is_none() && !z_only.psi6_drifts);
+    }
 }

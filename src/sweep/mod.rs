@@ -358,8 +358,8 @@ pub fn auto_measure_te(nu: f64, box_size: [f64; 2]) -> f64 {
 
 /// The `auto` equilibration of a state in collisions per disk: [`EQUILIBRATE_FLUID_PER_DISK`]
 /// below ν = 0.6, [`EQUILIBRATE_DENSE_PER_DISK`] below 0.7, [`EQUILIBRATE_COEXISTENCE_PER_DISK`]
-/// above, and never fewer than [`EQUILIBRATE_BOX_TIMES`] τ_box. The summary's Z drift check
-/// ([`Drift`]) says where this was not enough.
+/// above, and never fewer than [`EQUILIBRATE_BOX_TIMES`] τ_box. The summary's Z and Ψ₆ drift
+/// checks ([`Drift`]) say where this was not enough.
 pub fn auto_equilibrate_per_disk(nu: f64, box_size: [f64; 2]) -> f64 {
     let by_density = if nu < 0.6 {
         EQUILIBRATE_FLUID_PER_DISK
@@ -577,7 +577,7 @@ pub struct StateSummary {
     /// summary.json; with them in states/).
     pub analysis: Analysis,
     pub drift: Option<Drift>,
-    /// One line each: D's window notes, the Z drift, the start used, missing seeds.
+    /// One line each: D's window notes, the Z and Ψ₆ drifts, the start used, missing seeds.
     pub notes: Vec<String>,
 }
 
