@@ -510,9 +510,9 @@ pub struct TaskResult {
     pub wall_seconds: f64,
 }
 
-/// Runs one task: the engine feeds the analysis and the Z- and Ψ₆-halves checks directly; a recording is
-/// kept at `recording` if given (an existing file there, left by an unfinished earlier attempt of
-/// the task, is replaced). `Ok(None)` when `stop` was set before the task finished.
+/// Runs one task: the engine feeds the analysis and the Z- and Ψ₆-halves checks directly; a
+/// recording is kept at `recording` if given (an existing file there, left by an unfinished
+/// earlier attempt of the task, is replaced). `Ok(None)` when `stop` was set before the task finished.
 pub fn run_task(
     task: &Task,
     analysis: &PlanAnalysis,
@@ -679,7 +679,7 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
                 d.psi6_drift_floor.unwrap_or(f64::NAN)
             )),
             (Some(_), Some(_), Some(_)) if d.psi6_difference_stderr.is_none() => notes.push(
-                "note: no Ψ₆ drift check: a half of the measurement has fewer than 2 configurations (sample times) for an error bar"
+                "note: no Ψ₆ drift check: a half of a trajectory's measurement has fewer than 2 configurations (sample times, one per t_E) for an error bar"
                     .into(),
             ),
             (Some(_), Some(_), Some(_)) => {}
