@@ -103,6 +103,12 @@ fn resuming_gives_the_collisions_of_one_long_run_bit_for_bit() {
     );
     let out = ok(&["verify", path_str(&grandchild)]);
     assert!(out.contains("engine checkpoint: restores"), "{out}");
+    let out = ok(&["info", path_str(&grandchild)]);
+    assert!(
+        out.contains(&format!("resumed from {} at event 22000", path_str(&child)))
+            && out.contains("engine checkpoint: yes"),
+        "{out}"
+    );
     // and its end state is the long run's
     let (a, b) = (
         Recording::open(&long).unwrap().end_state().unwrap(),

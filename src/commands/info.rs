@@ -49,6 +49,7 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
             "measurements": rec.message_count(Topic::Measurement.name()),
             "batches": rec.message_count(Topic::Collisions.name()),
             "chunks": rec.chunks(),
+            "checkpoint": rec.message_count(Topic::Checkpoint.name()) > 0,
             "start_time": e.start_time,
             "end_time": e.end_time,
             "time_span": span,
@@ -89,6 +90,21 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         measure,
         d.sample_dt.map_or("none".into(), |t| format!("{t}"))
     );
+    if let Some(p) = &d.parent {
+        let how = match p.continuation {
+            helfand_record::Continuation::Checkpoint => "exactly, from its engine checkpoint",
+            helfand_record::Continuation::Snapshot => "afresh from its last snapshot",
+        };
+        println!(
+            "resumed from {} at event {}, t = {} ({how}){}",
+            p.file,
+            p.event_index,
+            p.time,
+            p.grandparent
+                .as_ref()
+                .map_or(String::new(), |g| format!("; that run resumed {g}"))
+        );
+    }
     println!(
         "collisions: {} (events {}..{}), end: {:?}",
         e.events,
@@ -115,6 +131,14 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
     if let (Some(a), Some(s)) = (e.start_time, span) {
         println!("simulated time: {a:.6} to {:.6} (span {s:.6})", a + s);
     }
+    println!(
+        "engine checkpoint: {}",
+        if rec.message_count(Topic::Checkpoint.name()) > 0 {
+            "yes (simulate --resume continues this run exactly)"
+        } else {
+            "none (simulate --resume starts afresh from the last snapshot)"
+        }
+    );
     println!(
         "file: {} bytes, {:.2} bytes per collision",
         rec.file_bytes(),
