@@ -406,6 +406,34 @@ mod tests {
     }
 
     #[test]
+    fn every_state_of_a_run_is_a_checkpoint_the_engine_accepts() {
+        // dilute (wide cells of 8 slots), liquid, and a crystal near melting; 60 checkpoints each
+        for (nu, lattice) in [
+            (0.05, Lattice::Square),
+            (0.3, Lattice::Square),
+            (0.72, Lattice::Triangular),
+        ] {
+            let config = SystemConfig {
+                n: 400,
+                nu,
+                lattice,
+                seed: 11,
+                cells: None,
+            };
+            let mut sim = Simulation::new(&config).unwrap();
+            let mut clock = SampleClock::new(0.0, 0.29);
+            for k in 0..60 {
+                sim.advance(Limit::Collisions(1_500), Some(&mut clock), &mut ())
+                    .unwrap();
+                let c = sim.checkpoint();
+                let restored = Simulation::<CalendarQueue>::from_checkpoint(&c)
+                    .unwrap_or_else(|e| panic!("nu {nu}, checkpoint {k}: {e}"));
+                assert!(restored.checkpoint() == c, "nu {nu}, checkpoint {k}");
+            }
+        }
+    }
+
+    #[test]
     fn a_fresh_start_from_a_snapshot_continues_its_clock_counters_and_images() {
         let sim = equilibrated(7, 0.5);
         let snapshot = sim.state().snapshot();
@@ -418,6 +446,17 @@ mod tests {
             .unwrap();
         assert_eq!(fresh.state().collisions(), snapshot.collisions + 1000);
         assert!(tape.0[0].time >= snapshot.time && fresh.state().time() > snapshot.time);
+        // and it is not the original run's continuation (why checkpoints exist): the times
+        // differ in their last bits at once
+        let mut original = sim;
+        let mut continued = Tape::default();
+        original
+            .advance(Limit::Collisions(1000), None, &mut continued)
+            .unwrap();
+        assert!(
+            continued.0 != tape.0,
+            "a fresh start happened to continue exactly"
+        );
     }
 
     #[test]
