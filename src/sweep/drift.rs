@@ -205,40 +205,64 @@ pub const OVER_TRAJECTORIES_FROM: usize = 5;
 /// How many standard errors apart the halves' Z must be to flag a drift.
 pub const DRIFT_STANDARD_ERRORS: f64 = 3.0;
 
-/// The drift check over the halves of each trajectory of a state of `n` disks: Z from `halves`,
-/// Ψ₆ from `psi6_halves` (one per trajectory, or empty for no Ψ₆ check).
-pub fn drift_of(halves: &[ZHalves], psi6_halves: &[Psi6Halves], n: usize) -> Option<Drift> {
-    let k = halves.len();
+/// One trajectory's value of a quantity in the two halves of its measurement, with their errors.
+pub(crate) struct HalfPair {
+    pub first: f64,
+    pub second: f64,
+    pub first_stderr: Option<f64>,
+    pub second_stderr: Option<f64>,
+}
+
+/// Over the trajectories of a state: the mean first and second half, the mean difference
+/// (second − first) and its standard error. Within each trajectory the halves' own errors
+/// (√(Σ σ₁² + σ₂²)/K); over trajectories the spread of the differences / √K, used from
+/// [`OVER_TRAJECTORIES_FROM`] on (with two or three a standard deviation is too noisy to test at
+/// 3 standard errors); the larger of the two. `None` without trajectories.
+pub(crate) fn difference_of_halves(pairs: &[HalfPair]) -> Option<(f64, f64, f64, Option<f64>)> {
+    let k = pairs.len();
     if k == 0 {
         return None;
     }
-    let mean = |f: &dyn Fn(&ZHalves) -> f64| halves.iter().map(f).sum::<f64>() / k as f64;
-    let first = mean(&|h| h.first.z);
-    let second = mean(&|h| h.second.z);
-    let d = mean(&|h| h.second.z - h.first.z);
-    // within each trajectory the halves' blocking errors (reliable: hundreds of t_E blocks);
-    // over trajectories the spread of the differences, used from OVER_TRAJECTORIES_FROM on (with
-    // two or three a standard deviation is too noisy to test at 3 standard errors); the larger
-    let blocking = halves
+    let mean = |f: &dyn Fn(&HalfPair) -> f64| pairs.iter().map(f).sum::<f64>() / k as f64;
+    let first = mean(&|h| h.first);
+    let second = mean(&|h| h.second);
+    let d = mean(&|h| h.second - h.first);
+    let within = pairs
         .iter()
-        .map(|h| match (h.first.z_stderr, h.second.z_stderr) {
+        .map(|h| match (h.first_stderr, h.second_stderr) {
             (Some(a), Some(b)) => Some(a * a + b * b),
             _ => None,
         })
         .sum::<Option<f64>>()
         .map(|var| var.sqrt() / k as f64);
     let spread = (k >= OVER_TRAJECTORIES_FROM).then(|| {
-        let var = halves
+        let var = pairs
             .iter()
-            .map(|h| (h.second.z - h.first.z - d).powi(2))
+            .map(|h| (h.second - h.first - d).powi(2))
             .sum::<f64>()
             / (k - 1) as f64;
         (var / k as f64).sqrt()
     });
-    let stderr = match (blocking, spread) {
+    let stderr = match (within, spread) {
         (Some(a), Some(b)) => Some(a.max(b)),
         (a, b) => a.or(b),
     };
+    Some((first, second, d, stderr))
+}
+
+/// The drift check over the halves of each trajectory of a state of `n` disks: Z from `halves`,
+/// Ψ₆ from `psi6_halves` (one per trajectory, or empty for no Ψ₆ check).
+pub fn drift_of(halves: &[ZHalves], psi6_halves: &[Psi6Halves], n: usize) -> Option<Drift> {
+    let pairs: Vec<HalfPair> = halves
+        .iter()
+        .map(|h| HalfPair {
+            first: h.first.z,
+            second: h.second.z,
+            first_stderr: h.first.z_stderr,
+            second_stderr: h.second.z_stderr,
+        })
+        .collect();
+    let (first, second, d, stderr) = difference_of_halves(&pairs)?;
     let psi6 = psi6_difference(psi6_halves);
     Some(Drift {
         z_first_half: first,

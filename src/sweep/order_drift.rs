@@ -21,6 +21,7 @@
 //! quick budget's N = 2401 task (0.11 %), 0.4 % of the whole quick budget, and at most 9 % of
 //! its shortest task (N = 169, ν = 0.05, ~19 ms).
 
+use super::drift::{difference_of_halves, HalfPair};
 use helfand_analysis::orientational_order;
 use helfand_engine::{Collision, Control, Measure, Observer, ObserverResult, Phase, State};
 use serde::{Deserialize, Serialize};
@@ -200,37 +201,16 @@ pub fn psi6_drift_floor(n: usize) -> f64 {
 /// [`super::drift::OVER_TRAJECTORIES_FROM`] trajectories, the spread of the differences / √K if
 /// larger: the rule of the Z halves.
 pub fn psi6_difference(halves: &[Psi6Halves]) -> Option<(f64, f64, f64, Option<f64>)> {
-    let k = halves.len();
-    if k == 0 {
-        return None;
-    }
-    let mean = |f: &dyn Fn(&Psi6Halves) -> f64| halves.iter().map(f).sum::<f64>() / k as f64;
-    let first = mean(&|h| h.first.psi6);
-    let second = mean(&|h| h.second.psi6);
-    let d = mean(&|h| h.second.psi6 - h.first.psi6);
-    let frames = halves
+    let pairs: Vec<HalfPair> = halves
         .iter()
-        .map(
-            |h| match (h.first.standard_error(), h.second.standard_error()) {
-                (Some(a), Some(b)) => Some(a * a + b * b),
-                _ => None,
-            },
-        )
-        .sum::<Option<f64>>()
-        .map(|var| var.sqrt() / k as f64);
-    let spread = (k >= super::drift::OVER_TRAJECTORIES_FROM).then(|| {
-        let var = halves
-            .iter()
-            .map(|h| (h.second.psi6 - h.first.psi6 - d).powi(2))
-            .sum::<f64>()
-            / (k - 1) as f64;
-        (var / k as f64).sqrt()
-    });
-    let stderr = match (frames, spread) {
-        (Some(a), Some(b)) => Some(a.max(b)),
-        (a, b) => a.or(b),
-    };
-    Some((first, second, d, stderr))
+        .map(|h| HalfPair {
+            first: h.first.psi6,
+            second: h.second.psi6,
+            first_stderr: h.first.standard_error(),
+            second_stderr: h.second.standard_error(),
+        })
+        .collect();
+    difference_of_halves(&pairs)
 }
 
 /// The Ψ₆ drift rule for N disks: |ΔΨ₆| > [`PSI6_DRIFT_STANDARD_ERRORS`] standard errors AND
