@@ -91,6 +91,11 @@ pub enum RunStart {
     Checkpoint(Box<Checkpoint>),
     /// An earlier run's snapshot: a fresh start from its positions and velocities.
     Snapshot(Box<Snapshot>),
+    /// An earlier run's snapshot with new velocities: its positions (and image counters), and
+    /// Maxwell–Boltzmann velocities drawn from the configuration's seed (zero momentum, kinetic
+    /// energy N k_BT). In equilibrium positions and velocities are independent, so this is an
+    /// equilibrium state of its own: a branch, an independent trajectory of the configuration.
+    Branch(Box<Snapshot>),
 }
 
 /// Where and how to record a run.
@@ -271,6 +276,13 @@ pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunRepo
         RunStart::Initial => Simulation::new(&config)?,
         RunStart::Checkpoint(c) => Simulation::from_checkpoint(c)?,
         RunStart::Snapshot(s) => Simulation::from_snapshot(s, Default::default())?,
+        RunStart::Branch(s) => {
+            let branch = Snapshot {
+                velocities: helfand_engine::maxwell_boltzmann(config.n, config.seed),
+                ..(**s).clone()
+            };
+            Simulation::from_snapshot(&branch, Default::default())?
+        }
     };
     let box_size = sim.state().box_size();
     let mut measurements = OnlineMeasurements::new(config.nu);

@@ -262,8 +262,9 @@ fn what_cannot_be_resumed_is_refused_in_one_line() {
             "--record-dir",
             "x",
         ],
-        "--resume",
+        "--branch-seed",
     );
+    assert_one_line_error(&["simulate", "--branch-seed", "3"], "--resume");
     assert_one_line_error(
         &["simulate", "--resume", p, "--record", p, "--force"],
         "is the recording being resumed",
@@ -276,4 +277,65 @@ fn what_cannot_be_resumed_is_refused_in_one_line() {
     let out = helfand(&["simulate", "--resume", path_str(&text)]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && !err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn branches_start_from_the_parents_positions_with_new_velocities() {
+    let dir = scratch("resume-branch");
+    let (parent, branches) = (dir.join("parent.mcap"), dir.join("branches"));
+    base_run(&parent, &["--collisions-per-disk", "50"]);
+    let report = json(&[
+        "simulate",
+        "--resume",
+        path_str(&parent),
+        "--branch-seed",
+        "10",
+        "--trajectories",
+        "3",
+        "--record-dir",
+        path_str(&branches),
+        "--collisions-per-disk",
+        "100",
+        "--json",
+    ]);
+    assert_eq!(report["trajectories_measured"], 3, "{report}");
+    let end = Recording::open(&parent).unwrap().end_state().unwrap();
+    let end = end.last_snapshot.unwrap().snapshot;
+    let mut firsts = Vec::new();
+    for seed in 10..13 {
+        let path = branches.join(format!("seed-{seed}.mcap"));
+        let rec = Recording::open(&path).unwrap();
+        let p = rec.description().parent.clone().unwrap();
+        assert_eq!(
+            (p.continuation, p.event_index),
+            (Continuation::Branch, end.collisions)
+        );
+        assert_eq!(rec.description().seed, seed);
+        let start = rec.snapshots().unwrap().next().unwrap().unwrap().snapshot;
+        // the parent's configuration exactly, at its time and event index ...
+        assert_eq!(start.positions, end.positions, "seed {seed}");
+        assert_eq!(start.images, end.images, "seed {seed}");
+        assert_eq!((start.time, start.collisions), (end.time, end.collisions));
+        // ... with velocities of its own: zero momentum, kinetic energy N k_BT
+        assert_ne!(start.velocities, end.velocities, "seed {seed}");
+        let e: f64 = start
+            .velocities
+            .iter()
+            .map(|v| 0.5 * (v[0] * v[0] + v[1] * v[1]))
+            .sum();
+        let px: f64 = start.velocities.iter().map(|v| v[0]).sum();
+        assert!(
+            (e / 200.0 - 1.0).abs() < 1e-12 && px.abs() < 1e-12,
+            "E {e}, px {px}"
+        );
+        firsts.push(collisions(&path)[0].1);
+        ok(&["verify", path_str(&path)]);
+    }
+    assert!(
+        firsts[0] != firsts[1] && firsts[1] != firsts[2],
+        "the branches are one trajectory"
+    );
+    // three independent trajectories of one state: analysed together, with an error bar
+    let a = json(&["analyse", path_str(&branches), "--json"]);
+    assert_eq!(a["recordings"].as_array().unwrap().len(), 3, "{a}");
 }

@@ -94,6 +94,9 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         let how = match p.continuation {
             helfand_record::Continuation::Checkpoint => "exactly, from its engine checkpoint",
             helfand_record::Continuation::Snapshot => "afresh from its last snapshot",
+            helfand_record::Continuation::Branch => {
+                "a branch: its last positions, new velocities from this run's seed"
+            }
         };
         println!(
             "resumed from {} at event {}, t = {} ({how}){}",

@@ -14,8 +14,12 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
     let Some(given) = args.resume.clone() else {
         return Ok(());
     };
-    if args.trajectories > 1 {
-        bail!("--resume continues one run; it does not go with --trajectories");
+    if args.trajectories > 1 && args.branch_seed.is_none() {
+        bail!(
+            "--resume continues one run; for {} independent trajectories from its end, branch them: --branch-seed S --trajectories {} --record-dir DIR",
+            args.trajectories,
+            args.trajectories
+        );
     }
     let path = super::record::find_recording(&given);
     let rec = Recording::open(&path)?;
@@ -47,6 +51,16 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
         .end_state()
         .with_context(|| format!("cannot read the end of {}", path.display()))?;
     let (start, continuation, index, time) = match (end.checkpoint, end.last_snapshot) {
+        (_, Some(s)) if args.branch_seed.is_some() => {
+            check_disks(&path, s.snapshot.positions.len(), d.n)?;
+            let (index, time) = (s.snapshot.collisions, s.snapshot.time);
+            (
+                RunStart::Branch(Box::new(s.snapshot)),
+                Continuation::Branch,
+                index,
+                time,
+            )
+        }
         (Some(c), _) => {
             if c.n() != d.n || c.box_size != d.box_size {
                 bail!(
@@ -75,14 +89,7 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
         }
         (None, Some(s)) => {
             let snapshot = s.snapshot;
-            if snapshot.positions.len() != d.n {
-                bail!(
-                    "{}: its last snapshot holds {} disks, its run description {}",
-                    path.display(),
-                    snapshot.positions.len(),
-                    d.n
-                );
-            }
+            check_disks(&path, snapshot.positions.len(), d.n)?;
             let why = if s.kind == SnapshotKind::End {
                 "it has no engine checkpoint (written before checkpoints existed, or recovered)"
             } else {
@@ -110,7 +117,7 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
     args.n = d.n;
     args.nu = d.nu;
     args.lattice = lattice;
-    args.seed = d.seed;
+    args.seed = args.branch_seed.unwrap_or(d.seed);
     args.cells = d.cells;
     args.start = start;
     args.parent = Some(ParentRun {
@@ -120,5 +127,15 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
         continuation,
         grandparent: d.parent.as_ref().map(|p| p.file.clone()),
     });
+    Ok(())
+}
+
+fn check_disks(path: &std::path::Path, in_snapshot: usize, described: usize) -> Result<()> {
+    if in_snapshot != described {
+        bail!(
+            "{}: its last snapshot holds {in_snapshot} disks, its run description {described}",
+            path.display()
+        );
+    }
     Ok(())
 }

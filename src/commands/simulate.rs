@@ -54,8 +54,14 @@ pub struct SimulateArgs {
     /// does; else, with a note, afresh from its last snapshot. The new recording (--record)
     /// names its parent and the event index it starts at; event indices and times go on from
     /// the parent's.
-    #[arg(long, value_name = "REC.mcap", conflicts_with_all = ["n", "nu", "lattice", "cells", "seed", "record_dir"])]
+    #[arg(long, value_name = "REC.mcap", conflicts_with_all = ["n", "nu", "lattice", "cells", "seed"])]
     pub resume: Option<PathBuf>,
+    /// With --resume: branch instead of continuing: REC's last positions with Maxwell–Boltzmann
+    /// velocities drawn afresh from seed S (zero momentum, kinetic energy N k_BT), an independent
+    /// equilibrium trajectory of the same configuration. With --trajectories K --record-dir DIR:
+    /// K branches, seeds S … S+K−1 (a dense state equilibrated once, K trajectories from it).
+    #[arg(long, value_name = "S", requires = "resume")]
+    pub branch_seed: Option<u64>,
     /// Measurement length in collisions per disk.
     #[arg(long = "collisions-per-disk", value_name = "C", default_value_t = DEFAULT_MEASURE_PER_DISK, value_parser = positive, conflicts_with_all = ["time_te", "time_abs"], allow_negative_numbers = true)]
     pub measure_per_disk: f64,
@@ -450,7 +456,7 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             "record_dir": dir.display().to_string(),
             "z_virial_mean": mean,
             "z_virial_stderr_over_trajectories": se,
-            "runs": runs.iter().map(|r| report_json(r, None)).collect::<Vec<_>>(),
+            "runs": runs.iter().map(|r| report_json(r, args.parent.as_ref())).collect::<Vec<_>>(),
         });
         println!("{value}");
     } else {
@@ -493,6 +499,7 @@ fn resumed_line(p: &ParentRun) -> String {
     let how = match p.continuation {
         helfand_record::Continuation::Checkpoint => "its exact continuation",
         helfand_record::Continuation::Snapshot => "afresh from its last snapshot",
+        helfand_record::Continuation::Branch => "a branch: its last positions, new velocities",
     };
     format!(
         "resumed from {} at event {}, t = {}: {how}",

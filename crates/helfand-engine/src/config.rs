@@ -323,8 +323,10 @@ fn uniform(rng: &mut ChaCha20Rng) -> f64 {
 }
 
 /// Velocities drawn in ± pairs (Box–Muller), so the total momentum is exactly zero; with odd N the
-/// last disk starts at rest. Then rescaled so the kinetic energy is N k_BT (2D, k_BT = 1).
-fn maxwell_boltzmann(n: usize, seed: u64) -> Vec<[f64; 2]> {
+/// last disk starts at rest. Then rescaled so the kinetic energy is N k_BT (2D, k_BT = 1). The
+/// velocities of every initial state; also a branch's fresh velocities (`simulate --resume
+/// --branch-seed`).
+pub fn maxwell_boltzmann(n: usize, seed: u64) -> Vec<[f64; 2]> {
     let mut rng = ChaCha20Rng::seed_from_u64(seed);
     let mut v = vec![[0.0; 2]; n];
     for pair in 0..n / 2 {

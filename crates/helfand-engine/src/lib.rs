@@ -31,8 +31,8 @@ mod state;
 pub mod theory;
 
 pub use config::{
-    nearest_triangular_n, triangular_aspect, triangular_cells, InitialState, Lattice, SystemConfig,
-    MAX_TRIANGULAR_ASPECT, MIN_PACKING, RNG_NAME,
+    maxwell_boltzmann, nearest_triangular_n, triangular_aspect, triangular_cells, InitialState,
+    Lattice, SystemConfig, MAX_TRIANGULAR_ASPECT, MIN_PACKING, RNG_NAME,
 };
 pub use error::{EngineError, ObserverError};
 pub use flight::{Deviation, FlightDisk, FreeFlight, SnapshotError};

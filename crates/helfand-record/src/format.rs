@@ -648,7 +648,8 @@ pub struct ParentRun {
     pub time: f64,
     /// `checkpoint`: continued from the parent's engine checkpoint, so the collisions are
     /// exactly those the parent run would have gone on with; `snapshot`: started afresh from the
-    /// parent's last snapshot (the parent has no checkpoint), a new trajectory of that state.
+    /// parent's last snapshot (the parent has no checkpoint), a new trajectory of that state;
+    /// `branch`: the parent's last positions with new velocities from this run's seed.
     pub continuation: Continuation,
     /// The parent's run description had its own parent (a chain of resumed runs): its file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -661,6 +662,9 @@ pub struct ParentRun {
 pub enum Continuation {
     Checkpoint,
     Snapshot,
+    /// The parent's last positions with velocities drawn afresh from this run's seed
+    /// (`simulate --resume REC --branch-seed S`): an independent trajectory.
+    Branch,
 }
 
 /// One periodic measurement (JSON).
