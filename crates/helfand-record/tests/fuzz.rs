@@ -67,7 +67,9 @@ fn seed_file(dir: &Path) -> Vec<u8> {
     };
     let mut rec = Recorder::create(&path, &cfg, &plan, sim.state().box_size(), options).unwrap();
     let outcome = helfand_engine::run(&mut sim, &plan, &mut rec).unwrap();
-    rec.finish(EndReason::of_run(&outcome)).unwrap();
+    // with the engine checkpoint, so its decoding and validation are fuzzed too
+    rec.finish_with(EndReason::of_run(&outcome), Some(&sim.checkpoint()))
+        .unwrap();
     std::fs::read(&path).unwrap()
 }
 
