@@ -88,6 +88,21 @@ pub fn pair_collision_time(r: [f64; 2], v: [f64; 2]) -> f64 {
     }
 }
 
+/// A state whose closest pair is nearer than σ(1 − [`OVERLAP_TOLERANCE`]) is refused: what every
+/// way of building a simulation checks before the first event.
+fn refuse_overlap(state: &State) -> Result<(), EngineError> {
+    let (distance, i, j) = state.closest_pair();
+    if distance < 1.0 - OVERLAP_TOLERANCE {
+        return Err(EngineError::Overlap {
+            i,
+            j,
+            time: state.time(),
+            overlap: 1.0 - distance,
+        });
+    }
+    Ok(())
+}
+
 /// Byte offsets of the (x, y) and (vx, vy) pairs in a [`Disk`]: the SSE2 scan loads each pair
 /// with one 16-byte load, which is only right while the two fields of a pair are adjacent in
 /// this order. The assertions below fail the build if the layout ever changes.
@@ -238,15 +253,7 @@ impl<Q: EventQueue> Simulation<Q> {
             grid,
             phase: Phase::Equilibration,
         };
-        let (distance, i, j) = state.closest_pair();
-        if distance < 1.0 - OVERLAP_TOLERANCE {
-            return Err(EngineError::Overlap {
-                i,
-                j,
-                time: 0.0,
-                overlap: 1.0 - distance,
-            });
-        }
+        refuse_overlap(&state)?;
         let mut sim = Simulation {
             state,
             directions: vec![0; n],

@@ -278,15 +278,7 @@ impl<Q: EventQueue> Simulation<Q> {
             grid,
             phase: Phase::Equilibration,
         };
-        let (distance, i, j) = state.closest_pair();
-        if distance < 1.0 - OVERLAP_TOLERANCE {
-            return Err(EngineError::Overlap {
-                i,
-                j,
-                time: state.time(),
-                overlap: 1.0 - distance,
-            });
-        }
+        refuse_overlap(&state)?;
         let mut sim = Simulation {
             state,
             directions: c.direction.clone(),
