@@ -22,6 +22,7 @@ mod config;
 mod error;
 mod flight;
 pub mod measure;
+mod memory;
 pub mod moments;
 mod observer;
 pub mod queue;

@@ -6,6 +6,8 @@
 
 use std::collections::BTreeSet;
 
+use crate::memory;
+
 /// A priority queue holding one key per disk id `0..n`. Times are non-negative (or +∞ for
 /// "never"); NaN is never stored.
 pub trait EventQueue {
@@ -283,11 +285,11 @@ impl EventQueue for CalendarQueue {
     fn new(n: usize) -> Self {
         let buckets = n.next_power_of_two().max(16);
         let mut q = CalendarQueue {
-            keys: vec![f64::INFINITY; n],
-            slot_of: vec![OVERFLOW; n],
-            next: vec![NIL; n],
-            prev: vec![NIL; n],
-            heads: vec![NIL; buckets],
+            keys: memory::filled(n, f64::INFINITY),
+            slot_of: memory::filled(n, OVERFLOW),
+            next: memory::filled(n, NIL),
+            prev: memory::filled(n, NIL),
+            heads: memory::filled(buckets, NIL),
             overflow: NIL,
             in_buckets: 0,
             mask: buckets as u64 - 1,

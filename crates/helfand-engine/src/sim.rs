@@ -3,6 +3,7 @@
 
 use crate::config::{InitialState, SystemConfig};
 use crate::error::EngineError;
+use crate::memory;
 use crate::observer::{Collision, Control, Observer, Phase};
 use crate::queue::{CalendarQueue, EventQueue};
 use crate::state::{CellGrid, Disk, Snapshot, State, NONE};
@@ -135,7 +136,9 @@ fn load_pair(disk: &Disk, offset: usize) -> std::arch::x86_64::__m128d {
 #[derive(Debug, Clone)]
 pub struct Simulation<Q: EventQueue = CalendarQueue> {
     state: State,
-    /// Direction of each disk's next cell crossing: 0 +x, 1 −x, 2 +y, 3 −y.
+    /// Time (internal) of each disk's next cell crossing, and its direction: 0 +x, 1 −x, 2 +y,
+    /// 3 −y. Apart from the disk records because they are read only when the crossing comes due.
+    crossings: Vec<f64>,
     directions: Vec<u8>,
     queue: Q,
     /// Internal time of the last event and how many events happened at exactly that time.
@@ -179,9 +182,7 @@ pub fn estimated_memory_bytes(
     let initial_state = n * 2 * size_of::<[f64; 2]>() as u64;
     let per_disk = size_of::<Disk>()
         + size_of::<[i32; 2]>() // images
-        + size_of::<u32>() // collision counts
-        + size_of::<u8>() // direction of the next crossing
-        + size_of::<u32>() // cell of each disk
+        + size_of::<f64>() + size_of::<u8>() // time and direction of the next crossing
         + size_of::<f64>() + 3 * size_of::<u32>(); // queue: key, slot, next, prev
     let grid = cells * (capacity * size_of::<u32>() + size_of::<u16>()) as u64;
     let queue_heads = config.n.next_power_of_two().max(16) as u64 * size_of::<u32>() as u64;
@@ -217,7 +218,7 @@ impl<Q: EventQueue> Simulation<Q> {
             ));
         }
         let mut grid = CellGrid::new(box_size, n, options.cell_occupancy);
-        let mut disks = Vec::with_capacity(n);
+        let mut disks = memory::with_capacity(n);
         for (i, (p, v)) in init.positions.iter().zip(&init.velocities).enumerate() {
             if !p.iter().chain(v).all(|c| c.is_finite()) {
                 return Err(EngineError::config(
@@ -227,6 +228,7 @@ impl<Q: EventQueue> Simulation<Q> {
             }
             let x = p[0].rem_euclid(box_size[0]);
             let y = p[1].rem_euclid(box_size[1]);
+            let (cx, cy) = grid.cell_at(x, y);
             disks.push(Disk {
                 x,
                 y,
@@ -234,19 +236,17 @@ impl<Q: EventQueue> Simulation<Q> {
                 vy: v[1],
                 t: 0.0,
                 collision: f64::INFINITY,
-                crossing: f64::INFINITY,
                 partner: NONE,
                 partner_count: 0,
+                count: 0,
+                cell: grid.insert(i as u32, cx, cy),
             });
-            let (cx, cy) = grid.cell_at(x, y);
-            grid.insert(i as u32, cx, cy);
         }
         let state = State {
             box_size,
             half_box: [box_size[0] / 2.0, box_size[1] / 2.0],
             disks,
-            images: vec![[0; 2]; n],
-            counts: vec![0; n],
+            images: memory::filled(n, [0; 2]),
             epoch: 0.0,
             now: 0.0,
             collisions: 0,
@@ -256,7 +256,8 @@ impl<Q: EventQueue> Simulation<Q> {
         refuse_overlap(&state)?;
         let mut sim = Simulation {
             state,
-            directions: vec![0; n],
+            crossings: memory::filled(n, f64::INFINITY),
+            directions: memory::filled(n, 0),
             queue: Q::new(n),
             stall: (0.0, 0),
             counters: EventCounters::default(),
@@ -335,11 +336,15 @@ impl<Q: EventQueue> Simulation<Q> {
             self.note_time(t, i)?;
             self.state.now = t;
             let slot = self.state.disks[i as usize];
-            let control = if slot.crossing <= slot.collision {
+            debug_assert_eq!(t, self.event_time(i as usize));
+            // t is min(collision, crossing), so the crossing comes first (or ties, which goes to
+            // the crossing) exactly when t is before the collision or the crossing is at t too;
+            // the crossing's own line is read only in the rare tie
+            let control = if t < slot.collision || self.crossings[i as usize] <= slot.collision {
                 self.counters.cell_crossings += 1;
                 self.cross(i as usize);
                 Control::Continue
-            } else if self.state.counts[slot.partner as usize] != slot.partner_count {
+            } else if self.state.disks[slot.partner as usize].count != slot.partner_count {
                 // the partner collided since this was predicted: look again
                 self.counters.stale_predictions += 1;
                 self.predict(i as usize);
@@ -568,7 +573,7 @@ impl<Q: EventQueue> Simulation<Q> {
     fn crossing_time(&self, i: usize) -> (f64, u32) {
         let s = &self.state;
         let d = &s.disks[i];
-        let (cx, cy) = CellGrid::coords(s.grid.cell_of[i]);
+        let (cx, cy) = CellGrid::coords(d.cell);
         let [wx, wy] = s.grid.width;
         let along = |v: f64, p: f64, c: usize, w: f64, plus: u32| -> (f64, u32) {
             if v > 0.0 {
@@ -592,7 +597,7 @@ impl<Q: EventQueue> Simulation<Q> {
     /// 3 × 3 block and the next crossing; updates its queue key.
     fn predict(&mut self, i: usize) {
         self.advance_disk(i);
-        let (cx, cy) = CellGrid::coords(self.state.grid.cell_of[i]);
+        let (cx, cy) = CellGrid::coords(self.state.disks[i].cell);
         let mut cells = [(0usize, [0.0; 2]); 9];
         for (k, cell) in cells.iter_mut().enumerate() {
             *cell = self.neighbour(cx, cy, k as isize % 3 - 1, k as isize / 3 - 1);
@@ -605,25 +610,31 @@ impl<Q: EventQueue> Simulation<Q> {
     #[inline(always)]
     fn store_collision(&mut self, i: usize, best: (f64, u32)) {
         let now = self.state.now;
-        let slot = &mut self.state.disks[i];
         if best.1 == NONE {
+            let slot = &mut self.state.disks[i];
             slot.collision = f64::INFINITY;
             slot.partner = NONE;
         } else {
+            let partner_count = self.state.disks[best.1 as usize].count;
+            let slot = &mut self.state.disks[i];
             slot.collision = now + best.0;
             slot.partner = best.1;
-            slot.partner_count = self.state.counts[best.1 as usize];
+            slot.partner_count = partner_count;
         }
     }
 
     #[inline(always)]
     fn store_crossing(&mut self, i: usize) {
         let (dt, direction) = self.crossing_time(i);
-        let now = self.state.now;
-        let slot = &mut self.state.disks[i];
-        slot.crossing = now + dt;
+        self.crossings[i] = self.state.now + dt;
         self.directions[i] = direction as u8;
-        self.queue.set(i as u32, slot.event_time());
+        self.queue.set(i as u32, self.event_time(i));
+    }
+
+    /// Time of disk i's pending event: its collision or its crossing, whichever comes first.
+    #[inline(always)]
+    fn event_time(&self, i: usize) -> f64 {
+        self.state.disks[i].collision.min(self.crossings[i])
     }
 
     /// Disk i moves into the neighbouring cell. Only the three cells that newly border it can
@@ -634,7 +645,8 @@ impl<Q: EventQueue> Simulation<Q> {
         let direction = self.directions[i];
         let grid = &self.state.grid;
         let [nx, ny] = grid.cells;
-        let (cx, cy) = CellGrid::coords(grid.cell_of[i]);
+        let packed = self.state.disks[i].cell;
+        let (cx, cy) = CellGrid::coords(packed);
         let (axis, step): (usize, isize) = match direction {
             0 => (0, 1),
             1 => (0, -1),
@@ -651,8 +663,8 @@ impl<Q: EventQueue> Simulation<Q> {
         }
         let (ncx, ncy) = if axis == 0 { (new, cy) } else { (cx, new) };
         let grid = &mut self.state.grid;
-        grid.remove(i as u32);
-        grid.insert(i as u32, ncx, ncy);
+        grid.remove(i as u32, packed);
+        self.state.disks[i].cell = grid.insert(i as u32, ncx, ncy);
         if nx >= 3 && ny >= 3 {
             let cells = [-1isize, 0, 1].map(|o| {
                 if axis == 0 {
@@ -734,8 +746,8 @@ impl<Q: EventQueue> Simulation<Q> {
         s.disks[i].vy += dv[1];
         s.disks[j].vx -= dv[0];
         s.disks[j].vy -= dv[1];
-        s.counts[i] = s.counts[i].wrapping_add(1);
-        s.counts[j] = s.counts[j].wrapping_add(1);
+        s.disks[i].count = s.disks[i].count.wrapping_add(1);
+        s.disks[j].count = s.disks[j].count.wrapping_add(1);
         s.collisions += 1;
         self.predict(i);
         self.predict(j);
@@ -754,8 +766,8 @@ impl<Q: EventQueue> Simulation<Q> {
     /// A fresh queue holding every disk's event (after rebasing).
     fn rebuild_queue(&mut self) {
         self.queue = Q::new(self.state.n());
-        for (i, d) in self.state.disks.iter().enumerate() {
-            self.queue.set(i as u32, d.event_time());
+        for i in 0..self.state.n() {
+            self.queue.set(i as u32, self.event_time(i));
         }
     }
 
@@ -769,7 +781,9 @@ impl<Q: EventQueue> Simulation<Q> {
         }
         for d in &mut self.state.disks {
             d.collision -= now;
-            d.crossing -= now;
+        }
+        for crossing in &mut self.crossings {
+            *crossing -= now;
         }
         self.rebuild_queue();
         self.stall.0 -= now;

@@ -2,13 +2,17 @@
 //! the cell grid. Observers see it read-only; every position they ask for is computed on demand at
 //! the current time, so observing never changes the trajectory.
 
+use crate::memory;
 use crate::observer::Phase;
 
 pub(crate) const NONE: u32 = u32::MAX;
 
-/// A disk as stored: position at its own clock `t` (internal time), its velocity, and its one
-/// pending event. Exactly one 64-byte cache line, so the scan of a candidate and the handling of
-/// a disk's event each touch one line.
+/// A disk as stored: position at its own clock `t` (internal time), its velocity, its predicted
+/// collision, its collision count and its cell. Exactly one 64-byte cache line holding everything
+/// a prediction reads of a disk, so the scan of a candidate, the check that a prediction is still
+/// valid (the partner's count) and the handling of a disk's event each touch one line. The next
+/// cell crossing, read only when it comes due, is kept beside the disk array
+/// (`Simulation::crossings`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]
 pub(crate) struct Disk {
@@ -19,19 +23,14 @@ pub(crate) struct Disk {
     pub t: f64,
     /// Earliest predicted collision (internal time), +∞ if none.
     pub collision: f64,
-    /// Next cell crossing (internal time); its direction is kept beside the disk array.
-    pub crossing: f64,
     /// Partner of the predicted collision and the partner's collision count when predicted.
     pub partner: u32,
     pub partner_count: u32,
-}
-
-impl Disk {
-    /// Time of the disk's pending event.
-    #[inline(always)]
-    pub fn event_time(&self) -> f64 {
-        self.collision.min(self.crossing)
-    }
+    /// Collisions of this disk (wrapping); a prediction stays valid while its partner's count is
+    /// unchanged.
+    pub count: u32,
+    /// The disk's cell, packed as (cy << 16) | cx ([`CellGrid::pack`]).
+    pub cell: u32,
 }
 
 /// Uniform grid of cells no narrower than σ, each a short array of the disks inside. Disk ids of a
@@ -46,8 +45,6 @@ pub(crate) struct CellGrid {
     pub capacity: usize,
     pub members: Vec<u32>,
     pub len: Vec<u16>,
-    /// Cell of each disk, packed as (cy << 16) | cx.
-    pub cell_of: Vec<u32>,
 }
 
 /// Cells per side are capped so coordinates pack into 16 bits.
@@ -63,9 +60,8 @@ impl CellGrid {
             cells,
             width,
             capacity,
-            members: vec![NONE; cells[0] * cells[1] * capacity],
-            len: vec![0; cells[0] * cells[1]],
-            cell_of: vec![0; n],
+            members: memory::filled(cells[0] * cells[1] * capacity, NONE),
+            len: memory::filled(cells[0] * cells[1], 0),
         }
     }
 
@@ -113,8 +109,10 @@ impl CellGrid {
         &self.members[start..start + self.len[index] as usize]
     }
 
-    /// Puts disk i into cell (cx, cy), growing every cell's capacity if that one is full.
-    pub fn insert(&mut self, i: u32, cx: usize, cy: usize) {
+    /// Puts disk i into cell (cx, cy), growing every cell's capacity if that one is full; returns
+    /// the packed cell for the disk's record.
+    #[must_use]
+    pub fn insert(&mut self, i: u32, cx: usize, cy: usize) -> u32 {
         let index = self.index(cx, cy);
         if self.len[index] as usize == self.capacity {
             self.grow();
@@ -122,11 +120,12 @@ impl CellGrid {
         let slot = index * self.capacity + self.len[index] as usize;
         self.members[slot] = i;
         self.len[index] += 1;
-        self.cell_of[i as usize] = Self::pack(cx, cy);
+        Self::pack(cx, cy)
     }
 
-    pub fn remove(&mut self, i: u32) {
-        let (cx, cy) = Self::coords(self.cell_of[i as usize]);
+    /// Takes disk i out of its (packed) cell.
+    pub fn remove(&mut self, i: u32, packed: u32) {
+        let (cx, cy) = Self::coords(packed);
         let index = self.index(cx, cy);
         let start = index * self.capacity;
         let last = start + self.len[index] as usize - 1;
@@ -140,7 +139,7 @@ impl CellGrid {
 
     fn grow(&mut self) {
         let capacity = self.capacity * 2;
-        let mut members = vec![NONE; self.len.len() * capacity];
+        let mut members = memory::filled(self.len.len() * capacity, NONE);
         for (index, &len) in self.len.iter().enumerate() {
             let from = index * self.capacity;
             members[index * capacity..index * capacity + len as usize]
@@ -209,9 +208,6 @@ pub struct State {
     pub(crate) half_box: [f64; 2],
     pub(crate) disks: Vec<Disk>,
     pub(crate) images: Vec<[i32; 2]>,
-    /// Collisions of each disk (wrapping); a prediction stays valid while its partner's count is
-    /// unchanged.
-    pub(crate) counts: Vec<u32>,
     /// Internal clocks run from `epoch`; rebasing keeps them small so round-off stays bounded.
     pub(crate) epoch: f64,
     pub(crate) now: f64,
@@ -346,7 +342,7 @@ impl State {
         let mut best = (f64::INFINITY, NONE, NONE);
         for i in 0..self.n() {
             self.grid
-                .for_each_neighbour_cell(self.grid.cell_of[i], |cell| {
+                .for_each_neighbour_cell(self.disks[i].cell, |cell| {
                     for &k in self.grid.members(cell) {
                         if (k as usize) > i {
                             let r = self.separation(i, k as usize);

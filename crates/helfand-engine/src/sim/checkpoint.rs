@@ -103,14 +103,14 @@ impl<Q: EventQueue> Simulation<Q> {
             vy: column(|d| d.vy),
             t: column(|d| d.t),
             collision: column(|d| d.collision),
-            crossing: column(|d| d.crossing),
+            crossing: self.crossings.clone(),
             partner: s.disks.iter().map(|d| d.partner).collect(),
             partner_count: s.disks.iter().map(|d| d.partner_count).collect(),
-            count: s.counts.clone(),
+            count: s.disks.iter().map(|d| d.count).collect(),
             image_x: s.images.iter().map(|im| im[0]).collect(),
             image_y: s.images.iter().map(|im| im[1]).collect(),
             direction: self.directions.clone(),
-            cell: grid.cell_of.clone(),
+            cell: s.disks.iter().map(|d| d.cell).collect(),
             slot,
         }
     }
@@ -176,11 +176,10 @@ impl<Q: EventQueue> Simulation<Q> {
             cells: [nx, ny],
             width,
             capacity,
-            members: vec![NONE; cell_count],
-            len: vec![0; nx * ny],
-            cell_of: c.cell.clone(),
+            members: memory::filled(cell_count, NONE),
+            len: memory::filled(nx * ny, 0),
         };
-        let mut disks = Vec::with_capacity(n);
+        let mut disks = memory::with_capacity(n);
         for i in 0..n {
             let values = [c.x[i], c.y[i], c.vx[i], c.vy[i], c.t[i]];
             if !values.iter().all(|v| v.is_finite()) {
@@ -248,9 +247,10 @@ impl<Q: EventQueue> Simulation<Q> {
                 vy: c.vy[i],
                 t: c.t[i],
                 collision: c.collision[i],
-                crossing: c.crossing[i],
                 partner: c.partner[i],
                 partner_count: c.partner_count[i],
+                count: c.count[i],
+                cell: c.cell[i],
             });
         }
         // every cell's slots are filled from 0 without holes (the grid's insert/remove keep them so)
@@ -265,13 +265,8 @@ impl<Q: EventQueue> Simulation<Q> {
             box_size,
             half_box: [box_size[0] / 2.0, box_size[1] / 2.0],
             disks,
-            images: c
-                .image_x
-                .iter()
-                .zip(&c.image_y)
-                .map(|(&a, &b)| [a, b])
-                .collect(),
-            counts: c.count.clone(),
+            images: memory::collect(c.image_x.iter().zip(&c.image_y).map(|(&a, &b)| [a, b])),
+
             epoch: c.epoch,
             now: c.now,
             collisions: c.collisions,
@@ -281,7 +276,8 @@ impl<Q: EventQueue> Simulation<Q> {
         refuse_overlap(&state)?;
         let mut sim = Simulation {
             state,
-            directions: c.direction.clone(),
+            crossings: memory::collect(c.crossing.iter().copied()),
+            directions: memory::collect(c.direction.iter().copied()),
             queue: Q::new(n),
             stall: (c.stall_time, c.stall_events),
             counters: EventCounters::default(),
