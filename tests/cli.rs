@@ -313,4 +313,13 @@ fn bench_times_one_state_given_by_n_and_nu() {
     let rows: Vec<&str> = table.lines().skip(2).collect();
     assert_eq!(rows.len(), 1, "{table}");
     assert!(rows[0].starts_with("| 1008 | 0.6 | 2000000 |"), "{table}");
+    // the share of the heap on huge pages: a percentage, or "unknown" off Linux; 1008 disks
+    // (~135 kB) are below the size the engine asks huge pages for
+    let header: Vec<&str> = table.lines().next().unwrap().split('|').collect();
+    let column = header
+        .iter()
+        .position(|h| h.trim() == "heap on huge pages")
+        .expect("a huge-page column");
+    let cell = rows[0].split('|').nth(column).unwrap().trim();
+    assert!(cell == "unknown" || cell.ends_with(" %"), "{table}");
 }

@@ -136,6 +136,17 @@ fn states(args: &EngineBenchArgs) -> Vec<(usize, f64)> {
     }
 }
 
+/// Bytes of this process's memory on transparent huge pages (Linux `AnonHugePages`), or `None`
+/// where the system does not say. The engine asks for them for its large arrays; whether it got
+/// them moves the rate at N = 10⁶ by about 5 % (BENCHMARKS.md, issue 12), so a figure is only
+/// comparable with one taken with the same share.
+fn huge_page_bytes() -> Option<u64> {
+    let rollup = std::fs::read_to_string("/proc/self/smaps_rollup").ok()?;
+    let line = rollup.lines().find(|l| l.starts_with("AnonHugePages:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
 fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
     if let (Some(n), Some(nu)) = (args.n, args.nu) {
         // the configuration checks ν's range and whether N has a triangular crystal; check it
@@ -168,9 +179,9 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
         cell_occupancy: args.cell_occupancy,
     };
     println!(
-        "| N | nu | collisions timed | CPU s | M collisions / CPU s | heap bytes/disk | crossings/collision | stale/collision |"
+        "| N | nu | collisions timed | CPU s | M collisions / CPU s | heap bytes/disk | heap on huge pages | crossings/collision | stale/collision |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let origin = Instant::now();
     for (n, nu) in states(&args) {
         let config = SystemConfig {
@@ -181,9 +192,16 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
             cells: None,
         };
         let before = live_bytes();
+        let huge_before = huge_page_bytes();
         let mut sim: Simulation =
             Simulation::from_state(&config.initial_state().map_err(cli_error)?, options)?;
         let bytes = live_bytes().saturating_sub(before);
+        let on_huge_pages = match (huge_before, huge_page_bytes()) {
+            (Some(a), Some(b)) if bytes > 0 => {
+                format!("{:.0} %", 100.0 * b.saturating_sub(a) as f64 / bytes as f64)
+            }
+            _ => "unknown".to_string(),
+        };
         let (warm_up, timed) = collisions_of(&args, n);
         sim.advance(Limit::Collisions(warm_up), None, &mut ())?;
         let mut best = f64::INFINITY;
@@ -201,7 +219,7 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
             best = best.min(secs);
         }
         println!(
-            "| {n} | {nu} | {timed} | {best:.3} | {:.3} | {:.1} | {:.3} | {:.3} |",
+            "| {n} | {nu} | {timed} | {best:.3} | {:.3} | {:.1} | {on_huge_pages} | {:.3} | {:.3} |",
             timed as f64 / best / 1e6,
             bytes as f64 / n as f64,
             per_collision.0,
