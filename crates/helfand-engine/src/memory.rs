@@ -26,10 +26,10 @@ pub(crate) fn filled<T: Clone>(len: usize, value: T) -> Vec<T> {
 /// written to it.
 pub(crate) fn with_capacity<T>(capacity: usize) -> Vec<T> {
     let v: Vec<T> = Vec::with_capacity(capacity);
-    advise_huge_pages(
-        v.as_ptr().cast::<u8>(),
-        v.capacity().saturating_mul(std::mem::size_of::<T>()),
-    );
+    // a zero-sized type has no allocation (its capacity reads usize::MAX): nothing to advise
+    if std::mem::size_of::<T>() > 0 {
+        advise_huge_pages(v.as_ptr().cast::<u8>(), capacity * std::mem::size_of::<T>());
+    }
     v
 }
 

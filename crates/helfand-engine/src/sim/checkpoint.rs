@@ -266,7 +266,6 @@ impl<Q: EventQueue> Simulation<Q> {
             half_box: [box_size[0] / 2.0, box_size[1] / 2.0],
             disks,
             images: memory::collect(c.image_x.iter().zip(&c.image_y).map(|(&a, &b)| [a, b])),
-
             epoch: c.epoch,
             now: c.now,
             collisions: c.collisions,
