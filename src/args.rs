@@ -92,19 +92,70 @@ fn flag_of_field(field: &str) -> &str {
 }
 
 /// A library error for the command line: an invalid configuration names the flag to change.
-pub fn cli_error(e: impl Into<helfand::RunError>) -> anyhow::Error {
+pub fn cli_error(e: impl Into<helfand_study::RunError>) -> anyhow::Error {
     use helfand_engine::EngineError;
     match e.into() {
-        helfand::RunError::Engine(EngineError::InvalidConfig { field, reason }) => {
+        helfand_study::RunError::Engine(EngineError::InvalidConfig { field, reason }) => {
             // the engine's hint at its `cells` field, in the option's words
             let reason = reason.replace("(cells NX:NY", "(--cells NX:NY");
             anyhow::anyhow!("invalid {}: {reason}", flag_of_field(field))
         }
-        helfand::RunError::Record(e @ helfand_record::RecordError::Exists { .. }) => {
+        helfand_study::RunError::Record(e @ helfand_record::RecordError::Exists { .. }) => {
             crate::output::exists_hint(e.into())
         }
         other => other.into(),
     }
+}
+
+/// The memory check's refusal with what to do about it on the command line.
+pub fn memory_hint(e: helfand_study::MemoryError) -> anyhow::Error {
+    anyhow::anyhow!("{e}; use fewer disks or trajectories at once, or --allow-large to run anyway")
+}
+
+/// A sweep library error for the command line: the flags that fix it.
+pub fn sweep_error(e: helfand_study::sweep::SweepError) -> anyhow::Error {
+    use helfand_engine::EngineError;
+    use helfand_study::sweep::SweepError;
+    match e {
+        SweepError::BadInterval { .. } => {
+            anyhow::anyhow!("--dt and --dt-scan must be finite numbers > 0")
+        }
+        SweepError::EmptyGrid => anyhow::anyhow!("the grid is empty: give --n and --nu"),
+        SweepError::NoTrajectories => anyhow::anyhow!("--trajectories must be at least 1"),
+        SweepError::SeedOverflow { .. } => anyhow::anyhow!("--seed + --trajectories overflows"),
+        SweepError::Unbuildable {
+            n,
+            nu,
+            lattice,
+            source: EngineError::InvalidConfig { reason, .. },
+        } => anyhow::anyhow!(
+            "N = {n}, nu = {nu} ({lattice} start): {}",
+            // the engine's hint at its `cells` field: in a sweep only `simulate` can fix cells
+            reason.replace("(cells NX:NY", "(in `simulate`, --cells NX:NY")
+        ),
+        SweepError::Unbuildable { n, nu, source, .. } => {
+            anyhow::anyhow!("N = {n}, nu = {nu}: {source}")
+        }
+        e @ SweepError::Analysis { .. } => anyhow::anyhow!(
+            "{} (in a sweep: a longer run, --collisions-per-disk or --time, or auto)",
+            one_line_error(&e)
+        ),
+        other => other.into(),
+    }
+}
+
+/// A std error and its sources on one line, as [`one_line`] does for anyhow's.
+fn one_line_error(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut parts = vec![e.to_string()];
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let s = c.to_string();
+        if !parts.iter().any(|p| p.contains(&s)) {
+            parts.push(s);
+        }
+        cause = c.source();
+    }
+    parts.join(": ")
 }
 
 /// An error and its causes on one line.

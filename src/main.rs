@@ -3,9 +3,11 @@
 mod alloc_count;
 mod args;
 mod commands;
+mod grid;
 mod output;
 mod picture;
 mod progress;
+mod shared;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -48,7 +50,7 @@ enum Command {
     /// (plan/run/collect), resumable, summarized per state.
     Sweep(Box<commands::sweep::SweepArgs>),
     /// Run the paper's sweep at a budget (quick: ~20 min on 2 cores; paper: for a cluster).
-    Reproduce(commands::reproduce::ReproduceArgs),
+    Reproduce(commands::sweep::reproduce::ReproduceArgs),
     // --- fits, figures and REPRODUCTION.md of a sweep directory (issue 10 §3, §4) ---
     /// Fit a sweep directory's summary (Eq. 32 cubics, Eq. 33, Fig. 8, D(N)) with standard errors.
     Fit(commands::fit::FitArgs),
@@ -89,7 +91,7 @@ fn main() -> ExitCode {
         Command::Verify(a) => commands::verify::run(a),
         Command::Recover(a) => commands::recover::run(a),
         Command::Sweep(a) => commands::sweep::run(*a),
-        Command::Reproduce(a) => commands::reproduce::run(a),
+        Command::Reproduce(a) => commands::sweep::reproduce::run(a),
         Command::Fit(a) => commands::fit::run(a),
         Command::Plot(a) => commands::plot::run(a),
         Command::Report(a) => commands::report::run(a),

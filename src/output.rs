@@ -48,13 +48,13 @@ pub fn check_output(path: &Path, flag: &str, inputs: &[PathBuf], force: bool) ->
 /// Writes `path` through a temporary name in its folder, renamed into place only when `write`
 /// succeeded: a failed write leaves an existing file as it was. Without `force`, a file that
 /// appeared at `path` meanwhile is not replaced either. (The library's
-/// [`helfand::files::write_replacing`], with the path in the error.)
+/// [`helfand_study::files::write_replacing`], with the path in the error.)
 pub fn write_replacing(
     path: &Path,
     force: bool,
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<()>,
 ) -> Result<()> {
-    helfand::files::write_replacing::<anyhow::Error>(path, force, write)
+    helfand_study::files::write_replacing::<anyhow::Error>(path, force, write)
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
@@ -66,7 +66,7 @@ pub fn write_replacing_with(
     force: bool,
     write: impl FnOnce(&Path) -> Result<()>,
 ) -> Result<()> {
-    helfand::files::write_replacing_with::<anyhow::Error>(path, force, write)
+    helfand_study::files::write_replacing_with::<anyhow::Error>(path, force, write)
         .with_context(|| format!("cannot write {}", path.display()))
 }
 

@@ -26,8 +26,8 @@ const MARGIN_PX: u32 = 10;
 /// Height of the legend band below the box, in pixels.
 const LEGEND_PX: u32 = 100;
 
-/// The DejaVu Sans subset compiled into the library ([`helfand::FONT_DEJAVU_SANS_SUBSET`]).
-static FONT: &[u8] = helfand::FONT_DEJAVU_SANS_SUBSET;
+/// The DejaVu Sans subset compiled into the library ([`helfand_study::FONT_DEJAVU_SANS_SUBSET`]).
+static FONT: &[u8] = helfand_study::FONT_DEJAVU_SANS_SUBSET;
 
 /// One configuration to draw. Lengths in σ.
 pub struct Picture<'a> {

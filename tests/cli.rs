@@ -265,7 +265,7 @@ fn info_warns_and_verify_fails_when_the_run_metadata_differs_from_the_run_messag
 #[test]
 fn a_run_larger_than_the_available_memory_is_refused_with_its_estimate() {
     // 10⁹ disks need ~146 GiB; it used to allocate until the machine thrashed
-    let Some(available) = helfand::available_memory_bytes() else {
+    let Some(available) = helfand_study::available_memory_bytes() else {
         eprintln!("skipped: no MemAvailable in /proc/meminfo on this machine");
         return;
     };

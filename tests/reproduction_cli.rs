@@ -6,9 +6,9 @@
 mod common;
 
 use common::{assert_one_line_error, ok, scratch};
-use helfand::{run_one, RunSpec, Span};
 use helfand_analysis::{combine, Analysis, AnalysisOptions, Interval, ReplayObserver, Transport};
 use helfand_engine::{Lattice, SystemConfig};
+use helfand_study::{run_one, RunSpec, Span};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -239,10 +239,10 @@ fn fit_plot_report_on_a_tiny_sweep() {
 
     // the library entry point of `helfand reproduce`
     let out = dir.join("repro-out");
-    let r = helfand::reproduction::write_reproduction(&dir, &out, false).unwrap();
+    let r = helfand_study::reproduction::write_reproduction(&dir, &out, false).unwrap();
     assert!(r.markdown.exists() && out.join("figures/fig08-heat-ratio.svg").exists());
-    assert!(helfand::reproduction::write_reproduction(&dir, &out, false).is_err());
-    helfand::reproduction::write_reproduction(&dir, &out, true).unwrap();
+    assert!(helfand_study::reproduction::write_reproduction(&dir, &out, false).is_err());
+    helfand_study::reproduction::write_reproduction(&dir, &out, true).unwrap();
     remove_unless_kept(&dir);
 }
 

@@ -121,7 +121,7 @@ impl AnalyseArgs {
 fn recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     for input in inputs {
-        let input = &super::record::find_recording(input);
+        let input = &crate::shared::find_recording(input);
         if input.is_dir() {
             let mut found: Vec<PathBuf> = std::fs::read_dir(input)
                 .with_context(|| format!("cannot read folder {}", input.display()))?

@@ -3,7 +3,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use helfand::reproduction::{self, report};
+use helfand_study::reproduction::{self, report};
 use std::path::PathBuf;
 use std::process::ExitCode;
 

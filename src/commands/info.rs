@@ -18,7 +18,7 @@ pub struct InfoArgs {
 }
 
 pub fn run(args: InfoArgs) -> Result<ExitCode> {
-    let rec = Recording::open(super::record::find_recording(&args.file))?;
+    let rec = Recording::open(crate::shared::find_recording(&args.file))?;
     // the metadata copy of the run description is not CRC-protected; the reader took the
     // message's copy, so the numbers below are right, but the damage is worth knowing
     if let Some(mismatch) = rec.description_mismatch() {

@@ -1,19 +1,17 @@
+//! One module per command (a command's parts are its children: `simulate/` holds `--resume`,
+//! the limits and the live view, `bench/` the recording benchmark, `sweep/` `reproduce`).
+//! Commands never import each other: what two need is in [`crate::shared`].
+
 pub mod analyse;
 pub mod bench;
-pub mod bench_record;
 pub mod fit;
 pub mod info;
 pub mod plot;
-pub mod record;
 pub mod recover;
 pub mod report;
-pub mod reproduce;
-pub mod resume;
 pub mod simulate;
-pub mod simulate_limits;
 pub mod structure;
 pub mod sweep;
 pub mod theory;
 pub mod verify;
 pub mod view;
-pub mod view_live;

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use helfand::reproduction::{self, FigureFormat};
+use helfand_study::reproduction::{self, FigureFormat};
 use std::path::PathBuf;
 use std::process::ExitCode;
 

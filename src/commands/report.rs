@@ -3,8 +3,8 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use helfand::reproduction::plots::Chart;
-use helfand::reproduction::{self, Figure};
+use helfand_study::reproduction::plots::Chart;
+use helfand_study::reproduction::{self, Figure};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

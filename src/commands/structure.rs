@@ -2,12 +2,11 @@
 //! configurations at chosen times, rebuilt from its measurement-start snapshot and collisions
 //! (free flight between collisions, never by re-running the physics).
 
-use super::simulate_limits::shortest_12 as short;
 use crate::args::{non_negative, positive};
+use crate::shared::{check_frame_span, recording_clock, shortest_12 as short, FrameTimes};
 use anyhow::{bail, Context, Result};
 use clap::{ArgGroup, Args};
 use helfand_analysis::{analyse_structure, ConfigurationReplay, Structure, StructureOptions};
-use helfand_engine::theory::Enskog;
 use helfand_engine::Collision;
 use helfand_record::Recording;
 use serde_json::json;
@@ -21,75 +20,6 @@ pub const DEFAULT_EVERY_TE: f64 = 10.0;
 /// output is written, and a tiny `--every` (or one below the round-off of `--from`, which never
 /// advances the frame time) would otherwise run for ever and fill the memory.
 pub const MAX_FRAMES: f64 = 100_000.0;
-
-/// Which configurations of a recording to rebuild (`structure` and `view`): a frame every
-/// `--every` from `--from` to `--to`, in Enskog mean free times t_E after the measurement start,
-/// or their `-abs` twins in absolute simulated time.
-#[derive(Args, Debug, Clone, Default)]
-pub struct FrameTimes {
-    /// A frame every this many Enskog mean free times t_E [default: 10 for structure, 2 for view].
-    #[arg(long = "every", value_name = "T_E", value_parser = positive, conflicts_with = "every_abs", allow_negative_numbers = true)]
-    pub every_te: Option<f64>,
-    /// A frame every this much absolute simulated time instead.
-    #[arg(long, value_name = "T", value_parser = positive, allow_negative_numbers = true)]
-    pub every_abs: Option<f64>,
-    /// First frame this many t_E after the measurement start [default: 0].
-    #[arg(long = "from", value_name = "T_E", value_parser = non_negative, conflicts_with = "from_abs", allow_negative_numbers = true)]
-    pub from_te: Option<f64>,
-    /// First frame this much absolute time after the measurement start instead.
-    #[arg(long, value_name = "T", value_parser = non_negative, allow_negative_numbers = true)]
-    pub from_abs: Option<f64>,
-    /// No frame later than this many t_E after the measurement start [default: the end].
-    #[arg(long = "to", value_name = "T_E", value_parser = non_negative, conflicts_with = "to_abs", allow_negative_numbers = true)]
-    pub to_te: Option<f64>,
-    /// No frame later than this much absolute time after the measurement start instead.
-    #[arg(long, value_name = "T", value_parser = non_negative, allow_negative_numbers = true)]
-    pub to_abs: Option<f64>,
-}
-
-impl FrameTimes {
-    /// True if any of the six options was given.
-    pub fn any_given(&self) -> bool {
-        [self.every_te, self.every_abs, self.from_te, self.from_abs]
-            .iter()
-            .chain([&self.to_te, &self.to_abs])
-            .any(Option::is_some)
-    }
-
-    /// The frame interval in absolute time; `default_te` t_E when neither option is given.
-    pub fn every(&self, default_te: f64, t_e: f64) -> f64 {
-        self.every_abs
-            .unwrap_or(self.every_te.unwrap_or(default_te) * t_e)
-    }
-
-    /// The first and the last frame time after the measurement start, in absolute time, within
-    /// a recording whose measurement lasts `span`: `--from` past the end, or `--to` before
-    /// `--from`, is an error (no option is silently clamped; `--to` past the end means the end).
-    pub fn span(&self, span: f64, t_e: f64) -> Result<(f64, f64)> {
-        let from = self
-            .from_abs
-            .or(self.from_te.map(|x| x * t_e))
-            .unwrap_or(0.0);
-        let to = self.to_abs.or(self.to_te.map(|x| x * t_e));
-        check_frame_span(from, to, span, t_e)
-    }
-}
-
-/// See [`FrameTimes::span`].
-fn check_frame_span(from: f64, to: Option<f64>, span: f64, t_e: f64) -> Result<(f64, f64)> {
-    if from > span {
-        bail!(
-            "--from is {} t_E after the measurement start, past the recording's end ({} t_E)",
-            short(from / t_e),
-            short(span / t_e)
-        );
-    }
-    let last = to.map_or(span, |t| t.min(span));
-    if last < from {
-        bail!("--to is before --from");
-    }
-    Ok((from, last))
-}
 
 #[derive(Args, Debug)]
 #[command(group(ArgGroup::new("outputs").args(["csv", "png"]).multiple(true)))]
@@ -147,34 +77,8 @@ struct Frame {
     structure: Structure,
 }
 
-/// ν, k_BT and t_E of a recording's measurement-start snapshot: t_E as in `analyse`, Henderson's
-/// g₂ at the recording's ν, scaled with √(k_BT). Shared with `view`, so both place their frames
-/// alike.
-pub(crate) fn recording_clock(
-    start: &helfand_engine::Snapshot,
-    path: &std::path::Path,
-) -> Result<(f64, f64, f64)> {
-    let n = start.positions.len();
-    let [lx, ly] = start.box_size;
-    let nu = n as f64 * std::f64::consts::PI / 4.0 / (lx * ly);
-    let temperature = start
-        .velocities
-        .iter()
-        .map(|v| 0.5 * (v[0] * v[0] + v[1] * v[1]))
-        .sum::<f64>()
-        / n as f64;
-    if temperature.is_nan() || temperature <= 0.0 {
-        bail!("{}: all disks are at rest", path.display());
-    }
-    Ok((
-        nu,
-        temperature,
-        Enskog::henderson(nu).mean_free_time / temperature.sqrt(),
-    ))
-}
-
 pub fn run(args: StructureArgs) -> Result<ExitCode> {
-    let path = super::record::find_recording(&args.file);
+    let path = crate::shared::find_recording(&args.file);
     let recording = Recording::open(&path)?;
     let stream = recording.measurement_stream()?;
     let start = stream.snapshot().clone();

@@ -15,7 +15,7 @@ pub struct VerifyArgs {
 
 pub fn run(args: VerifyArgs) -> Result<ExitCode> {
     let started = Instant::now();
-    let rec = Recording::open(super::record::find_recording(&args.file))?;
+    let rec = Recording::open(crate::shared::find_recording(&args.file))?;
     let r = verify(&rec)?;
     println!(
         "ok: {} collisions replayed, {} later snapshots and {} measurements matched ({:.2} s)",

@@ -8,16 +8,6 @@ pub use with_viz::{run, ViewArgs};
 #[cfg(not(feature = "viz"))]
 pub use without_viz::{run, ViewArgs};
 
-/// Frames every this many t_E when neither `--every` nor `--every-abs` is given: a default run of
-/// N = 4096 at ν = 0.72 (1000 collisions per disk, ~1400 t_E) gives 706 frames, a 53 MB .rrd
-/// (~75 KB a frame: f32 positions, colours and the collision rings).
-#[cfg(feature = "viz")]
-pub const DEFAULT_VIEW_EVERY_TE: f64 = 2.0;
-
-/// The one line that `view` and `simulate --view` print when the binary has no viewer.
-#[cfg(not(feature = "viz"))]
-pub const BUILD_HINT: &str = "this helfand was built without the Rerun viewer; rebuild with `cargo build --release --features viz` (Rerun takes ~12 min to build the first time)";
-
 #[cfg(not(feature = "viz"))]
 mod without_viz {
     use anyhow::{bail, Result};
@@ -33,14 +23,13 @@ mod without_viz {
     }
 
     pub fn run(_: ViewArgs) -> Result<ExitCode> {
-        bail!("{}", super::BUILD_HINT)
+        bail!("{}", crate::shared::BUILD_HINT)
     }
 }
 
 #[cfg(feature = "viz")]
 mod with_viz {
-    use super::DEFAULT_VIEW_EVERY_TE;
-    use crate::commands::simulate_limits::shortest_12 as short;
+    use crate::shared::{shortest_12 as short, DEFAULT_VIEW_EVERY_TE};
     use anyhow::{bail, Context, Result};
     use clap::{ArgGroup, Args};
     use helfand_analysis::ConfigurationReplay;
@@ -70,7 +59,7 @@ mod with_viz {
         #[arg(long, value_name = "URL")]
         pub connect: Option<String>,
         #[command(flatten)]
-        pub frames: crate::commands::structure::FrameTimes,
+        pub frames: crate::shared::FrameTimes,
         /// Also show each disk's velocity as an arrow (velocity × 0.5 time units).
         #[arg(long)]
         pub velocities: bool,
@@ -122,7 +111,7 @@ mod with_viz {
     }
 
     pub fn run(args: ViewArgs) -> Result<ExitCode> {
-        let path = crate::commands::record::find_recording(&args.file);
+        let path = crate::shared::find_recording(&args.file);
         let recording = Recording::open(&path)?;
         let stream = recording.measurement_stream()?;
         let start = stream.snapshot().clone();
@@ -130,7 +119,7 @@ mod with_viz {
             .end_time()
             .with_context(|| format!("{}: the recording has no end time", path.display()))?;
         let n = start.positions.len();
-        let (_, _, t_e) = crate::commands::structure::recording_clock(&start, &path)?;
+        let (_, _, t_e) = crate::shared::recording_clock(&start, &path)?;
         let every = args.frames.every(DEFAULT_VIEW_EVERY_TE, t_e);
         let span = end - start.time;
         let (from, last) = args.frames.span(span, t_e)?;

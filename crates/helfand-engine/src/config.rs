@@ -12,8 +12,9 @@ use std::str::FromStr;
 /// forever. `rand_chacha` promises value stability of its streams.
 pub const RNG_NAME: &str = "ChaCha20Rng (rand_chacha 0.10), seed_from_u64";
 
-/// The lattice the disks start on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The lattice the disks start on. Serialized by its [`Lattice::name`] ("square", "triangular").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Lattice {
     Square,
     Triangular,

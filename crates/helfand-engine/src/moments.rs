@@ -293,6 +293,9 @@ pub struct VirialPressure {
     kinetic_now: [f64; 3],
     kinetic_integral: [f64; 3],
     virial: [f64; 3],
+    /// Σ (W_xx + W_yy), summed per collision as the blocks are (not the trace of `virial`,
+    /// whose two sums round differently).
+    virial_trace: f64,
     block_time: f64,
     block_end: f64,
     block_virial: f64,
@@ -374,7 +377,9 @@ impl VirialPressure {
             self.kinetic_now[a] += dk[a];
             self.virial[a] += w[a];
         }
-        self.block_virial += w[0] + w[1];
+        let trace = w[0] + w[1];
+        self.block_virial += trace;
+        self.virial_trace += trace;
         self.block_collisions += 1;
         self.collisions += 1;
     }
@@ -385,6 +390,11 @@ impl VirialPressure {
         self.kinetic_now = kinetic_tensor(velocities);
     }
 
+    /// The time it started at.
+    pub fn start_time(&self) -> f64 {
+        self.start
+    }
+
     /// Collisions so far.
     pub fn collisions(&self) -> u64 {
         self.collisions
@@ -393,6 +403,20 @@ impl VirialPressure {
     /// Σ W [xx, yy, xy] over the collisions so far.
     pub fn virial(&self) -> [f64; 3] {
         self.virial
+    }
+
+    /// Z from `start` to `end` by the virial theorem with the kinetic part taken as exactly 1
+    /// (elastic collisions keep k_BT): Z = 1 + Σ r_ij·δv_i / (2 t N k_BT), k_BT the start's, the
+    /// formula of the blocks. [`Self::summary`]'s `z_virial` integrates the kinetic tensor
+    /// instead, which agrees to round-off.
+    pub fn z_virial_of_collisions(&self, end: f64) -> f64 {
+        let duration = end - self.start;
+        1.0 + self.virial_trace / (2.0 * duration * self.n as f64 * self.temperature)
+    }
+
+    /// Standard error of the block Z (virial route); `None` with too few blocks.
+    pub fn z_virial_stderr(&self) -> Option<f64> {
+        self.z_virial_blocks.standard_error()
     }
 
     /// The pressure tensor and Z from the start to `end` (≥ the last collision) in a box of

@@ -2,8 +2,8 @@
 //! parallel over the cores or as a Slurm job array, resumable, summarized per state. The
 //! directory (the contract shared with `fit`/`plot`):
 //!
-//! * `DIR/sweep.json`: the plan ([`helfand::sweep::SweepPlan`]); `DIR/sweep.sbatch`: its job array;
-//! * `DIR/tasks/task-I.json`: one finished task each ([`helfand::sweep::TaskResult`]), written
+//! * `DIR/sweep.json`: the plan ([`helfand_study::sweep::SweepPlan`]); `DIR/sweep.sbatch`: its job array;
+//! * `DIR/tasks/task-I.json`: one finished task each ([`helfand_study::sweep::TaskResult`]), written
 //!   through a temporary name and renamed, so a file there is always complete;
 //! * `DIR/summary.json`, `DIR/summary.csv`, `DIR/states/n{N}-nu{NU}.json`: written by `collect`
 //!   (and replaced by the next `collect`: they are derived from the tasks);
@@ -12,17 +12,19 @@
 use crate::output::write_replacing;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use helfand::sweep::{
-    self, budget::Budget, csv_header, csv_row, grid, state_file_name, Equilibration, Grid,
-    LatticeChoice, PlanAnalysis, RecordChoice, RunLength, SweepPlan, Task, TaskResult,
+use helfand_study::sweep::dir::RunProgress;
+use helfand_study::sweep::{
+    self, budget::Budget, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice,
+    RunLength, SweepDir, SweepError, SweepPlan, Task,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+pub mod reproduce;
 
 /// Collisions per second of one task (engine + analyser with the default Δt scan) on one core
 /// that the job array's time limit assumes: sweep tasks ran at 2.3 M collisions per CPU-second on
@@ -206,8 +208,8 @@ impl GridArgs {
             }
         };
         Ok(Grid {
-            n: grid::parse_n_list(n).map_err(anyhow::Error::msg)?,
-            nu: grid::parse_nu_list(nu).map_err(anyhow::Error::msg)?,
+            n: crate::grid::parse_n_list(n).map_err(anyhow::Error::msg)?,
+            nu: crate::grid::parse_nu_list(nu).map_err(anyhow::Error::msg)?,
             trajectories: self.trajectories,
             seed: self.seed,
             run_length,
@@ -222,7 +224,8 @@ impl GridArgs {
         let command_line: Vec<String> = std::env::args().collect();
         match self.budget {
             Some(b) => {
-                let plan = sweep::budget::budget_plan(b, command_line)?;
+                let plan = sweep::budget::budget_plan(b, command_line)
+                    .map_err(crate::args::sweep_error)?;
                 // --record applies to a budget too
                 let record = record_choice(&self.record)?;
                 if record == RecordChoice::None {
@@ -232,7 +235,8 @@ impl GridArgs {
                 for g in &mut grids {
                     g.record = record;
                 }
-                let mut recorded = sweep::plan(&grids, &plan.analysis, plan.command_line)?;
+                let mut recorded = sweep::plan(&grids, &plan.analysis, plan.command_line)
+                    .map_err(crate::args::sweep_error)?;
                 recorded.budget = plan.budget;
                 Ok(recorded)
             }
@@ -241,7 +245,8 @@ impl GridArgs {
                     dt_te: self.dt_te,
                     dt_scan_te: self.dt_scan_te.clone(),
                 };
-                Ok(sweep::plan(&[self.grid()?], &analysis, command_line)?)
+                sweep::plan(&[self.grid()?], &analysis, command_line)
+                    .map_err(crate::args::sweep_error)
             }
         }
     }
@@ -290,7 +295,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
 /// `helfand reproduce`.
 pub fn sweep_all(dir: &Path, plan: &SweepPlan, force: bool, jobs: Option<u32>) -> Result<ExitCode> {
     // the Ctrl-C handler first, so a signal during planning is a clean stop too
-    super::record::stop_flag()?;
+    crate::shared::stop_flag()?;
     write_plan(
         dir,
         plan,
@@ -306,105 +311,42 @@ pub fn sweep_all(dir: &Path, plan: &SweepPlan, force: bool, jobs: Option<u32>) -
     collect(dir, plan, false)
 }
 
-fn plan_path(dir: &Path) -> PathBuf {
-    dir.join("sweep.json")
-}
-
-fn task_path(dir: &Path, task: &Task) -> PathBuf {
-    dir.join("tasks").join(task.result_name())
-}
-
 /// Writes the plan and its job array into `dir`, or checks that the plan already there is the
-/// same sweep (then nothing is rewritten: a resumed sweep keeps its files).
+/// same sweep (then nothing is rewritten unless Slurm options are given: a resumed sweep keeps
+/// its files).
 fn write_plan(dir: &Path, plan: &SweepPlan, force: bool, slurm: &SlurmArgs) -> Result<()> {
-    std::fs::create_dir_all(dir.join("tasks"))
-        .with_context(|| format!("cannot create {}", dir.join("tasks").display()))?;
-    let path = plan_path(dir);
-    if path.exists() {
-        let existing = read_plan(dir)?;
-        if existing.same_sweep(plan) {
-            if slurm.partition.is_none() && slurm.account.is_none() {
-                return Ok(());
-            }
-        } else if !force {
-            bail!(
-                "{} holds a different sweep ({} tasks, made by `{}`); use another directory, or pass --force to replace the plan (its finished tasks that differ from the new plan are then rerun)",
-                path.display(),
-                existing.tasks.len(),
-                existing.command_line.join(" ")
-            );
-        }
+    let sweep_dir = SweepDir::new(dir);
+    let written = sweep_dir.create(plan, force).map_err(|e| match e {
+        e @ SweepError::DifferentSweep { .. } => anyhow::anyhow!(
+            "{e}; use another directory, or pass --force to replace the plan (its finished tasks that differ from the new plan are then rerun)"
+        ),
+        other => crate::args::sweep_error(other),
+    })?;
+    if !written && slurm.partition.is_none() && slurm.account.is_none() {
+        return Ok(());
     }
-    let text = serde_json::to_string_pretty(plan)?;
-    write_replacing(&path, true, |out| Ok(writeln!(out, "{text}")?))?;
-    std::fs::create_dir_all(dir.join("slurm"))
-        .with_context(|| format!("cannot create {}", dir.join("slurm").display()))?;
+    std::fs::create_dir_all(sweep_dir.slurm_dir())
+        .with_context(|| format!("cannot create {}", sweep_dir.slurm_dir().display()))?;
     let sbatch = sbatch_script(dir, plan, slurm)?;
-    write_replacing(&dir.join("sweep.sbatch"), true, |out| {
+    write_replacing(&sweep_dir.sbatch_path(), true, |out| {
         Ok(out.write_all(sbatch.as_bytes())?)
     })
 }
 
 fn read_plan(dir: &Path) -> Result<SweepPlan> {
-    let path = plan_path(dir);
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!(
-            "cannot read {} (is {} a sweep directory? make one with `helfand sweep plan`)",
+    SweepDir::new(dir).plan().map_err(|e| match e {
+        SweepError::NoPlan { path, dir, source } => anyhow::anyhow!(
+            "cannot read {} (is {} a sweep directory? make one with `helfand sweep plan`): {source}",
             path.display(),
             dir.display()
-        )
-    })?;
-    let plan: SweepPlan = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a sweep plan", path.display()))?;
-    if plan.format != sweep::PLAN_FORMAT || plan.version != sweep::FORMAT_VERSION {
-        bail!(
-            "{} is {} version {}, not {} version {}",
-            path.display(),
-            plan.format,
-            plan.version,
-            sweep::PLAN_FORMAT,
-            sweep::FORMAT_VERSION
-        );
-    }
-    if let Some(t) = plan
-        .tasks
-        .iter()
-        .enumerate()
-        .find(|(i, t)| t.index != *i || t.lattice.parse::<helfand_engine::Lattice>().is_err())
-    {
-        bail!(
-            "{}: task {} is malformed (index {}, lattice '{}')",
-            path.display(),
-            t.0,
-            t.1.index,
-            t.1.lattice
-        );
-    }
-    Ok(plan)
-}
-
-/// The finished result of `task`, if DIR/tasks holds one for exactly this task. A result of a
-/// different task (an earlier plan replaced with --force) is not finished; a file that does not
-/// parse is an error (results are renamed into place whole, so it was edited by hand).
-fn read_result(dir: &Path, task: &Task) -> Result<Option<TaskResult>> {
-    let path = task_path(dir, task);
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
-    };
-    let result: TaskResult = serde_json::from_str(&text).with_context(|| {
-        format!(
-            "{} is not a task result; delete it to rerun task {}",
-            path.display(),
-            task.index
-        )
-    })?;
-    Ok((result.task == *task).then_some(result))
+        ),
+        other => crate::args::sweep_error(other),
+    })
 }
 
 fn run_command(a: RunArgs) -> Result<ExitCode> {
     let plan = read_plan(&a.dir)?;
+    let dir = SweepDir::new(&a.dir);
     if a.all {
         return Ok(if run_unfinished(&a.dir, &plan, a.jobs.jobs)? {
             ExitCode::from(130)
@@ -424,23 +366,19 @@ fn run_command(a: RunArgs) -> Result<ExitCode> {
             ),
         },
     };
-    let Some(task) = plan.tasks.get(index) else {
-        bail!(
-            "task {index} is not in {} ({} tasks: 0..{})",
-            plan_path(&a.dir).display(),
-            plan.tasks.len(),
-            plan.tasks.len().saturating_sub(1)
-        );
-    };
-    if read_result(&a.dir, task)?.is_some() {
+    let task = dir.task(&plan, index)?;
+    if dir.result(task)?.is_some() {
         eprintln!(
             "task {index} is already finished: {}",
-            task_path(&a.dir, task).display()
+            dir.result_path(task).display()
         );
         return Ok(ExitCode::SUCCESS);
     }
-    let stop = super::record::stop_flag()?;
-    match run_and_write(&a.dir, &plan, task, &stop)? {
+    let stop = crate::shared::stop_flag()?;
+    match dir
+        .run_task(&plan, task, &stop)
+        .map_err(crate::args::sweep_error)?
+    {
         Some(r) => {
             eprintln!(
                 "task {index} (N = {}, nu = {}, seed {}): {} collisions in {:.1} s",
@@ -455,199 +393,111 @@ fn run_command(a: RunArgs) -> Result<ExitCode> {
     }
 }
 
-/// Runs `task` and writes its result atomically; `None` if interrupted.
-fn run_and_write(
-    dir: &Path,
-    plan: &SweepPlan,
-    task: &Task,
-    stop: &AtomicBool,
-) -> Result<Option<TaskResult>> {
-    let recording = if task.record {
-        let folder = dir.join("recordings");
-        std::fs::create_dir_all(&folder)
-            .with_context(|| format!("cannot create {}", folder.display()))?;
-        Some(folder.join(task.recording_name()))
-    } else {
-        None
-    };
-    let Some(result) = sweep::run_task(task, &plan.analysis, recording, stop)? else {
-        return Ok(None);
-    };
-    let text = serde_json::to_string(&result)?;
-    // JSON has no NaN or infinity (serde writes null, which does not read back as a number): a
-    // result that would not load again is refused now, not when it is collected
-    if serde_json::from_str::<TaskResult>(&text).is_err() {
-        bail!(
-            "task {} (N = {}, nu = {}, seed {}): its analysis holds a value that is not a finite number, which a task result (JSON) cannot store; run it longer",
-            task.index,
-            task.n,
-            task.nu,
-            task.seed
+/// The progress bar of [`run_unfinished`].
+struct Bar {
+    dir: PathBuf,
+    tasks: usize,
+    bar: ProgressBar,
+    finished: AtomicUsize,
+    todo: AtomicUsize,
+}
+
+impl RunProgress for Bar {
+    fn start(&self, done: usize, todo: &[&Task]) {
+        if done > 0 {
+            eprintln!(
+                "{}: {done} of {} tasks already finished, running the other {}",
+                self.dir.display(),
+                self.tasks,
+                todo.len()
+            );
+        }
+        if todo.is_empty() {
+            return;
+        }
+        let total: f64 = todo.iter().map(|t| t.estimated_collisions()).sum();
+        self.todo.store(todo.len(), Ordering::Relaxed);
+        self.bar.set_length(total.ceil() as u64);
+        self.bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {msg} eta {eta}",
+            )
+            .expect("valid template"),
         );
+        self.bar.set_message(format!("0/{} tasks", todo.len()));
+        self.bar.enable_steady_tick(Duration::from_millis(500));
     }
-    // a stale result (of an earlier plan) is replaced; a finished one was never rerun
-    write_replacing(&task_path(dir, task), true, |out| {
-        Ok(writeln!(out, "{text}")?)
-    })?;
-    Ok(Some(result))
+
+    fn finished(&self, task: &Task) {
+        let k = self.finished.fetch_add(1, Ordering::Relaxed) + 1;
+        self.bar.inc(task.estimated_collisions().round() as u64);
+        self.bar
+            .set_message(format!("{k}/{} tasks", self.todo.load(Ordering::Relaxed)));
+    }
 }
 
 /// Runs every unfinished task of the plan in parallel; true if interrupted (finished tasks are
 /// kept, the others left for the next run).
 fn run_unfinished(dir: &Path, plan: &SweepPlan, jobs: Option<u32>) -> Result<bool> {
-    let mut todo = Vec::new();
-    for task in &plan.tasks {
-        if read_result(dir, task)?.is_none() {
-            todo.push(task);
-        }
-    }
-    let done = plan.tasks.len() - todo.len();
-    if done > 0 {
-        eprintln!(
-            "{}: {done} of {} tasks already finished, running the other {}",
-            dir.display(),
-            plan.tasks.len(),
-            todo.len()
-        );
-    }
-    if todo.is_empty() {
-        return Ok(false);
-    }
-    // the largest first: the cores stay busy to the end
-    todo.sort_by(|a, b| {
-        b.estimated_collisions()
-            .total_cmp(&a.estimated_collisions())
-    });
     let jobs = jobs
         .map(|j| j as usize)
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let largest = todo[0].spec().estimated_memory_bytes();
-    if let Ok(bytes) = largest {
-        helfand::check_memory(
-            bytes.saturating_mul(jobs.min(todo.len()) as u64),
-            helfand::available_memory_bytes(),
-        )
-        .context("with --jobs tasks at once")?;
-    }
-    let stop = super::record::stop_flag()?;
-    let total: f64 = todo.iter().map(|t| t.estimated_collisions()).sum();
-    let bar = ProgressBar::new(total.ceil() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg} eta {eta}")
-            .expect("valid template"),
-    );
-    bar.set_message(format!("0/{} tasks", todo.len()));
-    bar.enable_steady_tick(Duration::from_millis(500));
-    let finished = Mutex::new(0usize);
-    let started = Instant::now();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .context("cannot start the worker threads")?;
-    // one worker per job, each taking the next task of the list (largest first) when it is
-    // free: a parallel iterator would split the list in halves and start one worker mid-list
-    let next = AtomicUsize::new(0);
-    let outcome: Mutex<Vec<Result<bool>>> = Mutex::new(Vec::new());
-    pool.scope(|scope| {
-        for _ in 0..jobs.min(todo.len()) {
-            scope.spawn(|_| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&task) = todo.get(i) else { break };
-                if stop.load(Ordering::Relaxed) {
-                    break;
-                }
-                let r = run_and_write(dir, plan, task, &stop);
-                if let Ok(Some(_)) = &r {
-                    let mut k = finished.lock().expect("progress lock");
-                    *k += 1;
-                    bar.inc(task.estimated_collisions().round() as u64);
-                    bar.set_message(format!("{k}/{} tasks", todo.len()));
-                }
-                outcome
-                    .lock()
-                    .expect("outcome lock")
-                    .push(r.map(|r| r.is_some()));
-            });
+    let stop = crate::shared::stop_flag()?;
+    let bar = Bar {
+        dir: dir.to_path_buf(),
+        tasks: plan.tasks.len(),
+        bar: ProgressBar::new(0),
+        finished: AtomicUsize::new(0),
+        todo: AtomicUsize::new(0),
+    };
+    let result = SweepDir::new(dir).run_unfinished(plan, None, jobs, &stop, &bar);
+    bar.bar.finish_and_clear();
+    let ran = match result {
+        Ok(r) => r,
+        Err(SweepError::Stopped { ran, source }) => {
+            return Err(crate::args::sweep_error(*source).context(format!(
+                "{ran} tasks finished and were kept; rerun to resume"
+            )));
         }
-    });
-    let outcome = outcome.into_inner().expect("outcome lock");
-    bar.finish_and_clear();
-    let mut errors = Vec::new();
-    let mut ran = 0;
-    for o in outcome {
-        match o {
-            Ok(true) => ran += 1,
-            Ok(false) => {}
-            Err(e) => errors.push(e),
+        Err(SweepError::Memory { source, .. }) => {
+            return Err(crate::args::memory_hint(source).context("with --jobs tasks at once"));
         }
+        Err(e) => return Err(crate::args::sweep_error(e)),
+    };
+    if ran.todo == 0 {
+        return Ok(false);
     }
-    if let Some(e) = errors.into_iter().next() {
-        return Err(e.context(format!(
-            "{ran} tasks finished and were kept; rerun to resume"
-        )));
-    }
-    if ran < todo.len() {
+    if ran.interrupted {
         eprintln!(
             "interrupted: {} of {} tasks finished and are kept in {}; rerun the same command to resume",
-            done + ran,
+            ran.already_done + ran.ran,
             plan.tasks.len(),
-            dir.join("tasks").display()
+            SweepDir::new(dir).tasks_dir().display()
         );
         return Ok(true);
     }
     eprintln!(
         "{} tasks in {:.1} s of wall time",
-        ran,
-        started.elapsed().as_secs_f64()
+        ran.ran, ran.wall_seconds
     );
     Ok(false)
 }
 
 /// Reads every finished task, writes the summary files, lists what is missing.
 fn collect(dir: &Path, plan: &SweepPlan, partial: bool) -> Result<ExitCode> {
-    let mut results = Vec::new();
-    for task in &plan.tasks {
-        if let Some(r) = read_result(dir, task)? {
-            results.push(r);
-        }
-    }
-    let mut summary = sweep::summarize(plan, &results)?;
-    let states_dir = dir.join("states");
-    std::fs::create_dir_all(&states_dir)
-        .with_context(|| format!("cannot create {}", states_dir.display()))?;
-    for s in &summary.states {
-        let text = serde_json::to_string(&s.analysis)?;
-        write_replacing(&states_dir.join(state_file_name(s.n, s.nu)), true, |out| {
-            Ok(writeln!(out, "{text}")?)
-        })?;
-    }
-    for s in &mut summary.states {
-        s.analysis.curves.clear();
-    }
-    let text = serde_json::to_string_pretty(&summary)?;
-    write_replacing(&dir.join("summary.json"), true, |out| {
-        Ok(writeln!(out, "{text}")?)
-    })?;
-    write_replacing(&dir.join("summary.csv"), true, |out| {
-        writeln!(out, "{}", csv_header())?;
-        for s in &summary.states {
-            writeln!(out, "{}", csv_row(s))?;
-        }
-        Ok(())
-    })?;
-    print_table(&summary);
-    // wall time of each task (on a busy machine larger than its CPU time)
-    let task_seconds: f64 = results.iter().map(|r| r.wall_seconds).sum();
-    let collisions: u64 = results.iter().map(|r| r.total_collisions).sum();
+    let sweep_dir = SweepDir::new(dir);
+    let collected = sweep_dir.collect(plan).map_err(crate::args::sweep_error)?;
+    let summary = &collected.summary;
+    print_table(summary);
     eprintln!(
         "collected {} of {} tasks into {} ({} states): {:.3} M collisions in {:.1} s of task wall time ({:.2} M collisions per task-second)",
-        results.len(),
+        collected.results,
         plan.tasks.len(),
-        dir.join("summary.json").display(),
+        sweep_dir.summary_path().display(),
         summary.states.len(),
-        collisions as f64 / 1e6,
-        task_seconds,
-        collisions as f64 / task_seconds.max(1e-9) / 1e6
+        collected.collisions as f64 / 1e6,
+        collected.task_seconds,
+        collected.collisions as f64 / collected.task_seconds.max(1e-9) / 1e6
     );
     if !summary.missing_tasks.is_empty() {
         let list: Vec<String> = summary

@@ -7,7 +7,7 @@
 //! seed sets starting at 1, 11, …, 71; the fluid's |ΔΨ₆| ≤ 0.007 at ≤ 1.2 standard errors for
 //! the five starting at 31, …, 71.
 
-use helfand::sweep::{
+use helfand_study::sweep::{
     self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength, TaskResult,
 };
 use std::sync::atomic::AtomicBool;

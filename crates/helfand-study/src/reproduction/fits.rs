@@ -1,7 +1,7 @@
 //! The fits of a sweep summary: which points each fit takes, over which range and why, and the
 //! [`helfand_analysis::fit`] numerics on them.
 
-use super::summary::{SweepState, SweepSummary};
+use crate::sweep::{StateSummary, Summary};
 use helfand_analysis::fit::{self, Fit, FitPoint};
 use helfand_analysis::Transport;
 use serde::Serialize;
@@ -92,14 +92,14 @@ pub struct SweepFits {
 }
 
 /// The ratio X/X_E ± stderr of a state's coefficient (Henderson g₂).
-pub fn ratio_point(s: &SweepState, t: Transport) -> FitPoint {
+pub fn ratio_point(s: &StateSummary, t: Transport) -> FitPoint {
     let c = &s.analysis.coefficients[t];
     FitPoint::new(s.nu, c.ratio_enskog, c.ratio_enskog_stderr)
 }
 
 /// λ_kin/λ_col ± stderr of a state (kinetic–kinetic over collisional–collisional part; the
 /// error propagated from the two parts' errors as if independent).
-pub fn heat_ratio_point(s: &SweepState) -> Option<FitPoint> {
+pub fn heat_ratio_point(s: &StateSummary) -> Option<FitPoint> {
     let c = &s.analysis.coefficients[Transport::HeatConductivity];
     if c.collisional <= 0.0 || c.kinetic <= 0.0 {
         return None;
@@ -124,8 +124,8 @@ fn range_of(points: &[FitPoint]) -> String {
 }
 
 /// The dense-range points of Eq. 33 among `states`, the range text and the selection notes.
-fn pole_points(states: &[&SweepState]) -> (Vec<FitPoint>, String, Vec<String>) {
-    let eta = |s: &SweepState| {
+fn pole_points(states: &[&StateSummary]) -> (Vec<FitPoint>, String, Vec<String>) {
+    let eta = |s: &StateSummary| {
         let p = ratio_point(s, Transport::ShearViscosity);
         FitPoint::new(p.x, p.y - 1.0, p.sigma)
     };
@@ -175,7 +175,7 @@ fn pole_fit(points: &[FitPoint]) -> Result<Fit, fit::FitError> {
 }
 
 /// All fits of `summary`.
-pub fn fit_sweep(summary: &SweepSummary) -> SweepFits {
+pub fn fit_sweep(summary: &Summary) -> SweepFits {
     let sizes = summary.sizes();
     let mut cubic = Vec::new();
     for t in Transport::ALL {
@@ -201,7 +201,7 @@ pub fn fit_sweep(summary: &SweepSummary) -> SweepFits {
 
     let mut pole = Vec::new();
     for &n in &sizes {
-        let states: Vec<&SweepState> = summary.states_of(n).collect();
+        let states: Vec<&StateSummary> = summary.states_of(n).collect();
         let (points, range, notes) = pole_points(&states);
         pole.push(FitEntry::new(
             "η/η_E − 1, Eq. 33",
@@ -211,7 +211,7 @@ pub fn fit_sweep(summary: &SweepSummary) -> SweepFits {
             notes,
         ));
     }
-    let large: Vec<&SweepState> = summary.states.iter().filter(|s| s.n >= 625).collect();
+    let large: Vec<&StateSummary> = summary.states.iter().filter(|s| s.n >= 625).collect();
     let large_sizes = sizes.iter().filter(|&&n| n >= 625).count();
     if large_sizes > 1 {
         let (points, range, notes) = pole_points(&large);
@@ -226,7 +226,7 @@ pub fn fit_sweep(summary: &SweepSummary) -> SweepFits {
 
     let mut heat_ratio = Vec::new();
     for &n in &sizes {
-        let states: Vec<&SweepState> = summary.states_of(n).collect();
+        let states: Vec<&StateSummary> = summary.states_of(n).collect();
         let points: Vec<FitPoint> = states.iter().filter_map(|s| heat_ratio_point(s)).collect();
         let mut notes = Vec::new();
         let dropped = states.len() - points.len();
@@ -262,9 +262,9 @@ pub fn symbol(t: Transport) -> &'static str {
     }
 }
 
-fn size_study(summary: &SweepSummary) -> SizeStudy {
+fn size_study(summary: &Summary) -> SizeStudy {
     let nu = SIZE_STUDY_NU;
-    let states: Vec<&SweepState> = summary
+    let states: Vec<&StateSummary> = summary
         .states
         .iter()
         .filter(|s| (s.nu - nu).abs() < 1e-9)

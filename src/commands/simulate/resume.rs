@@ -1,10 +1,10 @@
 //! `simulate --resume REC`: the state a run continues from, read from a recording's end.
 
-use super::simulate::SimulateArgs;
+use super::SimulateArgs;
 use anyhow::{bail, Context, Result};
-use helfand::RunStart;
 use helfand_engine::{CalendarQueue, Lattice, Simulation};
 use helfand_record::{Continuation, EndReason, ParentRun, Recording, SnapshotKind};
+use helfand_study::RunStart;
 
 /// Reads the end of the recording `--resume` names and makes `args` a run that continues it:
 /// N, ν, lattice, seed and cells from its run description, the start (checkpoint, else last
@@ -21,10 +21,10 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
             args.trajectories
         );
     }
-    let path = super::record::find_recording(&given);
+    let path = crate::shared::find_recording(&given);
     let rec = Recording::open(&path)?;
     if let Some(out) = &args.record {
-        let out = super::record::resolve_path(out)?;
+        let out = crate::shared::resolve_path(out)?;
         let same = match (path.canonicalize(), out.canonicalize()) {
             (Ok(a), Ok(b)) => a == b,
             _ => false,

@@ -1,34 +1,26 @@
 //! From a sweep directory to the paper's comparisons: the fits ([`fits`]), the figures
 //! ([`plots`]) and REPRODUCTION.md ([`write_reproduction`]). Reads only `DIR/summary.json` and
-//! `DIR/states/*.json` (the sweep directory contract, [`summary`]).
+//! `DIR/states/*.json` (the sweep directory contract, [`crate::sweep::SweepDir`]).
 
 pub mod fits;
 pub mod paper;
 pub mod plots;
 pub mod report;
-pub mod summary;
 
+use crate::sweep::{Summary, SweepDir, SweepError};
 use std::path::{Path, PathBuf};
 
 pub use fits::{fit_sweep, FitEntry, SizeStudy, SweepFits};
 pub use plots::{write_figures, Figure, FigureFormat};
 pub use report::{reproduction_markdown, Verdict};
-pub use summary::{SweepState, SweepSummary};
 
 /// Why a sweep directory could not be fitted, plotted or reported.
 #[derive(Debug, thiserror::Error)]
 pub enum ReproductionError {
-    #[error("{} is not a directory (expected a sweep directory with summary.json)", path.display())]
-    NotADirectory { path: PathBuf },
-    #[error("cannot read {}: {source}", path.display())]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{} is not valid JSON or not a sweep summary: {message}", path.display())]
-    Json { path: PathBuf, message: String },
-    #[error("{} is not a helfand sweep summary (found {found}; expected format \"helfand-sweep-summary\", version 1)", path.display())]
-    Format { path: PathBuf, found: String },
+    /// The sweep directory or its summary could not be read.
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
+    /// The summary holds no states.
     #[error("{} holds no states", path.display())]
     Empty { path: PathBuf },
     #[error("drawing {figure}: {message}")]
@@ -40,8 +32,8 @@ pub enum ReproductionError {
 }
 
 /// Loads the summary of `dir`, refusing one without states.
-pub fn load(dir: &Path) -> Result<SweepSummary, ReproductionError> {
-    let summary = SweepSummary::load(dir)?;
+pub fn load(dir: &Path) -> Result<Summary, ReproductionError> {
+    let summary = SweepDir::new(dir).summary()?;
     if summary.states.is_empty() {
         return Err(ReproductionError::Empty {
             path: dir.join("summary.json"),

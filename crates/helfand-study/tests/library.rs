@@ -1,12 +1,12 @@
-//! The library behind the CLI: `helfand::run_one` with the caller's observers, with and without a
+//! The library behind the CLI: `helfand_study::run_one` with the caller's observers, with and without a
 //! recording, and its typed errors.
 
-use helfand::{run_one, RunError, RunSpec, Span};
 use helfand_engine::{
     Collision, Control, EngineError, Lattice, Observer, ObserverResult, State, StopOnFlag,
     SystemConfig,
 };
 use helfand_record::{EndReason, RecordError, RecordOptions, Recording};
+use helfand_study::{run_one, RunError, RunSpec, Span};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 fn config(seed: u64) -> SystemConfig {

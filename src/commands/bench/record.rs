@@ -2,12 +2,12 @@
 //! without the recorder), bytes per collision on disk, and the streamed read rate.
 
 use crate::args::cli_error;
-use crate::commands::record::resolve_path;
+use crate::shared::resolve_path;
 use anyhow::Result;
 use clap::Args;
-use helfand::{Span, DEFAULT_SAMPLE_DT_TE};
 use helfand_engine::{Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
 use helfand_record::{thread_cpu_seconds, EndReason, RecordOptions, Recorder, Recording};
+use helfand_study::{Span, DEFAULT_SAMPLE_DT_TE};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;

@@ -2,7 +2,7 @@
 //! `helfand_viz::LiveView` (same entities as `helfand view`). Without `--features viz` the flags
 //! exist and say how to build with them.
 
-use super::simulate::SimulateArgs;
+use super::SimulateArgs;
 use anyhow::Result;
 
 /// The live-view observer of a run: `Some` when asked for (with the feature), else nothing.
@@ -13,7 +13,7 @@ pub type Live = ();
 
 /// Frame interval of the live view unless told otherwise, in t_E (as `view`'s default).
 #[cfg(feature = "viz")]
-pub const DEFAULT_LIVE_EVERY_TE: f64 = super::view::DEFAULT_VIEW_EVERY_TE;
+pub const DEFAULT_LIVE_EVERY_TE: f64 = crate::shared::DEFAULT_VIEW_EVERY_TE;
 
 /// The live view `args` ask for (connected or spawned before the run starts, so a viewer that
 /// cannot be reached fails the command before any simulation).
@@ -55,7 +55,7 @@ pub fn live_view(args: &SimulateArgs) -> Result<Live> {
 #[cfg(not(feature = "viz"))]
 pub fn live_view(args: &SimulateArgs) -> Result<Live> {
     if args.view || args.view_connect.is_some() {
-        anyhow::bail!("--view: {}", super::view::BUILD_HINT);
+        anyhow::bail!("--view: {}", crate::shared::BUILD_HINT);
     }
     Ok(())
 }

@@ -1,14 +1,14 @@
 //! What the sweep driver costs on top of its task's engine + analyser: one task
-//! (N = 625, ν = 0.5, its `auto` length) run as `helfand::sweep::run_task` does it (Z halves,
+//! (N = 625, ν = 0.5, its `auto` length) run as `helfand_study::sweep::run_task` does it (Z halves,
 //! stop flag, result serialized and written) against `run_one` with a `ReplayObserver` alone,
 //! interleaved, in CPU time of the running thread (so a busy machine does not bias either).
 //!
 //! `cargo run --release --example sweep_overhead [REPS]`
 
-use helfand::sweep::{
+use helfand_analysis::ReplayObserver;
+use helfand_study::sweep::{
     self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
 };
-use helfand_analysis::ReplayObserver;
 use std::sync::atomic::AtomicBool;
 
 /// CPU time of this thread (the examples run on Linux, where the clock exists).
@@ -58,7 +58,7 @@ fn main() {
         }
         let t0 = thread_cpu_seconds();
         let mut replay = ReplayObserver::new(analysis.options());
-        let r = helfand::run_one(&task.spec(), &mut replay).expect("the run");
+        let r = helfand_study::run_one(&task.spec(), &mut replay).expect("the run");
         let a = replay.into_result().expect("the analysis");
         std::hint::black_box(&a);
         alone.push(thread_cpu_seconds() - t0);
@@ -71,7 +71,7 @@ fn main() {
         use helfand_engine::{MeasurementTape, Observer, Phase, Simulation, StopOnFlag};
         let spec = task.spec();
         let mut tape = MeasurementTape::new();
-        helfand::run_one(&spec, &mut tape).expect("the run");
+        helfand_study::run_one(&spec, &mut tape).expect("the run");
         let sim = Simulation::new(&spec.config).expect("a valid state");
         let mut times = Vec::new();
         let mut streaming = Vec::new();
@@ -106,13 +106,14 @@ fn main() {
         for _ in 0..reps {
             let t0 = thread_cpu_seconds();
             let mut replay = ReplayObserver::new(analysis.options());
-            helfand::run_one(&task.spec(), &mut (StopOnFlag::new(&never), &mut replay)).unwrap();
+            helfand_study::run_one(&task.spec(), &mut (StopOnFlag::new(&never), &mut replay))
+                .unwrap();
             std::hint::black_box(replay.into_result().unwrap());
             stop_only.push(thread_cpu_seconds() - t0);
             let t0 = thread_cpu_seconds();
             let mut replay = ReplayObserver::new(analysis.options());
             let mut h = sweep::ZHalvesObserver::new(task.spec().plan.measure);
-            helfand::run_one(&task.spec(), &mut (&mut replay, &mut h)).unwrap();
+            helfand_study::run_one(&task.spec(), &mut (&mut replay, &mut h)).unwrap();
             std::hint::black_box(replay.into_result().unwrap());
             halves_only.push(thread_cpu_seconds() - t0);
         }

@@ -3,7 +3,7 @@
 //! sweep driver (job arrays, rayon) calls [`run_one`] once per (ν, N, seed) task.
 //!
 //! ```
-//! use helfand::{run_one, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK};
+//! use helfand_study::{run_one, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK};
 //! use helfand_engine::{Lattice, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1, cells: None };
 //! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, Span::CollisionsPerDisk(200.0), Span::EnskogTimes(1.0));
@@ -28,7 +28,8 @@ pub mod reproduction;
 /// A subset of DejaVu Sans (ASCII, Greek, sub/superscript digits, a few math signs; made with
 /// fonttools' pyftsubset, see `assets/fonts/README.md`), so plotters draws text without
 /// font-kit and the system's fontconfig (`structure --png`, `plot`'s PNG figures).
-pub static FONT_DEJAVU_SANS_SUBSET: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+pub static FONT_DEJAVU_SANS_SUBSET: &[u8] =
+    include_bytes!("../../../assets/fonts/DejaVuSans-subset.ttf");
 
 use helfand_engine::measure::{Measurements, OnlineMeasurements};
 use helfand_engine::{
@@ -173,7 +174,7 @@ impl RunSpec {
 
 /// A run would not fit in the memory the machine has available.
 #[derive(Debug, thiserror::Error)]
-#[error("this run needs about {} of memory but only {} is available (MemAvailable in /proc/meminfo); use fewer disks or trajectories at once, or --allow-large to run anyway", human_bytes(*.needed), human_bytes(*.available))]
+#[error("this run needs about {} of memory but only {} is available (MemAvailable in /proc/meminfo)", human_bytes(*.needed), human_bytes(*.available))]
 pub struct MemoryError {
     pub needed: u64,
     pub available: u64,
@@ -375,7 +376,7 @@ mod tests {
         let e = crate::check_memory(needed, Some(16 << 30)).unwrap_err();
         let text = e.to_string();
         assert!(
-            text.contains("GiB") && text.contains("16.000 GiB") && text.contains("--allow-large"),
+            text.contains("GiB") && text.contains("16.000 GiB") && !text.contains("--"),
             "{text}"
         );
         crate::check_memory(needed, None).unwrap();

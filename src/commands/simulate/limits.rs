@@ -2,7 +2,8 @@
 //! no collision (it can only print NaN), or take samples so dense that it crawls and fills the
 //! disk, is refused with a one-line reason; samples far denser than collisions get a warning.
 
-use super::simulate::SimulateArgs;
+use super::SimulateArgs;
+use crate::shared::shortest;
 use anyhow::{bail, Result};
 use helfand_engine::theory::Enskog;
 use helfand_engine::MIN_PACKING;
@@ -76,26 +77,6 @@ pub fn check(args: &SimulateArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// A float in its shortest round-trip form, with an exponent when it is very large or small
-/// (1e-9, 0.05, 37, 1e7).
-fn shortest(x: f64) -> String {
-    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
-
-/// A value computed from what the user gave (a time in t_E converted to absolute time and back)
-/// in its shortest form after rounding to 12 significant digits, so the round-off of the
-/// conversion does not show: 1.0000000000000002 prints as 1, 0.30000000000000004 as 0.3.
-pub fn shortest_12(x: f64) -> String {
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    shortest(format!("{x:.11e}").parse().unwrap_or(x))
 }
 
 /// An estimate, to two significant digits.

@@ -2,7 +2,7 @@
 //! relaxing when it was measured (a dense state started from a lattice compresses or melts for a
 //! long time, and its pressure drifts while it does).
 
-use helfand_engine::measure::Blocking;
+use helfand_engine::moments::{PairVelocities, VirialPressure};
 use helfand_engine::theory::Enskog;
 use helfand_engine::{Collision, Control, Measure, Observer, ObserverResult, Phase, State};
 use serde::{Deserialize, Serialize};
@@ -24,26 +24,23 @@ pub struct ZHalves {
     pub second: HalfZ,
 }
 
-/// An engine observer measuring [`ZHalves`]: the virial Z = 1 + Σ r_ij·δv_i / (2 T N k_BT) of
-/// each half (split at half the planned time, or half the planned collisions), with k_BT of the
-/// phase's start (collisions are elastic). Per collision: one dot product and two comparisons.
+/// An engine observer measuring [`ZHalves`]: one [`VirialPressure`] per half (split at half the
+/// planned time, or half the planned collisions), each with k_BT of the phase's start (collisions
+/// are elastic) and blocks of one t_E; a half's Z is its
+/// [`VirialPressure::z_virial_of_collisions`], its error the blocks'.
 #[derive(Debug, Clone)]
 pub struct ZHalvesObserver {
     measure: Measure,
     active: bool,
-    n: f64,
     temperature: f64,
     block_time: f64,
-    half: usize,
-    half_start: f64,
     split_time: f64,
     split_collisions: u64,
     collisions: u64,
-    virial: [f64; 2],
-    duration: [f64; 2],
-    block_end: f64,
-    block_virial: f64,
-    blocks: [Blocking; 2],
+    /// The halves measured so far: the first, then the second from the split on.
+    halves: Vec<VirialPressure>,
+    /// Where each half ended.
+    ends: [f64; 2],
 }
 
 impl ZHalvesObserver {
@@ -52,28 +49,24 @@ impl ZHalvesObserver {
         ZHalvesObserver {
             measure,
             active: false,
-            n: 0.0,
             temperature: 0.0,
             block_time: f64::INFINITY,
-            half: 0,
-            half_start: 0.0,
             split_time: f64::INFINITY,
             split_collisions: u64::MAX,
             collisions: 0,
-            virial: [0.0; 2],
-            duration: [0.0; 2],
-            block_end: f64::INFINITY,
-            block_virial: 0.0,
-            blocks: Default::default(),
+            halves: Vec::new(),
+            ends: [f64::NAN; 2],
         }
     }
 
     /// Both halves, after the run (`None` if it never measured or a half is empty).
     pub fn result(&self) -> Option<ZHalves> {
         let half = |h: usize| {
-            (self.duration[h] > 0.0).then(|| HalfZ {
-                z: 1.0 + self.virial[h] / (2.0 * self.duration[h] * self.n * self.temperature),
-                z_stderr: self.blocks[h].standard_error(),
+            let p = self.halves.get(h)?;
+            let end = self.ends[h];
+            (end - p.start_time() > 0.0).then(|| HalfZ {
+                z: p.z_virial_of_collisions(end),
+                z_stderr: p.z_virial_stderr(),
             })
         };
         Some(ZHalves {
@@ -82,24 +75,31 @@ impl ZHalvesObserver {
         })
     }
 
+    /// Ends the first half at `t` (the blocks it completed are kept) and starts the second with
+    /// the velocities just before collision `c`.
     #[cold]
-    fn close_blocks(&mut self, t: f64) {
-        while t >= self.block_end {
-            let z = 1.0 + self.block_virial / (2.0 * self.block_time * self.n * self.temperature);
-            self.blocks[self.half].push(z);
-            self.block_virial = 0.0;
-            self.block_end += self.block_time;
-        }
-    }
-
-    #[cold]
-    fn split(&mut self, t: f64) {
-        self.duration[0] = t - self.half_start;
-        self.half = 1;
-        self.half_start = t;
-        // the second half's blocks start at the split
-        self.block_virial = 0.0;
-        self.block_end = t + self.block_time;
+    fn split(&mut self, t: f64, c: &Collision, state: &State) {
+        let first = &mut self.halves[0];
+        first.close_blocks_until(t);
+        self.ends[0] = t;
+        let before = PairVelocities::from_after(
+            c,
+            state.velocity(c.i as usize),
+            state.velocity(c.j as usize),
+        )
+        .before;
+        let (i, j) = (c.i as usize, c.j as usize);
+        let velocities = (0..state.n()).map(|k| match k {
+            _ if k == i => before[0],
+            _ if k == j => before[1],
+            _ => state.velocity(k),
+        });
+        self.halves.push(VirialPressure::new(
+            t,
+            velocities,
+            self.temperature,
+            Some(self.block_time),
+        ));
     }
 }
 
@@ -108,11 +108,14 @@ impl Observer for ZHalvesObserver {
         if phase == Phase::Measurement {
             let t0 = state.time();
             self.active = true;
-            self.n = state.n() as f64;
-            self.temperature = state.kinetic_energy() / self.n;
+            self.temperature = state.kinetic_energy() / state.n() as f64;
             self.block_time = Enskog::henderson(state.packing_fraction()).mean_free_time;
-            self.block_end = t0 + self.block_time;
-            self.half_start = t0;
+            self.halves = vec![VirialPressure::new(
+                t0,
+                (0..state.n()).map(|k| state.velocity(k)),
+                self.temperature,
+                Some(self.block_time),
+            )];
             match self.measure {
                 Measure::Time(t) => self.split_time = t0 + 0.5 * t,
                 Measure::Collisions(c) => self.split_collisions = c / 2,
@@ -122,9 +125,9 @@ impl Observer for ZHalvesObserver {
     }
 
     #[inline]
-    fn collision(&mut self, c: &Collision, _state: &State) -> ObserverResult {
+    fn collision(&mut self, c: &Collision, state: &State) -> ObserverResult {
         if self.active {
-            if self.half == 0
+            if self.halves.len() == 1
                 && (c.time >= self.split_time || self.collisions == self.split_collisions)
             {
                 let at = if c.time >= self.split_time {
@@ -132,15 +135,17 @@ impl Observer for ZHalvesObserver {
                 } else {
                     c.time
                 };
-                self.close_blocks(at);
-                self.split(at);
+                self.split(at, c, state);
             }
-            if c.time >= self.block_end {
-                self.close_blocks(c.time);
-            }
-            let w = c.r_ij[0] * c.dv_i[0] + c.r_ij[1] * c.dv_i[1];
-            self.virial[self.half] += w;
-            self.block_virial += w;
+            let v = PairVelocities::from_after(
+                c,
+                state.velocity(c.i as usize),
+                state.velocity(c.j as usize),
+            );
+            self.halves
+                .last_mut()
+                .expect("a half while active")
+                .collision(c, &v);
             self.collisions += 1;
         }
         Ok(Control::Continue)
@@ -148,13 +153,8 @@ impl Observer for ZHalvesObserver {
 
     fn finished(&mut self, state: &State) -> Result<(), helfand_engine::ObserverError> {
         if self.active {
-            let end = state.time();
-            if self.half == 0 {
-                // a run stopped before its middle has one half only
-                self.duration[0] = end - self.half_start;
-            } else {
-                self.duration[1] = end - self.half_start;
-            }
+            // a run stopped before its middle has one half only
+            self.ends[self.halves.len() - 1] = state.time();
             self.active = false;
         }
         Ok(())

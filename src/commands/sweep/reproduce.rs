@@ -1,11 +1,11 @@
 //! `helfand reproduce --budget quick|paper`: plans, runs and collects the budget's sweep
-//! ([`helfand::sweep::budget`]) in one process, after printing its estimated cost from a
+//! ([`helfand_study::sweep::budget`]) in one process, after printing its estimated cost from a
 //! throughput measured on this machine, then writes REPRODUCTION.md and the figures
-//! ([`helfand::reproduction::write_reproduction`]).
+//! ([`helfand_study::reproduction::write_reproduction`]).
 
 use anyhow::{bail, Result};
 use clap::Args;
-use helfand::sweep::{self, budget::Budget, PlanAnalysis, Task};
+use helfand_study::sweep::{self, budget::Budget, PlanAnalysis, Task};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
@@ -45,7 +45,7 @@ pub fn measure_throughput() -> Result<f64> {
         n: 625,
         nu: 0.5,
         seed: 1,
-        lattice: "square".into(),
+        lattice: helfand_engine::Lattice::Square,
         equilibrate_per_disk: 100.0,
         measure_collisions_per_disk: Some(6000.0),
         measure_time_te: None,
@@ -53,21 +53,22 @@ pub fn measure_throughput() -> Result<f64> {
     };
     let never = AtomicBool::new(false);
     let wall = std::time::Instant::now();
-    let t0 = super::bench::cpu_seconds(wall);
+    let t0 = crate::shared::cpu_seconds(wall);
     let r = sweep::run_task(&task, &PlanAnalysis::default(), None, &never)?
         .expect("a run without a stop flag finishes");
-    let seconds = (super::bench::cpu_seconds(wall) - t0).max(1e-6);
+    let seconds = (crate::shared::cpu_seconds(wall) - t0).max(1e-6);
     Ok(r.total_collisions as f64 / seconds)
 }
 
 pub fn run(args: ReproduceArgs) -> Result<ExitCode> {
-    let plan = sweep::budget::budget_plan(args.budget, std::env::args().collect())?;
+    let plan = sweep::budget::budget_plan(args.budget, std::env::args().collect())
+        .map_err(crate::args::sweep_error)?;
     let dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("reproduce-{}", args.budget.name())));
     let rate = measure_throughput()?;
-    let cpu_hours = super::sweep::print_estimate(&plan, Some(rate));
+    let cpu_hours = super::print_estimate(&plan, Some(rate));
     if cpu_hours > CONFIRM_ABOVE_CPU_HOURS && !args.yes {
         bail!(
             "the {} budget needs about {cpu_hours:.1} CPU hours; pass --yes to start it here, or run it on a cluster: `helfand sweep plan DIR --budget {}` then `sbatch DIR/sweep.sbatch`",
@@ -75,14 +76,14 @@ pub fn run(args: ReproduceArgs) -> Result<ExitCode> {
             args.budget.name()
         );
     }
-    let code = super::sweep::sweep_all(&dir, &plan, args.force, args.jobs)?;
+    let code = super::sweep_all(&dir, &plan, args.force, args.jobs)?;
     if code != ExitCode::SUCCESS {
         // interrupted (130) or tasks missing: the sweep resumes on the next call; a report of
         // part of the budget would read like a result
         return Ok(code);
     }
     let report_dir = args.report_dir.unwrap_or_else(|| dir.clone());
-    let written = helfand::reproduction::write_reproduction(&dir, &report_dir, args.force)?;
+    let written = helfand_study::reproduction::write_reproduction(&dir, &report_dir, args.force)?;
     println!(
         "wrote {} and {} figures in {}",
         written.markdown.display(),

@@ -5,8 +5,8 @@
 
 use super::fits::{self, heat_ratio_point, ratio_point, symbol, SweepFits};
 use super::paper;
-use super::summary::{load_state_curves, SweepSummary};
 use super::ReproductionError;
+use crate::sweep::{Summary, SweepDir};
 use helfand_analysis::fit::{cubic, Fit};
 use helfand_analysis::{Analysis, KineticMode, Transport};
 use helfand_engine::theory::{Enskog, LudingParams};
@@ -142,7 +142,7 @@ fn points(
     }
 }
 
-fn nu_range(summary: &SweepSummary) -> (f64, f64) {
+fn nu_range(summary: &Summary) -> (f64, f64) {
     let lo = summary
         .states
         .iter()
@@ -157,7 +157,7 @@ fn nu_range(summary: &SweepSummary) -> (f64, f64) {
 }
 
 /// The charts of a sweep (those with data).
-pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Chart>, Vec<Figure>) {
+pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, Vec<Figure>) {
     let mut charts = Vec::new();
     let mut skipped = Vec::new();
     let sizes = summary.sizes();
@@ -171,7 +171,11 @@ pub fn charts(dir: &Path, summary: &SweepSummary, fits: &SweepFits) -> (Vec<Char
         .map(|n| {
             summary
                 .states_of(n)
-                .filter_map(|s| load_state_curves(dir, s.n, s.nu).map(|a| (s.nu, a)))
+                .filter_map(|s| {
+                    SweepDir::new(dir)
+                        .state_curves(s.n, s.nu)
+                        .map(|a| (s.nu, a))
+                })
                 .collect()
         })
         .unwrap_or_default();
@@ -1024,7 +1028,7 @@ pub fn render_png(chart: &Chart) -> Result<Vec<u8>, ReproductionError> {
 /// Refuses, before writing anything, when a figure file exists and `force` is false.
 pub fn write_figures(
     dir: &Path,
-    summary: &SweepSummary,
+    summary: &Summary,
     fits: &SweepFits,
     out_dir: &Path,
     format: FigureFormat,

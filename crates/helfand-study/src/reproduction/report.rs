@@ -4,7 +4,7 @@
 use super::fits::{heat_ratio_point, ratio_point, FitEntry, SweepFits};
 use super::paper::{self, Printed};
 use super::plots::Figure;
-use super::summary::{SweepState, SweepSummary};
+use crate::sweep::{StateSummary, Summary};
 use helfand_analysis::fit::{cubic, fit_linear, Fit, FitPoint};
 use helfand_analysis::Transport;
 use serde::Serialize;
@@ -176,7 +176,7 @@ pub fn fits_text(fits: &SweepFits) -> String {
 
 /// Where D/D_E crosses 1 between neighbouring states of size `n` (linear interpolation; SE from
 /// the two points' errors): the first downward crossing above ν = 0.5.
-fn diffusion_crossing(summary: &SweepSummary, n: usize) -> Option<(f64, Option<f64>)> {
+fn diffusion_crossing(summary: &Summary, n: usize) -> Option<(f64, Option<f64>)> {
     let pts: Vec<FitPoint> = summary
         .states_of(n)
         .map(|s| ratio_point(s, Transport::Diffusion))
@@ -202,7 +202,7 @@ fn diffusion_crossing(summary: &SweepSummary, n: usize) -> Option<(f64, Option<f
 
 /// The ν of λ/λ_E's maximum for size `n`: the vertex of the parabola through the highest state
 /// and its two neighbours (SE propagated); `None` when the maximum is at an end of the grid.
-fn heat_maximum(summary: &SweepSummary, n: usize) -> Option<(f64, Option<f64>)> {
+fn heat_maximum(summary: &Summary, n: usize) -> Option<(f64, Option<f64>)> {
     let pts: Vec<FitPoint> = summary
         .states_of(n)
         .map(|s| ratio_point(s, Transport::HeatConductivity))
@@ -229,7 +229,7 @@ fn fit_param(f: &Fit, name: &str) -> Option<(f64, Option<f64>)> {
 }
 
 /// Every comparison with the paper, in the order of REPRODUCTION.md's table.
-pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
+pub fn verdicts(summary: &Summary, fits: &SweepFits) -> Vec<Verdict> {
     let mut out = Vec::new();
     // Table I
     for (n, coeffs, errs) in paper::TABLE_I {
@@ -440,7 +440,7 @@ pub fn verdicts(summary: &SweepSummary, fits: &SweepFits) -> Vec<Verdict> {
     out
 }
 
-fn state_row(s: &SweepState) -> String {
+fn state_row(s: &StateSummary) -> String {
     let r = |t: Transport| {
         let c = &s.analysis.coefficients[t];
         pm(c.ratio_enskog, c.ratio_enskog_stderr)
@@ -450,11 +450,7 @@ fn state_row(s: &SweepState) -> String {
         "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
         s.n,
         s.nu,
-        if s.lattice.is_empty() {
-            "—"
-        } else {
-            &s.lattice
-        },
+        s.lattice.map_or("—", |l| l.name()),
         s.seeds.len().max(s.analysis.trajectories),
         r(Transport::Diffusion),
         r(Transport::ShearViscosity),
@@ -477,7 +473,7 @@ fn capitalised(text: &str) -> String {
 /// file through `figure_dir` when given), and its verdicts.
 pub fn reproduction_markdown(
     sweep_dir: &Path,
-    summary: &SweepSummary,
+    summary: &Summary,
     fits: &SweepFits,
     figures: &[Figure],
     figure_dir: Option<&Path>,

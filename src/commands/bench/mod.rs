@@ -3,11 +3,14 @@
 
 use crate::alloc_count::live_bytes;
 use crate::args::cli_error;
+use crate::shared::cpu_seconds;
 use anyhow::{bail, Result};
 use clap::{Args, Subcommand};
 use helfand_engine::{EngineOptions, Lattice, Limit, Simulation, SystemConfig};
 use std::process::ExitCode;
 use std::time::Instant;
+
+pub mod record;
 
 #[derive(Args, Debug)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -21,7 +24,7 @@ pub struct BenchArgs {
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
     /// Measure what recording costs: throughput with and without it, bytes/collision, read rate.
-    Record(super::bench_record::BenchRecordArgs),
+    Record(record::BenchRecordArgs),
 }
 
 /// Without a subcommand: the engine on the standard states.
@@ -58,15 +61,9 @@ pub const STATES: [(usize, f64); 5] = [
     (1_000_000, 0.5),
 ];
 
-/// CPU time of this thread, so other processes on the machine do not count; wall time since
-/// `fallback` where that is unavailable.
-pub fn cpu_seconds(fallback: Instant) -> f64 {
-    helfand_record::thread_cpu_seconds().unwrap_or_else(|| fallback.elapsed().as_secs_f64())
-}
-
 pub fn run(args: BenchArgs) -> Result<ExitCode> {
     match args.what {
-        Some(BenchCommand::Record(a)) => super::bench_record::run(a),
+        Some(BenchCommand::Record(a)) => record::run(a),
         None => run_engine(args.engine),
     }
 }

@@ -1,4 +1,4 @@
-//! What the Ψ₆ drift check (`helfand::sweep::Psi6HalvesObserver`) costs a sweep task: the CPU
+//! What the Ψ₆ drift check (`helfand_study::sweep::Psi6HalvesObserver`) costs a sweep task: the CPU
 //! time of one frame's global Ψ₆ (`helfand_analysis::orientational_order`, the Delaunay
 //! triangulation of the periodic configuration) at N = 2401 for a fluid (ν = 0.5) and an ordered
 //! state (ν = 0.72, N = 2400: 2401 makes no triangular crystal), times the frames per task,
@@ -8,12 +8,12 @@
 //! (default 200); `--task` also runs the whole quick-budget task once (≈ 25 CPU s) instead of
 //! estimating it from its collisions.
 
-use helfand::sweep::{
+use helfand_analysis::orientational_order;
+use helfand_engine::{Lattice, Measure, RunPlan, Simulation, SystemConfig};
+use helfand_study::sweep::{
     self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
     PSI6_FRAMES_PER_HALF,
 };
-use helfand_analysis::orientational_order;
-use helfand_engine::{Lattice, Measure, RunPlan, Simulation, SystemConfig};
 use std::sync::atomic::AtomicBool;
 
 fn thread_cpu_seconds() -> f64 {

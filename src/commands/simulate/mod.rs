@@ -1,5 +1,5 @@
 //! `helfand simulate`: one run (or K trajectories), online measurements, a table or JSON on
-//! stdout. The run itself is [`helfand::run_one`].
+//! stdout. The run itself is [`helfand_study::run_one`].
 //!
 //! Time options follow one rule, like `analyse --dt` / `--dt-abs`: a plain option is in Enskog
 //! mean free times t_E, its `-abs` twin in absolute simulated time σ √(m / k_BT).
@@ -8,16 +8,20 @@ use crate::args::{cells, chunk_size, cli_error, non_negative, positive};
 use crate::progress::{Goal, Progress};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use helfand::{
+use helfand_engine::{Lattice, Measure, StopOnFlag, SystemConfig};
+use helfand_record::{ParentRun, RecordOptions, SinkOptions, DEFAULT_CHUNK_SIZE};
+use helfand_study::{
     run_one, RunReport, RunSpec, RunStart, Span, DEFAULT_EQUILIBRATE_PER_DISK,
     DEFAULT_MEASURE_PER_DISK, DEFAULT_SAMPLE_DT_TE,
 };
-use helfand_engine::{Lattice, Measure, StopOnFlag, SystemConfig};
-use helfand_record::{ParentRun, RecordOptions, SinkOptions, DEFAULT_CHUNK_SIZE};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+pub mod limits;
+pub mod live;
+pub mod resume;
 
 #[derive(Args, Debug, Clone)]
 #[command(
@@ -222,16 +226,12 @@ fn check_memory(args: &SimulateArgs, spec: &RunSpec, concurrent: usize) -> Resul
         return Ok(());
     };
     let needed = one.saturating_mul(concurrent as u64);
-    helfand::check_memory(needed, helfand::available_memory_bytes())?;
-    Ok(())
+    helfand_study::check_memory(needed, helfand_study::available_memory_bytes())
+        .map_err(crate::args::memory_hint)
 }
 
-fn run_spec(
-    spec: &RunSpec,
-    show_progress: bool,
-    live: &mut super::view_live::Live,
-) -> Result<RunReport> {
-    let stop = super::record::stop_flag()?;
+fn run_spec(spec: &RunSpec, show_progress: bool, live: &mut live::Live) -> Result<RunReport> {
+    let stop = crate::shared::stop_flag()?;
     let plan = &spec.plan;
     let goal = match plan.measure {
         Measure::Collisions(c) => Goal::Collisions(c + plan.equilibrate_collisions),
@@ -275,16 +275,16 @@ fn report_json(r: &RunReport, parent: Option<&ParentRun>) -> serde_json::Value {
         "wall_seconds": r.wall_seconds,
         "collisions_per_second": r.collisions_per_second(),
         "interrupted": r.interrupted(),
-        "recording": r.recording.as_ref().map(super::record::summary_json),
+        "recording": r.recording.as_ref().map(crate::shared::summary_json),
         "resumed_from": parent,
     })
 }
 
 pub fn run(mut args: SimulateArgs) -> Result<ExitCode> {
     // the handler first, so that a SIGINT at any later moment stops the run cleanly
-    super::record::stop_flag()?;
-    super::resume::prepare(&mut args)?;
-    super::simulate_limits::check(&args)?;
+    crate::shared::stop_flag()?;
+    resume::prepare(&mut args)?;
+    limits::check(&args)?;
     if args.trajectories > 1 {
         if args.view || args.view_connect.is_some() {
             bail!("--view and --view-connect show one run; they do not go with --trajectories");
@@ -300,16 +300,16 @@ pub fn run(mut args: SimulateArgs) -> Result<ExitCode> {
     let path = args
         .record
         .as_deref()
-        .map(super::record::resolve_path)
+        .map(crate::shared::resolve_path)
         .transpose()?;
     let spec = args.spec(args.seed, path.as_deref());
     check_memory(&args, &spec, 1)?;
     // without the viz feature the live view is `()`, the engine's "observes nothing"
     #[cfg_attr(not(feature = "viz"), allow(clippy::let_unit_value))]
-    let mut live = super::view_live::live_view(&args)?;
+    let mut live = live::live_view(&args)?;
     let run = run_spec(&spec, true, &mut live)?;
     // what the viewer did not receive is an error, reported after the run's results
-    let viewed = super::view_live::finish(live);
+    let viewed = live::finish(live);
     if args.json {
         println!("{}", report_json(&run, args.parent.as_ref()));
     } else {
@@ -365,7 +365,7 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             ),
         }
     };
-    let dir = super::record::resolve_dir(dir)?;
+    let dir = crate::shared::resolve_dir(dir)?;
     // recordings of another run in the same folder would be analysed as trajectories of this one
     let not_empty = std::fs::read_dir(&dir)
         .with_context(|| format!("cannot read folder {}", dir.display()))?
@@ -531,9 +531,7 @@ fn print_table(run: &RunReport) {
         box_size[1],
         plan.equilibrate_collisions,
         plan.sample_dt.unwrap_or(f64::NAN),
-        super::simulate_limits::shortest_12(
-            plan.sample_dt.unwrap_or(f64::NAN) / m.enskog.mean_free_time
-        )
+        crate::shared::shortest_12(plan.sample_dt.unwrap_or(f64::NAN) / m.enskog.mean_free_time)
     );
     println!();
     if run.interrupted() && run.outcome.measured_collisions == 0 {

@@ -1,0 +1,477 @@
+//! The sweep directory, with one owner: every path in it and every read and write of it go
+//! through [`SweepDir`]. The layout (the contract shared with `fit`/`plot`/`report`):
+//!
+//! * `DIR/sweep.json`: the plan ([`SweepPlan`]); `DIR/sweep.sbatch`: its Slurm submission;
+//! * `DIR/tasks/task-I.json`: one finished task each ([`TaskResult`]), written through a
+//!   temporary name and renamed, so a file there is always complete;
+//! * `DIR/summary.json`, `DIR/summary.csv`, `DIR/states/n{N}-nu{NU}.json`: written by
+//!   [`SweepDir::collect`] (and replaced by the next collect: they are derived from the tasks);
+//! * `DIR/recordings/`: MCAP recordings when the plan asks; `DIR/slurm/`: the job arrays' logs.
+
+use super::{
+    csv_header, csv_row, run_task, state_file_name, summarize, Summary, SweepError, SweepPlan,
+    Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT,
+};
+use crate::files::write_replacing;
+use helfand_analysis::Analysis;
+use std::io::Write;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// A sweep directory (nothing is read or created until a method asks).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SweepDir {
+    path: PathBuf,
+}
+
+/// What [`SweepDir::run_unfinished`] reports as it goes (the command line's progress bar).
+pub trait RunProgress: Sync {
+    /// `todo` (largest first) are about to run; `done` tasks of the selection were finished before.
+    fn start(&self, _done: usize, _todo: &[&Task]) {}
+    /// `task` finished and its result is written.
+    fn finished(&self, _task: &Task) {}
+}
+
+impl RunProgress for () {}
+
+/// What [`SweepDir::run_unfinished`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSummary {
+    /// Tasks of the selection finished before this run.
+    pub already_done: usize,
+    /// Tasks of the selection this run was asked to run.
+    pub todo: usize,
+    /// Tasks this run finished.
+    pub ran: usize,
+    /// A stop was asked for before every task finished.
+    pub interrupted: bool,
+    /// Wall time of this run, s.
+    pub wall_seconds: f64,
+}
+
+/// What [`SweepDir::collect`] did.
+#[derive(Debug, Clone)]
+pub struct Collected {
+    /// The summary written (without the curves, which are in states/).
+    pub summary: Summary,
+    /// Finished tasks collected.
+    pub results: usize,
+    /// Collisions of the finished tasks (both phases).
+    pub collisions: u64,
+    /// The tasks' wall time, s (on a busy machine larger than their CPU time).
+    pub task_seconds: f64,
+}
+
+/// How far a sweep is ([`SweepDir::status`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Status {
+    /// Tasks in the plan.
+    pub tasks: usize,
+    /// Tasks with a result.
+    pub done: usize,
+    /// Collisions of the finished tasks (both phases).
+    pub done_collisions: f64,
+    /// Task-seconds of the finished tasks.
+    pub done_task_seconds: f64,
+    /// Estimated collisions of the unfinished tasks ([`Task::estimated_collisions`]).
+    pub left_collisions: f64,
+}
+
+impl Status {
+    /// The finished tasks' rate, collisions per task-second (`None` before any finished).
+    pub fn rate(&self) -> Option<f64> {
+        (self.done_task_seconds > 0.0).then(|| self.done_collisions / self.done_task_seconds)
+    }
+
+    /// Task-seconds the unfinished tasks need at the finished tasks' rate.
+    pub fn task_seconds_left(&self) -> Option<f64> {
+        self.rate().map(|r| self.left_collisions / r)
+    }
+}
+
+impl SweepDir {
+    /// The sweep directory at `path`.
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        SweepDir { path: path.into() }
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// `DIR/sweep.json`.
+    pub fn plan_path(&self) -> PathBuf {
+        self.path.join("sweep.json")
+    }
+
+    /// `DIR/sweep.sbatch`.
+    pub fn sbatch_path(&self) -> PathBuf {
+        self.path.join("sweep.sbatch")
+    }
+
+    /// `DIR/slurm/`, the job arrays' logs.
+    pub fn slurm_dir(&self) -> PathBuf {
+        self.path.join("slurm")
+    }
+
+    /// `DIR/tasks/`.
+    pub fn tasks_dir(&self) -> PathBuf {
+        self.path.join("tasks")
+    }
+
+    /// `DIR/tasks/task-I.json`.
+    pub fn result_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir().join(task.result_name())
+    }
+
+    /// `DIR/recordings/`.
+    pub fn recordings_dir(&self) -> PathBuf {
+        self.path.join("recordings")
+    }
+
+    /// `DIR/summary.json`.
+    pub fn summary_path(&self) -> PathBuf {
+        self.path.join("summary.json")
+    }
+
+    /// `DIR/summary.csv`.
+    pub fn summary_csv_path(&self) -> PathBuf {
+        self.path.join("summary.csv")
+    }
+
+    /// `DIR/states/`.
+    pub fn states_dir(&self) -> PathBuf {
+        self.path.join("states")
+    }
+
+    /// `DIR/states/n{N}-nu{NU}.json` (NU printed with `{}` of f64).
+    pub fn state_path(&self, n: usize, nu: f64) -> PathBuf {
+        self.states_dir().join(state_file_name(n, nu))
+    }
+
+    fn create_dir(path: &Path) -> Result<(), SweepError> {
+        std::fs::create_dir_all(path).map_err(|source| SweepError::Io {
+            action: "create",
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    fn write_text(path: &Path, text: &str) -> Result<(), SweepError> {
+        write_replacing::<SweepError>(path, true, |out| {
+            writeln!(out, "{text}").map_err(|source| SweepError::Io {
+                action: "write",
+                path: path.to_path_buf(),
+                source,
+            })
+        })
+    }
+
+    /// Makes the directory (and tasks/, slurm/) for `plan` and writes sweep.json, or checks
+    /// that the plan already there is the same sweep: then nothing is rewritten (a resumed
+    /// sweep keeps its files) and `false` is returned. A different plan is refused unless
+    /// `force` (its finished tasks that differ from the new plan are then rerun).
+    pub fn create(&self, plan: &SweepPlan, force: bool) -> Result<bool, SweepError> {
+        Self::create_dir(&self.tasks_dir())?;
+        let path = self.plan_path();
+        if path.exists() {
+            let existing = self.plan()?;
+            if existing.same_sweep(plan) {
+                return Ok(false);
+            }
+            if !force {
+                return Err(SweepError::DifferentSweep {
+                    path,
+                    tasks: existing.tasks.len(),
+                    command_line: existing.command_line.join(" "),
+                });
+            }
+        }
+        let text = serde_json::to_string_pretty(plan).expect("a plan serializes");
+        Self::write_text(&path, &text)?;
+        Self::create_dir(&self.slurm_dir())?;
+        Ok(true)
+    }
+
+    /// Reads and checks DIR/sweep.json.
+    pub fn plan(&self) -> Result<SweepPlan, SweepError> {
+        let path = self.plan_path();
+        let text = std::fs::read_to_string(&path).map_err(|source| SweepError::NoPlan {
+            path: path.clone(),
+            dir: self.path.clone(),
+            source,
+        })?;
+        let bad = |message: String| SweepError::BadPlan {
+            path: path.clone(),
+            message,
+        };
+        let plan: SweepPlan =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not a sweep plan: {e}")))?;
+        if plan.format != PLAN_FORMAT || plan.version != FORMAT_VERSION {
+            return Err(bad(format!(
+                "is {} version {}, not {PLAN_FORMAT} version {FORMAT_VERSION}",
+                plan.format, plan.version
+            )));
+        }
+        if let Some((i, t)) = plan.tasks.iter().enumerate().find(|(i, t)| t.index != *i) {
+            return Err(bad(format!("task {i} is malformed (index {})", t.index)));
+        }
+        Ok(plan)
+    }
+
+    /// The task `index` of `plan`.
+    pub fn task<'p>(&self, plan: &'p SweepPlan, index: usize) -> Result<&'p Task, SweepError> {
+        plan.tasks.get(index).ok_or_else(|| SweepError::NoSuchTask {
+            index,
+            path: self.plan_path(),
+            tasks: plan.tasks.len(),
+        })
+    }
+
+    /// The finished result of `task`, if DIR/tasks holds one for exactly this task. A result of a
+    /// different task (an earlier plan replaced with force) is not finished; a file that does not
+    /// parse is an error (results are renamed into place whole, so it was edited by hand).
+    pub fn result(&self, task: &Task) -> Result<Option<TaskResult>, SweepError> {
+        let path = self.result_path(task);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => {
+                return Err(SweepError::Io {
+                    action: "read",
+                    path,
+                    source,
+                })
+            }
+        };
+        let result: TaskResult =
+            serde_json::from_str(&text).map_err(|e| SweepError::BadResult {
+                path: path.clone(),
+                task: task.index,
+                message: e.to_string(),
+            })?;
+        Ok((result.task == *task).then_some(result))
+    }
+
+    /// Runs `task` of `plan` and writes its result atomically (a stale result of an earlier plan
+    /// is replaced); `Ok(None)` if `stop` was set before it finished (nothing is written).
+    pub fn run_task(
+        &self,
+        plan: &SweepPlan,
+        task: &Task,
+        stop: &AtomicBool,
+    ) -> Result<Option<TaskResult>, SweepError> {
+        let recording = if task.record {
+            let folder = self.recordings_dir();
+            Self::create_dir(&folder)?;
+            Some(folder.join(task.recording_name()))
+        } else {
+            None
+        };
+        let Some(result) = run_task(task, &plan.analysis, recording, stop)? else {
+            return Ok(None);
+        };
+        let text = serde_json::to_string(&result).expect("a task result serializes");
+        // JSON has no NaN or infinity (serde writes null, which does not read back as a number): a
+        // result that would not load again is refused now, not when it is collected
+        if serde_json::from_str::<TaskResult>(&text).is_err() {
+            return Err(SweepError::NotFinite {
+                task: task.index,
+                n: task.n,
+                nu: task.nu,
+                seed: task.seed,
+            });
+        }
+        Self::write_text(&self.result_path(task), &text)?;
+        Ok(Some(result))
+    }
+
+    /// The tasks of `plan` (those with an index in `range`, or all) without a result.
+    pub fn unfinished<'p>(
+        &self,
+        plan: &'p SweepPlan,
+        range: Option<Range<usize>>,
+    ) -> Result<Vec<&'p Task>, SweepError> {
+        let range = range.unwrap_or(0..plan.tasks.len());
+        let mut todo = Vec::new();
+        for task in plan.tasks.get(range).unwrap_or_default() {
+            if self.result(task)?.is_none() {
+                todo.push(task);
+            }
+        }
+        Ok(todo)
+    }
+
+    /// Runs the unfinished tasks of `plan` (of `range`, or all), `jobs` at once, largest first
+    /// (the cores stay busy to the end), each worker taking the next task when it is free.
+    /// Finished tasks are kept when `stop` is set or a task fails; the next call resumes. The
+    /// memory of `jobs` of the largest task is checked first against what the machine has.
+    pub fn run_unfinished(
+        &self,
+        plan: &SweepPlan,
+        range: Option<Range<usize>>,
+        jobs: usize,
+        stop: &AtomicBool,
+        progress: &dyn RunProgress,
+    ) -> Result<RunSummary, SweepError> {
+        let selected = range.as_ref().map_or(plan.tasks.len(), |r| {
+            r.end.min(plan.tasks.len()).saturating_sub(r.start)
+        });
+        let mut todo = self.unfinished(plan, range)?;
+        let already_done = selected - todo.len();
+        let mut summary = RunSummary {
+            already_done,
+            todo: todo.len(),
+            ran: 0,
+            interrupted: false,
+            wall_seconds: 0.0,
+        };
+        progress.start(already_done, &todo);
+        if todo.is_empty() {
+            return Ok(summary);
+        }
+        todo.sort_by(|a, b| {
+            b.estimated_collisions()
+                .total_cmp(&a.estimated_collisions())
+        });
+        let jobs = jobs.clamp(1, todo.len());
+        if let Ok(bytes) = todo[0].spec().estimated_memory_bytes() {
+            crate::check_memory(
+                bytes.saturating_mul(jobs as u64),
+                crate::available_memory_bytes(),
+            )
+            .map_err(|source| SweepError::Memory { jobs, source })?;
+        }
+        let started = Instant::now();
+        // one worker per job, each taking the next task of the list (largest first) when it is
+        // free: a parallel iterator would split the list in halves and start one worker mid-list
+        let next = AtomicUsize::new(0);
+        let outcome: Mutex<Vec<Result<bool, SweepError>>> = Mutex::new(Vec::new());
+        std::thread::scope(|scope| {
+            for _ in 0..jobs {
+                scope.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&task) = todo.get(i) else { break };
+                    if stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let r = self.run_task(plan, task, stop);
+                    if let Ok(Some(_)) = &r {
+                        progress.finished(task);
+                    }
+                    outcome
+                        .lock()
+                        .expect("outcome lock")
+                        .push(r.map(|r| r.is_some()));
+                });
+            }
+        });
+        summary.wall_seconds = started.elapsed().as_secs_f64();
+        let mut first_error = None;
+        for o in outcome.into_inner().expect("outcome lock") {
+            match o {
+                Ok(true) => summary.ran += 1,
+                Ok(false) => {}
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        if let Some(e) = first_error {
+            return Err(SweepError::Stopped {
+                ran: summary.ran,
+                source: Box::new(e),
+            });
+        }
+        summary.interrupted = summary.ran < summary.todo;
+        Ok(summary)
+    }
+
+    /// Reads every finished task of `plan`, writes summary.json, summary.csv and states/ (the
+    /// states with their curves), and returns the summary; tasks without a result are listed in
+    /// its `missing_tasks`.
+    pub fn collect(&self, plan: &SweepPlan) -> Result<Collected, SweepError> {
+        let mut results = Vec::new();
+        for task in &plan.tasks {
+            if let Some(r) = self.result(task)? {
+                results.push(r);
+            }
+        }
+        let mut summary = summarize(plan, &results)?;
+        Self::create_dir(&self.states_dir())?;
+        for s in &summary.states {
+            let text = serde_json::to_string(&s.analysis).expect("an analysis serializes");
+            Self::write_text(&self.state_path(s.n, s.nu), &text)?;
+        }
+        for s in &mut summary.states {
+            s.analysis.curves.clear();
+        }
+        let text = serde_json::to_string_pretty(&summary).expect("a summary serializes");
+        Self::write_text(&self.summary_path(), &text)?;
+        let csv_path = self.summary_csv_path();
+        write_replacing::<SweepError>(&csv_path, true, |out| {
+            let io = |source| SweepError::Io {
+                action: "write",
+                path: csv_path.clone(),
+                source,
+            };
+            writeln!(out, "{}", csv_header()).map_err(io)?;
+            for s in &summary.states {
+                writeln!(out, "{}", csv_row(s)).map_err(io)?;
+            }
+            Ok(())
+        })?;
+        Ok(Collected {
+            summary,
+            results: results.len(),
+            collisions: results.iter().map(|r| r.total_collisions).sum(),
+            task_seconds: results.iter().map(|r| r.wall_seconds).sum(),
+        })
+    }
+
+    /// Reads DIR/summary.json ([`Summary::read`]).
+    pub fn summary(&self) -> Result<Summary, SweepError> {
+        if !self.path.is_dir() {
+            return Err(SweepError::NotADirectory {
+                path: self.path.clone(),
+            });
+        }
+        Summary::read(&self.summary_path())
+    }
+
+    /// The state's combined analysis with its curves, if its file exists and reads.
+    pub fn state_curves(&self, n: usize, nu: f64) -> Option<Analysis> {
+        let text = std::fs::read_to_string(self.state_path(n, nu)).ok()?;
+        // the file is the Analysis itself, or wraps it as the summary's states do
+        let value: serde_json::Value = serde_json::from_str(&text).ok()?;
+        let inner = value.get("analysis").cloned().unwrap_or(value);
+        serde_json::from_value(inner).ok()
+    }
+
+    /// How far the sweep of `plan` is: the tasks with a result, their rate, and the collisions
+    /// left for an estimate of the time left.
+    pub fn status(&self, plan: &SweepPlan) -> Result<Status, SweepError> {
+        let mut status = Status {
+            tasks: plan.tasks.len(),
+            done: 0,
+            done_collisions: 0.0,
+            done_task_seconds: 0.0,
+            left_collisions: 0.0,
+        };
+        for task in &plan.tasks {
+            match self.result(task)? {
+                Some(r) => {
+                    status.done += 1;
+                    status.done_collisions += r.total_collisions as f64;
+                    status.done_task_seconds += r.wall_seconds;
+                }
+                None => status.left_collisions += task.estimated_collisions(),
+            }
+        }
+        Ok(status)
+    }
+}

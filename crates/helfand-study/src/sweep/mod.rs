@@ -1,0 +1,723 @@
+//! Sweeps over (N, ν) with K trajectories each: the plan (one task per (N, ν, seed)), running
+//! one task ([`run_task`]: [`run_one`](crate::run_one) feeding a
+//! [`ReplayObserver`] straight from the engine, no recording needed), and the summary over a
+//! sweep's finished tasks ([`summarize`]). The files of a sweep directory (sweep.json, tasks/,
+//! summary.json, summary.csv, states/) are written by the `helfand sweep` command; this module
+//! holds what they contain, so the library and the command line agree on it.
+//!
+//! Run lengths (`auto`, [`auto_measure_te`]): 10 windows of the longest fit window, i.e.
+//! duration = 10 · max(B*_D, 20 t_E) with D's plateau window [A*, B*] from
+//! [`diffusion_plateau_window`] (B* = 4 · max(10 t_E, 3 τ_box)) and 20 t_E the end of the
+//! automatic η, ζ, λ window: the automatic windows are capped at a tenth of the run
+//! ([`helfand_analysis::AUTO_FIT_RUN_FRACTION`]), so this is the shortest run whose automatic
+//! windows are not moved. Equilibration (`auto`, [`auto_equilibrate_per_disk`]).
+
+pub mod budget;
+pub mod dir;
+mod drift;
+mod order_drift;
+mod summary;
+mod task;
+
+pub use dir::SweepDir;
+pub use summary::{csv_header, csv_row, state_file_name, summarize, StateSummary, Summary};
+pub use task::{run_task, TaskResult};
+
+pub use drift::{drift_of, Drift, HalfZ, ZHalves, ZHalvesObserver, DRIFT_STANDARD_ERRORS};
+pub use order_drift::{
+    psi6_difference, psi6_drift_floor, psi6_drifts, HalfPsi6, Psi6Halves, Psi6HalvesObserver,
+    PSI6_DRIFT_FLOOR, PSI6_DRIFT_STANDARD_ERRORS, PSI6_FRAMES_PER_HALF,
+};
+
+use crate::{RunError, RunSpec, Span, DEFAULT_SAMPLE_DT_TE};
+use helfand_analysis::{
+    box_relaxation_time, diffusion_plateau_window, AnalysisError, AnalysisOptions, Interval,
+    AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO,
+};
+use helfand_engine::{EngineError, Lattice, SystemConfig};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// `format` of sweep.json.
+pub const PLAN_FORMAT: &str = "helfand-sweep-plan";
+/// `format` of a task result in tasks/.
+pub const TASK_FORMAT: &str = "helfand-sweep-task";
+/// `format` of summary.json.
+pub const SUMMARY_FORMAT: &str = "helfand-sweep-summary";
+/// Version of all three formats.
+pub const FORMAT_VERSION: u32 = 1;
+/// The helfand version that wrote a file.
+pub const HELFAND_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Equilibration below ν = 0.6, in collisions per disk (the lattice melts within a few tens).
+pub const EQUILIBRATE_FLUID_PER_DISK: f64 = 100.0;
+/// Equilibration for 0.6 ≤ ν < 0.7: the structural relaxation of a dense fluid is slower.
+pub const EQUILIBRATE_DENSE_PER_DISK: f64 = 1000.0;
+/// Equilibration for ν ≥ 0.7 (the fluid–hexatic–solid region of hard disks, ν ≈ 0.70–0.72, and
+/// beyond): a start far from the equilibrium structure anneals for thousands of collisions.
+pub const EQUILIBRATE_COEXISTENCE_PER_DISK: f64 = 5000.0;
+/// …and never fewer than this many box relaxation times τ_box (in collisions per disk ≈ t_E),
+/// so the lattice start's long-wavelength modes have decayed.
+pub const EQUILIBRATE_BOX_TIMES: f64 = 3.0;
+
+/// Why a sweep could not be planned, run or summarized.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The Δt of the headline coefficients or of the scan is not a finite number > 0.
+    #[error("the analysis intervals (dt {dt_te}, dt scan {dt_scan_te:?}, in t_E) must be finite numbers > 0")]
+    BadInterval {
+        /// The headline Δt, t_E.
+        dt_te: f64,
+        /// The Δt scan, t_E.
+        dt_scan_te: Vec<f64>,
+    },
+    /// A grid has no N or no ν.
+    #[error("the grid is empty (no disk number N or no packing fraction nu)")]
+    EmptyGrid,
+    /// A grid asks for no trajectories.
+    #[error("a grid needs at least 1 trajectory per state")]
+    NoTrajectories,
+    /// The seeds `seed … seed + trajectories − 1` do not fit in a u64.
+    #[error("the seeds {seed} + {trajectories} trajectories overflow a 64-bit seed")]
+    SeedOverflow {
+        /// The first seed.
+        seed: u64,
+        /// Trajectories per state.
+        trajectories: u32,
+    },
+    /// The same (N, ν) is in two grids.
+    #[error("the state N = {n}, nu = {nu} is in two grids")]
+    StateTwice {
+        /// Disks.
+        n: usize,
+        /// Packing fraction.
+        nu: f64,
+    },
+    /// A state cannot be built (its lattice does not fit, its box is too small, …).
+    #[error("N = {n}, nu = {nu} ({lattice} start): {source}")]
+    Unbuildable {
+        /// Disks.
+        n: usize,
+        /// Packing fraction.
+        nu: f64,
+        /// The start lattice.
+        lattice: Lattice,
+        /// The engine's reason.
+        #[source]
+        source: EngineError,
+    },
+    /// A task's run failed.
+    #[error("task {task} (N = {n}, nu = {nu}, seed {seed}): {source}")]
+    Run {
+        /// The task index.
+        task: usize,
+        /// Disks.
+        n: usize,
+        /// Packing fraction.
+        nu: f64,
+        /// Seed.
+        seed: u64,
+        /// Why.
+        #[source]
+        source: RunError,
+    },
+    /// A task's analysis failed (a run too short for its fit windows, …).
+    #[error("task {task}: {source}")]
+    Analysis {
+        /// The task index.
+        task: usize,
+        /// Why.
+        #[source]
+        source: AnalysisError,
+    },
+    /// A task's analysis holds a value JSON cannot store (NaN or infinity).
+    #[error("task {task} (N = {n}, nu = {nu}, seed {seed}): its analysis holds a value that is not a finite number, which a task result (JSON) cannot store; run it longer")]
+    NotFinite {
+        /// The task index.
+        task: usize,
+        /// Disks.
+        n: usize,
+        /// Packing fraction.
+        nu: f64,
+        /// Seed.
+        seed: u64,
+    },
+    /// The trajectories of a state could not be combined.
+    #[error("state N = {n}, nu = {nu}: {source}")]
+    Combine {
+        /// Disks.
+        n: usize,
+        /// Packing fraction.
+        nu: f64,
+        /// Why.
+        #[source]
+        source: AnalysisError,
+    },
+    /// A file or folder of the sweep directory could not be created, read or written.
+    #[error("cannot {action} {}: {source}", path.display())]
+    Io {
+        /// "create", "read", "write".
+        action: &'static str,
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A result file could not be written (see [`crate::files::write_replacing`]).
+    #[error(transparent)]
+    Output(#[from] crate::files::OutputFileError),
+    /// The directory is not a sweep directory: its plan cannot be read.
+    #[error("cannot read {} (is {} a sweep directory?): {source}", path.display(), dir.display())]
+    NoPlan {
+        /// The plan's path.
+        path: PathBuf,
+        /// The directory.
+        dir: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The plan does not parse, is of another format or version, or has a malformed task.
+    #[error("{}: {message}", path.display())]
+    BadPlan {
+        /// The plan's path.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The directory holds the plan of a different sweep.
+    #[error("{} holds a different sweep ({tasks} tasks, made by `{command_line}`)", path.display())]
+    DifferentSweep {
+        /// The plan's path.
+        path: PathBuf,
+        /// Its tasks.
+        tasks: usize,
+        /// The command line that made it.
+        command_line: String,
+    },
+    /// A task index outside the plan.
+    #[error("task {index} is not in {} ({tasks} tasks: 0..{})", path.display(), tasks.saturating_sub(1))]
+    NoSuchTask {
+        /// The index asked for.
+        index: usize,
+        /// The plan's path.
+        path: PathBuf,
+        /// Tasks in the plan.
+        tasks: usize,
+    },
+    /// A task result that does not parse (results are renamed into place whole, so it was edited).
+    #[error("{} is not a task result; delete it to rerun task {task}: {message}", path.display())]
+    BadResult {
+        /// The result's path.
+        path: PathBuf,
+        /// The task index.
+        task: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// A file that is not JSON or not the sweep file it should be.
+    #[error("{} is not valid JSON or not a sweep summary: {message}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message.
+        message: String,
+    },
+    /// A summary of another format or version.
+    #[error("{} is not a helfand sweep summary (found {found}; expected format \"helfand-sweep-summary\", version 1)", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// Its format and version.
+        found: String,
+    },
+    /// The path is not a directory.
+    #[error("{} is not a directory (expected a sweep directory with summary.json)", path.display())]
+    NotADirectory {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The tasks to run at once would not fit in memory.
+    #[error("{jobs} tasks at once: {source}")]
+    Memory {
+        /// Tasks at once.
+        jobs: usize,
+        /// The estimate against what is available.
+        #[source]
+        source: crate::MemoryError,
+    },
+    /// Running stopped at an error; the tasks finished before it are kept.
+    #[error("{ran} tasks finished and were kept: {source}")]
+    Stopped {
+        /// Tasks finished (and written) in this run.
+        ran: usize,
+        /// The first error.
+        #[source]
+        source: Box<SweepError>,
+    },
+}
+
+/// How long each task measures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunLength {
+    /// [`auto_measure_te`] of each state.
+    Auto,
+    CollisionsPerDisk(f64),
+    /// In Enskog mean free times t_E.
+    EnskogTimes(f64),
+}
+
+/// How long each task equilibrates.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Equilibration {
+    /// [`auto_equilibrate_per_disk`] of each state.
+    Auto,
+    CollisionsPerDisk(f64),
+}
+
+/// Which lattice the tasks start from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LatticeChoice {
+    /// [`auto_lattice`]: square up to its reach, triangular above.
+    Auto,
+    Square,
+    Triangular,
+}
+
+/// Which tasks keep an MCAP recording (DIR/recordings/).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordChoice {
+    None,
+    /// The first seed of every state.
+    First,
+    All,
+}
+
+/// The grid as asked for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Grid {
+    pub n: Vec<usize>,
+    pub nu: Vec<f64>,
+    pub trajectories: u32,
+    /// Seeds `seed` … `seed + trajectories − 1`.
+    pub seed: u64,
+    pub run_length: RunLength,
+    pub equilibrate: Equilibration,
+    pub lattice: LatticeChoice,
+    pub record: RecordChoice,
+}
+
+/// Analysis options of every task (the rest are [`AnalysisOptions::default`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanAnalysis {
+    /// Δt of the headline coefficients, t_E.
+    pub dt_te: f64,
+    /// The Δt scan (paper Fig. 7), t_E.
+    pub dt_scan_te: Vec<f64>,
+}
+
+impl Default for PlanAnalysis {
+    fn default() -> Self {
+        PlanAnalysis {
+            dt_te: 0.1,
+            dt_scan_te: vec![0.5, 2.0],
+        }
+    }
+}
+
+impl PlanAnalysis {
+    pub fn options(&self) -> AnalysisOptions {
+        AnalysisOptions {
+            dt: Interval::EnskogTimes(self.dt_te),
+            dt_scan: self
+                .dt_scan_te
+                .iter()
+                .map(|&x| Interval::EnskogTimes(x))
+                .collect(),
+            ..AnalysisOptions::default()
+        }
+    }
+}
+
+/// One (N, ν, seed) run, with everything resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Task {
+    pub index: usize,
+    pub n: usize,
+    pub nu: f64,
+    pub seed: u64,
+    /// The start lattice (in sweep.json "square" or "triangular").
+    pub lattice: Lattice,
+    pub equilibrate_per_disk: f64,
+    /// Exactly one of the two is set.
+    pub measure_collisions_per_disk: Option<f64>,
+    pub measure_time_te: Option<f64>,
+    /// Keep an MCAP recording of this task.
+    pub record: bool,
+}
+
+impl Task {
+    pub fn config(&self) -> SystemConfig {
+        SystemConfig {
+            n: self.n,
+            nu: self.nu,
+            lattice: self.lattice,
+            seed: self.seed,
+            cells: None,
+        }
+    }
+
+    pub fn spec(&self) -> RunSpec {
+        let measure = match (self.measure_collisions_per_disk, self.measure_time_te) {
+            (Some(c), _) => Span::CollisionsPerDisk(c),
+            (None, Some(t)) => Span::EnskogTimes(t),
+            (None, None) => Span::CollisionsPerDisk(0.0),
+        };
+        RunSpec::new(
+            self.config(),
+            self.equilibrate_per_disk,
+            measure,
+            Span::EnskogTimes(DEFAULT_SAMPLE_DT_TE),
+        )
+    }
+
+    /// Collisions of both phases (a time is converted at one collision per disk per t_E, the
+    /// Enskog rate).
+    pub fn estimated_collisions(&self) -> f64 {
+        let per_disk = self.equilibrate_per_disk
+            + self
+                .measure_collisions_per_disk
+                .or(self.measure_time_te)
+                .unwrap_or(0.0);
+        per_disk * self.n as f64 / 2.0
+    }
+
+    /// The recording's file name, in DIR/recordings/.
+    pub fn recording_name(&self) -> String {
+        format!("n{}-nu{}-seed{}.mcap", self.n, self.nu, self.seed)
+    }
+
+    /// The result's file name, in DIR/tasks/.
+    pub fn result_name(&self) -> String {
+        format!("task-{}.json", self.index)
+    }
+}
+
+/// A sweep's plan: DIR/sweep.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepPlan {
+    pub format: String,
+    pub version: u32,
+    pub helfand_version: String,
+    /// The command line that made it (not compared when a plan is checked against a directory).
+    #[serde(default)]
+    pub command_line: Vec<String>,
+    /// The budget it is (`quick`, `paper`), if it is one ([`budget::budget_plan`]).
+    #[serde(default)]
+    pub budget: Option<String>,
+    /// The grids: each the product N × ν × seeds; no (N, ν) is in two of them.
+    pub grids: Vec<Grid>,
+    pub analysis: PlanAnalysis,
+    pub tasks: Vec<Task>,
+}
+
+impl SweepPlan {
+    /// The same sweep: grid, analysis and tasks (not the version or command line that wrote it).
+    pub fn same_sweep(&self, other: &SweepPlan) -> bool {
+        self.grids == other.grids
+            && self.budget == other.budget
+            && self.analysis == other.analysis
+            && self.tasks == other.tasks
+    }
+
+    /// The command lines that make this sweep's summary, with DIR for its directory: written
+    /// into summary.json, the same whether it was made by `plan`/`run`/`collect` or by one
+    /// `helfand sweep --out DIR` (whose flags mean the same).
+    pub fn commands(&self) -> Vec<String> {
+        let list = |v: Vec<String>| v.join(",");
+        let mut plans = Vec::new();
+        if let Some(b) = &self.budget {
+            plans.push(format!("helfand sweep plan DIR --budget {b}"));
+        }
+        for g in self.grids.iter().filter(|_| self.budget.is_none()) {
+            let mut plan = format!(
+                "helfand sweep plan DIR --n {} --nu {} --trajectories {} --seed {}",
+                list(g.n.iter().map(|x| x.to_string()).collect()),
+                list(g.nu.iter().map(|x| x.to_string()).collect()),
+                g.trajectories,
+                g.seed
+            );
+            plan += &match g.run_length {
+                RunLength::Auto => " --collisions-per-disk auto".to_string(),
+                RunLength::CollisionsPerDisk(c) => format!(" --collisions-per-disk {c}"),
+                RunLength::EnskogTimes(t) => format!(" --time {t}"),
+            };
+            plan += &match g.equilibrate {
+                Equilibration::Auto => " --equilibrate auto".to_string(),
+                Equilibration::CollisionsPerDisk(c) => format!(" --equilibrate {c}"),
+            };
+            plan += match g.lattice {
+                LatticeChoice::Auto => " --lattice auto",
+                LatticeChoice::Square => " --lattice square",
+                LatticeChoice::Triangular => " --lattice triangular",
+            };
+            plan += match g.record {
+                RecordChoice::None => " --record none",
+                RecordChoice::First => " --record first",
+                RecordChoice::All => " --record all",
+            };
+            plan += &format!(
+                " --dt {} --dt-scan {}",
+                self.analysis.dt_te,
+                list(
+                    self.analysis
+                        .dt_scan_te
+                        .iter()
+                        .map(|x| x.to_string())
+                        .collect()
+                )
+            );
+            plans.push(plan);
+        }
+        plans.extend([
+            format!(
+                "helfand sweep run DIR --task I   (I = 0..{}, each once)",
+                self.tasks.len().saturating_sub(1)
+            ),
+            "helfand sweep collect DIR".to_string(),
+        ]);
+        plans
+    }
+}
+
+/// The plan of a grid: tasks in the order N, then ν, then seed. Every state is checked (its
+/// lattice fits, its box is large enough) before anything runs.
+pub fn plan(
+    grids: &[Grid],
+    analysis: &PlanAnalysis,
+    command_line: Vec<String>,
+) -> Result<SweepPlan, SweepError> {
+    if !(analysis.dt_te > 0.0 && analysis.dt_te.is_finite())
+        || analysis
+            .dt_scan_te
+            .iter()
+            .any(|x| !(*x > 0.0 && x.is_finite()))
+    {
+        return Err(SweepError::BadInterval {
+            dt_te: analysis.dt_te,
+            dt_scan_te: analysis.dt_scan_te.clone(),
+        });
+    }
+    let mut tasks = Vec::new();
+    for grid in grids {
+        plan_grid(grid, &mut tasks)?;
+    }
+    if tasks.is_empty() {
+        return Err(SweepError::EmptyGrid);
+    }
+    let mut states: Vec<(usize, f64)> = tasks.iter().map(|t| (t.n, t.nu)).collect();
+    states.dedup();
+    let mut sorted = states.clone();
+    sorted.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+        return Err(SweepError::StateTwice {
+            n: w[0].0,
+            nu: w[0].1,
+        });
+    }
+    Ok(SweepPlan {
+        format: PLAN_FORMAT.into(),
+        version: FORMAT_VERSION,
+        helfand_version: HELFAND_VERSION.into(),
+        command_line,
+        budget: None,
+        grids: grids.to_vec(),
+        analysis: analysis.clone(),
+        tasks,
+    })
+}
+
+fn plan_grid(grid: &Grid, tasks: &mut Vec<Task>) -> Result<(), SweepError> {
+    if grid.n.is_empty() || grid.nu.is_empty() {
+        return Err(SweepError::EmptyGrid);
+    }
+    if grid.trajectories == 0 {
+        return Err(SweepError::NoTrajectories);
+    }
+    if grid
+        .seed
+        .checked_add(grid.trajectories as u64 - 1)
+        .is_none()
+    {
+        return Err(SweepError::SeedOverflow {
+            seed: grid.seed,
+            trajectories: grid.trajectories,
+        });
+    }
+    for &n in &grid.n {
+        for &nu in &grid.nu {
+            let lattice = match grid.lattice {
+                LatticeChoice::Auto => auto_lattice(n, nu),
+                LatticeChoice::Square => Lattice::Square,
+                LatticeChoice::Triangular => Lattice::Triangular,
+            };
+            let config = SystemConfig {
+                n,
+                nu,
+                lattice,
+                seed: grid.seed,
+                cells: None,
+            };
+            let box_size = config
+                .box_size()
+                .map_err(|source| SweepError::Unbuildable {
+                    n,
+                    nu,
+                    lattice,
+                    source,
+                })?;
+            let (measure_collisions_per_disk, measure_time_te) = match grid.run_length {
+                RunLength::Auto => (None, Some(auto_measure_te(nu, box_size))),
+                RunLength::CollisionsPerDisk(c) => (Some(c), None),
+                RunLength::EnskogTimes(t) => (None, Some(t)),
+            };
+            let equilibrate_per_disk = match grid.equilibrate {
+                Equilibration::Auto => auto_equilibrate_per_disk(nu, box_size),
+                Equilibration::CollisionsPerDisk(c) => c,
+            };
+            for k in 0..grid.trajectories as u64 {
+                tasks.push(Task {
+                    index: tasks.len(),
+                    n,
+                    nu,
+                    seed: grid.seed + k,
+                    lattice,
+                    equilibrate_per_disk,
+                    measure_collisions_per_disk,
+                    measure_time_te,
+                    record: match grid.record {
+                        RecordChoice::None => false,
+                        RecordChoice::First => k == 0,
+                        RecordChoice::All => true,
+                    },
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The packing fraction the square start of N disks reaches: π/4 · N / (cols · rows) of its
+/// near-square grid (π/4 when N is a perfect square).
+pub fn square_reach(n: usize) -> f64 {
+    let cols = (n as f64).sqrt().ceil() as usize;
+    let rows = n.div_ceil(cols);
+    helfand_engine::theory::NU_SQUARE_MAX * n as f64 / (cols * rows) as f64
+}
+
+/// The start of `auto`: the square lattice below its reach ([`square_reach`]; the paper starts
+/// every state from a square lattice), the triangular crystal in its commensurate box above. A
+/// triangular start needs N = columns × rows with an even number of rows and a box aspect ratio
+/// within [1/2, 2] ([`helfand_engine::triangular_cells`]); otherwise the plan is refused and the
+/// error names the nearest N that work.
+pub fn auto_lattice(n: usize, nu: f64) -> Lattice {
+    if nu < square_reach(n) {
+        Lattice::Square
+    } else {
+        Lattice::Triangular
+    }
+}
+
+/// The `auto` measurement length of a state in t_E (see the module docs): 10 windows of the
+/// longest automatic fit window, plus 1 % so that round-off never caps a window.
+pub fn auto_measure_te(nu: f64, box_size: [f64; 2]) -> f64 {
+    let tau_box = box_relaxation_time(nu, box_size);
+    let longest_window = diffusion_plateau_window(tau_box)[1].max(AUTO_FIT_TO);
+    let windows = 1.0 / AUTO_FIT_RUN_FRACTION;
+    (1.01 * windows * longest_window).ceil()
+}
+
+/// The `auto` equilibration of a state in collisions per disk: [`EQUILIBRATE_FLUID_PER_DISK`]
+/// below ν = 0.6, [`EQUILIBRATE_DENSE_PER_DISK`] below 0.7, [`EQUILIBRATE_COEXISTENCE_PER_DISK`]
+/// above, and never fewer than [`EQUILIBRATE_BOX_TIMES`] τ_box. The summary's Z and Ψ₆ drift
+/// checks ([`Drift`]) say where this was not enough.
+pub fn auto_equilibrate_per_disk(nu: f64, box_size: [f64; 2]) -> f64 {
+    let by_density = if nu < 0.6 {
+        EQUILIBRATE_FLUID_PER_DISK
+    } else if nu < 0.7 {
+        EQUILIBRATE_DENSE_PER_DISK
+    } else {
+        EQUILIBRATE_COEXISTENCE_PER_DISK
+    };
+    by_density.max((EQUILIBRATE_BOX_TIMES * box_relaxation_time(nu, box_size)).ceil())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid() -> Grid {
+        Grid {
+            n: vec![64, 100],
+            nu: vec![0.3, 0.78],
+            trajectories: 2,
+            seed: 5,
+            run_length: RunLength::Auto,
+            equilibrate: Equilibration::Auto,
+            lattice: LatticeChoice::Auto,
+            record: RecordChoice::First,
+        }
+    }
+
+    #[test]
+    fn tasks_cover_the_grid_in_order_with_lattice_and_seeds_resolved() {
+        let p = plan(&[grid()], &PlanAnalysis::default(), vec![]).unwrap();
+        assert_eq!(p.tasks.len(), 8);
+        let t: Vec<(usize, f64, u64, &str, bool)> = p
+            .tasks
+            .iter()
+            .map(|t| (t.n, t.nu, t.seed, t.lattice.name(), t.record))
+            .collect();
+        assert_eq!(t[0], (64, 0.3, 5, "square", true));
+        assert_eq!(t[1], (64, 0.3, 6, "square", false));
+        // 0.78 is below π/4, the reach of the full 8 × 8 and 10 × 10 square grids
+        assert_eq!(t[2].3, "square");
+        assert!(p.tasks.iter().all(|t| t.index < 8));
+        assert!(square_reach(64) > 0.785 && square_reach(60) < 0.785);
+        assert_eq!(auto_lattice(60, 0.77), Lattice::Triangular);
+    }
+
+    #[test]
+    fn a_triangular_state_without_a_fitting_crystal_is_refused_naming_the_nearest_n() {
+        let mut g = grid();
+        g.n = vec![97];
+        g.lattice = LatticeChoice::Triangular;
+        let e = plan(&[g], &PlanAnalysis::default(), vec![])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("N = 97") && e.contains("use N ="), "{e}");
+    }
+
+    #[test]
+    fn the_auto_run_length_fills_the_plateau_window_ten_times() {
+        let config = SystemConfig {
+            n: 625,
+            nu: 0.3,
+            lattice: Lattice::Square,
+            seed: 1,
+            cells: None,
+        };
+        let b = config.box_size().unwrap();
+        let tau = box_relaxation_time(0.3, b);
+        let t = auto_measure_te(0.3, b);
+        assert!((tau - 59.0).abs() < 2.0, "{tau}");
+        // B* = 4 · 3 τ_box ≈ 708 t_E, ten of them
+        assert!(t >= 10.0 * 12.0 * tau && t < 10.2 * 12.0 * tau, "{t}");
+        // dense states equilibrate longer
+        assert!(auto_equilibrate_per_disk(0.72, b) >= 5000.0);
+        assert!(auto_equilibrate_per_disk(0.3, b) >= 3.0 * tau);
+    }
+}

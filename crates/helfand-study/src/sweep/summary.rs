@@ -1,0 +1,384 @@
+//! The summary of a sweep's finished tasks (DIR/summary.json, summary.csv, states/): made by
+//! [`summarize`], read back by [`Summary::read`] (the fits, figures and report read only this).
+
+use super::{
+    drift_of, square_reach, Drift, Psi6Halves, SweepError, SweepPlan, Task, TaskResult, ZHalves,
+    FORMAT_VERSION, HELFAND_VERSION, SUMMARY_FORMAT,
+};
+use helfand_analysis::{combine, Analysis, Transport};
+use helfand_engine::Lattice;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One (N, ν) of summary.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateSummary {
+    /// Disks.
+    pub n: usize,
+    /// Packing fraction.
+    pub nu: f64,
+    /// The start lattice (`None` in a summary that does not say).
+    #[serde(default)]
+    pub lattice: Option<Lattice>,
+    /// The seeds of the finished trajectories.
+    #[serde(default)]
+    pub seeds: Vec<u64>,
+    /// [`combine`] over the seeds, serialized as `analyse --json` prints it (without `curves` in
+    /// summary.json; with them in states/).
+    pub analysis: Analysis,
+    /// The Z and Ψ₆ drift checks between the halves of the measurement (`None`: no check).
+    #[serde(default)]
+    pub drift: Option<Drift>,
+    /// One line each: D's window notes, the Z and Ψ₆ drifts, the start used, missing seeds.
+    #[serde(default)]
+    pub notes: Vec<String>,
+}
+
+/// summary.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// [`SUMMARY_FORMAT`].
+    pub format: String,
+    /// [`FORMAT_VERSION`].
+    pub version: u32,
+    /// The helfand version that wrote it.
+    #[serde(default)]
+    pub helfand_version: String,
+    /// The command lines that made the data (`helfand sweep ...`).
+    #[serde(default)]
+    pub commands: Vec<String>,
+    /// Task indices not finished (empty when the sweep is complete).
+    #[serde(default)]
+    pub missing_tasks: Vec<usize>,
+    /// The states, by (N, ν).
+    pub states: Vec<StateSummary>,
+}
+
+impl Summary {
+    /// Reads and checks a summary.json written by [`super::SweepDir::collect`]: format and version
+    /// first (so a foreign JSON file is named as such, not as a missing field), finite packing
+    /// fractions, states sorted by (N, ν). Unknown fields are ignored, so either side can add some.
+    pub fn read(path: &Path) -> Result<Summary, SweepError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Io {
+            action: "read",
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let header: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| SweepError::Json {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        let format = header.get("format").and_then(|f| f.as_str());
+        let version = header.get("version").and_then(|v| v.as_u64());
+        if format != Some(SUMMARY_FORMAT) || version != Some(u64::from(FORMAT_VERSION)) {
+            return Err(SweepError::Format {
+                path: path.to_path_buf(),
+                found: format!(
+                    "format {}, version {}",
+                    format.unwrap_or("(none)"),
+                    version.map_or("(none)".to_string(), |v| v.to_string())
+                ),
+            });
+        }
+        let mut summary: Summary =
+            serde_json::from_value(header).map_err(|e| SweepError::Json {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        if let Some(s) = summary.states.iter().find(|s| !s.nu.is_finite()) {
+            return Err(SweepError::Json {
+                path: path.to_path_buf(),
+                message: format!(
+                    "state N = {} has a packing fraction that is not finite",
+                    s.n
+                ),
+            });
+        }
+        summary
+            .states
+            .sort_by(|a, b| a.n.cmp(&b.n).then(a.nu.total_cmp(&b.nu)));
+        Ok(summary)
+    }
+
+    /// The sizes N of the summary, ascending.
+    pub fn sizes(&self) -> Vec<usize> {
+        let mut n: Vec<usize> = self.states.iter().map(|s| s.n).collect();
+        n.dedup();
+        n
+    }
+
+    /// The largest N among those with the most states: the size of the widest density sweep
+    /// (a size run at one ν only, as the D(N) states, has too few states for a curve in ν).
+    pub fn density_sweep_size(&self) -> Option<usize> {
+        let sizes = self.sizes();
+        let most = sizes.iter().map(|&n| self.states_of(n).count()).max()?;
+        sizes
+            .into_iter()
+            .filter(|&n| self.states_of(n).count() == most)
+            .max()
+    }
+
+    /// The states of size `n`, by ν.
+    pub fn states_of(&self, n: usize) -> impl Iterator<Item = &StateSummary> {
+        self.states.iter().filter(move |s| s.n == n)
+    }
+}
+
+/// The summary of `results` (the finished tasks of `plan`, any order): one state per (N, ν) with
+/// at least one finished seed, sorted by (N, ν), each [`combine`]d over its seeds with its
+/// curves (the caller clears them for summary.json). Tasks of the plan without a result are
+/// listed in `missing_tasks`.
+pub fn summarize(plan: &SweepPlan, results: &[TaskResult]) -> Result<Summary, SweepError> {
+    let mut by_index: Vec<Option<&TaskResult>> = vec![None; plan.tasks.len()];
+    for r in results {
+        if let Some(slot) = by_index.get_mut(r.task.index) {
+            *slot = Some(r);
+        }
+    }
+    let missing_tasks: Vec<usize> = (0..plan.tasks.len())
+        .filter(|&i| by_index[i].is_none())
+        .collect();
+    // tasks are planned in (N, ν, seed) order
+    let mut states = Vec::new();
+    let mut i = 0;
+    while i < plan.tasks.len() {
+        let first = &plan.tasks[i];
+        let mut j = i;
+        while j < plan.tasks.len() && plan.tasks[j].n == first.n && plan.tasks[j].nu == first.nu {
+            j += 1;
+        }
+        let done: Vec<&TaskResult> = by_index[i..j].iter().flatten().copied().collect();
+        if !done.is_empty() {
+            states.push(summarize_state(&plan.tasks[i..j], &done)?);
+        }
+        i = j;
+    }
+    states.sort_by(|a, b| a.n.cmp(&b.n).then(a.nu.total_cmp(&b.nu)));
+    Ok(Summary {
+        format: SUMMARY_FORMAT.into(),
+        version: FORMAT_VERSION,
+        helfand_version: HELFAND_VERSION.into(),
+        commands: plan.commands(),
+        missing_tasks,
+        states,
+    })
+}
+
+fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummary, SweepError> {
+    let first = &planned[0];
+    let analyses: Vec<Analysis> = done.iter().map(|r| r.analysis.clone()).collect();
+    let analysis = combine(&analyses).map_err(|source| SweepError::Combine {
+        n: first.n,
+        nu: first.nu,
+        source,
+    })?;
+    let halves: Vec<ZHalves> = done.iter().filter_map(|r| r.z_halves).collect();
+    // Ψ₆ only when every trajectory has it (a state mixing task files from before the Ψ₆ check
+    // with newer ones gets none rather than a mean over some of its seeds)
+    let psi6_halves: Vec<Psi6Halves> = done.iter().filter_map(|r| r.psi6_halves).collect();
+    let psi6_halves = if psi6_halves.len() == done.len() {
+        psi6_halves
+    } else {
+        Vec::new()
+    };
+    let drift = if halves.len() == done.len() {
+        drift_of(&halves, &psi6_halves, first.n)
+    } else {
+        None
+    };
+    let mut notes = analysis.diffusion_window_notes();
+    if let Some(d) = &drift {
+        if d.z_difference_stderr.is_none() {
+            notes.push(
+                "note: no Z drift check: the halves of the measurement are too short for error bars (fewer than 32 t_E each)"
+                    .into(),
+            );
+        }
+        if d.z_drifts {
+            notes.push(format!(
+                "note: Z drifts between the halves of the measurement ({:.5} then {:.5}, {:.1} standard errors apart): the state was not equilibrated; equilibrate longer (--equilibrate) or start from the other lattice (--lattice)",
+                d.z_first_half,
+                d.z_second_half,
+                d.z_difference.abs() / d.z_difference_stderr.unwrap_or(f64::NAN)
+            ));
+        }
+        match (d.psi6_first_half, d.psi6_second_half, d.psi6_difference) {
+            (Some(a), Some(b), Some(diff)) if d.psi6_drifts => notes.push(format!(
+                "note: Ψ₆ drifts between the halves of the measurement ({:.4} then {:.4}, {:.1} standard errors and more than the floor {:.3} apart): the ordering was still changing (a crystal melting or growing); equilibrate longer (--equilibrate) or start from the other lattice (--lattice)",
+                a,
+                b,
+                diff.abs() / d.psi6_difference_stderr.unwrap_or(f64::NAN),
+                d.psi6_drift_floor.unwrap_or(f64::NAN)
+            )),
+            (Some(_), Some(_), Some(_)) if d.psi6_difference_stderr.is_none() => notes.push(
+                "note: no Ψ₆ drift check: a half of a trajectory's measurement has fewer than 2 configurations (sample times, one per t_E) for an error bar"
+                    .into(),
+            ),
+            (Some(_), Some(_), Some(_)) => {}
+            _ => notes.push(
+                "note: no Ψ₆ drift check (a trajectory has no Ψ₆ halves: a task result written before the check, or a half without a sample time)"
+                    .into(),
+            ),
+        }
+    } else {
+        notes.push("note: no Z drift check (a trajectory has no complete halves)".into());
+    }
+    if first.lattice == Lattice::Triangular {
+        notes.push(format!(
+            "note: started from a triangular crystal in its commensurate box (nu {} is at or above the square lattice's reach {:.6} for N = {}, or --lattice triangular)",
+            first.nu,
+            square_reach(first.n),
+            first.n
+        ));
+    }
+    if done.len() < planned.len() {
+        notes.push(format!(
+            "note: {} of {} trajectories finished; the others are missing",
+            done.len(),
+            planned.len()
+        ));
+    }
+    Ok(StateSummary {
+        n: first.n,
+        nu: first.nu,
+        lattice: Some(first.lattice),
+        seeds: done.iter().map(|r| r.task.seed).collect(),
+        analysis,
+        drift,
+        notes,
+    })
+}
+
+/// summary.csv's header: one row per state (documented in README.md).
+pub fn csv_header() -> String {
+    let mut cols: Vec<String> = ["n", "nu", "lattice", "trajectories", "duration_te"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for t in Transport::ALL {
+        let k = t.key();
+        for part in [
+            "",
+            "_stderr",
+            "_kinetic",
+            "_kinetic_stderr",
+            "_collisional",
+            "_collisional_stderr",
+            "_cross",
+            "_cross_stderr",
+            "_enskog",
+            "_ratio_enskog",
+            "_ratio_enskog_stderr",
+            "_enskog_luding",
+            "_ratio_enskog_luding",
+            "_fit_from_te",
+            "_fit_to_te",
+        ] {
+            cols.push(format!("{k}{part}"));
+        }
+    }
+    for c in [
+        "z",
+        "z_stderr",
+        "z_enskog",
+        "z_ratio_enskog",
+        "z_enskog_luding",
+        "z_ratio_enskog_luding",
+        "collision_rate_per_disk",
+        "diffusion_plateau_from_te",
+        "diffusion_plateau_to_te",
+        "box_relaxation_time_te",
+        "z_first_half",
+        "z_second_half",
+        "z_difference_stderr",
+        "z_drifts",
+        "psi6_first_half",
+        "psi6_second_half",
+        "psi6_difference_stderr",
+        "psi6_drifts",
+        "notes",
+    ] {
+        cols.push(c.into());
+    }
+    cols.join(",")
+}
+
+/// One row of summary.csv (numbers with `{}` of f64: shortest exact; empty for none).
+pub fn csv_row(s: &StateSummary) -> String {
+    let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
+    let a = &s.analysis;
+    let mut cols = vec![
+        s.n.to_string(),
+        s.nu.to_string(),
+        s.lattice.map_or("", Lattice::name).to_string(),
+        a.trajectories.to_string(),
+        a.duration_te.to_string(),
+    ];
+    for t in Transport::ALL {
+        match a.coefficients.get(t) {
+            Some(c) => cols.extend([
+                c.value.to_string(),
+                opt(c.stderr),
+                c.kinetic.to_string(),
+                opt(c.kinetic_stderr),
+                c.collisional.to_string(),
+                opt(c.collisional_stderr),
+                c.cross.to_string(),
+                opt(c.cross_stderr),
+                c.enskog.to_string(),
+                c.ratio_enskog.to_string(),
+                opt(c.ratio_enskog_stderr),
+                c.enskog_luding.to_string(),
+                c.ratio_enskog_luding.to_string(),
+                c.fit_window_te[0].to_string(),
+                c.fit_window_te[1].to_string(),
+            ]),
+            None => cols.extend(std::iter::repeat_n(String::new(), 15)),
+        }
+    }
+    let p = &a.pressure;
+    cols.extend([
+        p.z.to_string(),
+        opt(p.z_stderr),
+        p.z_enskog.to_string(),
+        p.ratio_enskog.to_string(),
+        p.z_enskog_luding.to_string(),
+        p.ratio_enskog_luding.to_string(),
+        p.collision_rate_per_disk.to_string(),
+        a.diffusion_plateau_window_te[0].to_string(),
+        a.diffusion_plateau_window_te[1].to_string(),
+        a.box_relaxation_time_te.to_string(),
+    ]);
+    match &s.drift {
+        Some(d) => cols.extend([
+            d.z_first_half.to_string(),
+            d.z_second_half.to_string(),
+            opt(d.z_difference_stderr),
+            d.z_drifts.to_string(),
+            opt(d.psi6_first_half),
+            opt(d.psi6_second_half),
+            opt(d.psi6_difference_stderr),
+            // "" without a Ψ₆ check, as the numbers
+            d.psi6_first_half
+                .map(|_| d.psi6_drifts.to_string())
+                .unwrap_or_default(),
+        ]),
+        None => cols.extend(std::iter::repeat_n(String::new(), 8)),
+    }
+    // one field: quoted, inner quotes doubled, notes joined by " | "
+    let notes = s
+        .notes
+        .iter()
+        .chain(&a.notes)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(" | ");
+    cols.push(format!("\"{}\"", notes.replace('"', "\"\"")));
+    cols.join(",")
+}
+
+/// The state file name in DIR/states/: `n{N}-nu{NU}.json`, NU with `{}` of f64.
+pub fn state_file_name(n: usize, nu: f64) -> String {
+    format!("n{n}-nu{nu}.json")
+}
