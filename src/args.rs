@@ -158,7 +158,8 @@ fn one_line_error(e: &(dyn std::error::Error + 'static)) -> String {
     parts.join(": ")
 }
 
-/// An error and its causes on one line.
+/// An error and its causes on one line, with the flag that helps where a library error has one:
+/// an output that exists is replaced with `--force`.
 pub fn one_line(e: &anyhow::Error) -> String {
     let mut parts: Vec<String> = Vec::new();
     for cause in e.chain() {
@@ -167,5 +168,25 @@ pub fn one_line(e: &anyhow::Error) -> String {
             parts.push(s);
         }
     }
-    parts.join(": ").replace('\n', " ")
+    use helfand_study::files::OutputFileError;
+    use helfand_study::reproduction::ReproductionError;
+    use helfand_study::sweep::SweepError;
+    // the library errors that wrap it transparently
+    let exists = e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<OutputFileError>(),
+            Some(OutputFileError::Exists { .. })
+        ) || matches!(
+            c.downcast_ref::<ReproductionError>(),
+            Some(ReproductionError::Output(OutputFileError::Exists { .. }))
+        ) || matches!(
+            c.downcast_ref::<SweepError>(),
+            Some(SweepError::Output(OutputFileError::Exists { .. }))
+        )
+    });
+    let mut line = parts.join(": ").replace('\n', " ");
+    if exists {
+        line = line.replace(" (not overwritten)", "; pass --force to overwrite it");
+    }
+    line
 }

@@ -7,7 +7,6 @@
 use crate::args::{non_negative, positive};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use helfand_engine::theory::Enskog;
 use helfand_record::RecordingStats;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -188,28 +187,13 @@ pub fn check_frame_span(from: f64, to: Option<f64>, span: f64, t_e: f64) -> Resu
     Ok((from, last))
 }
 
-/// ν, k_BT and t_E of a recording's measurement-start snapshot: t_E as in `analyse`, Henderson's
-/// g₂ at the recording's ν, scaled with √(k_BT). Shared with `view`, so both place their frames
-/// alike.
+/// The clock of a recording's measurement-start snapshot ([`helfand_engine::Clock::of_snapshot`]:
+/// t_E as in `analyse`, Henderson's g₂ at the recording's ν, scaled with √(k_BT)). Shared by
+/// `structure` and `view`, so both place their frames alike.
 pub fn recording_clock(
     start: &helfand_engine::Snapshot,
     path: &std::path::Path,
-) -> Result<(f64, f64, f64)> {
-    let n = start.positions.len();
-    let [lx, ly] = start.box_size;
-    let nu = n as f64 * std::f64::consts::PI / 4.0 / (lx * ly);
-    let temperature = start
-        .velocities
-        .iter()
-        .map(|v| 0.5 * (v[0] * v[0] + v[1] * v[1]))
-        .sum::<f64>()
-        / n as f64;
-    if temperature.is_nan() || temperature <= 0.0 {
-        bail!("{}: all disks are at rest", path.display());
-    }
-    Ok((
-        nu,
-        temperature,
-        Enskog::henderson(nu).mean_free_time / temperature.sqrt(),
-    ))
+) -> Result<helfand_engine::Clock> {
+    helfand_engine::Clock::of_snapshot(start)
+        .with_context(|| format!("{}: all disks are at rest", path.display()))
 }

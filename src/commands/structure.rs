@@ -87,7 +87,8 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
         .with_context(|| format!("{}: the recording has no end time", path.display()))?;
     let n = start.positions.len();
     let [lx, ly] = start.box_size;
-    let (nu, temperature, t_e) = recording_clock(&start, &path)?;
+    let clock = recording_clock(&start, &path)?;
+    let (nu, temperature, t_e) = (clock.nu, clock.temperature, clock.t_e);
     let every = args.frames.every(DEFAULT_EVERY_TE, t_e);
     let span = end - start.time;
     // the picture's time, past the end an error (no option is silently clamped)

@@ -119,7 +119,7 @@ mod with_viz {
             .end_time()
             .with_context(|| format!("{}: the recording has no end time", path.display()))?;
         let n = start.positions.len();
-        let (_, _, t_e) = crate::shared::recording_clock(&start, &path)?;
+        let t_e = crate::shared::recording_clock(&start, &path)?.t_e;
         let every = args.frames.every(DEFAULT_VIEW_EVERY_TE, t_e);
         let span = end - start.time;
         let (from, last) = args.frames.span(span, t_e)?;

@@ -3,23 +3,8 @@
 use helfand_engine::theory::LudingParams;
 use serde::{Deserialize, Serialize};
 
-/// A time interval, in units of the Enskog mean free time t_E or absolute (reduced units t₀).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Interval {
-    EnskogTimes(f64),
-    Absolute(f64),
-}
-
-impl Interval {
-    /// The interval in reduced time units, given t_E.
-    pub fn absolute(self, t_e: f64) -> f64 {
-        match self {
-            Interval::EnskogTimes(x) => x * t_e,
-            Interval::Absolute(x) => x,
-        }
-    }
-}
+/// A time interval, in t_E or absolute: the engine's one type ([`helfand_engine::Interval`]).
+pub use helfand_engine::Interval;
 
 /// How the kinetic increment of a Helfand moment over one grid interval is computed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

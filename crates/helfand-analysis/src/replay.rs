@@ -12,7 +12,7 @@ use crate::report::{self, Analysis, Finished, Lags};
 use crate::window;
 use helfand_engine::moments::{HelfandAccumulator, VirialPressure};
 use helfand_engine::theory::Enskog;
-use helfand_engine::{Collision, FreeFlight, Snapshot};
+use helfand_engine::{Clock, Collision, FreeFlight, Snapshot};
 
 /// Grid points of a multiple-tau block before the first merge.
 const INITIAL_BLOCK: u64 = 64;
@@ -96,18 +96,17 @@ impl Replay {
             FreeFlight::from_snapshot(snapshot).map_err(|e| AnalysisError::Snapshot(e.reason))?;
         let [lx, ly] = snapshot.box_size;
         let volume = lx * ly;
-        let nu = n as f64 * std::f64::consts::PI / 4.0 / volume;
+        let Some(clock) = Clock::of_snapshot(snapshot) else {
+            return Err(AnalysisError::Snapshot("all disks are at rest".into()));
+        };
+        let (nu, temperature, t_e) = (clock.nu, clock.temperature, clock.t_e);
+        // the kinetic energy the temperature is of (Σ in disk order, as the clock sums it)
         let energy: f64 = flight
             .disks()
             .iter()
             .map(|d| 0.5 * (d.vx * d.vx + d.vy * d.vy))
             .sum();
-        let temperature = energy / n as f64;
-        if !(temperature > 0.0) {
-            return Err(AnalysisError::Snapshot("all disks are at rest".into()));
-        }
         let enskog = Enskog::henderson(nu);
-        let t_e = enskog.mean_free_time / temperature.sqrt();
         check_options(options)?;
 
         let mut dts = vec![options.dt.absolute(t_e)];

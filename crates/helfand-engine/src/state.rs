@@ -201,6 +201,24 @@ pub struct Snapshot {
     pub velocities: Vec<[f64; 2]>,
 }
 
+impl Snapshot {
+    /// ν = N π σ² / (4 L_x L_y) of its box.
+    pub fn packing_fraction(&self) -> f64 {
+        self.positions.len() as f64 * std::f64::consts::PI
+            / 4.0
+            / (self.box_size[0] * self.box_size[1])
+    }
+
+    /// k_BT = kinetic energy per disk (m = 1), summed in disk order.
+    pub fn temperature(&self) -> f64 {
+        self.velocities
+            .iter()
+            .map(|v| 0.5 * (v[0] * v[0] + v[1] * v[1]))
+            .sum::<f64>()
+            / self.positions.len() as f64
+    }
+}
+
 /// The state of the system at the current time.
 #[derive(Debug, Clone)]
 pub struct State {

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 /// Why an output file was not written.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputFileError {
-    #[error("output {} already exists; pass --force to overwrite it", path.display())]
+    /// The file exists and `force` was not given.
+    #[error("output {} already exists (not overwritten)", path.display())]
     Exists { path: PathBuf },
     #[error("cannot create {}: {source}", path.display())]
     Create {

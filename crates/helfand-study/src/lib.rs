@@ -33,8 +33,8 @@ pub static FONT_DEJAVU_SANS_SUBSET: &[u8] =
 
 use helfand_engine::measure::{Measurements, OnlineMeasurements};
 use helfand_engine::{
-    collisions_for, theory::Enskog, Checkpoint, EngineError, Measure, Observer, RunOutcome,
-    RunPlan, Simulation, Snapshot, SystemConfig,
+    collisions_for, Checkpoint, Clock, EngineError, Measure, Observer, RunOutcome, RunPlan,
+    Simulation, Snapshot, SystemConfig,
 };
 use helfand_record::{EndReason, RecordError, RecordOptions, Recorder, RecordingStats};
 use std::path::PathBuf;
@@ -66,7 +66,7 @@ impl Span {
     pub fn time_abs(self, nu: f64) -> Option<f64> {
         match self {
             Span::CollisionsPerDisk(_) => None,
-            Span::EnskogTimes(t_te) => Some(t_te * Enskog::henderson(nu).mean_free_time),
+            Span::EnskogTimes(t_te) => Some(t_te * Clock::t_e_at(nu)),
             Span::Absolute(t) => Some(t),
         }
     }

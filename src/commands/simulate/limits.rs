@@ -5,7 +5,7 @@
 use super::SimulateArgs;
 use crate::shared::shortest;
 use anyhow::{bail, Result};
-use helfand_engine::theory::Enskog;
+use helfand_engine::Clock;
 use helfand_engine::MIN_PACKING;
 
 /// Most samples one run may take: each sums over every disk, and a recording writes a ~0.6 kB
@@ -19,7 +19,7 @@ pub fn check(args: &SimulateArgs) -> Result<()> {
     if args.nu < MIN_PACKING {
         return Ok(());
     }
-    let t_e = Enskog::henderson(args.nu).mean_free_time;
+    let t_e = Clock::t_e_at(args.nu);
     let n = args.n as f64;
     let (collisions, time, what) = match (args.time_te, args.time_abs) {
         (Some(t_te), _) => (

@@ -29,7 +29,7 @@ pub fn live_view(args: &SimulateArgs) -> Result<Live> {
         Some(t) => t,
         None => {
             args.view_every_te.unwrap_or(DEFAULT_LIVE_EVERY_TE)
-                * helfand_engine::theory::Enskog::henderson(args.nu).mean_free_time
+                * helfand_engine::Clock::t_e_at(args.nu)
         }
     };
     let description = format!(

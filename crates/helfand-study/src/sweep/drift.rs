@@ -3,8 +3,7 @@
 //! long time, and its pressure drifts while it does).
 
 use helfand_engine::moments::{PairVelocities, VirialPressure};
-use helfand_engine::theory::Enskog;
-use helfand_engine::{Collision, Control, Measure, Observer, ObserverResult, Phase, State};
+use helfand_engine::{Clock, Collision, Control, Measure, Observer, ObserverResult, Phase, State};
 use serde::{Deserialize, Serialize};
 
 use super::order_drift::{psi6_difference, psi6_drift_floor, psi6_drifts, Psi6Halves};
@@ -109,7 +108,7 @@ impl Observer for ZHalvesObserver {
             let t0 = state.time();
             self.active = true;
             self.temperature = state.kinetic_energy() / state.n() as f64;
-            self.block_time = Enskog::henderson(state.packing_fraction()).mean_free_time;
+            self.block_time = Clock::t_e_at(state.packing_fraction());
             self.halves = vec![VirialPressure::new(
                 t0,
                 (0..state.n()).map(|k| state.velocity(k)),
