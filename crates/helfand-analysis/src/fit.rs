@@ -536,22 +536,8 @@ pub fn fit_finite_box_free_slope(points: &[FitPoint], n_ref: f64) -> Result<Fit,
 mod tests {
     use super::*;
 
-    /// SplitMix64 + Box–Muller: seeded Gaussian noise without a dependency.
-    struct Noise(u64);
-    impl Noise {
-        fn uniform(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        }
-        fn gauss(&mut self) -> f64 {
-            let (u, v) = (self.uniform(), self.uniform());
-            (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-        }
-    }
+    /// Seeded Gaussian noise (SplitMix64 + Box–Muller).
+    use helfand_test_support::SplitMix64 as Noise;
 
     fn synthetic(
         xs: &[f64],

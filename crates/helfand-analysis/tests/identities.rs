@@ -217,61 +217,9 @@ fn z_equals_the_engines_online_measurement() {
     }
 }
 
-/// A crafted stream: 6 disks in a 12 × 12 box with random velocities, colliding in random pairs
-/// along random contact directions with momentum- and energy-conserving δv. Collision `k` happens
-/// at `time(k)`.
+/// A crafted stream: 6 disks of the shared synthetic stream; collision `k` happens at `time(k)`.
 fn crafted(seed: u64, count: usize, time: impl Fn(usize) -> f64) -> (Snapshot, Vec<Collision>) {
-    let mut x = seed;
-    let mut uniform = move || {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let n = 6;
-    let mut v: Vec<[f64; 2]> = (0..n).map(|_| [uniform() - 0.5, uniform() - 0.5]).collect();
-    let mean = v.iter().fold([0.0, 0.0], |a, w| {
-        [a[0] + w[0] / n as f64, a[1] + w[1] / n as f64]
-    });
-    for w in &mut v {
-        w[0] -= mean[0];
-        w[1] -= mean[1];
-    }
-    let snapshot = Snapshot {
-        time: 0.0,
-        collisions: 0,
-        box_size: [12.0, 12.0],
-        positions: (0..n)
-            .map(|i| [2.0 * i as f64 + 0.5, 1.0 + i as f64])
-            .collect(),
-        images: vec![[0, 0]; n],
-        velocities: v.clone(),
-    };
-    let mut out = Vec::new();
-    for k in 0..count {
-        let i = (uniform() * n as f64) as usize % n;
-        let j = (i + 1 + (uniform() * (n - 1) as f64) as usize % (n - 1)) % n;
-        let a = 2.0 * std::f64::consts::PI * uniform();
-        let mut s = [a.cos(), a.sin()];
-        let vij = [v[i][0] - v[j][0], v[i][1] - v[j][1]];
-        let mut b = vij[0] * s[0] + vij[1] * s[1];
-        if b > 0.0 {
-            // the contact is on the other side: approaching pairs only, energy conserved
-            s = [-s[0], -s[1]];
-            b = -b;
-        }
-        let dv = [-b * s[0], -b * s[1]];
-        v[i] = [v[i][0] + dv[0], v[i][1] + dv[1]];
-        v[j] = [v[j][0] - dv[0], v[j][1] - dv[1]];
-        out.push(Collision {
-            time: time(k),
-            i: i as u32,
-            j: j as u32,
-            r_ij: s,
-            dv_i: dv,
-        });
-    }
-    (snapshot, out)
+    helfand_test_support::synthetic_stream(seed, 6, count, time)
 }
 
 fn crafted_options(dt: f64) -> AnalysisOptions {

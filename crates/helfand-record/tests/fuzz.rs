@@ -21,17 +21,14 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-struct Rng(u64);
+/// The seeded choices of the fuzzer, in `usize`.
+struct Rng(helfand_test_support::SplitMix64);
 impl Rng {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
+        self.0.below(n as u64) as usize
     }
 }
 
@@ -234,7 +231,7 @@ fn a_million_mutated_recordings_never_panic_or_hang() {
             }
         });
     }
-    let mut rng = Rng(seed);
+    let mut rng = Rng(helfand_test_support::SplitMix64(seed));
     let mut tally: BTreeMap<String, u64> = BTreeMap::new();
     let mut panics = 0u64;
     let mut slowest = (Duration::ZERO, 0u64);

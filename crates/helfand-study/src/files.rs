@@ -11,21 +11,34 @@ use std::path::{Path, PathBuf};
 pub enum OutputFileError {
     /// The file exists and `force` was not given.
     #[error("output {} already exists (not overwritten)", path.display())]
-    Exists { path: PathBuf },
-    #[error("cannot create {}: {source}", path.display())]
-    Create {
+    Exists {
+        /// The file that exists.
         path: PathBuf,
+    },
+    #[error("cannot create {}: {source}", path.display())]
+    /// The temporary file could not be created.
+    Create {
+        /// The temporary file.
+        path: PathBuf,
+        /// Why.
         source: std::io::Error,
     },
     #[error("cannot write {}: {source}", path.display())]
+    /// Writing the file failed.
     Write {
+        /// The file asked for.
         path: PathBuf,
+        /// Why.
         source: std::io::Error,
     },
     #[error("cannot rename {} to {}: {source}", from.display(), to.display())]
+    /// The finished file could not be renamed into place.
     Rename {
+        /// The temporary file.
         from: PathBuf,
+        /// The file asked for.
         to: PathBuf,
+        /// Why.
         source: std::io::Error,
     },
 }

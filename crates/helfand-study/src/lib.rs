@@ -22,7 +22,11 @@
 //! Stopping on SIGINT is the caller's observer: pass a [`helfand_engine::StopOnFlag`] on a flag
 //! that the caller's signal handler sets; the recording then ends as `interrupted`.
 
+#![deny(missing_docs)]
+
 pub mod files;
+// its fits, figures and report are rewritten by issue 18, which documents them
+#[allow(missing_docs)]
 pub mod reproduction;
 
 /// A subset of DejaVu Sans (ASCII, Greek, sub/superscript digits, a few math signs; made with
@@ -75,8 +79,11 @@ impl Span {
 /// What to run: the state, the plan, and where to record it (if at all).
 #[derive(Debug, Clone)]
 pub struct RunSpec {
+    /// The state: N, ν, lattice, seed.
     pub config: SystemConfig,
+    /// Equilibration, measurement and sample interval, in the engine's units.
     pub plan: RunPlan,
+    /// Where to record it (`None`: not recorded).
     pub recording: Option<RecordingSpec>,
     /// Where the run starts: the configuration's initial state, or an earlier run's end.
     pub start: RunStart,
@@ -106,6 +113,7 @@ pub struct RecordingSpec {
     /// `options.sink.overwrite`; it is written under a temporary name and appears only when
     /// complete.
     pub path: PathBuf,
+    /// The recorder's options (chunk size, snapshots, overwrite).
     pub options: RecordOptions,
 }
 
@@ -176,7 +184,9 @@ impl RunSpec {
 #[derive(Debug, thiserror::Error)]
 #[error("this run needs about {} of memory but only {} is available (MemAvailable in /proc/meminfo)", human_bytes(*.needed), human_bytes(*.available))]
 pub struct MemoryError {
+    /// Bytes the run needs at its peak.
     pub needed: u64,
+    /// Bytes available (MemAvailable).
     pub available: u64,
 }
 
@@ -226,9 +236,13 @@ pub fn check_memory(needed: u64, available: Option<u64>) -> Result<(), MemoryErr
 /// What one run measured.
 #[derive(Debug, Clone)]
 pub struct RunReport {
+    /// The state run.
     pub config: SystemConfig,
+    /// The plan run.
     pub plan: RunPlan,
+    /// Box side lengths [L_x, L_y], σ.
     pub box_size: [f64; 2],
+    /// How the run ended (completed, or stopped early by an observer).
     pub outcome: RunOutcome,
     /// The online measurements of the measurement phase (as far as it ran).
     pub measurements: Measurements,
@@ -236,6 +250,7 @@ pub struct RunReport {
     pub recording: Option<RecordingStats>,
     /// Collisions of both phases.
     pub total_collisions: u64,
+    /// Wall time of the run, s.
     pub wall_seconds: f64,
 }
 
@@ -245,6 +260,7 @@ impl RunReport {
         self.outcome.stopped_early
     }
 
+    /// Collisions of both phases per second of wall time.
     pub fn collisions_per_second(&self) -> f64 {
         self.total_collisions as f64 / self.wall_seconds
     }
@@ -263,7 +279,9 @@ pub enum RunError {
     /// temporary name `partial`, and the file at the path asked for is untouched.
     #[error("{source} (the recording up to the failure is kept as {}; the recording path was not touched)", partial.display())]
     Aborted {
+        /// The simulation's error.
         source: EngineError,
+        /// The recording so far, under its temporary name.
         partial: PathBuf,
     },
 }

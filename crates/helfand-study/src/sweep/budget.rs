@@ -20,11 +20,14 @@ use super::{
 /// A named sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Budget {
+    /// About 20 minutes on 2 cores.
     Quick,
+    /// The paper's ensemble, for a cluster.
     Paper,
 }
 
 impl Budget {
+    /// Its name on the command line and in sweep.json.
     pub fn name(self) -> &'static str {
         match self {
             Budget::Quick => "quick",
@@ -58,6 +61,7 @@ pub const QUICK_TRAJECTORIES: u32 = 24;
 /// The quick budget's third N over the ν grid, with fewer trajectories (each costs ~2.7 times
 /// an N = 625 one).
 pub const QUICK_1024: usize = 1024;
+/// Trajectories per state of the quick budget's N = 1024.
 pub const QUICK_1024_TRAJECTORIES: u32 = 10;
 /// Further N of the quick budget at ν = 0.5, for D(N).
 pub const QUICK_DN_N: [usize; 2] = [400, 2401];
@@ -65,9 +69,11 @@ pub const QUICK_DN_N: [usize; 2] = [400, 2401];
 pub const QUICK_DN_TRAJECTORIES: u32 = 20;
 /// The paper's N (its Table I) and ensemble size.
 pub const PAPER_N: [usize; 4] = [169, 625, 1024, 2401];
+/// Trajectories per state of the paper budget (its Table I).
 pub const PAPER_TRAJECTORIES: u32 = 300;
 /// The paper's largest N (Fig. 4, ν = 0.5) and its ensemble size.
 pub const PAPER_LARGE_N: usize = 10_000;
+/// Trajectories of the paper's N = 10⁴ state.
 pub const PAPER_LARGE_TRAJECTORIES: u32 = 30;
 
 fn grid(n: &[usize], nu: &[f64], trajectories: u32) -> Grid {

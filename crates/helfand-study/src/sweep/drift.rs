@@ -11,6 +11,7 @@ use super::order_drift::{psi6_difference, psi6_drift_floor, psi6_drifts, Psi6Hal
 /// Z of one half of the measurement phase.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HalfZ {
+    /// Z of the half (virial route).
     pub z: f64,
     /// Blocking error over blocks of one t_E (as the engine's Z); `None` with fewer than 32 blocks.
     pub z_stderr: Option<f64>,
@@ -19,7 +20,9 @@ pub struct HalfZ {
 /// Z of the first and second half of one run's measurement phase.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ZHalves {
+    /// The first half of the measurement phase.
     pub first: HalfZ,
+    /// The second half.
     pub second: HalfZ,
 }
 
@@ -164,7 +167,9 @@ impl Observer for ZHalvesObserver {
 /// differ by more than [`DRIFT_STANDARD_ERRORS`] standard errors of their difference.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Drift {
+    /// Z of the first half, mean over the trajectories.
     pub z_first_half: f64,
+    /// Z of the second half, mean over the trajectories.
     pub z_second_half: f64,
     /// second − first.
     pub z_difference: f64,
@@ -180,6 +185,7 @@ pub struct Drift {
     #[serde(default)]
     pub psi6_first_half: Option<f64>,
     #[serde(default)]
+    /// Global Ψ₆ of the second half, mean over trajectories (`None` as the first half's).
     pub psi6_second_half: Option<f64>,
     /// second − first.
     #[serde(default)]

@@ -262,6 +262,7 @@ pub enum SweepError {
 pub enum RunLength {
     /// [`auto_measure_te`] of each state.
     Auto,
+    /// c collisions per disk.
     CollisionsPerDisk(f64),
     /// In Enskog mean free times t_E.
     EnskogTimes(f64),
@@ -273,6 +274,7 @@ pub enum RunLength {
 pub enum Equilibration {
     /// [`auto_equilibrate_per_disk`] of each state.
     Auto,
+    /// c collisions per disk.
     CollisionsPerDisk(f64),
 }
 
@@ -282,7 +284,9 @@ pub enum Equilibration {
 pub enum LatticeChoice {
     /// [`auto_lattice`]: square up to its reach, triangular above.
     Auto,
+    /// The square lattice.
     Square,
+    /// The triangular crystal in its commensurate box.
     Triangular,
 }
 
@@ -290,23 +294,32 @@ pub enum LatticeChoice {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RecordChoice {
+    /// No recordings.
     None,
     /// The first seed of every state.
     First,
+    /// Every task.
     All,
 }
 
 /// The grid as asked for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Grid {
+    /// Disk numbers.
     pub n: Vec<usize>,
+    /// Packing fractions.
     pub nu: Vec<f64>,
+    /// Trajectories (seeds) per state.
     pub trajectories: u32,
     /// Seeds `seed` … `seed + trajectories − 1`.
     pub seed: u64,
+    /// Measurement length of each task.
     pub run_length: RunLength,
+    /// Equilibration of each task.
     pub equilibrate: Equilibration,
+    /// Start lattice of each state.
     pub lattice: LatticeChoice,
+    /// Which tasks are recorded.
     pub record: RecordChoice,
 }
 
@@ -329,6 +342,7 @@ impl Default for PlanAnalysis {
 }
 
 impl PlanAnalysis {
+    /// The analysis options of every task.
     pub fn options(&self) -> AnalysisOptions {
         AnalysisOptions {
             dt: Interval::EnskogTimes(self.dt_te),
@@ -345,21 +359,28 @@ impl PlanAnalysis {
 /// One (N, ν, seed) run, with everything resolved.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Task {
+    /// Its index in the plan (its result is tasks/task-I.json).
     pub index: usize,
+    /// Disks.
     pub n: usize,
+    /// Packing fraction.
     pub nu: f64,
+    /// Seed (the initial velocities).
     pub seed: u64,
     /// The start lattice (in sweep.json "square" or "triangular").
     pub lattice: Lattice,
+    /// Equilibration, collisions per disk.
     pub equilibrate_per_disk: f64,
     /// Exactly one of the two is set.
     pub measure_collisions_per_disk: Option<f64>,
+    /// Measurement length in t_E (with `measure_collisions_per_disk` unset).
     pub measure_time_te: Option<f64>,
     /// Keep an MCAP recording of this task.
     pub record: bool,
 }
 
 impl Task {
+    /// The engine configuration of the task.
     pub fn config(&self) -> SystemConfig {
         SystemConfig {
             n: self.n,
@@ -370,6 +391,7 @@ impl Task {
         }
     }
 
+    /// The run of the task: equilibration, measurement, a sample every t_E (unrecorded).
     pub fn spec(&self) -> RunSpec {
         let measure = match (self.measure_collisions_per_disk, self.measure_time_te) {
             (Some(c), _) => Span::CollisionsPerDisk(c),
@@ -409,8 +431,11 @@ impl Task {
 /// A sweep's plan: DIR/sweep.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepPlan {
+    /// [`PLAN_FORMAT`].
     pub format: String,
+    /// [`FORMAT_VERSION`].
     pub version: u32,
+    /// The helfand version that wrote it.
     pub helfand_version: String,
     /// The command line that made it (not compared when a plan is checked against a directory).
     #[serde(default)]
@@ -420,7 +445,9 @@ pub struct SweepPlan {
     pub budget: Option<String>,
     /// The grids: each the product N × ν × seeds; no (N, ν) is in two of them.
     pub grids: Vec<Grid>,
+    /// The analysis options of every task.
     pub analysis: PlanAnalysis,
+    /// The tasks, in (N, ν, seed) order.
     pub tasks: Vec<Task>,
 }
 

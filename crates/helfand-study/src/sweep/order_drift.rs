@@ -36,6 +36,7 @@ pub struct HalfPsi6 {
     pub psi6: f64,
     /// Standard deviation of the frames' Ψ₆ (n − 1 normalisation); `None` with one frame.
     pub psi6_frame_scatter: Option<f64>,
+    /// Frames (sample times) in the half.
     pub frames: usize,
 }
 
@@ -69,7 +70,9 @@ impl HalfPsi6 {
 /// Ψ₆ of the first and second half of one run's measurement phase.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Psi6Halves {
+    /// The first half of the measurement phase.
     pub first: HalfPsi6,
+    /// The second half.
     pub second: HalfPsi6,
 }
 

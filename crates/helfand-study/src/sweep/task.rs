@@ -15,8 +15,11 @@ use std::sync::atomic::AtomicBool;
 /// A finished task: DIR/tasks/task-I.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TaskResult {
+    /// [`super::TASK_FORMAT`].
     pub format: String,
+    /// [`super::FORMAT_VERSION`].
     pub version: u32,
+    /// The helfand version that wrote it.
     pub helfand_version: String,
     /// The task as planned (a result whose task differs from the plan's is stale and rerun).
     pub task: Task,
