@@ -4,7 +4,7 @@
 //! state (ν = 0.72, N = 2400: 2401 makes no triangular crystal), times the frames per task,
 //! against the quick budget's N = 2401 task (ν = 0.5, its `auto` length) run as the sweep runs it.
 //!
-//! `cargo run --release --example psi6_cost [REPS] [--task]`: REPS frames per configuration
+//! `cargo run --release -p helfand-study --example psi6_cost [REPS] [--task]`: REPS frames per configuration
 //! (default 200); `--task` also runs the whole quick-budget task once (≈ 25 CPU s) instead of
 //! estimating it from its collisions.
 

@@ -3,7 +3,7 @@
 //! stop flag, result serialized and written) against `run_one` with a `ReplayObserver` alone,
 //! interleaved, in CPU time of the running thread (so a busy machine does not bias either).
 //!
-//! `cargo run --release --example sweep_overhead [REPS]`
+//! `cargo run --release -p helfand-study --example sweep_overhead [REPS]`
 
 use helfand_analysis::ReplayObserver;
 use helfand_study::sweep::{

@@ -171,7 +171,7 @@ pub struct GridArgs {
     #[arg(long = "dt", value_name = "T_E", default_value_t = PlanAnalysis::default().dt_te, value_parser = crate::args::positive)]
     pub dt_te: f64,
     /// The Δt scan of every task (paper Fig. 7), in t_E, comma separated.
-    #[arg(long = "dt-scan", value_name = "LIST", value_delimiter = ',', default_value = "0.5,2", value_parser = crate::args::positive)]
+    #[arg(long = "dt-scan", value_name = "LIST", value_delimiter = ',', default_values_t = sweep::DEFAULT_DT_SCAN_TE, value_parser = crate::args::positive)]
     pub dt_scan_te: Vec<f64>,
 }
 

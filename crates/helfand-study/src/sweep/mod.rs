@@ -332,11 +332,20 @@ pub struct PlanAnalysis {
     pub dt_scan_te: Vec<f64>,
 }
 
+/// The Δt scan of every task unless told otherwise (paper Fig. 7), t_E: written only here (the
+/// command line takes its default from it).
+pub const DEFAULT_DT_SCAN_TE: [f64; 2] = [0.5, 2.0];
+
 impl Default for PlanAnalysis {
+    /// Δt of [`AnalysisOptions::default`] (the one place it is written), the scan
+    /// [`DEFAULT_DT_SCAN_TE`].
     fn default() -> Self {
+        let Interval::EnskogTimes(dt_te) = AnalysisOptions::default().dt else {
+            unreachable!("the analysis's default Δt is given in t_E")
+        };
         PlanAnalysis {
-            dt_te: 0.1,
-            dt_scan_te: vec![0.5, 2.0],
+            dt_te,
+            dt_scan_te: DEFAULT_DT_SCAN_TE.to_vec(),
         }
     }
 }
