@@ -18,6 +18,7 @@
 //! assert_eq!(outcome.measured_collisions, 5000);
 //! ```
 
+mod compress;
 mod config;
 mod error;
 mod flight;
@@ -31,6 +32,7 @@ mod sim;
 mod state;
 pub mod theory;
 
+pub use compress::{compress, Compressed, CompressionPlan};
 pub use config::{
     maxwell_boltzmann, nearest_triangular_n, triangular_aspect, triangular_cells, InitialState,
     Lattice, SystemConfig, MAX_TRIANGULAR_ASPECT, MIN_PACKING, RNG_NAME,
