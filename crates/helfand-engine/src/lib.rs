@@ -19,6 +19,7 @@
 //! ```
 
 pub mod clock;
+mod compress;
 mod config;
 mod error;
 mod flight;
@@ -33,6 +34,7 @@ mod state;
 pub mod theory;
 
 pub use clock::{Clock, Interval};
+pub use compress::{compress, Compressed, CompressionPlan};
 pub use config::{
     maxwell_boltzmann, nearest_triangular_n, triangular_aspect, triangular_cells, InitialState,
     Lattice, SystemConfig, MAX_TRIANGULAR_ASPECT, MIN_PACKING, RNG_NAME,
