@@ -26,8 +26,10 @@ pub struct StateSummary {
     /// [`combine`] over the seeds, serialized as `analyse --json` prints it (without `curves` in
     /// summary.json; with them in states/).
     pub analysis: Analysis,
-    /// The Z and Ψ₆ drift checks between the halves of the measurement (`None`: no check).
-    #[serde(default)]
+    /// The Z and Ψ₆ drift checks between the halves of the measurement (`None`: no check; also
+    /// read as `None` when a summary holds a drift of another shape, which the fits, figures and
+    /// report do not need).
+    #[serde(default, deserialize_with = "drift_or_none")]
     pub drift: Option<Drift>,
     /// One line each: D's window notes, the Z and Ψ₆ drifts, the start used, missing seeds.
     #[serde(default)]
@@ -52,6 +54,12 @@ pub struct Summary {
     pub missing_tasks: Vec<usize>,
     /// The states, by (N, ν).
     pub states: Vec<StateSummary>,
+}
+
+/// A drift that reads, or `None`.
+fn drift_or_none<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Drift>, D::Error> {
+    let value = serde_json::Value::deserialize(d)?;
+    Ok(serde_json::from_value(value).ok())
 }
 
 impl Summary {
