@@ -22,6 +22,10 @@ pub const POLE_NU_FALLBACK_FROM: f64 = 0.4;
 pub const SIZE_STUDY_NU: f64 = 0.5;
 /// The paper's N₀ of Fig. 4.
 pub const PAPER_N0: f64 = 900.0;
+/// Eq. 33 is refitted with the dense range ending at each of these ν (all N ≥ 625 together):
+/// a pole fitted to points that end below it moves with the end of the range, and REPRODUCTION.md
+/// shows by how much (ν_η is set by the range when it moves by more than its error).
+pub const POLE_RANGE_ENDS: [f64; 3] = [0.68, 0.70, 0.72];
 
 /// One fit of the sweep: what it fits, over which points, and its result or why there is none.
 #[derive(Debug, Clone, Serialize)]
@@ -86,22 +90,35 @@ pub struct SweepFits {
     pub cubic: Vec<FitEntry>,
     /// Eq. 33 per N, and over all N ≥ 625 together.
     pub pole: Vec<FitEntry>,
+    /// Eq. 33 over all N ≥ 625 with the dense range ending at each of [`POLE_RANGE_ENDS`].
+    pub pole_ranges: Vec<(f64, FitEntry)>,
+    /// η/η_E − 1 = c·(ν_η − ν)^(−γ) with the exponent free, over the dense range (all N ≥ 625;
+    /// the largest N alone when fewer than two sizes reach 625).
+    pub pole_free_exponent: Option<FitEntry>,
     /// λ_kin/λ_col = A e^(−ν/b) per N.
     pub heat_ratio: Vec<FitEntry>,
     pub size_study: SizeStudy,
 }
 
-/// The ratio X/X_E ± stderr of a state's coefficient (Henderson g₂).
+/// The ratio X/X_E ± stderr of a state's coefficient (Henderson g₂); y is NaN when the
+/// coefficient has no value (no plateau, or D of a solid), and the fits leave such points out.
 pub fn ratio_point(s: &StateSummary, t: Transport) -> FitPoint {
     let c = &s.analysis.coefficients[t];
     FitPoint::new(s.nu, c.ratio_enskog, c.ratio_enskog_stderr)
+}
+
+/// [`ratio_point`] only where the coefficient has a value: what tables and figures show.
+pub fn measured_ratio(s: &StateSummary, t: Transport) -> Option<FitPoint> {
+    let p = ratio_point(s, t);
+    p.y.is_finite().then_some(p)
 }
 
 /// λ_kin/λ_col ± stderr of a state (kinetic–kinetic over collisional–collisional part; the
 /// error propagated from the two parts' errors as if independent).
 pub fn heat_ratio_point(s: &StateSummary) -> Option<FitPoint> {
     let c = &s.analysis.coefficients[Transport::HeatConductivity];
-    if c.collisional <= 0.0 || c.kinetic <= 0.0 {
+    // no value (no plateau: NaN parts) gives no ratio either
+    if !(c.collisional > 0.0 && c.kinetic > 0.0) {
         return None;
     }
     let r = c.kinetic / c.collisional;
@@ -125,6 +142,11 @@ fn range_of(points: &[FitPoint]) -> String {
 
 /// The dense-range points of Eq. 33 among `states`, the range text and the selection notes.
 fn pole_points(states: &[&StateSummary]) -> (Vec<FitPoint>, String, Vec<String>) {
+    pole_points_to(states, POLE_NU_TO)
+}
+
+/// [`pole_points`] with the dense range ending at `to`.
+fn pole_points_to(states: &[&StateSummary], to: f64) -> (Vec<FitPoint>, String, Vec<String>) {
     let eta = |s: &StateSummary| {
         let p = ratio_point(s, Transport::ShearViscosity);
         FitPoint::new(p.x, p.y - 1.0, p.sigma)
@@ -132,13 +154,14 @@ fn pole_points(states: &[&StateSummary]) -> (Vec<FitPoint>, String, Vec<String>)
     let in_range = |lo: f64| -> Vec<FitPoint> {
         states
             .iter()
-            .filter(|s| s.nu >= lo - 1e-12 && s.nu <= POLE_NU_TO + 1e-12)
+            .filter(|s| s.nu >= lo - 1e-12 && s.nu <= to + 1e-12)
             .map(|s| eta(s))
+            .filter(|p| p.y.is_finite())
             .collect()
     };
     let mut notes = Vec::new();
     let mut points = in_range(POLE_NU_FROM);
-    let mut rule = format!("dense range {POLE_NU_FROM} ≤ ν ≤ {POLE_NU_TO} (fixed in advance)");
+    let mut rule = format!("dense range {POLE_NU_FROM} ≤ ν ≤ {to} (fixed in advance)");
     if points.len() < 3 {
         let mut wider = in_range(POLE_NU_FALLBACK_FROM);
         if wider.len() > points.len() {
@@ -146,10 +169,10 @@ fn pole_points(states: &[&StateSummary]) -> (Vec<FitPoint>, String, Vec<String>)
             let keep = wider.len().min(3);
             points = wider.split_off(wider.len() - keep);
             notes.push(format!(
-                "range moved: fewer than 3 states in {POLE_NU_FROM} ≤ ν ≤ {POLE_NU_TO}, took the {keep} densest from ν ≥ {POLE_NU_FALLBACK_FROM}"
+                "range moved: fewer than 3 states in {POLE_NU_FROM} ≤ ν ≤ {to}, took the {keep} densest from ν ≥ {POLE_NU_FALLBACK_FROM}"
             ));
             rule = format!(
-                "the {keep} densest states of {POLE_NU_FALLBACK_FROM} ≤ ν ≤ {POLE_NU_TO} (moved)"
+                "the {keep} densest states of {POLE_NU_FALLBACK_FROM} ≤ ν ≤ {to} (moved)"
             );
         }
     }
@@ -174,6 +197,30 @@ fn pole_fit(points: &[FitPoint]) -> Result<Fit, fit::FitError> {
     fit::fit_pole(points)
 }
 
+/// η/η_E − 1 = c·(ν_η − ν)^(−γ), the exponent free (Eq. 33 is γ = 1), started from the Eq. 33
+/// fit when there is one; needs 4 points (3 parameters and one test).
+fn free_exponent_fit(points: &[FitPoint], start: Option<&Fit>) -> Result<Fit, fit::FitError> {
+    let x_max = points.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+    let start = match start.map(|f| f.values()) {
+        Some(v) if v[1] > x_max => vec![v[0], v[1], 1.0],
+        _ => vec![0.04, x_max + 0.02, 1.0],
+    };
+    // past the pole (ν ≥ ν_η) the model is not defined: NaN, which the minimiser never accepts
+    fit::fit_nonlinear(
+        "c·(ν_η − ν)^(−γ)",
+        &["c", "nu_eta", "gamma"],
+        points,
+        &start,
+        |x, p| {
+            if p[1] > x {
+                p[0] * (p[1] - x).powf(-p[2])
+            } else {
+                f64::NAN
+            }
+        },
+    )
+}
+
 /// All fits of `summary`.
 pub fn fit_sweep(summary: &Summary) -> SweepFits {
     let sizes = summary.sizes();
@@ -189,8 +236,18 @@ pub fn fit_sweep(summary: &Summary) -> SweepFits {
                 "{}; ν ≤ {CUBIC_NU_MAX} (Table I's range)",
                 range_of(&points)
             );
+            // the paper fits Eq. 32 to D only (Table I); the other cubics are ours
+            let quantity = if t == Transport::Diffusion {
+                "D/D_E, Eq. 32".to_string()
+            } else {
+                format!(
+                    "{}/{}_E, Eq. 32 form (ours; the paper has no fit)",
+                    symbol(t),
+                    symbol(t)
+                )
+            };
             cubic.push(FitEntry::new(
-                &format!("{}/{}_E, Eq. 32", symbol(t), symbol(t)),
+                &quantity,
                 Some(n),
                 range,
                 fit::fit_cubic(&points),
@@ -224,6 +281,51 @@ pub fn fit_sweep(summary: &Summary) -> SweepFits {
         ));
     }
 
+    // the pole's dependence on the end of the range, and the free exponent, over the states the
+    // paper's Eq. 33 is for (N ≥ 625), or the largest N when fewer sizes reach it
+    let pole_states: Vec<&StateSummary> = if large_sizes > 1 {
+        large
+    } else {
+        sizes
+            .last()
+            .map_or_else(Vec::new, |&n| summary.states_of(n).collect())
+    };
+    let pole_what = if large_sizes > 1 {
+        "all N ≥ 625 together".to_string()
+    } else {
+        sizes.last().map_or(String::new(), |n| format!("N = {n}"))
+    };
+    let pole_ranges: Vec<(f64, FitEntry)> = POLE_RANGE_ENDS
+        .iter()
+        .map(|&to| {
+            let (points, range, notes) = pole_points_to(&pole_states, to);
+            (
+                to,
+                FitEntry::new(
+                    &format!("η/η_E − 1, Eq. 33, {pole_what}, range ending at ν = {to}"),
+                    None,
+                    range,
+                    pole_fit(&points),
+                    notes,
+                ),
+            )
+        })
+        .collect();
+    let pole_free_exponent = (!pole_states.is_empty()).then(|| {
+        let (points, range, notes) = pole_points(&pole_states);
+        let start = pole_ranges
+            .iter()
+            .find(|(to, _)| (*to - POLE_NU_TO).abs() < 1e-9)
+            .and_then(|(_, e)| e.fit.as_ref());
+        FitEntry::new(
+            &format!("η/η_E − 1 = c·(ν_η − ν)^(−γ), exponent free, {pole_what}"),
+            None,
+            range,
+            free_exponent_fit(&points, start),
+            notes,
+        )
+    });
+
     let mut heat_ratio = Vec::new();
     for &n in &sizes {
         let states: Vec<&StateSummary> = summary.states_of(n).collect();
@@ -247,6 +349,8 @@ pub fn fit_sweep(summary: &Summary) -> SweepFits {
     SweepFits {
         cubic,
         pole,
+        pole_ranges,
+        pole_free_exponent,
         heat_ratio,
         size_study: size_study(summary),
     }
@@ -268,6 +372,11 @@ fn size_study(summary: &Summary) -> SizeStudy {
         .states
         .iter()
         .filter(|s| (s.nu - nu).abs() < 1e-9)
+        // a size whose D (or η, for the slope) has no value does not enter the study
+        .filter(|s| {
+            measured_ratio(s, Transport::Diffusion).is_some()
+                && measured_ratio(s, Transport::ShearViscosity).is_some()
+        })
         .collect();
     let points: Vec<FitPoint> = states
         .iter()
