@@ -20,7 +20,7 @@ fn trajectories_then_analyse_gives_every_coefficient_with_parts_and_errors() {
         "--trajectories",
         "3",
         "--collisions-per-disk",
-        "400",
+        "1200",
         "--record-dir",
         d,
         "--json",
@@ -49,27 +49,50 @@ fn trajectories_then_analyse_gives_every_coefficient_with_parts_and_errors() {
         "heat_conductivity",
     ] {
         let c = &a[name];
-        for key in [
-            "value",
-            "stderr",
-            "kinetic",
-            "collisional",
-            "cross",
-            "enskog",
-            "ratio_enskog",
-            "fit_window",
-        ] {
-            assert!(!c[key].is_null(), "{name}.{key} missing: {c}");
+        // the convergence rule either found a plateau (a value with its parts, errors and
+        // window) or says there is none: no value at all, the largest lag and a bound
+        match c["status"].as_str().unwrap() {
+            "plateau" => {
+                for key in [
+                    "value",
+                    "stderr",
+                    "kinetic",
+                    "collisional",
+                    "cross",
+                    "enskog",
+                    "ratio_enskog",
+                    "fit_window",
+                ] {
+                    assert!(!c[key].is_null(), "{name}.{key} missing: {c}");
+                }
+                let parts = c["kinetic"].as_f64().unwrap()
+                    + c["collisional"].as_f64().unwrap()
+                    + c["cross"].as_f64().unwrap();
+                let value = c["value"].as_f64().unwrap();
+                assert!(
+                    (parts - value).abs() <= 1e-9 * value.abs(),
+                    "{name}: parts {parts} vs {value}"
+                );
+                assert!(value > 0.0, "{name} = {value}");
+                let conv = &c["convergence"];
+                let stat = conv["statistical_stderr"].as_f64().unwrap();
+                let sys = conv["window_systematic"].as_f64().unwrap();
+                let se = c["stderr"].as_f64().unwrap();
+                assert!((se - stat.hypot(sys)).abs() <= 1e-12 * se, "{name}: {conv}");
+            }
+            "no_plateau" => {
+                for key in ["value", "stderr", "kinetic", "ratio_enskog"] {
+                    assert!(c[key].is_null(), "{name}.{key} is a number: {c}");
+                }
+                let conv = &c["convergence"];
+                assert!(conv["largest_lag"].as_f64().unwrap() > 0.0, "{c}");
+                assert!(
+                    !conv["lower_bound"].is_null() || !conv["upper_bound"].is_null(),
+                    "{c}"
+                );
+            }
+            other => panic!("{name}: status {other}: {c}"),
         }
-        let parts = c["kinetic"].as_f64().unwrap()
-            + c["collisional"].as_f64().unwrap()
-            + c["cross"].as_f64().unwrap();
-        let value = c["value"].as_f64().unwrap();
-        assert!(
-            (parts - value).abs() <= 1e-9 * value.abs(),
-            "{name}: parts {parts} vs {value}"
-        );
-        assert!(value > 0.0, "{name} = {value}");
     }
     // the analyser's Z is the mean of the simulator's online Z of the same runs
     let z_sim = sim["z_virial_mean"].as_f64().unwrap();
@@ -141,15 +164,16 @@ fn dt_scan_and_curves() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// D's automatic window: the finite-box plateau window when the recording is long enough, and a
-/// shorter window with a note (table and, with --json, stderr) when it is not.
+/// D's automatic window under the convergence rule: from the finite-box cut-off 3 τ_box on when
+/// the recording reaches it; no value, with the reason, when the recording is too short;
+/// `--fit-window-diffusion` moves D's fit alone and prints the automatic choice beside it.
 #[test]
-fn diffusion_window_reaches_the_plateau_or_says_it_does_not() {
+fn diffusion_window_reaches_the_box_cut_off_or_says_it_does_not() {
     let dir = scratch("dwindow");
     let record = |name: &str, seed: &str, per_disk: &str| {
         common::record_small(&dir.join(name), seed, per_disk)
     };
-    let long = record("long.mcap", "5", "1500");
+    let long = record("long.mcap", "5", "6000");
     let a = json(&["analyse", &long, "--json"]);
     let tau = a["box_relaxation_time"].as_f64().unwrap();
     // 64 disks at nu = 0.3: a tenth of the N = 625 box's relaxation time (58.7 t_E), as L^2
@@ -157,61 +181,66 @@ fn diffusion_window_reaches_the_plateau_or_says_it_does_not() {
         (tau / (58.73 * 64.0 / 625.0) - 1.0).abs() < 0.01,
         "tau_box {tau}"
     );
-    let plateau = &a["diffusion_plateau_window"];
-    assert_eq!(&a["diffusion"]["fit_window"], plateau, "{a}");
-    let p0 = plateau[0].as_f64().unwrap();
-    assert!((p0 - 3.0 * tau).abs() < 1e-9, "{plateau}");
-    let out = helfand(&["analyse", &long]);
-    assert!(out.status.success());
-    assert!(!String::from_utf8_lossy(&out.stdout).contains("note:"));
-    // D's own window moves D's fit only, and beyond --max-lag (D's lags follow it)
-    let b = plateau[1].as_f64().unwrap().ceil() + 10.0;
-    let own = format!("12:{b}");
-    let d = json(&[
+    let d = &a["diffusion"];
+    let conv = &d["convergence"];
+    assert!(
+        (conv["box_cutoff"].as_f64().unwrap() - 3.0 * tau).abs() < 1e-9,
+        "{conv}"
+    );
+    assert_eq!(conv["box_cutoff_reached"], true, "{conv}");
+    assert_eq!(d["status"], "plateau", "{d}");
+    let start = d["fit_window"][0].as_f64().unwrap();
+    assert!(
+        start >= 3.0 * tau - 1e-9,
+        "window {} vs 3 tau_box {}",
+        d["fit_window"],
+        3.0 * tau
+    );
+    // every candidate window is listed, with its slope and error
+    let windows = conv["windows"].as_array().unwrap();
+    assert!(windows.len() >= 5, "{conv}");
+    assert!(windows
+        .iter()
+        .all(|w| !w["value"].is_null() && !w["stderr"].is_null()));
+
+    // D's own window moves D's fit only, and beyond --max-lag (D's lags follow it); the
+    // automatic choice is reported beside it
+    let own = "12:90";
+    let fixed = json(&[
         "analyse",
         &long,
         "--fit-window-diffusion",
-        &own,
+        own,
         "--max-lag",
         "30",
         "--json",
     ]);
-    assert_eq!(d["diffusion"]["fit_window"][0], 12.0);
-    assert_eq!(d["diffusion"]["fit_window"][1], b);
-    assert_eq!(
-        d["shear_viscosity"]["fit_window"],
-        a["shear_viscosity"]["fit_window"]
-    );
-    assert_eq!(d["shear_viscosity"]["value"], a["shear_viscosity"]["value"]);
-    assert_ne!(d["diffusion"]["value"], a["diffusion"]["value"]);
+    let fd = &fixed["diffusion"];
+    assert_eq!(fd["status"], "fixed_window");
+    assert_eq!(fd["fit_window"][0], 12.0);
+    assert_eq!(fd["fit_window"][1], 90.0);
+    assert_eq!(fd["convergence"]["automatic"]["status"], "plateau", "{fd}");
+    assert_ne!(fd["value"], d["value"]);
+    let out = helfand(&["analyse", &long, "--fit-window-diffusion", own]);
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("automatic: "), "{table}");
 
-    // another seed: `analyse long short` combines them, and one start would be one trajectory
+    // a short recording: no D, the reason, and no number anywhere in D's value fields
     let short = record("short.mcap", "6", "150");
     let a = json(&["analyse", &short, "--json"]);
-    let w = a["diffusion"]["fit_window"][0].as_f64().unwrap();
-    assert!(w < p0, "short run, window {w} vs plateau {p0}");
+    assert_eq!(a["diffusion"]["status"], "no_plateau", "{}", a["diffusion"]);
+    assert!(a["diffusion"]["value"].is_null() && a["diffusion"]["ratio_enskog"].is_null());
+    let notes = a["diffusion"]["convergence"]["notes"].to_string();
+    assert!(notes.contains("the rule needs 3"), "{notes}");
     let out = helfand(&["analyse", &short]);
     let table = String::from_utf8_lossy(&out.stdout);
-    assert!(table.contains("note: D's window starts"), "{table}");
-    let out = helfand(&["analyse", &short, "--json"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.lines()
-            .all(|l| l.starts_with("helfand analyse: note: "))
-            && err.contains("finite-box plateau"),
-        "{err}"
-    );
+    assert!(table.contains("D        no plateau"), "{table}");
 
-    // recordings of different lengths fill different numbers of D's long lags: they still
-    // combine (curves over the common lags, the envelope of the windows)
+    // recordings of different lengths combine (curves over the common lags); the rule sees
+    // only the windows both have, so the short one leaves D without a plateau
     let both = json(&["analyse", &long, &short, "--json"]);
     assert_eq!(both["trajectories"], 2);
-    let (wl, ws) = (
-        json(&["analyse", &long, "--json"])["diffusion"]["fit_window"].clone(),
-        json(&["analyse", &short, "--json"])["diffusion"]["fit_window"].clone(),
-    );
-    assert_eq!(both["diffusion"]["fit_window"][0], ws[0]);
-    assert_eq!(both["diffusion"]["fit_window"][1], wl[1]);
+    assert_eq!(both["diffusion"]["status"], "no_plateau");
     let csv = dir.join("both.csv");
     let out = helfand(&["analyse", &long, &short, "--curves", csv.to_str().unwrap()]);
     assert!(
@@ -222,24 +251,23 @@ fn diffusion_window_reaches_the_plateau_or_says_it_does_not() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The committed fixture (64 disks, ν = 0.5, short) is far from D's plateau: its MSD slope still
-/// rises across the window, and the report says both things.
+/// The committed fixture (64 disks, ν = 0.5, short) is far from D's plateau: the rule finds none,
+/// gives no value, and its lower bound lies above the slope of the first window (the 2D tail
+/// still raises it).
 #[test]
 fn drifting_d_slope_is_reported() {
-    let out = helfand(&["analyse", "recordings/fixtures/n64-nu0.5-seed7.mcap"]);
-    assert!(out.status.success());
-    let table = String::from_utf8_lossy(&out.stdout);
-    assert!(table.contains("before its finite-box plateau"), "{table}");
-    assert!(table.contains("differs between the halves"), "{table}");
     let a = json(&[
         "analyse",
         "recordings/fixtures/n64-nu0.5-seed7.mcap",
         "--json",
     ]);
-    let h = &a["diffusion_halves"];
-    let (first, second) = (h["first"].as_f64().unwrap(), h["second"].as_f64().unwrap());
-    // the 2D tail: the later half has the larger slope
-    assert!(second > first, "{h}");
+    let d = &a["diffusion"];
+    assert_eq!(d["status"], "no_plateau", "{d}");
+    assert!(d["value"].is_null());
+    let out = helfand(&["analyse", "recordings/fixtures/n64-nu0.5-seed7.mcap"]);
+    assert!(out.status.success());
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("D        no plateau"), "{table}");
 }
 
 #[test]

@@ -62,7 +62,7 @@ fn duplicate_trajectories_are_refused_naming_both_files() {
     assert!(out.stdout.is_empty(), "printed a result: {err}");
     assert!(err.contains(patched) && !err.contains("panicked"), "{err}");
 
-    let both = json(&["analyse", &a, &other_seed, "--json"]);
+    let both = json(&["analyse", &a, &other_seed, "--fit-window", "2:8", "--json"]);
     assert_eq!(both["trajectories"], 2);
     let se = both["shear_viscosity"]["stderr"].as_f64().unwrap();
     assert!(se > 0.0, "two seeds, stderr {se}");
@@ -108,38 +108,38 @@ fn assert_every_bare_or_negative_value_has_a_note(a: &serde_json::Value, notes: 
                         .is_some_and(|head| head.split([',', ' ']).any(|w| w == label))
             })
         };
-        if c["stderr"].is_null() {
+        if c["value"].is_null() {
+            assert!(
+                named("no plateau") || named("solid"),
+                "{label} without a value, notes {notes:?}"
+            );
+        } else if c["stderr"].is_null() {
             assert!(named("no error bar"), "{label} bare, notes {notes:?}");
         }
-        if c["value"].as_f64().unwrap() < 0.0 {
+        if c["value"].as_f64().is_some_and(|v| v < 0.0) {
             assert!(named("is negative"), "{label} negative, notes {notes:?}");
         }
     }
 }
 
-/// `--dt 100` on a 300 t_E run stretches η's window to three lags, and the slopes come out
-/// without error bars and negative: every one of these facts is a note, in the JSON and the
-/// table. `--max-lag 1` moves η's window, and a window past the longest lag is fitted short:
-/// both say so. A default analysis of a long enough run has no notes at all.
+/// `--dt 100 --fit-window 5:300` on a 300-collision-per-disk run fits η over three lags, and the
+/// slopes come out without error bars and negative: every one of these facts is a note, in the
+/// JSON and the table. A window past the recording's longest lag is fitted short and says so. Automatic
+/// windows on so short a run find no plateau: every coefficient without a value has a note, and
+/// no other note appears.
 #[test]
-fn moved_windows_few_lags_bare_and_negative_values_come_with_notes() {
+fn few_lags_bare_negative_and_missing_values_come_with_notes() {
     let dir = scratch("window-notes");
-    // seed 1: at dt = 100 t_E, eta and zeta come out negative and eta, zeta, lambda bare
+    // seed 1: at dt = 100 t_E over 5:300, eta and zeta come out negative and eta, zeta, lambda bare
     let rec = record(&dir.join("r.mcap"), "1", "300");
 
-    let (a, in_json, table) = notes(&["analyse", &rec, "--dt", "100"]);
+    let (a, in_json, table) = notes(&["analyse", &rec, "--dt", "100", "--fit-window", "5:300"]);
     assert_eq!(
         in_json, table,
         "the JSON and the table carry the same notes"
     );
-    assert!(
-        in_json
-            .iter()
-            .any(|n| n.contains("was moved to 5.0:300.0 t_E")
-                && n.contains("stretched to 3 grid intervals")),
-        "{in_json:?}"
-    );
     assert_eq!(a["shear_viscosity"]["fit_lags"], 3);
+    assert_eq!(a["shear_viscosity"]["status"], "fixed_window");
     assert!(
         in_json
             .iter()
@@ -150,43 +150,25 @@ fn moved_windows_few_lags_bare_and_negative_values_come_with_notes() {
     assert!(a["shear_viscosity"]["value"].as_f64().unwrap() < 0.0);
     assert_every_bare_or_negative_value_has_a_note(&a, &in_json);
 
-    let (a, in_json, table) = notes(&["analyse", &rec, "--max-lag", "1"]);
-    assert_eq!(in_json, table);
-    assert_eq!(a["shear_viscosity"]["fit_window"][1], 1.0);
+    // a window of the user's own cannot reach past the lags
+    let (a, in_json, _) = notes(&["analyse", &rec, "--dt", "1", "--fit-window", "5:2000"]);
     assert!(
         in_json
             .iter()
-            .any(|n| n.contains("was moved to 0.2:1.0 t_E")
-                && n.contains("capped at the longest lag (1 t_E)")),
-        "{in_json:?}"
-    );
-    assert_every_bare_or_negative_value_has_a_note(&a, &in_json);
-
-    // a window of the user's own is not moved, but it cannot reach past the lags
-    let (a, in_json, _) = notes(&[
-        "analyse",
-        &rec,
-        "--dt",
-        "1",
-        "--fit-window",
-        "5:200",
-        "--max-lag",
-        "50",
-    ]);
-    assert!(
-        in_json
-            .iter()
-            .any(|n| n.contains("5.0:200.0 t_E of eta, zeta, lambda reaches past the longest lag")),
-        "{in_json:?}"
-    );
-    assert!(
-        !in_json.iter().any(|n| n.contains("was moved")),
+            .any(|n| n.contains("5.0:2000.0 t_E of eta, zeta, lambda reaches past the longest lag")),
         "{in_json:?}"
     );
     assert_every_bare_or_negative_value_has_a_note(&a, &in_json);
 
     // a dt scan entry with too few lags is named with its dt and mode
-    let (_, in_json, _) = notes(&["analyse", &rec, "--dt-scan", "0.1,6"]);
+    let (_, in_json, _) = notes(&[
+        "analyse",
+        &rec,
+        "--fit-window",
+        "5:20",
+        "--dt-scan",
+        "0.1,6",
+    ]);
     assert!(
         in_json
             .iter()
@@ -194,27 +176,46 @@ fn moved_windows_few_lags_bare_and_negative_values_come_with_notes() {
         "{in_json:?}"
     );
 
-    // combined, the spread over two trajectories is an error bar: that note goes, the moved
-    // window's stays (once)
+    // combined, the spread over two trajectories is an error bar: that note goes
     let rec2 = record(&dir.join("r2.mcap"), "2", "300");
-    let (a, in_json, table) = notes(&["analyse", &rec, &rec2, "--dt", "100"]);
+    let (a, in_json, table) = notes(&[
+        "analyse",
+        &rec,
+        &rec2,
+        "--dt",
+        "100",
+        "--fit-window",
+        "5:300",
+    ]);
     assert_eq!(in_json, table);
     assert!(!a["bulk_viscosity"]["stderr"].is_null());
     assert!(
         !in_json.iter().any(|n| n.contains("no error bar")),
         "{in_json:?}"
     );
-    assert_eq!(
-        in_json.iter().filter(|n| n.contains("was moved")).count(),
-        1,
-        "{in_json:?}"
-    );
     assert_every_bare_or_negative_value_has_a_note(&a, &in_json);
 
-    // nothing to say about a plain analysis with error bars everywhere (D's own window notes
-    // are apart: they follow from the JSON's windows)
-    let (a, in_json, _) = notes(&["analyse", &rec]);
-    assert!(a.get("notes").is_none(), "{in_json:?}");
+    // automatic windows: a run this short has no plateau anywhere; each coefficient says so
+    // once, with no value, and nothing else is noted
+    let (a, in_json, table) = notes(&["analyse", &rec]);
+    assert_eq!(in_json, table);
+    for (key, label) in [
+        ("diffusion", "D"),
+        ("shear_viscosity", "eta"),
+        ("bulk_viscosity", "zeta"),
+        ("heat_conductivity", "lambda"),
+    ] {
+        let c = &a[key];
+        assert_eq!(c["status"], "no_plateau", "{c}");
+        assert!(c["value"].is_null());
+        let prefix = format!("note: {label}: no plateau");
+        assert_eq!(
+            in_json.iter().filter(|n| n.starts_with(&prefix)).count(),
+            1,
+            "{in_json:?}"
+        );
+    }
+    assert_eq!(in_json.len(), 4, "{in_json:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -212,6 +212,11 @@ fn plan_run_collect_gives_the_one_process_summary_bit_for_bit() {
             "heat_conductivity",
         ] {
             let c = &an[key];
+            // the convergence rule: a value with its error bar and parts, or none at all
+            if c["status"] == "no_plateau" {
+                assert!(c["value"].is_null() && c["stderr"].is_null(), "{key}: {c}");
+                continue;
+            }
             assert!(c["stderr"].as_f64().unwrap() > 0.0, "{key}: {c}");
             let parts = c["kinetic"].as_f64().unwrap()
                 + c["collisional"].as_f64().unwrap()

@@ -33,13 +33,16 @@ pub struct AnalyseArgs {
     /// the virial), so they are the headline values only.
     #[arg(long = "dt-scan", value_name = "DT_SCAN", value_delimiter = ',', value_parser = positive, allow_negative_numbers = true)]
     pub dt_scan_te: Vec<f64>,
-    /// Fit window A:B of the slope fits, in t_E [default: automatic, see the docs].
+    /// Fit window A:B of the slope fits, in t_E, taken as given (status fixed_window; the
+    /// convergence rule's choice is printed beside it) [default: the convergence rule: the
+    /// plateau of each coefficient's local slope, or no value where there is none].
     #[arg(long = "fit-window", value_parser = parse_window, value_name = "A:B")]
     pub fit_window_te: Option<[f64; 2]>,
-    /// D's fit window A:B in t_E, overriding --fit-window for D only [default: D's finite-box plateau].
+    /// D's fit window A:B in t_E, overriding --fit-window for D only [default: the convergence rule].
     #[arg(long = "fit-window-diffusion", value_parser = parse_window, value_name = "A:B")]
     pub diffusion_fit_window_te: Option<[f64; 2]>,
-    /// Longest lag of the Helfand moments, in t_E (D's lags always reach its plateau window).
+    /// Longest lag of the Helfand moments, in t_E (every correlator reaches at least 24 box
+    /// relaxation times, the convergence rule's box cut-off windows, and a given --fit-window).
     #[arg(long = "max-lag", value_name = "MAX_LAG", default_value_t = AnalysisOptions::default().max_lag_te, value_parser = positive, allow_negative_numbers = true)]
     pub max_lag_te: f64,
     /// ν_c of Luding's g₂ᴸ for the second set of Enskog ratios.

@@ -1,8 +1,15 @@
 //! Several recordings as independent trajectories: mean ± standard error over them, and a CSV
 //! writer for the curves.
 
+use crate::convergence::{
+    decide, AutomaticChoice, Convergence, Decision, SlopeTable, Spread, Status, SOLID_LAG_RATIO,
+    SOLID_MSD_GROWTH,
+};
 use crate::error::AnalysisError;
-use crate::report::{Analysis, Coefficient, Curve, Pressure, ScanEntry, SlopeHalves};
+use crate::report::{
+    assemble, automatic_text, clear_value, Analysis, Coefficient, Curve, Pressure, ScanEntry,
+    SlopeHalves,
+};
 use crate::transport::{ByTransport, Components, Transport};
 use crate::window::{AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM_DIFFUSION, AUTO_FIT_RUN_FRACTION};
 use std::io::{self, Write};
@@ -18,38 +25,145 @@ fn mean_se(v: &[f64]) -> (f64, Option<f64>) {
     (mean, Some((var / k).sqrt()))
 }
 
-fn combine_coefficient(cs: &[&Coefficient]) -> Coefficient {
+/// The old combination: every value the mean over trajectories (a user's window, or results
+/// written before the convergence rule).
+fn mean_coefficient(cs: &[&Coefficient]) -> ([f64; 4], [Option<f64>; 4]) {
     let get = |f: fn(&Coefficient) -> f64| mean_se(&cs.iter().map(|c| f(c)).collect::<Vec<_>>());
-    let (value, stderr) = get(|c| c.value);
-    let (kinetic, kinetic_stderr) = get(|c| c.kinetic);
-    let (collisional, collisional_stderr) = get(|c| c.collisional);
-    let (cross, cross_stderr) = get(|c| c.cross);
+    let parts = [
+        get(|c| c.value),
+        get(|c| c.kinetic),
+        get(|c| c.collisional),
+        get(|c| c.cross),
+    ];
+    (parts.map(|p| p.0), parts.map(|p| p.1))
+}
+
+/// The convergence rule again, on the candidate windows all trajectories share, with the
+/// standard errors over trajectories (the window's slope per trajectory is one sample).
+fn combined_decision(t: Transport, cs: &[&Coefficient]) -> Decision {
+    let first = &cs[0].convergence;
+    let common = (0..first.windows.len())
+        .take_while(|&k| {
+            cs.iter().all(|c| {
+                c.convergence
+                    .windows
+                    .get(k)
+                    .is_some_and(|w| w.window_te == first.windows[k].window_te)
+            })
+        })
+        .count();
+    let replicates: Vec<Vec<[f64; 4]>> = cs
+        .iter()
+        .map(|c| {
+            c.convergence.windows[..common]
+                .iter()
+                .map(|w| w.parts())
+                .collect()
+        })
+        .collect();
+    let center = (0..common)
+        .map(|k| {
+            let mut m = [0.0; 4];
+            for r in &replicates {
+                for p in 0..4 {
+                    m[p] += r[k][p] / cs.len() as f64;
+                }
+            }
+            m
+        })
+        .collect();
+    let table = SlopeTable {
+        windows_te: first.windows[..common]
+            .iter()
+            .map(|w| w.window_te)
+            .collect(),
+        center,
+        replicates,
+        spread: Spread::Independent,
+    };
+    let b_max = cs
+        .iter()
+        .map(|c| c.convergence.largest_lag_te)
+        .fold(f64::INFINITY, f64::min);
+    decide(&table, t.label(), first.box_cutoff_te, b_max)
+}
+
+fn combine_coefficient(t: Transport, cs: &[&Coefficient]) -> Coefficient {
     let first = cs[0];
-    Coefficient {
-        value,
-        stderr,
-        kinetic,
-        collisional,
-        cross,
-        kinetic_stderr,
-        collisional_stderr,
-        cross_stderr,
-        enskog: first.enskog,
-        ratio_enskog: value / first.enskog,
-        ratio_enskog_stderr: stderr.map(|s| s / first.enskog),
-        enskog_luding: first.enskog_luding,
-        ratio_enskog_luding: value / first.enskog_luding,
-        // recordings of different lengths get different automatic windows: report the envelope
-        fit_window_te: [
-            cs.iter()
-                .map(|c| c.fit_window_te[0])
-                .fold(f64::INFINITY, f64::min),
-            cs.iter()
-                .map(|c| c.fit_window_te[1])
-                .fold(f64::NEG_INFINITY, f64::max),
-        ],
-        fit_lags: cs.iter().map(|c| c.fit_lags).min().unwrap_or(0),
+    let enskog = (first.enskog, first.enskog_luding);
+    // recordings of different lengths may differ in their windows: report the envelope
+    let envelope = |w: fn(&Coefficient) -> [f64; 2]| {
+        [
+            cs.iter().map(|c| w(c)[0]).fold(f64::INFINITY, f64::min),
+            cs.iter().map(|c| w(c)[1]).fold(f64::NEG_INFINITY, f64::max),
+        ]
+    };
+    let fit_lags = cs.iter().map(|c| c.fit_lags).min().unwrap_or(0);
+    if cs.iter().any(|c| c.status == Status::NotChecked) {
+        let (v, se) = mean_coefficient(cs);
+        return assemble(
+            Status::NotChecked,
+            v,
+            se,
+            enskog,
+            Some(envelope(|c| c.fit_window_te)),
+            fit_lags,
+            Convergence::default(),
+        );
     }
+    let d = combined_decision(t, cs);
+    let mut c = if cs.iter().all(|c| c.status == Status::FixedWindow) {
+        let (v, se) = mean_coefficient(cs);
+        let mut conv = d.convergence;
+        let w = envelope(|c| c.fit_window_te);
+        conv.notes.push(format!(
+            "{}: fitted over the given window [{:.1}, {:.1}] t_E; the convergence rule would give {}",
+            t.label(),
+            w[0],
+            w[1],
+            automatic_text(d.status, d.window_te, d.value[0], d.stderr[0], &conv)
+        ));
+        conv.automatic = Some(AutomaticChoice {
+            status: d.status,
+            fit_window_te: d.window_te,
+            value: d.value[0],
+            stderr: d.stderr[0],
+        });
+        assemble(Status::FixedWindow, v, se, enskog, Some(w), fit_lags, conv)
+    } else {
+        assemble(
+            d.status,
+            d.value,
+            d.stderr,
+            enskog,
+            d.window_te,
+            fit_lags,
+            d.convergence,
+        )
+    };
+    // D of a solid: the mean MSD growth over trajectories decides
+    let growth: Vec<f64> = cs.iter().filter_map(|c| c.convergence.msd_growth).collect();
+    if growth.len() == cs.len() && !growth.is_empty() {
+        let g = mean_se(&growth).0;
+        let bound = cs
+            .iter()
+            .filter_map(|c| c.convergence.msd_bound)
+            .fold(0.0, f64::max);
+        c.convergence.msd_growth = Some(g);
+        c.convergence.msd_bound = Some(bound);
+        if g < SOLID_MSD_GROWTH {
+            c.convergence.notes.push(format!(
+                "{}: solid, no diffusion: the MSD grows by a factor {g:.2} (mean over {} trajectories) over the last factor {SOLID_LAG_RATIO} in lag; MSD <= {bound:.4} sigma^2",
+                t.label(),
+                cs.len()
+            ));
+            if c.status != Status::FixedWindow {
+                c.status = Status::Solid;
+                clear_value(&mut c);
+            }
+        }
+    }
+    c
 }
 
 /// Every coefficient of the first set, combined over all sets (each must hold it).
@@ -66,7 +180,7 @@ fn combine_coefficients(
                 .ok_or_else(|| {
                     AnalysisError::Combine(format!("a trajectory has no {t} coefficient"))
                 })?;
-            Ok((t, combine_coefficient(&cs)))
+            Ok((t, combine_coefficient(t, &cs)))
         })
         .collect::<Result<Vec<(Transport, Coefficient)>, _>>()
         .map(|v| v.into_iter().collect())
@@ -412,6 +526,26 @@ impl Analysis {
             "", "value", "/Enskog", "/Luding", "kinetic", "collisional", "cross", "window (t_E)"
         );
         for (t, c) in self.coefficients.iter() {
+            if c.measured().is_none() {
+                let what = match c.status {
+                    Status::Solid => format!(
+                        "solid: no diffusion (MSD <= {:.4} sigma^2, growth {:.2}x over the last factor 16 in lag)",
+                        c.convergence.msd_bound.unwrap_or(f64::NAN),
+                        c.convergence.msd_growth.unwrap_or(f64::NAN)
+                    ),
+                    _ => format!(
+                        "no plateau up to {:.1} t_E{}",
+                        c.convergence.largest_lag_te,
+                        match (c.convergence.lower_bound, c.convergence.upper_bound) {
+                            (Some(l), _) => format!(": {} >= {l:.5} ({:.4} Enskog, 2 sigma)", t.label(), l / c.enskog),
+                            (_, Some(u)) => format!(": {} <= {u:.5} ({:.4} Enskog, 2 sigma)", t.label(), u / c.enskog),
+                            _ => String::new(),
+                        }
+                    ),
+                };
+                s += &format!("{:<8} {what}\n", t.label());
+                continue;
+            }
             s += &format!(
                 "{:<8} {:>22} {:>18} {:>9.4} {:>11.5} {:>11.5} {:>11.5} {:>13}\n",
                 t.label(),
@@ -426,6 +560,19 @@ impl Analysis {
                 c.cross,
                 format!("{:.1}:{:.1}", c.fit_window_te[0], c.fit_window_te[1])
             );
+            if let Some(auto) = &c.convergence.automatic {
+                s += &format!(
+                    "{:<8} automatic: {}\n",
+                    "",
+                    crate::report::automatic_text(
+                        auto.status,
+                        auto.fit_window_te,
+                        auto.value,
+                        auto.stderr,
+                        &c.convergence
+                    )
+                );
+            }
         }
         let p = &self.pressure;
         s += &format!(

@@ -15,6 +15,9 @@
 //!   how many ([`Fit::unweighted_points_left_out`] and a note). When no point has one, the fit is
 //!   unweighted (all σ = 1), the standard errors are scaled by the residual variance
 //!   RSS/dof (the usual OLS estimate, which needs dof ≥ 1) and χ² is not reported.
+//! * **Points without a value** (y not finite: a coefficient whose convergence rule found no
+//!   plateau, or D of a solid, is NaN) are left out before anything else, with a note; they
+//!   never enter a fit. A non-finite x is an error.
 //! * Linear models are solved through the normal equations by Cholesky (the designs here are a
 //!   cubic on ν ≤ 0.5 and straight lines: well conditioned in f64); nonlinear ones by
 //!   Levenberg–Marquardt with a central-difference Jacobian, started from a linearised fit.
@@ -126,14 +129,20 @@ struct Prepared {
     sigma: Vec<f64>,
     weighted: bool,
     left_out: usize,
+    /// Points without a value (y not finite: a coefficient with no plateau, or of a solid).
+    without_value: usize,
 }
 
 fn prepare(model: &str, points: &[FitPoint]) -> Result<Prepared, FitError> {
-    if points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+    if points.iter().any(|p| !p.x.is_finite()) {
         return Err(FitError::NotFinite {
             model: model.to_string(),
         });
     }
+    // a coefficient without a value is NaN (`Coefficient::measured`): it never enters a fit
+    let all = points.len();
+    let points: Vec<FitPoint> = points.iter().copied().filter(|p| p.y.is_finite()).collect();
+    let without_value = all - points.len();
     let with_sigma = points.iter().filter(|p| p.usable_sigma().is_some()).count();
     let weighted = with_sigma > 0;
     let used: Vec<&FitPoint> = points
@@ -149,6 +158,7 @@ fn prepare(model: &str, points: &[FitPoint]) -> Result<Prepared, FitError> {
             .collect(),
         weighted,
         left_out: points.len() - used.len(),
+        without_value,
     })
 }
 
@@ -190,6 +200,12 @@ fn finish(
         });
     }
     let mut notes = Vec::new();
+    if data.without_value > 0 {
+        notes.push(format!(
+            "{} point(s) without a value (no plateau, or a solid) left out",
+            data.without_value
+        ));
+    }
     if data.left_out > 0 {
         notes.push(format!(
             "{} point(s) without an error bar left out (they cannot be weighted)",
@@ -771,6 +787,11 @@ mod tests {
             fit_cubic(&pts[..3]),
             Err(FitError::TooFewPoints { needed: 4, .. })
         ));
+        let mut with_nan = pts.clone();
+        with_nan[0].y = f64::NAN;
+        let fit = line(&with_nan).unwrap();
+        assert_eq!(fit.points, 4);
+        assert!(fit.notes.iter().any(|n| n.contains("without a value")));
         let same_x = vec![FitPoint::new(0.3, 1.0, Some(0.1)); 5];
         assert!(matches!(line(&same_x), Err(FitError::Singular { .. })));
     }

@@ -167,21 +167,25 @@
 //!   4Δt …; see `multitau.rs`): every grid point is an origin at the short lags, and an origin at
 //!   lag τ is never farther than τ/(P/2) from the next. Memory O(P log(max_lag_te · t_E/Δt)), independent
 //!   of the recording length.
-//! * Fit window: `fit_window_te` A:B in t_E (all coefficients), `diffusion_fit_window_te` (D alone,
-//!   overriding it), or automatic, [`fit_window_auto`] and [`diffusion_fit_window_auto`]:
-//!   η, ζ, λ: B = min(20 t_E, duration/10, max_lag_te), A = min(5 t_E, B/4). D: the plateau window
-//!   A* = max(10 t_E, 3 τ_box), B* = 4A*, with τ_box = 1/(k²(D_E + η_E/(mn))), k = 2π/L, the
-//!   relaxation time of the box's slowest hydrodynamic mode ([`box_relaxation_time`]); B is
-//!   capped as above and A = min(A*, B/4). In 2D the velocity tail raises the MSD slope like ln t
-//!   until the box cuts it off at ≈ τ_box, so a window starting earlier gives a low D: the report
-//!   then says so. D's slopes over the two halves of its window ([`SlopeHalves`]) are reported
-//!   too, with a note when they differ by more than 3 standard errors and 2 % (no linear regime,
-//!   e.g. caging near crystallization). D's lags reach at least B* whatever `max_lag_te` is.
-//!   Ordinary least squares over the lags inside (denser at short lags, where the increments are
-//!   less noisy). The window used is reported with every coefficient, and [`Analysis::notes`]
-//!   says when the automatic window of η, ζ, λ was moved or capped, when a window reaches past
-//!   the lags with data, when a slope rests on fewer than [`MIN_FIT_LAGS`] lags, why a value has
-//!   no error bar, and that a negative coefficient is noise.
+//! * Fit window: `fit_window_te` A:B in t_E (all coefficients, status `fixed_window`),
+//!   `diffusion_fit_window_te` (D alone, overriding it), or the **convergence rule**
+//!   ([`convergence`], one rule for D, η, ζ, λ and their parts): candidate windows [a, 4a],
+//!   a = 5 t_E·√2^k, up to min(duration/10, longest lag); the plateau starts at the earliest
+//!   window whose local slope agrees within 2σ (jackknife of the difference) with every later
+//!   one, with ≥ 3 windows from it, and not before the finite-box cut-off 3 τ_box when the run
+//!   reaches it (τ_box = 1/(k²(D_E + η_E/(mn))), k = 2π/L, [`box_relaxation_time`]: in 2D the
+//!   t⁻¹ tails raise every Helfand slope like ln t until the box cuts them off); the window
+//!   systematic (half the range of the plateau's slopes no more than twice as noisy) is added
+//!   to the error bar. Without a plateau the status is `no_plateau`, the value NaN (JSON
+//!   `null`) with a 2σ bound; D of a solid (MSD growing less than 2-fold over a factor 16 in
+//!   lag) is `solid`. [`Coefficient::measured`] reads a value only where there is one. With a
+//!   user's window the rule's choice is reported beside it (`convergence.automatic`). D's
+//!   slopes over the two halves of its window ([`SlopeHalves`]) are reported too. Every
+//!   correlator's lags reach 24 τ_box ([`plateau_max_lag`]) whatever `max_lag_te` is.
+//!   Ordinary least squares over the lags inside (denser at short lags, where the increments
+//!   are less noisy). [`Analysis::notes`] says when a coefficient has no value, when a window
+//!   reaches past the lags with data, when a slope rests on fewer than [`MIN_FIT_LAGS`] lags,
+//!   why a value has no error bar, and that a negative coefficient is noise.
 //! * Errors: within a recording, the jackknife over 16–32 time blocks (every sum is kept per
 //!   block of the window's end point); over trajectories, [`combine`] gives the standard deviation
 //!   of the per-trajectory values / √K. Z's error is the Flyvbjerg–Petersen blocking error over
@@ -214,6 +218,7 @@
 //!   prefactor is 1/(2 V k_BT).
 
 mod combine;
+pub mod convergence;
 mod error;
 pub mod fit;
 mod layout;
@@ -228,6 +233,7 @@ mod transport;
 mod window;
 
 pub use combine::{combine, write_curves_csv};
+pub use convergence::{Convergence, LocalSlope, Status};
 pub use error::AnalysisError;
 pub use notes::MIN_FIT_LAGS;
 pub use observer::ReplayObserver;
@@ -242,7 +248,7 @@ pub use structure::{
 };
 pub use transport::{ByTransport, Components, Transport};
 pub use window::{
-    box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
-    fit_window_auto, AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM, AUTO_FIT_FROM_DIFFUSION,
-    AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO,
+    box_relaxation_time, diffusion_max_lag, diffusion_plateau_window, plateau_max_lag,
+    AUTO_FIT_DIFFUSION_BOX_TIMES, AUTO_FIT_FROM, AUTO_FIT_FROM_DIFFUSION, AUTO_FIT_RUN_FRACTION,
+    AUTO_FIT_TO,
 };

@@ -1,69 +1,19 @@
 //! The notes that come with a result whenever a number could be read with more confidence than
-//! it deserves: a fit window moved or capped from its automatic place, a window reaching past the
-//! lags with data, a slope resting on too few lags, a coefficient without an error bar, a
-//! negative transport coefficient. They go into [`Analysis::notes`] (JSON `notes`) and the table.
+//! it deserves: a coefficient without a plateau (no value) or of a solid, a window reaching past
+//! the lags with data, a slope resting on too few lags, a coefficient without an error bar, a
+//! negative transport coefficient. Each coefficient's own record of the convergence rule is in
+//! its `convergence.notes`. They go into [`Analysis::notes`] (JSON `notes`) and the table.
 //! D's own window notes ([`Analysis::diffusion_window_notes`]) follow from fields already in the
 //! JSON and stay apart.
 
+use crate::convergence::Status;
 use crate::report::{Analysis, Coefficient};
 use crate::transport::Transport;
-use crate::window::{AUTO_FIT_FROM, AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO};
 
 /// The fewest lags a slope fit should rest on; a coefficient fitted over fewer gets a note. The
 /// automatic windows span a factor of 4 in lag and hold 8 or more lags (multiple-tau spacing);
 /// 3 or 4 lags are a window squeezed down to a few grid intervals.
 pub const MIN_FIT_LAGS: usize = 5;
-
-/// Why the automatic window of η, ζ and λ is not [`AUTO_FIT_FROM`]:[`AUTO_FIT_TO`] t_E, as one
-/// note (none when it is): `duration_te` the recording's length, `max_lag_te` the longest lag,
-/// `grid_te` the grid interval, `window_te` the window used.
-pub(crate) fn helfand_window_moved(
-    duration_te: f64,
-    max_lag_te: f64,
-    grid_te: f64,
-    window_te: [f64; 2],
-) -> Option<String> {
-    // the steps of `window::capped`, in order, each with its reason
-    let tenth = AUTO_FIT_RUN_FRACTION * duration_te;
-    let mut reasons = Vec::new();
-    let mut b = AUTO_FIT_TO;
-    if tenth < b {
-        b = tenth;
-        reasons.push(format!("capped at a tenth of the run ({tenth:.1} t_E)"));
-    }
-    if max_lag_te < b {
-        b = max_lag_te;
-        reasons.push(format!("capped at the longest lag ({max_lag_te} t_E)"));
-    }
-    if 3.0 * grid_te > b {
-        reasons.push(format!(
-            "stretched to 3 grid intervals of dt = {grid_te} t_E{}",
-            if 3.0 * grid_te > tenth {
-                ", beyond a tenth of the run: few independent windows per lag"
-            } else {
-                ""
-            }
-        ));
-    }
-    if reasons.is_empty() {
-        return None;
-    }
-    let early = if window_te[0] < AUTO_FIT_FROM {
-        format!(
-            "; a window starting before {AUTO_FIT_FROM:.0} t_E still holds the short-time, \
-             non-linear part of the curves"
-        )
-    } else {
-        String::new()
-    };
-    Some(format!(
-        "note: the automatic fit window of eta, zeta and lambda ({AUTO_FIT_FROM:.1}:{AUTO_FIT_TO:.1} \
-         t_E) was moved to {:.1}:{:.1} t_E: {}{early}",
-        window_te[0],
-        window_te[1],
-        reasons.join(", ")
-    ))
-}
 
 /// The notes that follow from a result alone (recomputed after [`combine`](fn@crate::combine)):
 /// for the headline coefficients and every other entry of the dt scan, slopes over fewer than
@@ -106,6 +56,29 @@ fn coefficient_notes<'a>(
     let mut others = Vec::new();
     for (t, c) in coefficients {
         let label = t.label();
+        match c.status {
+            Status::NoPlateau => {
+                let bound = match (c.convergence.lower_bound, c.convergence.upper_bound) {
+                    (Some(l), _) => format!("; the slope still rises: {label} >= {l:.5} (2 sigma)"),
+                    (_, Some(u)) => format!("; the slope still falls: {label} <= {u:.5} (2 sigma)"),
+                    _ => String::new(),
+                };
+                others.push(format!(
+                    "note: {label}{at_text}: no plateau up to {:.1} t_E, no value{bound}",
+                    c.convergence.largest_lag_te
+                ));
+                continue;
+            }
+            Status::Solid => {
+                others.push(format!(
+                    "note: {label}{at_text}: solid, no diffusion (MSD bounded by {:.4} sigma^2, growth {:.2}x over the last factor 16 in lag)",
+                    c.convergence.msd_bound.unwrap_or(f64::NAN),
+                    c.convergence.msd_growth.unwrap_or(f64::NAN)
+                ));
+                continue;
+            }
+            _ => {}
+        }
         let to = c.fit_window_te[1];
         if c.fit_lags < MIN_FIT_LAGS {
             match few
@@ -210,23 +183,4 @@ pub(crate) fn combined_notes(inputs: &[Analysis], combined: &Analysis) -> Vec<St
     }
     notes.extend(result_notes(combined));
     notes
-}
-
-#[cfg(test)]
-mod tests {
-    use super::helfand_window_moved;
-
-    #[test]
-    fn the_automatic_window_is_noted_only_when_moved_and_with_every_reason() {
-        // long run, default lags, fine grid: the window stays
-        assert_eq!(helfand_window_moved(1000.0, 200.0, 0.1, [5.0, 20.0]), None);
-        let run = helfand_window_moved(100.0, 200.0, 0.1, [2.5, 10.0]).unwrap();
-        assert!(run.contains("a tenth of the run (10.0 t_E)"), "{run}");
-        assert!(run.contains("short-time"), "{run}");
-        let lag = helfand_window_moved(1000.0, 1.0, 0.1, [0.25, 1.0]).unwrap();
-        assert!(lag.contains("the longest lag (1 t_E)") && !lag.contains("tenth"));
-        let grid = helfand_window_moved(300.0, 200.0, 100.0, [5.0, 300.0]).unwrap();
-        assert!(grid.contains("a tenth of the run") && grid.contains("3 grid intervals"));
-        assert!(grid.contains("few independent windows") && !grid.contains("short-time"));
-    }
 }

@@ -72,14 +72,15 @@ pub struct AnalysisOptions {
     /// Further Δt values, each analysed in both modes (the paper's Fig. 7 study): η, ζ and λ,
     /// the coefficients of the Helfand moments; D and Z do not depend on Δt or the mode.
     pub dt_scan: Vec<Interval>,
-    /// Fit window [A, B] in t_E; `None`: automatic (see [`crate::fit_window_auto`] and
-    /// [`crate::diffusion_fit_window_auto`]).
+    /// Fit window [A, B] in t_E, taken as given; `None`: the convergence rule
+    /// ([`crate::convergence`]).
     pub fit_window_te: Option<[f64; 2]>,
     /// D's fit window [A, B] in t_E, overriding `fit_window_te` for D only; `None`:
-    /// `fit_window_te`, else automatic ([`crate::diffusion_fit_window_auto`]). D's lags reach at
+    /// `fit_window_te`, else the convergence rule. D's lags reach at
     /// least B.
     pub diffusion_fit_window_te: Option<[f64; 2]>,
-    /// Longest lag of the Helfand moments, in t_E (default 200). Memory grows with log₂ of it.
+    /// Longest lag of the Helfand moments, in t_E (default 200; every correlator reaches at least
+    /// [`crate::plateau_max_lag`]). Memory grows with log₂ of it.
     /// D's lags reach at least the end of its plateau window ([`crate::diffusion_max_lag`]).
     pub max_lag_te: f64,
     /// Lags per multiple-tau level of the Helfand moments (default 16: lags Δt·1..16, then

@@ -117,7 +117,12 @@ impl Replay {
                 dts.push(a);
             }
         }
-        let max_lag = options.max_lag_te * t_e;
+        let max_lag = window::plateau_max_lag(
+            options.max_lag_te,
+            window::box_relaxation_time(nu, snapshot.box_size),
+        )
+        .max(options.fit_window_te.map_or(0.0, |w| w[1]))
+            * t_e;
         let both_modes = options.mode == KineticMode::Sampled || !options.dt_scan.is_empty();
         let grids = dts
             .iter()

@@ -1,6 +1,10 @@
 //! From accumulated mean-square increments to transport coefficients: curves, slope fits,
 //! jackknife errors, Enskog ratios, and the serializable result types.
 
+use crate::convergence::{
+    self, candidate_windows, decide, nullable, AutomaticChoice, Convergence, SlopeTable, Spread,
+    Status, PLATEAU_BOX_TIMES, SOLID_LAG_RATIO, SOLID_MSD_GROWTH,
+};
 use crate::error::AnalysisError;
 use crate::layout::{SUMS, S_C, S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS};
 use crate::multitau::MultiTau;
@@ -8,8 +12,8 @@ use crate::notes;
 use crate::options::{AnalysisOptions, KineticMode};
 use crate::transport::{ByTransport, Components, Source, Transport};
 use crate::window::{
-    box_relaxation_time, diffusion_fit_window_auto, diffusion_max_lag, diffusion_plateau_window,
-    fit_window_auto,
+    box_relaxation_time, diffusion_max_lag, diffusion_plateau_window, plateau_max_lag,
+    AUTO_FIT_RUN_FRACTION,
 };
 use helfand_engine::moments::PressureSummary;
 use helfand_engine::theory::Enskog;
@@ -59,32 +63,71 @@ pub struct SlopeHalves {
 }
 
 /// One transport coefficient, split into parts (value = kinetic + collisional + cross).
+///
+/// `status` says what the convergence rule ([`convergence`](crate::convergence)) found. Without
+/// a value (`no_plateau`, `solid`) every value field is NaN, written `null` in the JSON (so no
+/// downstream reader can take it for a number), and the error bars are `None`;
+/// [`Coefficient::measured`] gives the value only when there is one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Coefficient {
+    /// `plateau`, `no_plateau`, `solid` (D only), `fixed_window` (the user's), or `not_checked`
+    /// (read from a file written before the rule).
+    #[serde(default)]
+    pub status: Status,
+    #[serde(with = "nullable")]
     pub value: f64,
-    /// Jackknife over time blocks (one recording) or standard error over trajectories.
+    /// Jackknife over time blocks (one recording) or standard error over trajectories, with the
+    /// window systematic added in quadrature (automatic windows).
     pub stderr: Option<f64>,
     /// Kinetic–kinetic part.
+    #[serde(with = "nullable")]
     pub kinetic: f64,
     /// Collisional–collisional part.
+    #[serde(with = "nullable")]
     pub collisional: f64,
     /// Cross part, 2⟨ΔG_K ΔG_C⟩.
+    #[serde(with = "nullable")]
     pub cross: f64,
     pub kinetic_stderr: Option<f64>,
     pub collisional_stderr: Option<f64>,
     pub cross_stderr: Option<f64>,
     /// Enskog value with Henderson's g₂ (at the measured temperature).
     pub enskog: f64,
+    #[serde(with = "nullable")]
     pub ratio_enskog: f64,
     pub ratio_enskog_stderr: Option<f64>,
     /// Enskog value with Luding's g₂ᴸ.
     pub enskog_luding: f64,
+    #[serde(with = "nullable")]
     pub ratio_enskog_luding: f64,
-    /// Fit window [A, B] in t_E.
-    #[serde(rename = "fit_window")]
+    /// Fit window [A, B] in t_E (`[null, null]` without a value).
+    #[serde(rename = "fit_window", with = "nullable_pair")]
     pub fit_window_te: [f64; 2],
     /// Lags inside the window.
     pub fit_lags: usize,
+    /// The rule's candidate windows, choices and notes.
+    #[serde(default)]
+    pub convergence: Convergence,
+}
+
+impl Coefficient {
+    /// The value, when the status carries one (`plateau`, `fixed_window`, `not_checked`).
+    pub fn measured(&self) -> Option<f64> {
+        (self.status.has_value() && self.value.is_finite()).then_some(self.value)
+    }
+}
+
+/// [f64; 2] written as `[null, null]` when not finite, read back as NaN.
+mod nullable_pair {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(x: &[f64; 2], s: S) -> Result<S::Ok, S::Error> {
+        x.map(|v| v.is_finite().then_some(v)).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+        Ok(<[Option<f64>; 2]>::deserialize(d)?.map(|v| v.unwrap_or(f64::NAN)))
+    }
 }
 
 /// Pressure from the virial, and the collision-rate check.
@@ -373,23 +416,33 @@ struct Context {
     temperature: f64,
     t_e: f64,
     duration_te: f64,
-    /// Windows in t_E: Helfand moments, D.
-    window_te: [f64; 2],
-    diffusion_window_te: [f64; 2],
+    /// The user's windows in t_E: Helfand moments, D (`None`: the convergence rule).
+    window_te: Option<[f64; 2]>,
+    diffusion_window_te: Option<[f64; 2]>,
+    /// Longest lags in t_E: Helfand moments, D.
+    max_lag_te: f64,
+    diffusion_max_lag_te: f64,
+    /// The finite-box cut-off 3 τ_box, in t_E.
+    box_cutoff_te: f64,
     n: usize,
 }
 
 impl Context {
-    /// The fit window in t_E of a source: D's own for the positions, the common one otherwise.
-    fn window(&self, source: Source) -> [f64; 2] {
+    /// The user's fit window in t_E of a source, if any.
+    fn user_window(&self, source: Source) -> Option<[f64; 2]> {
         match source {
             Source::Positions { .. } => self.diffusion_window_te,
             Source::Helfand { .. } => self.window_te,
         }
     }
-    fn window_abs(&self, source: Source) -> [f64; 2] {
-        let w = self.window(source);
+    fn abs(&self, w: [f64; 2]) -> [f64; 2] {
         [w[0] * self.t_e, w[1] * self.t_e]
+    }
+    fn max_lag(&self, source: Source) -> f64 {
+        match source {
+            Source::Positions { .. } => self.diffusion_max_lag_te,
+            Source::Helfand { .. } => self.max_lag_te,
+        }
     }
     fn prefactor(&self, t: Transport) -> f64 {
         t.prefactor(self.volume, self.temperature)
@@ -446,7 +499,103 @@ impl Accumulated<'_> {
     }
 }
 
-/// Fits one coefficient on the full sums and on every jackknife replicate.
+/// The slopes over `windows_te` of the full sums' parts and of every jackknife replicate's.
+fn slope_table(
+    ctx: &Context,
+    full: &Parts,
+    reps: &[Parts],
+    windows_te: Vec<[f64; 2]>,
+    prefactor: f64,
+) -> SlopeTable {
+    let fits = |p: &Parts| -> Vec<[f64; 4]> {
+        windows_te
+            .iter()
+            .map(|&w| fit_parts(p, ctx.abs(w), prefactor).0)
+            .collect()
+    };
+    SlopeTable {
+        center: fits(full),
+        replicates: reps.iter().map(fits).collect(),
+        windows_te,
+        spread: Spread::Jackknife,
+    }
+}
+
+/// D of a solid (module [`convergence`], step 6): the MSD growth test on the full curve, up to
+/// the longest usable lag. Turns `c` into `solid` when the MSD is bounded.
+fn solid_check(label: &str, lags_te: &[f64], msd: &[f64], b_max_te: f64, c: &mut Coefficient) {
+    let Some((growth, bound)) = convergence::msd_growth(lags_te, msd, b_max_te) else {
+        return;
+    };
+    c.convergence.msd_growth = Some(growth);
+    c.convergence.msd_bound = Some(bound);
+    if growth < SOLID_MSD_GROWTH {
+        c.convergence.notes.push(format!(
+            "{label}: solid, no diffusion: the MSD grows by a factor {growth:.2} over the last factor {SOLID_LAG_RATIO} in lag up to {b_max_te:.1} t_E (a fluid's grows ≈ {SOLID_LAG_RATIO}-fold; the rule calls below {SOLID_MSD_GROWTH} bounded); MSD ≤ {bound:.4} σ²"
+        ));
+        if c.status != Status::FixedWindow {
+            c.status = Status::Solid;
+            clear_value(c);
+        }
+    }
+}
+
+/// Sets every value field of `c` to NaN and its error bars to `None` (no value to report).
+pub(crate) fn clear_value(c: &mut Coefficient) {
+    c.value = f64::NAN;
+    c.kinetic = f64::NAN;
+    c.collisional = f64::NAN;
+    c.cross = f64::NAN;
+    c.stderr = None;
+    c.kinetic_stderr = None;
+    c.collisional_stderr = None;
+    c.cross_stderr = None;
+    c.ratio_enskog = f64::NAN;
+    c.ratio_enskog_stderr = None;
+    c.ratio_enskog_luding = f64::NAN;
+    c.fit_window_te = [f64::NAN; 2];
+    c.fit_lags = 0;
+}
+
+/// A coefficient from its value, parts and errors, and the rule's record.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn assemble(
+    status: Status,
+    value: [f64; 4],
+    stderr: [Option<f64>; 4],
+    enskog: (f64, f64),
+    window_te: Option<[f64; 2]>,
+    fit_lags: usize,
+    convergence: Convergence,
+) -> Coefficient {
+    let (enskog, enskog_luding) = enskog;
+    let mut c = Coefficient {
+        status,
+        value: value[0],
+        stderr: stderr[0],
+        kinetic: value[1],
+        collisional: value[2],
+        cross: value[3],
+        kinetic_stderr: stderr[1],
+        collisional_stderr: stderr[2],
+        cross_stderr: stderr[3],
+        enskog,
+        ratio_enskog: value[0] / enskog,
+        ratio_enskog_stderr: stderr[0].map(|s| s / enskog),
+        enskog_luding,
+        ratio_enskog_luding: value[0] / enskog_luding,
+        fit_window_te: window_te.unwrap_or([f64::NAN; 2]),
+        fit_lags,
+        convergence,
+    };
+    if !status.has_value() {
+        clear_value(&mut c);
+    }
+    c
+}
+
+/// Fits one coefficient: the convergence rule over the candidate windows (or the user's
+/// window, with the rule's choice beside it), on the full sums and every jackknife replicate.
 fn coefficient(
     ctx: &Context,
     t: Transport,
@@ -457,50 +606,113 @@ fn coefficient(
     let corr = sums.corr(source);
     let parts_of = |tot: &[f64]| sums.parts(ctx, source, None, tot);
     let prefactor = ctx.prefactor(t);
-    let (enskog, enskog_luding) = enskog.get(t);
-    let w = ctx.window_abs(source);
-    let window_te = ctx.window(source);
     let full = parts_of(&corr.totals(None));
-    let (v, m) = fit_parts(&full, w, prefactor);
-    if m < 3 || !v[0].is_finite() {
-        return Err(AnalysisError::FitWindow {
-            coefficient: t.key(),
-            from: window_te[0],
-            to: window_te[1],
-            points: m,
-            duration_te: ctx.duration_te,
-        });
+    let reps: Vec<Parts> = corr
+        .jackknife_groups()
+        .iter()
+        .map(|g| parts_of(&corr.totals_without(g)))
+        .collect();
+    let last_lag_te = full.tau.last().map_or(0.0, |l| l / ctx.t_e);
+    let b_max_te = (AUTO_FIT_RUN_FRACTION * ctx.duration_te)
+        .min(ctx.max_lag(source))
+        .min(last_lag_te);
+    let table = slope_table(ctx, &full, &reps, candidate_windows(b_max_te), prefactor);
+    let d = decide(&table, t.label(), ctx.box_cutoff_te, b_max_te);
+    let mut c = match ctx.user_window(source) {
+        None => {
+            let m = d
+                .window_te
+                .map_or(0, |w| fit_parts(&full, ctx.abs(w), prefactor).1);
+            assemble(
+                d.status,
+                d.value,
+                d.stderr,
+                enskog.get(t),
+                d.window_te,
+                m,
+                d.convergence,
+            )
+        }
+        Some(w) => {
+            let (v, m) = fit_parts(&full, ctx.abs(w), prefactor);
+            if m < 3 || !v[0].is_finite() {
+                return Err(AnalysisError::FitWindow {
+                    coefficient: t.key(),
+                    from: w[0],
+                    to: w[1],
+                    points: m,
+                    duration_te: ctx.duration_te,
+                });
+            }
+            let user = slope_table(ctx, &full, &reps, vec![w], prefactor);
+            let se = [0, 1, 2, 3].map(|p| user.se(|r| r[0][p]));
+            let mut conv = d.convergence;
+            conv.notes.push(format!(
+                "{}: fitted over the given window [{:.1}, {:.1}] t_E; the convergence rule would give {}",
+                t.label(),
+                w[0],
+                w[1],
+                automatic_text(d.status, d.window_te, d.value[0], d.stderr[0], &conv)
+            ));
+            conv.automatic = Some(AutomaticChoice {
+                status: d.status,
+                fit_window_te: d.window_te,
+                value: d.value[0],
+                stderr: d.stderr[0],
+            });
+            assemble(Status::FixedWindow, v, se, enskog.get(t), Some(w), m, conv)
+        }
+    };
+    if let Source::Positions { .. } = source {
+        let lags: Vec<f64> = full.tau.iter().map(|x| x / ctx.t_e).collect();
+        solid_check(t.label(), &lags, &full.kk, b_max_te, &mut c);
     }
-    let se = jackknife_of(corr, parts_of, |p| fit_parts(p, w, prefactor).0);
-    Ok((
-        Coefficient {
-            value: v[0],
-            stderr: se[0],
-            kinetic: v[1],
-            collisional: v[2],
-            cross: v[3],
-            kinetic_stderr: se[1],
-            collisional_stderr: se[2],
-            cross_stderr: se[3],
-            enskog,
-            ratio_enskog: v[0] / enskog,
-            ratio_enskog_stderr: se[0].map(|s| s / enskog),
-            enskog_luding,
-            ratio_enskog_luding: v[0] / enskog_luding,
-            fit_window_te: window_te,
-            fit_lags: m,
-        },
-        full,
-    ))
+    Ok((c, full))
 }
 
-/// See [`SlopeHalves`].
-fn halves(ctx: &Context, t: Transport, sums: Accumulated) -> Option<SlopeHalves> {
+/// The rule's choice in words, for the note beside a user's window.
+pub(crate) fn automatic_text(
+    status: Status,
+    window: Option<[f64; 2]>,
+    value: f64,
+    stderr: Option<f64>,
+    conv: &Convergence,
+) -> String {
+    match (status, window) {
+        (Status::Plateau, Some(w)) => format!(
+            "{:.5}{} over [{:.1}, {:.1}] t_E (plateau)",
+            value,
+            stderr.map_or(String::new(), |s| format!(" ± {s:.5}")),
+            w[0],
+            w[1]
+        ),
+        _ => format!(
+            "no plateau up to {:.1} t_E{}",
+            conv.largest_lag_te,
+            match (conv.lower_bound, conv.upper_bound) {
+                (Some(l), _) => format!(" (at least {l:.5})"),
+                (_, Some(u)) => format!(" (at most {u:.5})"),
+                _ => String::new(),
+            }
+        ),
+    }
+}
+
+/// See [`SlopeHalves`]; over the coefficient's window (none without one).
+fn halves(
+    ctx: &Context,
+    t: Transport,
+    sums: Accumulated,
+    window_te: [f64; 2],
+) -> Option<SlopeHalves> {
+    if !(window_te[0].is_finite() && window_te[1].is_finite()) {
+        return None;
+    }
     let source = t.descriptor().source;
     let corr = sums.corr(source);
     let parts_of = |tot: &[f64]| sums.parts(ctx, source, None, tot);
     let prefactor = ctx.prefactor(t);
-    let [a, b] = ctx.window(source);
+    let [a, b] = window_te;
     let split = if a > 0.0 { (a * b).sqrt() } else { 0.5 * b };
     let w1 = [a * ctx.t_e, split * ctx.t_e];
     let w2 = [split * ctx.t_e, b * ctx.t_e];
@@ -562,7 +774,13 @@ impl EnskogPair {
 }
 
 /// The per-component values of `t` (empty for a single-component coefficient).
-fn component_values(ctx: &Context, t: Transport, sums: Accumulated, out: &mut Components) {
+fn component_values(
+    ctx: &Context,
+    t: Transport,
+    sums: Accumulated,
+    window_te: [f64; 2],
+    out: &mut Components,
+) {
     let d = t.descriptor();
     if d.component_keys.is_empty() {
         return;
@@ -576,36 +794,29 @@ fn component_values(ctx: &Context, t: Transport, sums: Accumulated, out: &mut Co
     };
     for (k, key) in d.component_keys.iter().enumerate() {
         let p = sums.parts(ctx, d.source, Some(k), &tot);
-        out.push(key, fit_parts(&p, ctx.window_abs(d.source), prefactor).0[0]);
+        let v = if window_te[0].is_finite() {
+            fit_parts(&p, ctx.abs(window_te), prefactor).0[0]
+        } else {
+            f64::NAN
+        };
+        out.push(key, v);
     }
 }
 
 pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, AnalysisError> {
     let duration = f.end - f.start;
     let duration_te = duration / f.t_e;
-    let primary_dt_te = f.grids[0].dt / f.t_e;
     let box_relaxation_te = box_relaxation_time(f.nu, f.box_size);
-    let window_te = o
-        .fit_window_te
-        .unwrap_or_else(|| fit_window_auto(duration_te, o.max_lag_te, primary_dt_te));
-    let diffusion_window_te = o
-        .diffusion_fit_window_te
-        .or(o.fit_window_te)
-        .unwrap_or_else(|| {
-            diffusion_fit_window_auto(
-                duration_te,
-                diffusion_max_lag(o.max_lag_te, box_relaxation_te),
-                f.diffusion.dt / f.t_e,
-                box_relaxation_te,
-            )
-        });
     let ctx = Context {
         volume: f.volume,
         temperature: f.temperature,
         t_e: f.t_e,
         duration_te,
-        window_te,
-        diffusion_window_te,
+        window_te: o.fit_window_te,
+        diffusion_window_te: o.diffusion_fit_window_te.or(o.fit_window_te),
+        max_lag_te: plateau_max_lag(o.max_lag_te, box_relaxation_te),
+        diffusion_max_lag_te: diffusion_max_lag(o.max_lag_te, box_relaxation_te),
+        box_cutoff_te: PLATEAU_BOX_TIMES * box_relaxation_te,
         n: f.n,
     };
     let enskog = EnskogPair {
@@ -625,11 +836,16 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
     let mut components = Components::default();
     for t in Transport::ALL {
         let (c, p) = coefficient(&ctx, t, headline, &enskog)?;
-        coefficients.insert(t, c);
         curves.push(curve(&ctx, t, headline, &p));
-        component_values(&ctx, t, headline, &mut components);
+        component_values(&ctx, t, headline, c.fit_window_te, &mut components);
+        coefficients.insert(t, c);
     }
-    let diffusion_halves = halves(&ctx, Transport::Diffusion, headline);
+    let diffusion_halves = halves(
+        &ctx,
+        Transport::Diffusion,
+        headline,
+        coefficients[Transport::Diffusion].fit_window_te,
+    );
 
     // dt scan: every grid in both modes
     let mut dt_scan = Vec::new();
@@ -711,16 +927,6 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         notes: Vec::new(),
         curves,
     };
-    // the window's move is known only here, from the options; the other notes follow from the
-    // result (and are recomputed by `combine`)
-    if o.fit_window_te.is_none() {
-        analysis.notes.extend(notes::helfand_window_moved(
-            duration_te,
-            o.max_lag_te,
-            primary_dt_te,
-            window_te,
-        ));
-    }
     analysis.notes.extend(notes::result_notes(&analysis));
     Ok(analysis)
 }

@@ -298,8 +298,14 @@ pub struct Components {
 }
 
 impl PartialEq for Components {
+    /// NaN (no value) equals NaN here: two results without a value are the same result.
     fn eq(&self, other: &Self) -> bool {
-        self.values.len() == other.values.len() && self.iter().all(|(k, v)| other.get(k) == Some(v))
+        self.values.len() == other.values.len()
+            && self.iter().all(|(k, v)| {
+                other
+                    .get(k)
+                    .is_some_and(|w| w == v || (w.is_nan() && v.is_nan()))
+            })
     }
 }
 
@@ -338,8 +344,9 @@ impl<'de> Deserialize<'de> for Components {
             }
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
                 let mut out = Components::default();
-                while let Some((k, v)) = map.next_entry::<String, f64>()? {
-                    out.values.push((k, v));
+                // a component without a value (no plateau) is written null: read back as NaN
+                while let Some((k, v)) = map.next_entry::<String, Option<f64>>()? {
+                    out.values.push((k, v.unwrap_or(f64::NAN)));
                 }
                 Ok(out)
             }

@@ -525,3 +525,146 @@ fn validation_custom() {
     let per_disk = env_or("HELFAND_VALIDATION_PER_DISK", 10_000);
     ensemble(n, nu, 4000, k, per_disk);
 }
+
+/// One line per coefficient of the convergence rule's outcome: status, value ± error (ratio to
+/// Enskog), window, systematic, or the bound without a plateau.
+fn rule_line(name: &str, c: &Coefficient) -> String {
+    let conv = &c.convergence;
+    match c.measured() {
+        Some(v) => format!(
+            "{name}: {} {:.5} ± {:.5} (/Enskog {:.4} ± {:.4}), window {:.1}:{:.1} t_E, systematic {:.5}, largest lag {:.0} t_E",
+            c.status.name(),
+            v,
+            c.stderr.unwrap_or(f64::NAN),
+            c.ratio_enskog,
+            c.ratio_enskog_stderr.unwrap_or(f64::NAN),
+            c.fit_window_te[0],
+            c.fit_window_te[1],
+            conv.window_systematic.unwrap_or(f64::NAN),
+            conv.largest_lag_te
+        ),
+        None => format!(
+            "{name}: {} up to {:.0} t_E, lower bound {:?}, upper bound {:?} (Enskog {:.5})",
+            c.status.name(),
+            conv.largest_lag_te,
+            conv.lower_bound,
+            conv.upper_bound,
+            c.enskog
+        ),
+    }
+}
+
+/// Whether the automatic value of a short run and of a run 4× longer agree: both values within
+/// 2 standard errors of their difference (the two ensembles are independent), or both without a
+/// plateau, or one without a plateau whose bound the other's value respects (2σ). Returns the
+/// failure and prints |Δ| in units of the short run's own error bar (the issue's criterion).
+fn stable_under_4x(
+    state: &str,
+    name: &str,
+    short: &Coefficient,
+    long: &Coefficient,
+) -> Option<String> {
+    match (short.measured(), long.measured()) {
+        (Some(s), Some(l)) => {
+            let (ss, sl) = (short.stderr?, long.stderr?);
+            let d = l - s;
+            let comb = (ss * ss + sl * sl).sqrt();
+            println!(
+                "{state} {name}: short {s:.5} ± {ss:.5}, 4x {l:.5} ± {sl:.5}: moved {d:+.5} = {:.2} short error bars, {:.2} σ of the difference",
+                d.abs() / ss,
+                d.abs() / comb
+            );
+            (d.abs() > 2.0 * comb)
+                .then(|| format!("{state} {name} moved {d:+.5} (> 2σ = {:.5})", 2.0 * comb))
+        }
+        (None, None) => {
+            println!(
+                "{state} {name}: no value in both ({} / {})",
+                short.status.name(),
+                long.status.name()
+            );
+            None
+        }
+        (Some(s), None) => {
+            let ss = short.stderr.unwrap_or(0.0);
+            let lb = long.convergence.lower_bound;
+            println!(
+                "{state} {name}: short {s:.5} ± {ss:.5}, 4x {} (lower bound {lb:?})",
+                long.status.name()
+            );
+            lb.filter(|&b| b > s + 2.0 * ss)
+                .map(|b| format!("{state} {name}: the 4x run rises past the short run's value ({b:.5} > {s:.5} + 2σ)"))
+        }
+        (None, Some(l)) => {
+            let sl = long.stderr.unwrap_or(0.0);
+            let lb = short.convergence.lower_bound;
+            println!(
+                "{state} {name}: short {} (lower bound {lb:?}), 4x {l:.5} ± {sl:.5}",
+                short.status.name()
+            );
+            lb.filter(|&b| l + 2.0 * sl < b).map(|b| {
+                format!("{state} {name}: the 4x value {l:.5} is below the short run's bound {b:.5}")
+            })
+        }
+    }
+}
+
+/// The done-when check of the convergence rule (issue 18): at N = 400 and ν = 0.5, 0.65, 0.68,
+/// the automatic η and λ (or their no-plateau) do not move beyond their errors when the runs are
+/// made 4× longer. K = 8 trajectories (independent seeds for the two lengths), 3200 and 12 800
+/// collisions per disk; `HELFAND_VALIDATION_TRAJECTORIES`, `HELFAND_VALIDATION_PER_DISK` change
+/// them. D and ζ are printed too.
+#[test]
+#[ignore]
+fn convergence_rule_is_stable_under_4x_longer_runs() {
+    let k = env_or("HELFAND_VALIDATION_TRAJECTORIES", 8);
+    let per_disk = env_or("HELFAND_VALIDATION_PER_DISK", 3200);
+    let n = 400;
+    let mut failures = Vec::new();
+    for (i, nu) in [0.5, 0.65, 0.68].into_iter().enumerate() {
+        let start = Instant::now();
+        let seed = 18_000 + 100 * i as u64;
+        let short = combine(&trajectories(
+            n,
+            nu,
+            seed,
+            k,
+            per_disk,
+            &AnalysisOptions::default(),
+        ))
+        .unwrap();
+        let long = combine(&trajectories(
+            n,
+            nu,
+            seed + 50,
+            k,
+            4 * per_disk,
+            &AnalysisOptions::default(),
+        ))
+        .unwrap();
+        let state = format!("nu = {nu}, N = {n}");
+        println!(
+            "\n{state}: {k} trajectories of {per_disk} and {} collisions per disk (seeds {seed}.., {}..), tau_box = {:.1} t_E, {:.0} s wall",
+            4 * per_disk,
+            seed + 50,
+            box_relaxation_time(nu, short.box_size),
+            start.elapsed().as_secs_f64()
+        );
+        for (name, t) in [
+            ("D", Transport::Diffusion),
+            ("eta", Transport::ShearViscosity),
+            ("zeta", Transport::BulkViscosity),
+            ("lambda", Transport::HeatConductivity),
+        ] {
+            println!("  short {}", rule_line(name, short.coefficient(t)));
+            println!("  4x    {}", rule_line(name, long.coefficient(t)));
+            let f = stable_under_4x(&state, name, short.coefficient(t), long.coefficient(t));
+            if matches!(t, Transport::ShearViscosity | Transport::HeatConductivity) {
+                failures.push(f);
+            } else if let Some(f) = f {
+                println!("  (not asserted) {f}");
+            }
+        }
+    }
+    report(failures);
+}
