@@ -20,7 +20,7 @@ pub fn run(args: FitArgs) -> Result<ExitCode> {
     let summary = reproduction::load(&args.dir)?;
     let fits = reproduction::fit_sweep(&summary);
     if args.json {
-        let verdicts = report::verdicts(&summary, &fits);
+        let verdicts = report::verdicts(&args.dir, &summary, &fits);
         let out = serde_json::json!({ "fits": fits, "paper": verdicts });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {

@@ -171,9 +171,8 @@ fn pole_points_to(states: &[&StateSummary], to: f64) -> (Vec<FitPoint>, String, 
             notes.push(format!(
                 "range moved: fewer than 3 states in {POLE_NU_FROM} ≤ ν ≤ {to}, took the {keep} densest from ν ≥ {POLE_NU_FALLBACK_FROM}"
             ));
-            rule = format!(
-                "the {keep} densest states of {POLE_NU_FALLBACK_FROM} ≤ ν ≤ {to} (moved)"
-            );
+            rule =
+                format!("the {keep} densest states of {POLE_NU_FALLBACK_FROM} ≤ ν ≤ {to} (moved)");
         }
     }
     (

@@ -81,6 +81,20 @@ pub const DIFFUSION_CROSSING_NU: Printed = printed(0.69, None, 0.005, "Fig. 2 ca
 /// Sec. III D (Fig. 9): λ/λ_E "exhibits a maximum around ν ≃ 0.55".
 pub const HEAT_MAXIMUM_NU: Printed = printed(0.55, None, 0.005, "Sec. III D, Fig. 9");
 
+/// Sec. III D (Fig. 9): "the discrepancies with the Enskog predictions are not large (they remain
+/// of the order of 10%)": the largest |λ/λ_E − 1| below the transition, taken as 0.10 with half
+/// of it, 0.05, as the uncertainty of "of the order of" (Fig. 10's line is at 0.15).
+pub const HEAT_DEVIATION: Printed = printed(0.10, None, 0.05, "Sec. III D, Fig. 9");
+
+/// Sec. III D (Fig. 9): "no systematic dependence of the results on the number of particles
+/// used is observed": a slope of λ/λ_E against ln N of 0.
+pub const HEAT_SIZE_SLOPE: Printed = printed(0.0, Some(0.0), 0.0, "Sec. III D, Fig. 9");
+
+/// Sec. IV A: the influence of the t⁻¹ tails on the observed D "remains negligible over a time
+/// scale going well into the time scale of the t⁻¹ tails": the MSD slope early in the linear
+/// regime equals the plateau's (a ratio of 1).
+pub const TAILS_NEGLIGIBLE: Printed = printed(1.0, Some(0.0), 0.0, "Sec. IV A");
+
 /// Accurate fluid-branch pressures Z = P/(n k_BT) (physics notes, "Accurate pressure
 /// references"; not from the paper): ν and Z, uncertainty one unit of the last printed digit.
 pub const PRESSURE_REFERENCES: [(f64, f64, f64); 6] = [

@@ -20,7 +20,10 @@ mod summary;
 mod task;
 
 pub use dir::SweepDir;
-pub use summary::{csv_header, csv_row, state_file_name, summarize, StateSummary, Summary};
+pub use summary::{
+    csv_header, csv_row, state_file_name, strain_of, summarize, StateSummary, Strain, Summary,
+    STRAIN_SE,
+};
 pub use task::{run_task, TaskResult};
 
 pub use drift::{drift_of, Drift, HalfZ, ZHalves, ZHalvesObserver, DRIFT_STANDARD_ERRORS};

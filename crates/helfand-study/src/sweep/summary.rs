@@ -31,9 +31,61 @@ pub struct StateSummary {
     /// report do not need).
     #[serde(default, deserialize_with = "drift_or_none")]
     pub drift: Option<Drift>,
-    /// One line each: D's window notes, the Z and Ψ₆ drifts, the start used, missing seeds.
+    /// One line each: D's window notes, the Z and Ψ₆ drifts, strain, the start used, missing
+    /// seeds.
     #[serde(default)]
     pub notes: Vec<String>,
+    /// The pressure tensor's anisotropy over the trajectories (`None` in a summary written
+    /// before the check, or with one trajectory).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain: Option<Strain>,
+}
+
+/// An isotropic fluid has P_xx = P_yy and P_xy = 0; a start that froze into a strained crystal
+/// (a square lattice ordering in a box that does not fit the triangular one) keeps a normal
+/// stress difference. Both in units of n k_BT (as Z), mean ± standard error over trajectories.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Strain {
+    /// (P_xx − P_yy)/(n k_BT).
+    pub normal_difference: f64,
+    /// Its standard error over the trajectories.
+    pub normal_difference_stderr: f64,
+    /// P_xy/(n k_BT).
+    pub shear: f64,
+    /// Its standard error over the trajectories.
+    pub shear_stderr: f64,
+    /// Either beyond [`STRAIN_SE`] standard errors from 0.
+    pub strained: bool,
+}
+
+/// The anisotropy is flagged beyond this many standard errors (over the trajectories; two
+/// components are tested per state, so 3 keeps false alarms rare over a sweep of ~50 states).
+pub const STRAIN_SE: f64 = 3.0;
+
+/// The pressure tensor's anisotropy of `analyses` (one per trajectory), `None` below 2.
+pub fn strain_of(analyses: &[Analysis]) -> Option<Strain> {
+    if analyses.len() < 2 {
+        return None;
+    }
+    let k = analyses.len() as f64;
+    let mean_se = |f: &dyn Fn(&Analysis) -> f64| {
+        let v: Vec<f64> = analyses.iter().map(f).collect();
+        let m = v.iter().sum::<f64>() / k;
+        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0);
+        (m, (var / k).sqrt())
+    };
+    // n k_BT of each trajectory
+    let nkt = |a: &Analysis| a.n as f64 / (a.box_size[0] * a.box_size[1]) * a.temperature;
+    let (d, d_se) = mean_se(&|a| (a.pressure.tensor[0] - a.pressure.tensor[1]) / nkt(a));
+    let (xy, xy_se) = mean_se(&|a| a.pressure.tensor[2] / nkt(a));
+    let beyond = |m: f64, se: f64| m.abs() > STRAIN_SE * se;
+    Some(Strain {
+        normal_difference: d,
+        normal_difference_stderr: d_se,
+        shear: xy,
+        shear_stderr: xy_se,
+        strained: beyond(d, d_se) || beyond(xy, xy_se),
+    })
 }
 
 /// summary.json.
@@ -232,6 +284,13 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
     } else {
         notes.push("note: no Z drift check (a trajectory has no complete halves)".into());
     }
+    let strain = strain_of(&analyses);
+    if let Some(st) = strain.filter(|s| s.strained) {
+        notes.push(format!(
+            "note: strained: the pressure tensor is anisotropic ((P_xx − P_yy)/(n k_BT) = {:.4} ± {:.4}, P_xy/(n k_BT) = {:.4} ± {:.4} over the trajectories, beyond {STRAIN_SE} standard errors): the start froze into a strained solid; its Z and coefficients are not those of the isotropic state",
+            st.normal_difference, st.normal_difference_stderr, st.shear, st.shear_stderr
+        ));
+    }
     if first.lattice == Lattice::Triangular {
         notes.push(format!(
             "note: started from a triangular crystal in its commensurate box (nu {} is at or above the square lattice's reach {:.6} for N = {}, or --lattice triangular)",
@@ -255,6 +314,7 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
         analysis,
         drift,
         notes,
+        strain,
     })
 }
 
