@@ -3,7 +3,7 @@
 //! as `structure --png`). Each figure is a [`Chart`] (data only), drawn by one renderer for both
 //! formats.
 
-use super::fits::{self, heat_ratio_point, ratio_point, symbol, SweepFits};
+use super::fits::{self, heat_ratio_point, symbol, SweepFits};
 use super::paper;
 use super::ReproductionError;
 use crate::sweep::{Summary, SweepDir};
@@ -18,7 +18,9 @@ use plotters::style::{register_font, FontStyle};
 use std::path::{Path, PathBuf};
 
 /// Width and height of a figure in pixels (PNG) or SVG units.
-pub const FIGURE_SIZE: (u32, u32) = (960, 640);
+pub const FIGURE_SIZE: (u32, u32) = (1200, 640);
+/// The width of the plot; the legend is drawn to its right, outside the data.
+pub const PLOT_WIDTH: u32 = 820;
 
 /// Which files `plot` writes per figure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,6 +73,8 @@ pub struct Chart {
     pub y_label: String,
     pub x_log: bool,
     pub y_log: bool,
+    /// Tick positions of a log x axis (plotters' own choice can label only part of it).
+    pub x_ticks: Option<Vec<f64>>,
     pub series: Vec<Series>,
     /// What the figure shows, one sentence (README, REPRODUCTION.md).
     pub description: String,
@@ -88,14 +92,37 @@ pub struct Figure {
     pub note: Option<String>,
 }
 
-const PALETTE: [RGBColor; 6] = [
+/// Ten distinct colours (matplotlib's tab10), so that no two series of a figure share one.
+const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+    RGBColor(188, 189, 34),
+    RGBColor(60, 60, 60),
 ];
+
+/// A colour along a sequential scale (viridis, t in [0, 1]): for many curves ordered by a
+/// parameter (ν), each its own colour and the order readable from it.
+pub fn sequential(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let i = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let mix = |x: f64, y: f64| (x + f * (y - x)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
 /// Fig. 10 shows the states from this ν on (the paper's transition region is ν > 0.65).
 pub const FIG10_NU_FROM: f64 = 0.6;
 const GREY: RGBColor = RGBColor(110, 110, 110);
@@ -198,7 +225,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             curve_n.unwrap_or(0)
         );
         let description = format!(
-            "the mean-square increment of {} scaled by its Enskog value, prefactor·⟨ΔG²⟩/(X_E t_E), against the lag in t_E for each ν of the largest N with a full ν grid (log–log); its slope is X/X_E, the dashed line is Enskog (slope 1). The curves are means over time origins and trajectories and carry no per-lag error bar",
+            "the mean-square increment of {} scaled by its Enskog value, prefactor·⟨ΔG²⟩/(X_E t_E), against the lag in t_E for each ν of the largest N with a full ν grid (log–log); its slope is X/X_E, the dashed line is Enskog (slope 1); one colour per ν, dark (dilute) to light (dense). The curves are means over time origins and trajectories: the sweep keeps no per-lag error, so they carry no band (the coefficients' errors are in the tables)",
             symbol(t)
         );
         let mut series = Vec::new();
@@ -223,7 +250,12 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                 lag_lo = lag_lo.min(f.0);
                 lag_hi = lag_hi.max(l.0);
             }
-            series.push(line(format!("ν = {nu}"), colour(i), data, false));
+            let t = if curve_states.len() > 1 {
+                i as f64 / (curve_states.len() - 1) as f64
+            } else {
+                0.0
+            };
+            series.push(line(format!("ν = {nu}"), sequential(t), data, false));
         }
         if series.is_empty() {
             skipped.push(Figure {
@@ -252,6 +284,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             },
             x_log: true,
             y_log: true,
+            x_ticks: None,
             series,
             description,
         });
@@ -271,23 +304,24 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
         let s = symbol(t);
         let mut series = Vec::new();
         for (i, &n) in sizes.iter().enumerate() {
+            // only the states with a value (a plateau); the paper fits Eq. 32 to D alone, so only
+            // D's cubic (ours, beside Table I's) is drawn
             let data = summary
                 .states_of(n)
-                .map(|st| {
-                    let p = ratio_point(st, t);
-                    (p.x, p.y, p.sigma)
-                })
+                .filter_map(|st| fits::measured_ratio(st, t))
+                .map(|p| (p.x, p.y, p.sigma))
                 .collect();
             series.push(points(format!("N = {n}"), colour(i), data));
             if let Some(f) = fits
                 .cubic
                 .iter()
+                .filter(|_| t == Transport::Diffusion)
                 .find(|e| e.n == Some(n) && e.quantity.starts_with(&format!("{s}/")))
                 .and_then(|e| e.fit.as_ref())
             {
                 let v = f.values();
                 series.push(line(
-                    format!("Eq. 32 fit, N = {n}"),
+                    format!("our Eq. 32 fit, N = {n}"),
                     colour(i),
                     grid(f.x_range[0], f.x_range[1], 60)
                         .into_iter()
@@ -345,86 +379,150 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             y_label: format!("{s}/{s}_E (Henderson g₂)"),
             x_log: false,
             y_log: false,
+            x_ticks: None,
             series,
             description: format!(
-                "{s}/{s}_E (Henderson g₂) against ν for each N with standard errors over trajectories, our Eq. 32 cubic per N over ν ≤ 0.5 (solid){}, Enskog with Henderson's g₂ (1) and Luding's g₂ᴸ (dashed grey)",
-                if t == Transport::Diffusion { ", the paper's Table I cubics (dashed)" } else { "" }
+                "{s}/{s}_E (Henderson g₂) against ν for each N (one colour and marker each) with standard errors over trajectories, only where the convergence rule found a plateau{}, Enskog with Henderson's g₂ (1) and Luding's g₂ᴸ (dashed grey)",
+                if t == Transport::Diffusion { "; our Eq. 32 cubic per N over ν ≤ 0.5 (solid) and the paper's Table I cubics (dashed, same colour per N)" } else { "; the paper fits no curve to it, and neither do we here" }
             ),
         });
     }
 
-    // Fig. 6: η/η_E − 1 near ν_η with Eq. 33
+    // Fig. 6: η/η_E − 1 against the distance to the pole, log–log (a power law is a straight
+    // line there): x = ν_η − ν with ν_η of our Eq. 33 fit over all N ≥ 625 (or the largest N);
+    // states at or past that pole are left out
     {
-        let mut series = Vec::new();
-        for (i, &n) in sizes.iter().enumerate() {
-            let data: Vec<(f64, f64, Option<f64>)> = summary
-                .states_of(n)
-                .filter(|s| s.nu >= fits::POLE_NU_FALLBACK_FROM - 1e-12)
-                .map(|s| {
-                    let p = ratio_point(s, Transport::ShearViscosity);
-                    (p.x, p.y - 1.0, p.sigma)
-                })
-                .filter(|p| p.1 > 0.0)
-                .collect();
-            if !data.is_empty() {
-                series.push(points(format!("N = {n}"), colour(i), data));
-            }
-        }
-        for e in &fits.pole {
-            if let Some(f) = &e.fit {
-                let v = f.values();
-                let hi = f.x_range[1].min(v[1] - 0.005);
-                if hi > f.x_range[0] {
-                    let c =
-                        e.n.and_then(|n| sizes.iter().position(|&m| m == n))
-                            .map_or(RGBColor(0, 0, 0), colour);
-                    series.push(line(
-                        format!(
-                            "Eq. 33 fit, {}",
-                            e.n.map_or("all N >= 625".to_string(), |n| format!("N = {n}"))
-                        ),
-                        if e.n.is_none() { RGBColor(0, 0, 0) } else { c },
-                        grid(f.x_range[0], hi, 60)
-                            .into_iter()
-                            .map(|x| (x, v[0] / (v[1] - x)))
-                            .collect(),
-                        false,
-                    ));
+        let main = fits
+            .pole
+            .iter()
+            .find(|e| e.n.is_none() && e.fit.is_some())
+            .or_else(|| fits.pole.iter().rev().find(|e| e.fit.is_some()))
+            .and_then(|e| e.fit.as_ref());
+        if let Some(main) = main {
+            let nu_eta = main.values()[1];
+            let mut series = Vec::new();
+            let mut past = 0;
+            for (i, &n) in sizes.iter().enumerate() {
+                let mut data: Vec<(f64, f64, Option<f64>)> = Vec::new();
+                for s in summary
+                    .states_of(n)
+                    .filter(|s| s.nu >= fits::POLE_NU_FROM - 1e-12)
+                {
+                    let Some(p) = fits::measured_ratio(s, Transport::ShearViscosity) else {
+                        continue;
+                    };
+                    if s.nu >= nu_eta || p.y <= 1.0 {
+                        past += 1;
+                        continue;
+                    }
+                    data.push((nu_eta - s.nu, p.y - 1.0, p.sigma));
+                }
+                if !data.is_empty() {
+                    series.push(points(format!("N = {n}"), colour(i), data));
                 }
             }
+            let xs: Vec<f64> = series
+                .iter()
+                .flat_map(|s| s.data.iter().map(|p| p.0))
+                .collect();
+            let lo = xs.iter().copied().fold(f64::INFINITY, f64::min).min(0.005);
+            let hi = xs.iter().copied().fold(0.0, f64::max).max(0.2);
+            let v = main.values();
+            series.push(line(
+                format!("our Eq. 33: {:.4}/(ν_η − ν), ν_η = {:.4}", v[0], v[1]),
+                RGBColor(0, 0, 0),
+                log_grid(lo, hi, 60)
+                    .into_iter()
+                    .map(|x| (x, v[0] / x))
+                    .collect(),
+                false,
+            ));
+            if let Some(f) = fits
+                .pole_free_exponent
+                .as_ref()
+                .and_then(|e| e.fit.as_ref())
+            {
+                let w = f.values();
+                // its own pole: y = c (ν_η' − ν)^(−γ) with ν = ν_η − x
+                let data: Vec<(f64, f64)> = log_grid(lo, hi, 80)
+                    .into_iter()
+                    .filter_map(|x| {
+                        let d = w[1] - (nu_eta - x);
+                        (d > 0.0).then(|| (x, w[0] * d.powf(-w[2])))
+                    })
+                    .collect();
+                series.push(line(
+                    format!(
+                        "free exponent: c·(ν_η − ν)^(−γ), ν_η = {:.3}, γ = {:.2}",
+                        w[1], w[2]
+                    ),
+                    colour(4),
+                    data,
+                    false,
+                ));
+            }
+            let (c, paper_nu) = (paper::POLE_C.value, paper::POLE_NU_ETA.value);
+            series.push(line(
+                "paper, Eq. 33: 0.037/(0.71 − ν)",
+                GREY,
+                log_grid(lo, hi, 80)
+                    .into_iter()
+                    .filter_map(|x| {
+                        let d = paper_nu - (nu_eta - x);
+                        (d > 0.0).then(|| (x, c / d))
+                    })
+                    .collect(),
+                true,
+            ));
+            charts.push(Chart {
+                file_stem: "fig06-shear-divergence".to_string(),
+                title: "Fig. 6 analogue: η/η_E − 1 against ν_η − ν".to_string(),
+                x_label: format!("ν_η − ν (ν_η = {nu_eta:.4}, our Eq. 33 fit)"),
+                y_label: "η/η_E − 1".to_string(),
+                x_log: true,
+                y_log: true,
+                x_ticks: None,
+                series,
+                description: format!(
+                    "η/η_E − 1 of the dense states (ν ≥ {}, with a plateau) against the distance to our fitted pole ν_η = {nu_eta:.4}, log–log, so that Eq. 33 (slope −1, black) and the free-exponent fit (orange) can be told apart; the paper's 0.037/(0.71 − ν) dashed (it ends at its own pole). {past} state(s) at or past our pole, or with η/η_E ≤ 1, are left out",
+                    fits::POLE_NU_FROM
+                ),
+            });
+        } else {
+            skipped.push(Figure {
+                file_stem: "fig06-shear-divergence".to_string(),
+                title: "Fig. 6 analogue".to_string(),
+                description: String::new(),
+                files: vec![],
+                note: Some("no Eq. 33 fit (too few dense states with a plateau)".to_string()),
+            });
         }
-        let (c, nu_eta) = (paper::POLE_C.value, paper::POLE_NU_ETA.value);
-        series.push(line(
-            "paper, Eq. 33: 0.037/(0.71 − ν)",
-            GREY,
-            grid(0.5, nu_eta - 0.005, 80)
-                .into_iter()
-                .map(|x| (x, c / (nu_eta - x)))
-                .collect(),
-            true,
-        ));
-        charts.push(Chart {
-            file_stem: "fig06-shear-divergence".to_string(),
-            title: "Fig. 6 analogue: η/η_E − 1 near ν_η".to_string(),
-            x_label: "packing fraction ν".to_string(),
-            y_label: "η/η_E − 1".to_string(),
-            x_log: false,
-            y_log: true,
-            series,
-            description: "η/η_E − 1 (log axis) for the dense states (ν ≥ 0.4, positive values) with our Eq. 33 fits over the dense range and the paper's c = 0.037, ν_η = 0.71 (dashed)".to_string(),
-        });
     }
 
-    // Fig. 7: the Δt study from the dt scans
+    // Fig. 7: the Δt study of one state (the paper's Fig. 7 shows one state): the state with a
+    // dt scan nearest ν = 0.5 at the largest N
     {
         let mut series = Vec::new();
-        let mut k = 0;
-        for st in summary
+        let chosen = summary
             .states
             .iter()
             .filter(|s| !s.analysis.dt_scan.is_empty())
-        {
-            for (mode, dashed) in [(KineticMode::Exact, false), (KineticMode::Sampled, true)] {
+            .min_by(|a, b| {
+                (a.nu - 0.5)
+                    .abs()
+                    .total_cmp(&(b.nu - 0.5).abs())
+                    .then(b.n.cmp(&a.n))
+            });
+        let scans = summary
+            .states
+            .iter()
+            .filter(|s| !s.analysis.dt_scan.is_empty())
+            .count();
+        for st in chosen.into_iter() {
+            for (k, (mode, dashed)) in [(KineticMode::Exact, false), (KineticMode::Sampled, true)]
+                .into_iter()
+                .enumerate()
+            {
                 let mut data: Vec<(f64, f64, Option<f64>)> = st
                     .analysis
                     .dt_scan
@@ -432,7 +530,11 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                     .filter(|e| e.mode == mode)
                     .filter_map(|e| {
                         let c = e.coefficients.get(Transport::ShearViscosity)?;
-                        Some((e.dt_te, c.ratio_enskog, c.ratio_enskog_stderr))
+                        c.ratio_enskog.is_finite().then_some((
+                            e.dt_te,
+                            c.ratio_enskog,
+                            c.ratio_enskog_stderr,
+                        ))
                     })
                     .collect();
                 data.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -440,11 +542,8 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                     continue;
                 }
                 let label = match mode {
-                    KineticMode::Exact => format!("N = {}, ν = {}, exact (solid)", st.n, st.nu),
-                    KineticMode::Sampled => format!(
-                        "N = {}, ν = {}, sampled, Eq. 11 (open, dashed)",
-                        st.n, st.nu
-                    ),
+                    KineticMode::Exact => "exact (event-resolved) kinetic increments".to_string(),
+                    KineticMode::Sampled => "sampled, the paper's Eq. 11 (open)".to_string(),
                 };
                 series.push(line(
                     String::new(),
@@ -453,50 +552,53 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                     dashed,
                 ));
                 let mut marks = points(label, colour(k), data);
-                marks.style = Style::Points {
-                    errors: match marks.style {
-                        Style::Points { errors, .. } => errors,
-                        _ => vec![],
-                    },
-                    hollow: dashed,
-                };
+                if let Style::Points { hollow, .. } = &mut marks.style {
+                    *hollow = dashed;
+                }
                 series.push(marks);
             }
-            k += 1;
         }
-        if series.is_empty() {
-            skipped.push(Figure {
+        match (chosen, series.is_empty()) {
+            (Some(st), false) => {
+                let dts: Vec<f64> = series
+                    .iter()
+                    .flat_map(|s| s.data.iter().map(|p| p.0))
+                    .collect();
+                let (lo, hi) = (
+                    dts.iter().copied().fold(f64::INFINITY, f64::min),
+                    dts.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                );
+                series.push(line(
+                    "Enskog",
+                    RGBColor(0, 0, 0),
+                    vec![(lo, 1.0), (hi, 1.0)],
+                    false,
+                ));
+                charts.push(Chart {
+                    file_stem: "fig07-dt-scan".to_string(),
+                    title: format!(
+                        "Fig. 7 analogue: η/η_E against Δt, N = {}, ν = {}",
+                        st.n, st.nu
+                    ),
+                    x_label: "Δt / t_E".to_string(),
+                    y_label: "η/η_E".to_string(),
+                    x_log: true,
+                    y_log: false,
+                    x_ticks: None,
+                    series,
+                    description: format!(
+                        "η/η_E against the grid interval Δt for one state (N = {}, ν = {}; {scans} states of the sweep have a dt scan, all in summary.json), with exact (event-resolved, filled) and sampled (the paper's Eq. 11, open) kinetic increments and standard errors over trajectories: the sampled mode drifts once Δt approaches t_E",
+                        st.n, st.nu
+                    ),
+                });
+            }
+            _ => skipped.push(Figure {
                 file_stem: "fig07-dt-scan".to_string(),
                 title: "Fig. 7 analogue".to_string(),
                 description: String::new(),
                 files: vec![],
                 note: Some("no state of the summary has a dt_scan".to_string()),
-            });
-        } else {
-            let dts: Vec<f64> = series
-                .iter()
-                .flat_map(|s| s.data.iter().map(|p| p.0))
-                .collect();
-            let (lo, hi) = (
-                dts.iter().copied().fold(f64::INFINITY, f64::min),
-                dts.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            );
-            series.push(line(
-                "Enskog",
-                RGBColor(0, 0, 0),
-                vec![(lo, 1.0), (hi, 1.0)],
-                false,
-            ));
-            charts.push(Chart {
-                file_stem: "fig07-dt-scan".to_string(),
-                title: "Fig. 7 analogue: η/η_E against the measurement interval Δt".to_string(),
-                x_label: "Δt / t_E".to_string(),
-                y_label: "η/η_E".to_string(),
-                x_log: true,
-                y_log: false,
-                series,
-                description: "η/η_E against the grid interval Δt for each state's dt scan, with exact (event-resolved, solid) and sampled (the paper's Eq. 11, dashed) kinetic increments: the sampled mode drifts once Δt approaches t_E".to_string(),
-            });
+            }),
         }
     }
 
@@ -545,6 +647,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             y_label: "λ_kin/λ_col (kinetic–kinetic over collisional–collisional part)".to_string(),
             x_log: false,
             y_log: true,
+            x_ticks: None,
             series,
             description: "the ratio of the kinetic–kinetic to the collisional–collisional part of λ (log axis) with our fit A·exp(−ν/b) per N and the paper's 45·exp(−ν/0.083) at N = 2401 (dashed)".to_string(),
         });
@@ -558,6 +661,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             m0: 0.01,
         };
         let mut series = Vec::new();
+        let mut not_positive = 0;
         for (i, &n) in sizes.iter().enumerate() {
             let dense: Vec<_> = summary
                 .states_of(n)
@@ -566,27 +670,30 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             if dense.is_empty() {
                 continue;
             }
-            let henderson = dense
+            // the paper's axis is logarithmic: only positive deviations can be drawn
+            let henderson: Vec<(f64, f64, Option<f64>)> = dense
                 .iter()
-                .map(|s| {
-                    let p = ratio_point(s, Transport::HeatConductivity);
-                    (p.x, p.y - 1.0, p.sigma)
-                })
+                .filter_map(|s| fits::measured_ratio(s, Transport::HeatConductivity))
+                .map(|p| (p.x, p.y - 1.0, p.sigma))
                 .collect();
+            not_positive += henderson.iter().filter(|p| p.1 <= 0.0).count();
+            let henderson: Vec<_> = henderson.into_iter().filter(|p| p.1 > 0.0).collect();
             series.push(points(
                 format!("N = {n}, Henderson g₂"),
                 colour(i),
                 henderson,
             ));
-            let luding_data = dense
+            let luding_data: Vec<(f64, f64, Option<f64>)> = dense
                 .iter()
-                .map(|s| {
-                    let p = ratio_point(s, Transport::HeatConductivity);
+                .filter_map(|s| {
+                    let p = fits::measured_ratio(s, Transport::HeatConductivity)?;
                     let k = Enskog::henderson(s.nu).heat_conductivity
                         / Enskog::luding(s.nu, tagged).heat_conductivity;
-                    (p.x, p.y * k - 1.0, p.sigma.map(|e| e * k))
+                    Some((p.x, p.y * k - 1.0, p.sigma.map(|e| e * k)))
                 })
                 .collect();
+            not_positive += luding_data.iter().filter(|p| p.1 <= 0.0).count();
+            let luding_data: Vec<_> = luding_data.into_iter().filter(|p| p.1 > 0.0).collect();
             let mut l = points(
                 format!("N = {n}*, Luding g₂ (ν_c = 0.71, m₀ = 0.01)"),
                 colour(i),
@@ -623,9 +730,10 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                 x_label: "packing fraction ν".to_string(),
                 y_label: "λ/λ_E − 1".to_string(),
                 x_log: false,
-                y_log: false,
+                y_log: true,
+                x_ticks: None,
                 series,
-                description: "λ/λ_E − 1 for ν ≥ 0.6 with Henderson's g₂ (filled) and with Luding's g₂ᴸ at the paper's ν_c = 0.71, m₀ = 0.01 (open, its starred series), and the paper's constant 0.15 (dashed); linear axis, so that negative deviations show".to_string(),
+                description: format!("λ/λ_E − 1 for ν ≥ 0.6 with Henderson's g₂ (filled) and with Luding's g₂ᴸ at the paper's ν_c = 0.71, m₀ = 0.01 (open, its starred series), and the paper's constant 0.15 (dashed); log axis as the paper's, so the {not_positive} point(s) at or below Enskog (λ/λ_E ≤ 1) are not drawn: they are in the table of states"),
             });
         }
     }
@@ -696,6 +804,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             y_label: y_label.to_string(),
             x_log: false,
             y_log: false,
+            x_ticks: None,
             series,
             description: description.to_string(),
         });
@@ -764,6 +873,8 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                 y_label: "D/D_E".to_string(),
                 x_log: true,
                 y_log: false,
+                // a tick at every size measured (plotters would label only 1000–3000)
+                x_ticks: Some(study.points.iter().map(|p| p.0 as f64).collect()),
                 series,
                 description: "D/D_E against N at ν = 0.5 (log N axis) with the paper's exponential form (N₀ = 900 and free) and the finite-box hydrodynamic ln L form whose slope follows from the measured η and D".to_string(),
             });
@@ -862,17 +973,78 @@ fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) 
     let y_log = chart.y_log && decade(&ys);
     let (x0, x1) = axis_range(xs.into_iter(), x_log);
     let (y0, y1) = axis_range(ys.into_iter(), y_log);
+    // a log x axis gets its ticks at 1, 2, 5 × 10^k (plotters crowds labels between decades),
+    // or at the chart's own positions
+    let ticks: Vec<f64> = match &chart.x_ticks {
+        Some(t) => t.clone(),
+        None => one_two_five(x0, x1),
+    }
+    .into_iter()
+    .filter(|v| *v >= x0 && *v <= x1)
+    .collect();
     match (x_log, y_log) {
         (false, false) => draw_on(root, chart, x0..x1, y0..y1, (y0, y1)),
-        (true, false) => draw_on(root, chart, (x0..x1).log_scale(), y0..y1, (y0, y1)),
+        (true, false) => draw_on(
+            root,
+            chart,
+            (x0..x1).log_scale().with_key_points(ticks),
+            y0..y1,
+            (y0, y1),
+        ),
         (false, true) => draw_on(root, chart, x0..x1, (y0..y1).log_scale(), (y0, y1)),
         (true, true) => draw_on(
             root,
             chart,
-            (x0..x1).log_scale(),
+            (x0..x1).log_scale().with_key_points(ticks),
             (y0..y1).log_scale(),
             (y0, y1),
         ),
+    }
+}
+
+/// 1, 2, 5 × 10^k between `lo` and `hi` (> 0): the ticks of a log axis.
+fn one_two_five(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo > 0.0 && hi > lo) {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for k in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
+        for m in [1.0, 2.0, 5.0] {
+            let v = m * 10f64.powi(k);
+            if v >= lo && v <= hi {
+                out.push(v);
+            }
+        }
+    }
+    out
+}
+
+/// Draws with `$draw` the marker of shape `$k` (circle, triangle, square, diamond, in turn) at
+/// each of `$points` (an iterator of positions), filled or open: one concrete element type per
+/// shape, as plotters' series need.
+macro_rules! with_marker {
+    ($k:expr, $style:expr, $points:expr, $draw:expr) => {{
+        let style = $style;
+        match $k % 4 {
+            0 => $draw($points.map(|p| EmptyElement::at(p) + Circle::new((0, 0), 4, style))),
+            1 => {
+                $draw($points.map(|p| EmptyElement::at(p) + TriangleMarker::new((0, 0), 6, style)))
+            }
+            2 => $draw(
+                $points.map(|p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)),
+            ),
+            _ => $draw($points.map(|p| {
+                EmptyElement::at(p) + Polygon::new(vec![(0, -6), (5, 0), (0, 6), (-5, 0)], style)
+            })),
+        }
+    }};
+}
+
+fn marker_style(colour: RGBColor, hollow: bool) -> ShapeStyle {
+    if hollow {
+        colour.stroke_width(2)
+    } else {
+        colour.filled()
     }
 }
 
@@ -891,8 +1063,10 @@ where
     Y::CoordDescType: ValueFormatter<f64>,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let mut cc = ChartBuilder::on(root)
-        .caption(&chart.title, ("sans-serif", 22))
+    // the legend goes to the right of the plot, never over the data
+    let (plot, legend) = root.split_horizontally(PLOT_WIDTH);
+    let mut cc = ChartBuilder::on(&plot)
+        .caption(&chart.title, ("sans-serif", 20))
         .margin(16)
         .x_label_area_size(50)
         .y_label_area_size(80)
@@ -909,44 +1083,34 @@ where
         .draw()
         .map_err(err)?;
     let clamp = |v: f64| v.clamp(y0, y1);
+    // each point series gets its own marker shape, in order
+    let mut shapes = Vec::new();
+    let mut next_shape = 0;
     for s in &chart.series {
+        if matches!(s.style, Style::Points { .. }) {
+            shapes.push(next_shape);
+            next_shape += 1;
+        } else {
+            shapes.push(0);
+        }
+    }
+    for (s, &shape) in chart.series.iter().zip(&shapes) {
         let c = s.colour;
-        let legend = !s.label.is_empty();
         match &s.style {
             Style::Line => {
-                let a = cc
-                    .draw_series(LineSeries::new(s.data.iter().copied(), c.stroke_width(2)))
+                cc.draw_series(LineSeries::new(s.data.iter().copied(), c.stroke_width(2)))
                     .map_err(err)?;
-                if legend {
-                    a.label(s.label.as_str()).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(2))
-                    });
-                }
             }
             Style::Dashed => {
-                let a = cc
-                    .draw_series(DashedLineSeries::new(
-                        s.data.iter().copied(),
-                        8,
-                        5,
-                        c.stroke_width(2),
-                    ))
-                    .map_err(err)?;
-                if legend {
-                    a.label(s.label.as_str()).legend(move |(x, y)| {
-                        DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 3, c.stroke_width(2))
-                    });
-                }
+                cc.draw_series(DashedLineSeries::new(
+                    s.data.iter().copied(),
+                    8,
+                    5,
+                    c.stroke_width(2),
+                ))
+                .map_err(err)?;
             }
             Style::Points { errors, hollow } => {
-                let marker = move |p: (f64, f64)| {
-                    if *hollow {
-                        Circle::new(p, 4, c.stroke_width(2))
-                    } else {
-                        Circle::new(p, 4, c.filled())
-                    }
-                };
-                let hollow = *hollow;
                 cc.draw_series(s.data.iter().zip(errors).filter_map(|(&(px, py), e)| {
                     e.map(|e| {
                         ErrorBar::new_vertical(
@@ -960,28 +1124,56 @@ where
                     })
                 }))
                 .map_err(err)?;
-                let a = cc
-                    .draw_series(s.data.iter().map(|&p| marker(p)))
-                    .map_err(err)?;
-                if legend {
-                    a.label(s.label.as_str()).legend(move |(x, y)| {
-                        if hollow {
-                            Circle::new((x + 11, y), 4, c.stroke_width(2))
-                        } else {
-                            Circle::new((x + 11, y), 4, c.filled())
-                        }
-                    });
-                }
+                let style = marker_style(c, *hollow);
+                with_marker!(shape, style, s.data.iter().copied(), |it| cc
+                    .draw_series(it)
+                    .map(|_| ())
+                    .map_err(err))?;
             }
         }
     }
-    cc.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(err)?;
+    // the legend: one row per labelled series
+    let font = ("sans-serif", 14).into_font();
+    let mut row = 0;
+    for (s, &shape) in chart.series.iter().zip(&shapes) {
+        if s.label.is_empty() {
+            continue;
+        }
+        let y = 60 + 22 * row;
+        row += 1;
+        let c = s.colour;
+        match &s.style {
+            Style::Line => legend
+                .draw(&PathElement::new(vec![(8, y), (34, y)], c.stroke_width(2)))
+                .map_err(err)?,
+            Style::Dashed => legend
+                .draw(&DashedPathElement::new(
+                    vec![(8, y), (34, y)],
+                    6,
+                    3,
+                    c.stroke_width(2),
+                ))
+                .map_err(err)?,
+            Style::Points { hollow, .. } => {
+                let style = marker_style(c, *hollow);
+                with_marker!(
+                    shape,
+                    style,
+                    std::iter::once((21, y)),
+                    |mut it: std::iter::Map<_, _>| {
+                        legend.draw(&it.next().unwrap()).map_err(err)
+                    }
+                )?
+            }
+        }
+        legend
+            .draw(&Text::new(
+                s.label.clone(),
+                (42, y - 8),
+                font.clone().color(&BLACK),
+            ))
+            .map_err(err)?;
+    }
     root.present().map_err(err)?;
     Ok(())
 }
@@ -1090,6 +1282,28 @@ mod tests {
         assert_eq!(tick(2000.0), "2000");
         assert_eq!(tick(0.0125), "0.0125");
         assert_eq!(tick(1.0e7), "1.0e7");
+    }
+
+    #[test]
+    fn log_ticks_are_one_two_five_per_decade() {
+        assert_eq!(
+            one_two_five(150.0, 3000.0),
+            vec![200.0, 500.0, 1000.0, 2000.0]
+        );
+        let t = one_two_five(0.004, 0.25);
+        assert_eq!(t.len(), 6, "{t:?}");
+        assert!(
+            (t[0] - 0.005).abs() < 1e-15 && (t[5] - 0.2).abs() < 1e-15,
+            "{t:?}"
+        );
+        assert!(one_two_five(-1.0, 1.0).is_empty());
+    }
+
+    #[test]
+    fn the_sequential_scale_runs_dark_to_light() {
+        let lum = |c: RGBColor| 0.3 * c.0 as f64 + 0.59 * c.1 as f64 + 0.11 * c.2 as f64;
+        let steps: Vec<f64> = (0..=10).map(|i| lum(sequential(i as f64 / 10.0))).collect();
+        assert!(steps.windows(2).all(|w| w[1] > w[0]), "{steps:?}");
     }
 
     #[test]

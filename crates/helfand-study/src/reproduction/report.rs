@@ -276,6 +276,14 @@ fn birge(fit: &Fit, name: &str) -> Option<((f64, Option<f64>), String)> {
     }
 }
 
+fn sign(x: f64) -> &'static str {
+    if x < 0.0 {
+        "−"
+    } else {
+        "+"
+    }
+}
+
 /// " (a; b)" of the non-empty parts, or "".
 fn bracket(parts: &[&str]) -> String {
     let v: Vec<&str> = parts.iter().copied().filter(|p| !p.is_empty()).collect();
@@ -358,8 +366,14 @@ pub fn verdicts(dir: &Path, summary: &Summary, fits: &SweepFits) -> Vec<Verdict>
         out.push(Verdict {
             item: format!("Table I's cubic as a curve, N = {n}: D/D_E at ν ≤ {CUBIC_NU_MAX}"),
             paper: format!(
-                "{} + {}ν + {}ν² + {}ν³",
-                coeffs[0], coeffs[1], coeffs[2], coeffs[3]
+                "{} {} {}ν {} {}ν² {} {}ν³",
+                coeffs[0],
+                sign(coeffs[1]),
+                coeffs[1].abs(),
+                sign(coeffs[2]),
+                coeffs[2].abs(),
+                sign(coeffs[3]),
+                coeffs[3].abs()
             ),
             source: paper::TABLE_I_SOURCE.to_string(),
             ours,
@@ -641,7 +655,7 @@ fn heat_verdicts(summary: &Summary, big: Option<usize>) -> Vec<Verdict> {
         .max_by(|a, b| (a.y - 1.0).abs().total_cmp(&(b.y - 1.0).abs()))
         .map(|p| ((p.y - 1.0).abs(), p.sigma, p.x));
     out.push(verdict(
-        "Fig. 9: size of λ's deviation from Enskog, max |λ/λ_E − 1| for ν ≤ 0.65",
+        "Fig. 9: size of λ's deviation from Enskog, the largest of λ/λ_E − 1 in absolute value for ν ≤ 0.65",
         paper::HEAT_DEVIATION,
         dev.map(|d| (d.0, d.1)),
         &dev.map_or(String::new(), |d| {
@@ -682,6 +696,9 @@ fn heat_verdicts(summary: &Summary, big: Option<usize>) -> Vec<Verdict> {
             ])
         },
     ));
+    if let Some(last) = out.last_mut() {
+        last.paper = "no systematic N dependence (slope 0)".to_string();
+    }
     if sizes.len() < 3 {
         if let Some(last) = out.last_mut() {
             last.ours = "—".to_string() + &last.ours.replace('—', "");
@@ -725,6 +742,7 @@ fn tails_verdict(dir: &Path, summary: &Summary, big: Option<usize>) -> Verdict {
             _ => " (needs the state's curves in states/ and a D plateau at ν = 0.3)".to_string(),
         },
     );
+    v.paper = "negligible (a ratio of 1)".to_string();
     if let Some((r, Some(se))) = ours {
         if (1.0 - r).abs() > AGREEMENT_SE * se {
             v.verdict = format!(
@@ -1061,6 +1079,46 @@ mod tests {
         assert_eq!(pm(1.234_56, Some(0.012)), "1.235 ± 0.012");
         assert_eq!(pm(40.21, Some(1.3)), "40.2 ± 1.3");
         assert_eq!(pm(2.0, None), "2.0000 (no error bar)");
+    }
+
+    fn poor_line_fit() -> Fit {
+        // a straight line through points that scatter far beyond their error bars
+        let pts: Vec<FitPoint> = [(0.0, 0.0), (1.0, 2.0), (2.0, 1.0), (3.0, 4.0), (4.0, 3.0)]
+            .iter()
+            .map(|&(x, y)| FitPoint::new(x, y, Some(0.1)))
+            .collect();
+        fit_linear("line", &["a", "b"], &pts, |x| vec![1.0, x]).unwrap()
+    }
+
+    #[test]
+    fn a_poor_fit_is_judged_with_birge_scaled_errors() {
+        let f = poor_line_fit();
+        assert!(f.is_poor());
+        let c = f.chi2_per_dof.unwrap();
+        let raw = f.parameter("b").unwrap().stderr.unwrap();
+        let ((v, se), note) = birge(&f, "b").unwrap();
+        assert_eq!(v, f.parameter("b").unwrap().value);
+        assert!((se.unwrap() - raw * c.sqrt()).abs() < 1e-12 * raw.max(1.0));
+        assert!(note.contains("Birge"), "{note}");
+    }
+
+    #[test]
+    fn a_good_fit_keeps_its_errors() {
+        let pts: Vec<FitPoint> = [(0.0, 0.05), (1.0, 0.98), (2.0, 2.03), (3.0, 2.96)]
+            .iter()
+            .map(|&(x, y)| FitPoint::new(x, y, Some(0.05)))
+            .collect();
+        let f = fit_linear("line", &["a", "b"], &pts, |x| vec![1.0, x]).unwrap();
+        assert!(!f.is_poor());
+        let ((_, se), note) = birge(&f, "b").unwrap();
+        assert_eq!(se, f.parameter("b").unwrap().stderr);
+        assert!(note.is_empty());
+    }
+
+    #[test]
+    fn a_symbol_at_a_sentence_start_is_not_upper_cased() {
+        assert_eq!(capitalised("η/η_E against ν"), "η/η_E against ν");
+        assert_eq!(capitalised("the ratio"), "The ratio");
     }
 
     #[test]

@@ -450,3 +450,48 @@ pub fn csv_row(s: &StateSummary) -> String {
 pub fn state_file_name(n: usize, nu: f64) -> String {
     format!("n{n}-nu{nu}.json")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture() -> Analysis {
+        serde_json::from_str(include_str!(
+            "../../../../recordings/fixtures/n64-nu0.5-seed7.analysis.json"
+        ))
+        .expect("the fixture analysis reads")
+    }
+
+    /// `k` trajectories whose normal stress difference (in n k_BT) is `offset` + a spread of
+    /// ±`spread` about it, P_xy = 0.
+    fn trajectories(k: usize, offset: f64, spread: f64) -> Vec<Analysis> {
+        let base = fixture();
+        let nkt = base.n as f64 / (base.box_size[0] * base.box_size[1]) * base.temperature;
+        (0..k)
+            .map(|i| {
+                let mut a = base.clone();
+                let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+                let p = a.pressure.tensor[0];
+                a.pressure.tensor = [p + (offset + sign * spread) * nkt, p, 0.0];
+                a
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_isotropic_state_is_not_strained() {
+        let s = strain_of(&trajectories(10, 0.0, 0.05)).unwrap();
+        assert!(s.normal_difference.abs() < 1e-12, "{s:?}");
+        assert!(!s.strained, "{s:?}");
+    }
+
+    #[test]
+    fn a_normal_stress_difference_beyond_its_error_is_strain() {
+        // SE of the mean: 0.05/√10 ≈ 0.016; an offset of 0.108 (the square start at
+        // N = 4096, ν = 0.72) is ~7 SE
+        let s = strain_of(&trajectories(10, 0.108, 0.05)).unwrap();
+        assert!((s.normal_difference - 0.108).abs() < 1e-9, "{s:?}");
+        assert!(s.strained, "{s:?}");
+        assert!(strain_of(&trajectories(1, 0.108, 0.0)).is_none());
+    }
+}
