@@ -18,6 +18,8 @@
 //! assert_eq!(outcome.measured_collisions, 5000);
 //! ```
 
+pub mod clock;
+mod compress;
 mod config;
 mod error;
 mod flight;
@@ -31,6 +33,8 @@ mod sim;
 mod state;
 pub mod theory;
 
+pub use clock::{Clock, Interval};
+pub use compress::{compress, Compressed, CompressionPlan};
 pub use config::{
     maxwell_boltzmann, nearest_triangular_n, triangular_aspect, triangular_cells, InitialState,
     Lattice, SystemConfig, MAX_TRIANGULAR_ASPECT, MIN_PACKING, RNG_NAME,
