@@ -16,7 +16,12 @@ fn a_crystal_has_no_diffusion_and_a_fluid_has() {
     let a = analyse(&r.snapshot, r.collisions, &AnalysisOptions::default())
         .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
     let d = a.coefficient(Transport::Diffusion);
-    assert_eq!(d.status, Status::Solid, "seed {seed}: {:?}", d.convergence.notes);
+    assert_eq!(
+        d.status,
+        Status::Solid,
+        "seed {seed}: {:?}",
+        d.convergence.notes
+    );
     assert!(d.measured().is_none() && d.stderr.is_none(), "seed {seed}");
     let growth = d.convergence.msd_growth.unwrap();
     assert!(growth < 2.0, "seed {seed}: MSD growth {growth}");
