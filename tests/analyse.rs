@@ -368,3 +368,51 @@ fn the_cli_defaults_are_the_library_defaults() {
     ]);
     assert_eq!(a, explicit);
 }
+
+/// `--green-kubo` adds the GK cross-check to the JSON, the table and the curves CSV.
+#[test]
+fn green_kubo_is_reported_in_json_table_and_curves() {
+    let rec = "recordings/fixtures/n64-nu0.5-seed7.mcap";
+    let a = json(&[
+        "analyse",
+        rec,
+        "--green-kubo",
+        "--green-kubo-max-lag",
+        "30",
+        "--json",
+    ]);
+    let g = &a["green_kubo"];
+    for key in [
+        "diffusion",
+        "shear_viscosity",
+        "bulk_viscosity",
+        "heat_conductivity",
+    ] {
+        let c = &g[key];
+        let running = c["running"].as_array().unwrap();
+        assert!(running.len() > 10, "{key}: {c}");
+        assert!(c["helfand_source"].is_string(), "{key}: {c}");
+    }
+    assert!(g["vacf_normalised"].as_array().unwrap().len() >= 20);
+    let out = helfand(&["analyse", rec, "--green-kubo"]);
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("Green-Kubo"), "{table}");
+    let dir = scratch("gk");
+    let csv = dir.join("gk.csv");
+    let out = helfand(&[
+        "analyse",
+        rec,
+        "--green-kubo",
+        "--curves",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text
+        .lines()
+        .any(|l| l.starts_with("green_kubo_shear_viscosity,")));
+    // without the flag: no GK at all
+    let plain = json(&["analyse", rec, "--json"]);
+    assert!(plain.get("green_kubo").is_none());
+    let _ = std::fs::remove_dir_all(&dir);
+}

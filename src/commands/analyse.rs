@@ -45,6 +45,15 @@ pub struct AnalyseArgs {
     /// relaxation times, the convergence rule's box cut-off windows, and a given --fit-window).
     #[arg(long = "max-lag", value_name = "MAX_LAG", default_value_t = AnalysisOptions::default().max_lag_te, value_parser = positive, allow_negative_numbers = true)]
     pub max_lag_te: f64,
+    /// Also compute the Green–Kubo cross-check from the same recording: flux and velocity
+    /// autocorrelations (fluxes binned on 0.5 t_E, velocities on 1 t_E, lags to
+    /// --green-kubo-max-lag), their running integrals against the Helfand values over the same
+    /// windows, and the VACF's t⁻¹ tail against mode coupling (curves in --curves).
+    #[arg(long)]
+    pub green_kubo: bool,
+    /// Longest lag of the Green–Kubo correlations, in t_E (the cost grows in proportion).
+    #[arg(long, value_name = "T_E", default_value_t = helfand_analysis::GreenKuboOptions::default().max_lag_te, value_parser = positive, allow_negative_numbers = true, requires = "green_kubo")]
+    pub green_kubo_max_lag: f64,
     /// ν_c of Luding's g₂ᴸ for the second set of Enskog ratios.
     #[arg(long, default_value_t = LudingParams::default().nu_c, value_parser = positive, allow_negative_numbers = true)]
     pub nu_c: f64,
@@ -115,6 +124,10 @@ impl AnalyseArgs {
                 nu_c: self.nu_c,
                 m0: self.m0,
             },
+            green_kubo: self.green_kubo.then(|| helfand_analysis::GreenKuboOptions {
+                max_lag_te: self.green_kubo_max_lag,
+                ..Default::default()
+            }),
             ..defaults
         }
     }

@@ -384,8 +384,23 @@ pub fn combine(analyses: &[Analysis]) -> Result<Analysis, AnalysisError> {
         )?,
         dt_scan,
         notes: Vec::new(),
+        green_kubo: None,
         curves,
     };
+    if let Some(gs) = analyses
+        .iter()
+        .map(|a| a.green_kubo.as_ref())
+        .collect::<Option<Vec<_>>>()
+    {
+        combined.green_kubo = Some(crate::greenkubo::combine(
+            &gs,
+            &combined.coefficients,
+            combined.n,
+            combined.box_size[0] * combined.box_size[1],
+            combined.box_relaxation_time_te,
+            combined.mean_free_time,
+        ));
+    }
     combined.notes = crate::notes::combined_notes(analyses, &combined);
     Ok(combined)
 }
@@ -437,6 +452,33 @@ pub fn write_curves_csv(analysis: &Analysis, mut out: impl Write) -> io::Result<
                 scaled(i),
                 local
             )?;
+        }
+    }
+    // Green–Kubo running integrals, as rows of the same columns: `total` etc. are I(lag) in
+    // coefficient units, `scaled_enskog` I/Enskog, `origins` and `local_slope_enskog` empty
+    if let Some(g) = &analysis.green_kubo {
+        for (t, c) in g.coefficients.iter() {
+            let enskog = analysis.coefficients.get(t).map_or(f64::NAN, |c| c.enskog);
+            let (dt, mode) = match t {
+                Transport::Diffusion => (g.velocity_dt_te, "exact"),
+                _ => (g.dt_te, "exact"),
+            };
+            for i in 0..c.lag_te.len() {
+                writeln!(
+                    out,
+                    "green_kubo_{},{},{},{},{},,{:e},{:e},{:e},{:e},{:e},",
+                    t,
+                    dt,
+                    mode,
+                    c.lag_te[i],
+                    c.lag_te[i] * analysis.mean_free_time,
+                    c.running[i],
+                    c.running_kinetic[i],
+                    c.running_collisional[i],
+                    c.running_cross[i],
+                    c.running[i] / enskog
+                )?;
+            }
         }
     }
     Ok(())
@@ -583,6 +625,43 @@ impl Analysis {
             p.ratio_enskog_luding,
             pm(p.z_from_collision_rate, p.z_from_collision_rate_stderr)
         );
+        if let Some(g) = &self.green_kubo {
+            s += &format!(
+                "Green-Kubo (fluxes binned on {} t_E, velocities on {} t_E), mean of the running integral over the Helfand window:\n",
+                g.dt_te, g.velocity_dt_te
+            );
+            for (t, c) in g.coefficients.iter() {
+                s += &match (c.value, c.window_te) {
+                    (Some(v), Some(w)) => format!(
+                        "{:<8} GK {} over {:.1}:{:.1} t_E vs Helfand {} ({}): {}\n",
+                        t.label(),
+                        pm(v, c.stderr),
+                        w[0],
+                        w[1],
+                        pm(c.helfand.unwrap_or(f64::NAN), c.helfand_stderr),
+                        c.helfand_source,
+                        c.difference_sigmas
+                            .map_or("no error bar".to_string(), |z| format!("{z:+.2} sigma"))
+                    ),
+                    _ => format!(
+                        "{:<8} GK not compared: the Helfand value has no window, or it lies beyond the GK lags ({:.0} t_E)\n",
+                        t.label(),
+                        c.lag_te.last().copied().unwrap_or(0.0)
+                    ),
+                };
+            }
+            if let Some(tail) = &g.vacf_tail {
+                s += &format!(
+                    "VACF tail t*C(t)/C(0) over {:.1}:{:.1} t_E: {} vs mode coupling 1/(8 pi n (D + eta/n)) = {:.5}: ratio {} ({})\n",
+                    tail.window_te[0],
+                    tail.window_te[1],
+                    pm(tail.amplitude, tail.amplitude_stderr),
+                    tail.mode_coupling,
+                    pm(tail.ratio, tail.ratio_stderr),
+                    tail.note
+                );
+            }
+        }
         for note in self.diffusion_window_notes().iter().chain(&self.notes) {
             s += note;
             s.push('\n');

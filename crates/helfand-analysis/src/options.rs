@@ -84,6 +84,8 @@ pub struct AnalysisOptions {
     pub blocks: usize,
     /// Parameters of Luding's g₂ᴸ for the second set of Enskog ratios.
     pub luding: LudingParams,
+    /// The Green–Kubo cross-check ([`crate::greenkubo`]); `None` (default): not computed.
+    pub green_kubo: Option<crate::greenkubo::GreenKuboOptions>,
 }
 
 /// Default grid interval of D's positions, in t_E.
@@ -120,6 +122,7 @@ impl Default for AnalysisOptions {
             diffusion_points_per_level: 8,
             blocks: 16,
             luding: LudingParams::default(),
+            green_kubo: None,
         }
     }
 }

@@ -3,6 +3,7 @@
 
 #![allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0.0)` deliberately also rejects NaN
 use crate::error::AnalysisError;
+use crate::greenkubo;
 use crate::layout::{
     COMPONENTS, C_BULK, SERIES, SUMS, S_C, S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS,
 };
@@ -48,6 +49,23 @@ pub(crate) struct DiffusionGrid {
     pub corr: MultiTau,
 }
 
+/// The Green–Kubo bins ([`crate::greenkubo`]): Helfand flux increments and disk displacements.
+#[derive(Debug, Clone)]
+pub(crate) struct GkGrids {
+    pub dt: f64,
+    next_index: u64,
+    next_time: f64,
+    last_kinetic: [f64; COMPONENTS],
+    last_collisional: [f64; COMPONENTS],
+    pub flux: greenkubo::Linear,
+    pub velocity_dt: f64,
+    v_next_index: u64,
+    v_next_time: f64,
+    last_positions: Vec<f64>,
+    increments: Vec<f64>,
+    pub velocity: greenkubo::Linear,
+}
+
 /// Push-style replay: `Replay::new(&snapshot, &options)`, then [`Replay::push`] every collision in
 /// time order, then [`Replay::finish`] with the end time of the recording. Memory is independent of
 /// the number of collisions: O(N · levels) for D plus O(levels · P) per grid.
@@ -70,6 +88,7 @@ pub struct Replay {
     pressure: VirialPressure,
     grids: Vec<Grid>,
     diffusion: DiffusionGrid,
+    gk: Option<GkGrids>,
     /// Earliest pending grid time over all grids.
     next_emit: f64,
     /// The longest gap between events (or to the end) the replay accepts: MAX_GRID_POINTS_PER_GAP
@@ -163,8 +182,47 @@ impl Replay {
                 INITIAL_BLOCK,
             ),
         };
+        let gk = options.green_kubo.map(|g| {
+            let dt = g.dt_te * t_e;
+            let vdt = g.velocity_dt_te * t_e;
+            let mut last_positions = vec![0.0; 2 * n];
+            for (k, disk) in flight.disks().iter().enumerate() {
+                let [x, y] = disk.position_at(snapshot.time);
+                last_positions[2 * k] = x;
+                last_positions[2 * k + 1] = y;
+            }
+            GkGrids {
+                dt,
+                next_index: 1,
+                next_time: snapshot.time + dt,
+                last_kinetic: [0.0; COMPONENTS],
+                last_collisional: [0.0; COMPONENTS],
+                flux: greenkubo::Linear::new(
+                    2 * COMPONENTS,
+                    4 * COMPONENTS,
+                    (g.max_lag_te / g.dt_te).ceil() as usize + 1,
+                    options.blocks,
+                ),
+                velocity_dt: vdt,
+                v_next_index: 1,
+                v_next_time: snapshot.time + vdt,
+                last_positions,
+                increments: vec![0.0; 2 * n],
+                velocity: greenkubo::Linear::new(
+                    2 * n,
+                    1,
+                    (g.max_lag_te / g.velocity_dt_te).ceil() as usize + 1,
+                    options.blocks,
+                ),
+            }
+        });
         let finest_dt = dts.iter().fold(ddt.min(t_e), |a, &b| a.min(b));
         let helfand = HelfandAccumulator::new(snapshot.time, flight.velocities(), energy);
+        let mut gk = gk;
+        if let Some(g) = gk.as_mut() {
+            g.last_kinetic = helfand.kinetic_at(snapshot.time);
+            g.last_collisional = *helfand.collisional();
+        }
         let pressure =
             VirialPressure::new(snapshot.time, flight.velocities(), temperature, Some(t_e));
         Ok(Replay {
@@ -180,6 +238,7 @@ impl Replay {
             pressure,
             grids,
             diffusion,
+            gk,
             next_emit: snapshot.time,
             max_gap: MAX_GRID_POINTS_PER_GAP * finest_dt,
             resum_every: 16 * n as u64,
@@ -257,11 +316,66 @@ impl Replay {
         while due(self.diffusion.next_time) {
             self.emit_diffusion();
         }
-        self.next_emit = self
-            .grids
-            .iter()
-            .map(|g| g.next_time)
-            .fold(self.diffusion.next_time, f64::min);
+        let mut next = self.diffusion.next_time;
+        if self.gk.is_some() {
+            while self.gk.as_ref().is_some_and(|g| due(g.next_time)) {
+                self.emit_gk_flux();
+            }
+            while self.gk.as_ref().is_some_and(|g| due(g.v_next_time)) {
+                self.emit_gk_velocity();
+            }
+            let g = self.gk.as_ref().expect("checked");
+            next = next.min(g.next_time).min(g.v_next_time);
+        }
+        self.next_emit = self.grids.iter().map(|g| g.next_time).fold(next, f64::min);
+    }
+
+    /// One bin of the Helfand fluxes: the increments since the previous bin (kinetic exact,
+    /// collisional jumps; the bulk's mean pV term taken out as on the grids).
+    fn emit_gk_flux(&mut self) {
+        let g = self.gk.as_mut().expect("called with GK grids");
+        let tm = g.next_time;
+        let kinetic = self.helfand.kinetic_at(tm);
+        let collisional = *self.helfand.collisional();
+        let mut v = [0.0; 2 * COMPONENTS];
+        for c in 0..COMPONENTS {
+            v[c] = kinetic[c] - g.last_kinetic[c];
+            v[COMPONENTS + c] = collisional[c] - g.last_collisional[c];
+        }
+        v[COMPONENTS + C_BULK] -= self.bulk_offset * g.dt;
+        g.last_kinetic = kinetic;
+        g.last_collisional = collisional;
+        g.flux.push(&v, |a, b, s| {
+            for c in 0..COMPONENTS {
+                let (ak, ac) = (a[c], a[COMPONENTS + c]);
+                let (bk, bc) = (b[c], b[COMPONENTS + c]);
+                let s = &mut s[4 * c..4 * (c + 1)];
+                s[0] += ak * bk;
+                s[1] += ac * bc;
+                s[2] += ak * bc;
+                s[3] += ac * bk;
+            }
+        });
+        g.next_index += 1;
+        g.next_time = self.start + g.next_index as f64 * g.dt;
+    }
+
+    /// One bin of the velocities: every disk's displacement since the previous bin.
+    fn emit_gk_velocity(&mut self) {
+        let g = self.gk.as_mut().expect("called with GK grids");
+        let tm = g.v_next_time;
+        for (k, disk) in self.flight.disks().iter().enumerate() {
+            let [x, y] = disk.position_at(tm);
+            g.increments[2 * k] = x - g.last_positions[2 * k];
+            g.increments[2 * k + 1] = y - g.last_positions[2 * k + 1];
+            g.last_positions[2 * k] = x;
+            g.last_positions[2 * k + 1] = y;
+        }
+        g.velocity.push(&g.increments, |a, b, s| {
+            s[0] += a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        });
+        g.v_next_index += 1;
+        g.v_next_time = self.start + g.v_next_index as f64 * g.velocity_dt;
     }
 
     fn emit_grid(&mut self, g: usize) {
@@ -434,6 +548,7 @@ impl Replay {
                 corr: self.diffusion.corr,
             },
             pressure: self.pressure.summary(end_time, self.volume, temperature),
+            green_kubo: self.gk,
         };
         report::build(&finished, &self.options)
     }

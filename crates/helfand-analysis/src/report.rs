@@ -46,6 +46,8 @@ pub(crate) struct Finished {
     /// D's grid of unfolded positions.
     pub diffusion: Lags,
     pub pressure: PressureSummary,
+    /// The Green–Kubo bins, when asked for.
+    pub green_kubo: Option<crate::replay::GkGrids>,
 }
 
 /// The slope of a coefficient's curve over the two halves of its fit window [A, B], split at the
@@ -241,6 +243,9 @@ pub struct Analysis {
     /// [`Analysis::diffusion_window_notes`], apart because they follow from the fields above.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// The Green–Kubo cross-check (`analyse --green-kubo`; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub green_kubo: Option<crate::greenkubo::GreenKubo>,
     /// ⟨ΔG²⟩(lag) curves, for a CSV file ([`write_curves_csv`](crate::write_curves_csv)); clear them before serializing
     /// if they are not wanted in the JSON.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -925,8 +930,19 @@ pub(crate) fn build(f: &Finished, o: &AnalysisOptions) -> Result<Analysis, Analy
         components,
         dt_scan,
         notes: Vec::new(),
+        green_kubo: None,
         curves,
     };
+    if let Some(g) = &f.green_kubo {
+        let gctx = crate::greenkubo::Context {
+            volume: f.volume,
+            temperature: f.temperature,
+            t_e: f.t_e,
+            n: f.n,
+            box_relaxation_te,
+        };
+        analysis.green_kubo = Some(crate::greenkubo::build(g, &gctx, &analysis.coefficients));
+    }
     analysis.notes.extend(notes::result_notes(&analysis));
     Ok(analysis)
 }

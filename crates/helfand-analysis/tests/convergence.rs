@@ -62,3 +62,62 @@ fn a_coefficient_without_a_value_stays_out_of_fits() {
     assert_eq!(fit.points, 3, "seed {seed}");
     assert!(fit.notes.iter().any(|n| n.contains("without a value")));
 }
+
+/// Green–Kubo from the same stream (a direct correlator of binned fluxes and velocities) and the
+/// Helfand slope (the multiple-tau correlator) are one quantity computed two ways: over the same
+/// window they agree far inside their errors, for every coefficient.
+#[test]
+fn green_kubo_agrees_with_helfand_over_the_same_window() {
+    let seed = 21;
+    let r = common::record(100, 0.3, Lattice::Square, seed, 5_000, 200_000);
+    let o = AnalysisOptions {
+        fit_window_te: Some([5.0, 20.0]),
+        green_kubo: Some(helfand_analysis::GreenKuboOptions {
+            max_lag_te: 40.0,
+            ..Default::default()
+        }),
+        ..AnalysisOptions::default()
+    };
+    let a = analyse(&r.snapshot, r.collisions, &o).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+    let g = a.green_kubo.as_ref().expect("asked for");
+    for t in Transport::ALL {
+        let c = g.get(t).unwrap();
+        let (v, h) = (c.value.unwrap(), c.helfand.unwrap());
+        let z = c.difference_sigmas.unwrap();
+        assert!(
+            z.abs() < 0.5,
+            "seed {seed}: {t}: GK {v} vs Helfand {h}, {z} sigma"
+        );
+        assert!(
+            (v - h).abs() < 0.05 * h.abs(),
+            "seed {seed}: {t}: GK {v} vs Helfand {h}"
+        );
+        // the running integral's parts add up to it
+        let i = c.lag_te.len() / 2;
+        let parts = c.running_kinetic[i] + c.running_collisional[i] + c.running_cross[i];
+        assert!(
+            (parts - c.running[i]).abs() < 1e-9 * c.running[i].abs(),
+            "{t}"
+        );
+    }
+    // the VACF starts near 1 and decays
+    assert!(g.vacf_normalised[0] < 1.0 && g.vacf_normalised[0] > 0.0);
+    assert!(g.vacf_normalised[30].abs() < 0.1 * g.vacf_normalised[0]);
+
+    // two trajectories combined: errors over trajectories (two samples: a rough error bar),
+    // the same agreement
+    let r2 = common::record(100, 0.3, Lattice::Square, seed + 1, 5_000, 200_000);
+    let b = analyse(&r2.snapshot, r2.collisions, &o).unwrap();
+    let both = helfand_analysis::combine(&[a, b]).unwrap();
+    let g = both.green_kubo.as_ref().expect("both have GK");
+    for t in Transport::ALL {
+        let c = g.get(t).unwrap();
+        let z = c.difference_sigmas.unwrap();
+        let (v, h) = (c.value.unwrap(), c.helfand.unwrap());
+        assert!(
+            z.abs() < 1.0 && (v - h).abs() < 0.05 * h.abs(),
+            "seeds {seed}, {}: {t}: GK {v} vs Helfand {h}, {z} sigma",
+            seed + 1
+        );
+    }
+}

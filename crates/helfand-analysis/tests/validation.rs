@@ -668,3 +668,77 @@ fn convergence_rule_is_stable_under_4x_longer_runs() {
     }
     report(failures);
 }
+
+/// Issue 18, item 2: Green–Kubo and Helfand within 2σ for D, η, ζ, λ at ν = 0.3, 0.5, 0.65
+/// (N = 400, 8 trajectories × 4000 collisions per disk, the convergence rule's windows), and the
+/// VACF's t⁻¹ tail against mode coupling at ν = 0.3 (N = 1600, 8 × 2000 per disk, tail window
+/// [5 t_E, τ_box/2]) within 30 %.
+#[test]
+#[ignore]
+fn green_kubo_against_helfand_and_the_vacf_tail() {
+    let k = env_or("HELFAND_VALIDATION_TRAJECTORIES", 8);
+    let mut failures = Vec::new();
+    let gk = |max_lag_te: f64| AnalysisOptions {
+        green_kubo: Some(helfand_analysis::GreenKuboOptions {
+            max_lag_te,
+            ..Default::default()
+        }),
+        ..AnalysisOptions::default()
+    };
+    for (i, nu) in [0.3, 0.5, 0.65].into_iter().enumerate() {
+        let start = Instant::now();
+        let seed = 18_500 + 100 * i as u64;
+        let a = combine(&trajectories(400, nu, seed, k, 4000, &gk(400.0))).unwrap();
+        println!(
+            "\nnu = {nu}, N = 400: {k} trajectories × 4000 per disk (seeds {seed}..), {:.0} s wall",
+            start.elapsed().as_secs_f64()
+        );
+        let g = a.green_kubo.as_ref().unwrap();
+        for t in Transport::ALL {
+            let c = g.get(t).unwrap();
+            println!(
+                "  {}: GK {:?} ± {:?} over {:?} vs Helfand {:?} ± {:?} ({}): {:?} sigma",
+                t.label(),
+                c.value,
+                c.stderr,
+                c.window_te,
+                c.helfand,
+                c.helfand_stderr,
+                c.helfand_source,
+                c.difference_sigmas
+            );
+            if let Some(z) = c.difference_sigmas {
+                if z.abs() > 2.0 {
+                    failures.push(Some(format!(
+                        "nu = {nu} {t}: GK and Helfand {z:.2} sigma apart"
+                    )));
+                }
+            }
+        }
+        if let Some(tail) = &g.vacf_tail {
+            println!("  VACF tail: {tail:?}");
+        }
+    }
+    let start = Instant::now();
+    let a = combine(&trajectories(1600, 0.3, 18_900, k, 2000, &gk(100.0))).unwrap();
+    let g = a.green_kubo.as_ref().unwrap();
+    let tail = g.vacf_tail.as_ref().expect("the tail window fits");
+    println!(
+        "\nnu = 0.3, N = 1600, {k} × 2000 per disk, tau_box = {:.1} t_E, {:.0} s wall: {tail:?}",
+        a.box_relaxation_time_te,
+        start.elapsed().as_secs_f64()
+    );
+    for (l, c) in g.vacf_lag.iter().zip(&g.vacf_normalised).step_by(5) {
+        println!(
+            "  t = {l:6.1} t_E: C/C(0) = {c:+.6}, t C/C(0) = {:+.5}",
+            l * a.mean_free_time * c
+        );
+    }
+    if (tail.ratio - 1.0).abs() > 0.3 {
+        failures.push(Some(format!(
+            "VACF tail amplitude / mode coupling = {:.3}",
+            tail.ratio
+        )));
+    }
+    report(failures);
+}
