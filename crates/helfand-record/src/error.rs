@@ -61,7 +61,12 @@ impl RecordError {
     }
     /// A write of the MCAP writer failed: the reason with its causes (the mcap crate's own text
     /// hides the I/O error), and for a full disk what to do.
-    pub(crate) fn write_mcap(path: &std::path::Path, e: mcap::McapError) -> Self {
+    /// `partial` is the temporary file the writer was writing (what `recover` can save).
+    pub(crate) fn write_mcap(
+        path: &std::path::Path,
+        partial: &std::path::Path,
+        e: mcap::McapError,
+    ) -> Self {
         let mut reason = e.to_string();
         let mut full = false;
         let mut source = std::error::Error::source(&e);
@@ -74,7 +79,8 @@ impl RecordError {
         }
         if full {
             reason = format!(
-                "no space left on device ({reason}); free some space: `helfand recover` makes a valid recording of the events that reached the file"
+                "no space left on device ({reason}); free some space: `helfand recover {}` makes a valid recording of the events that reached the file",
+                partial.display()
             );
         }
         RecordError::write(path, reason)

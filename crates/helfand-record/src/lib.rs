@@ -25,6 +25,7 @@ mod reader;
 mod recorder;
 mod recover;
 mod salvage;
+mod same_file;
 pub mod schemas;
 mod sink;
 mod stream;
@@ -40,9 +41,10 @@ pub use moments::MomentAccumulator;
 pub use reader::{EndState, Item, Items, Recording, Select};
 pub use recorder::{describe, thread_cpu_seconds, RecordOptions, Recorder};
 pub use recover::{recover, recover_with, Damage, DescriptionSource, RecoverReport};
+pub use same_file::{find_same, same_file};
 pub use sink::{
     partial_path, McapSink, RecordingStats, SinkOptions, DEFAULT_CHUNK_SIZE,
-    DEFAULT_COMPRESSION_LEVEL, MIN_CHUNK_SIZE,
+    DEFAULT_COMPRESSION_LEVEL, MAX_CHUNK_SIZE, MIN_CHUNK_SIZE,
 };
 pub use stream::{CollisionStream, Collisions, Event, StreamStart};
-pub use verify::{verify, VerifyError, VerifyReport, TOLERANCE};
+pub use verify::{check_end_state, verify, VerifyError, VerifyReport, TOLERANCE};

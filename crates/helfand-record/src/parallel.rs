@@ -182,7 +182,10 @@ fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done 
         other => {
             return Done::Failed(RecordError::malformed(
                 path,
-                format!("unsupported chunk compression '{other}'"),
+                format!(
+                    "chunk {} uses compression '{other}': helfand writes and reads zstd chunks only ('{other}' is not a helfand compression); rewrite the file with zstd chunks, e.g. with the mcap CLI",
+                    job.seq
+                ),
             ))
         }
     };

@@ -781,6 +781,9 @@ impl Recording {
             if let Some(Item::Snapshot(s)) = r? {
                 // a checkpoint belongs to the snapshot right before it
                 end.checkpoint = None;
+                if end.first_snapshot.is_none() {
+                    end.first_snapshot = Some(s.clone());
+                }
                 end.last_snapshot = Some(s);
             }
         }
@@ -791,6 +794,8 @@ impl Recording {
 /// The last state of a recording ([`Recording::end_state`]).
 #[derive(Debug, Clone, Default)]
 pub struct EndState {
+    /// The file's first snapshot: the conserved totals the end must still have.
+    pub first_snapshot: Option<RecordedSnapshot>,
     pub last_snapshot: Option<RecordedSnapshot>,
     pub checkpoint: Option<helfand_engine::Checkpoint>,
 }

@@ -28,6 +28,9 @@ pub struct RecoverReport {
     pub unreplayable_events: u64,
     /// Where the run description came from.
     pub description_source: DescriptionSource,
+    /// Every problem met inside intact chunks (missing or repeated batches, a malformed message,
+    /// measurements left out), in file order.
+    pub notes: Vec<String>,
 }
 
 /// A byte range of the input that could not be read.
@@ -73,11 +76,8 @@ pub fn recover_with(
     out: &Path,
     overwrite: bool,
 ) -> Result<RecoverReport, RecordError> {
-    if broken
-        .canonicalize()
-        .ok()
-        .is_some_and(|b| out.canonicalize().ok() == Some(b))
-    {
+    // by device and inode: a hard link or a bind mount of the input is the input
+    if crate::same_file(broken, out) {
         return Err(RecordError::write(
             out,
             "the output must be a different file than the input",
@@ -170,67 +170,93 @@ pub fn recover_with(
         overwrite,
         ..SinkOptions::default()
     };
-    let mut sink = McapSink::create_with_json(out, &json, options)?;
-    // the writer's channel ids follow Topic::ALL from 1 (sink.rs); used when chunk 1, which
-    // holds the channel records, is lost
-    let mut topics: HashMap<u16, Topic> = Topic::ALL
-        .into_iter()
-        .enumerate()
-        .map(|(k, t)| (k as u16 + 1, t))
-        .collect();
-    let mut copier = Copier {
-        broken,
-        phase: Phase::Copying,
-        expected: None,
-        last_time: None,
-        unreplayable_events: 0,
-        skipped: 0,
-        held: Vec::new(),
-        measurement_started: false,
-        notes: Vec::new(),
-        started: false,
-    };
-    let mut handle = |copier: &mut Copier, sink: &mut McapSink, piece: Option<Vec<u8>>| match piece
-    {
-        None => {
-            copier.damage();
-            Ok(())
+    // a failed recovery leaves nothing behind: its temporary file holds no event the input
+    // does not (unlike a simulation's, which `recover` can save)
+    let partial = crate::sink::partial_path(out);
+    let result = (|| {
+        let mut sink = McapSink::create_with_json(out, &json, options)?;
+        // the writer's channel ids follow Topic::ALL from 1 (sink.rs); used when chunk 1, which
+        // holds the channel records, is lost
+        let mut topics: HashMap<u16, Topic> = Topic::ALL
+            .into_iter()
+            .enumerate()
+            .map(|(k, t)| (k as u16 + 1, t))
+            .collect();
+        let mut copier = Copier {
+            phase: Phase::Copying,
+            expected: None,
+            last_time: None,
+            unreplayable_events: 0,
+            skipped: 0,
+            held: Vec::new(),
+            measurement_started: false,
+            measurements_before_start: 0,
+            notes: Vec::new(),
+            started: false,
+        };
+        let mut handle =
+            |copier: &mut Copier, sink: &mut McapSink, piece: Option<Vec<u8>>| match piece {
+                None => {
+                    copier.damage();
+                    Ok(())
+                }
+                Some(data) => copier.chunk(sink, &mut topics, &data),
+            };
+        for piece in pending {
+            handle(&mut copier, &mut sink, piece)?;
         }
-        Some(data) => copier.chunk(sink, &mut topics, &data),
-    };
-    for piece in pending {
-        handle(&mut copier, &mut sink, piece)?;
-    }
-    while let Some(piece) = scanner.next_piece()? {
-        match piece {
-            Piece::Chunk(data) => handle(&mut copier, &mut sink, Some(data))?,
-            Piece::Damaged { start, end, reason } => {
-                damaged.push(Damage {
-                    start_byte: start,
-                    end_byte: end,
-                    reason,
-                });
-                // a cut at the very end loses only what was in flight: no gap follows it
-                handle(&mut copier, &mut sink, None)?;
+        while let Some(piece) = scanner.next_piece()? {
+            match piece {
+                Piece::Chunk(data) => handle(&mut copier, &mut sink, Some(data))?,
+                Piece::Damaged { start, end, reason } => {
+                    damaged.push(Damage {
+                        start_byte: start,
+                        end_byte: end,
+                        reason,
+                    });
+                    // a cut at the very end loses only what was in flight: no gap follows it
+                    handle(&mut copier, &mut sink, None)?;
+                }
+                Piece::Header { .. } | Piece::Metadata(_) => {}
             }
-            Piece::Header { .. } | Piece::Metadata(_) => {}
+        }
+        if let Phase::InGap { .. } = copier.phase {
+            copier.unreplayable_events += copier.skipped;
+        }
+        if copier.measurements_before_start > 0 {
+            // FORMAT.md §6.1: measurements count from the measurement-start snapshot; without it
+            // they cannot be placed on their grid or checked, and are left out (said, not silent)
+            copier.notes.push(format!(
+                "{} measurements are left out: the measurement-start snapshot they count from was lost",
+                copier.measurements_before_start
+            ));
+        }
+        let input_problem = damaged
+            .first()
+            .map(|d| format!("{} at byte {}", d.reason, d.start_byte))
+            .or_else(|| copier.notes.first().cloned());
+        let stats = sink.finish(EndReason::Recovered)?;
+        Ok(RecoverReport {
+            stats,
+            input_problem,
+            damaged,
+            unreplayable_events: copier.unreplayable_events,
+            description_source,
+            notes: copier.notes,
+        })
+    })();
+    if let Err(e) = &result {
+        let _ = std::fs::remove_file(&partial);
+        if let RecordError::Write { reason, .. } = e {
+            if reason.starts_with("no space left on device") {
+                return Err(RecordError::write(
+                    out,
+                    "no space left on device; free some space (or recover into another file system) and run `helfand recover` again: the input is unchanged and nothing was written",
+                ));
+            }
         }
     }
-    if let Phase::InGap { .. } = copier.phase {
-        copier.unreplayable_events += copier.skipped;
-    }
-    let input_problem = damaged
-        .first()
-        .map(|d| format!("{} at byte {}", d.reason, d.start_byte))
-        .or_else(|| copier.notes.first().cloned());
-    let stats = sink.finish(EndReason::Recovered)?;
-    Ok(RecoverReport {
-        stats,
-        input_problem,
-        damaged,
-        unreplayable_events: copier.unreplayable_events,
-        description_source,
-    })
+    result
 }
 
 fn is_run_description(json: &str) -> bool {
@@ -241,8 +267,7 @@ fn is_run_description(json: &str) -> bool {
 }
 
 /// Copies the messages of intact chunks into the sink, segment by segment.
-struct Copier<'a> {
-    broken: &'a Path,
+struct Copier {
     phase: Phase,
     /// The next event the current segment continues with (None before the first batch or
     /// snapshot).
@@ -257,13 +282,16 @@ struct Copier<'a> {
     held: Vec<(Option<u64>, u64, Vec<u8>)>,
     /// The measurement-start snapshot was written (measurements count from it).
     measurement_started: bool,
+    /// Measurements of intact chunks left out because no measurement-start snapshot was
+    /// written before them (it was lost with a damaged chunk).
+    measurements_before_start: u64,
     /// Problems met inside intact chunks (missing or repeated batches).
     notes: Vec<String>,
     /// Whether anything of the simulation (a snapshot or batch) was written yet.
     started: bool,
 }
 
-impl Copier<'_> {
+impl Copier {
     /// A damaged piece: what follows must start again from a snapshot.
     fn damage(&mut self) {
         if let Phase::Copying = self.phase {
@@ -309,15 +337,26 @@ impl Copier<'_> {
         log_time: u64,
         data: &[u8],
     ) -> Result<(), RecordError> {
-        let malformed = |what: &str, e: String| {
-            RecordError::malformed(self.broken, format!("{what} in an intact chunk: {e}"))
+        // a message that does not decode although its chunk's CRC matched (a writer bug, or a
+        // file rewritten by another tool): like damage, the rest of the chunk is still copied
+        // from the next snapshot on
+        let malformed = |copier: &mut Self, what: &str, e: String| {
+            copier.notes.push(format!(
+                "a {what} in an intact chunk does not decode ({e}); what follows it starts again from the next snapshot"
+            ));
+            copier.damage();
         };
         match topic {
             // the sink writes its own run description and run end
             Topic::Run | Topic::RunEnd => Ok(()),
             Topic::Collisions => {
-                let b =
-                    CollisionBatch::decode(data).map_err(|e| malformed("collision batch", e))?;
+                let b = match CollisionBatch::decode(data) {
+                    Ok(b) => b,
+                    Err(e) => {
+                        malformed(self, "collision batch", e);
+                        return Ok(());
+                    }
+                };
                 if b.is_empty() {
                     return Ok(());
                 }
@@ -368,7 +407,13 @@ impl Copier<'_> {
                 }
             }
             Topic::Snapshot => {
-                let s = RecordedSnapshot::decode(data).map_err(|e| malformed("snapshot", e))?;
+                let s = match RecordedSnapshot::decode(data) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        malformed(self, "snapshot", e);
+                        return Ok(());
+                    }
+                };
                 let (at, time) = (s.snapshot.collisions, s.snapshot.time);
                 match self.phase {
                     Phase::InGap {
@@ -451,6 +496,7 @@ impl Copier<'_> {
                     .ok()
                     .and_then(|v| v.get("collisions")?.as_u64());
                 if !self.measurement_started {
+                    self.measurements_before_start += 1;
                     return Ok(());
                 }
                 match self.phase {

@@ -144,6 +144,16 @@ impl Scanner {
                 Err(e) => return Ok(Err(format!("the chunk does not decompress ({e})"))),
             },
             b"" if records_len == size => records.to_vec(),
+            // a well-formed chunk in MCAP's other compression: not damage, a file rewritten by
+            // another tool, which `recover` must name instead of calling every chunk damaged
+            b"lz4" => {
+                return Err(RecordError::malformed(
+                    &self.path,
+                    format!(
+                        "the chunk at byte {at} is lz4-compressed: helfand writes and reads zstd chunks only (lz4 is not a helfand compression); rewrite the file with zstd chunks, e.g. with the mcap CLI"
+                    ),
+                ))
+            }
             other => {
                 return Ok(Err(format!(
                     "unknown chunk compression '{}'",
@@ -176,7 +186,8 @@ impl Scanner {
                     continue;
                 }
                 let name_len = le_u32(&window[k + 9 + 28..]);
-                if name_len != 4 && name_len != 0 {
+                // 3: "lz4", found to be reported as what it is (see try_chunk)
+                if name_len != 4 && name_len != 3 && name_len != 0 {
                     continue;
                 }
                 if let Ok((..)) = self.try_chunk(at)? {

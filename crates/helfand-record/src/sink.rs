@@ -24,6 +24,9 @@ pub const DEFAULT_COMPRESSION_LEVEL: u32 = 1;
 /// The smallest chunk size accepted: below this, chunk and message-index overhead dominates the
 /// file and a chunk holds only a few messages.
 pub const MIN_CHUNK_SIZE: u64 = 1024;
+/// The largest chunk size accepted (1 GiB): a chunk is held in memory whole while it is written
+/// and read, and the readers refuse a chunk that claims more than 2 GiB (a corrupt header).
+pub const MAX_CHUNK_SIZE: u64 = 1 << 30;
 
 /// Options of the file layout and of durability.
 #[derive(Debug, Clone)]
@@ -140,6 +143,15 @@ impl McapSink {
         description_json: &str,
         options: SinkOptions,
     ) -> Result<Self, RecordError> {
+        if options.chunk_size > MAX_CHUNK_SIZE {
+            return Err(RecordError::write(
+                path,
+                format!(
+                    "chunk size must be at most {MAX_CHUNK_SIZE} bytes (1 GiB), got {}",
+                    options.chunk_size
+                ),
+            ));
+        }
         if options.chunk_size < MIN_CHUNK_SIZE {
             return Err(RecordError::write(
                 path,
@@ -167,7 +179,7 @@ impl McapSink {
             file,
             written: written.clone(),
         };
-        let w = |e: mcap::McapError| RecordError::write_mcap(path, e);
+        let w = |e: mcap::McapError| RecordError::write_mcap(path, &partial, e);
         let opts = WriteOptions::new()
             .profile(PROFILE)
             .library(format!("helfand-record/{}", env!("CARGO_PKG_VERSION")))
@@ -263,7 +275,7 @@ impl McapSink {
         self.max_log_time = self.max_log_time.max(log_time);
         self.writer
             .write_to_known_channel(&header, data)
-            .map_err(|e| RecordError::write_mcap(&self.path, e))
+            .map_err(|e| RecordError::write_mcap(&self.path, &self.partial, e))
     }
 
     /// Starts a new segment after events were lost (used by recover): the gap goes into the run
@@ -399,7 +411,7 @@ impl McapSink {
         {
             self.writer
                 .flush()
-                .map_err(|e| RecordError::write_mcap(&self.path, e))?;
+                .map_err(|e| RecordError::write_mcap(&self.path, &self.partial, e))?;
             self.last_bytes = self.written.load(Ordering::Relaxed);
             self.last_change = now;
             self.messages_at_change = self.messages;
@@ -428,7 +440,7 @@ impl McapSink {
         // last batch (recovered, aborted) ends at that batch's log time
         let end_log_time = log_time(t).max(self.max_log_time);
         self.message(Topic::RunEnd, end_log_time, json.as_bytes())?;
-        let w = |e: mcap::McapError| RecordError::write_mcap(&self.path, e);
+        let w = |e: mcap::McapError| RecordError::write_mcap(&self.path, &self.partial, e);
         self.writer
             .write_metadata(&json_metadata(METADATA_RUN_END, &json))
             .map_err(w)?;
@@ -441,7 +453,15 @@ impl McapSink {
         } else {
             // checked again: the file may have appeared during the run. The temporary file is
             // kept on refusal (the error names the path; the data is not lost)
-            refuse_existing(&self.path, self.options.overwrite)?;
+            if !self.options.overwrite && std::fs::symlink_metadata(&self.path).is_ok() {
+                return Err(RecordError::write(
+                    &self.path,
+                    format!(
+                        "a file appeared at this path during the run (another run writing it?) and is not replaced; this run's complete recording is kept as {}",
+                        self.partial.display()
+                    ),
+                ));
+            }
             std::fs::rename(&self.partial, &self.path)
                 .map_err(|e| RecordError::io(&self.path, e))?;
             self.path

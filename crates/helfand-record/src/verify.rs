@@ -8,7 +8,7 @@
 
 use crate::error::RecordError;
 use crate::format::{EndReason, Measurement, RecordedSnapshot, SnapshotKind, Topic};
-use crate::reader::Recording;
+use crate::reader::{EndState, Recording};
 use crate::stream::{Event, StreamStart};
 use helfand_engine::moments::PairVelocities;
 use helfand_engine::{CalendarQueue, Collision, FreeFlight, Neumaier, Simulation};
@@ -187,26 +187,82 @@ pub fn verify(rec: &Recording) -> Result<VerifyReport, VerifyError> {
     if rec.message_count(Topic::Checkpoint.name()) > 0 {
         // a second pass over the file (decompression only): the checkpoint is what `simulate
         // --resume` continues from, so it must be the engine state of the end snapshot, exactly
-        let end = rec.end_state()?;
-        match (end.checkpoint, end.last_snapshot) {
-            (Some(c), Some(s)) if s.kind == SnapshotKind::End => {
-                let sim = Simulation::<CalendarQueue>::from_checkpoint(&c)
-                    .map_err(|e| fail(format!("the engine checkpoint: {e}")))?;
-                if sim.state().snapshot() != s.snapshot {
-                    return Err(fail(
-                        "the engine checkpoint does not restore the end snapshot's state".into(),
-                    ));
-                }
-                report.checkpoint_checked = true;
-            }
-            _ => {
-                return Err(fail(
-                    "the engine checkpoint does not come right after the end snapshot".into(),
-                ))
-            }
-        }
+        check_end_state(rec, &rec.end_state()?).map_err(&fail)?;
+        report.checkpoint_checked = true;
     }
     Ok(report)
+}
+
+/// The checks on where a continuation of `rec` starts, shared by `verify` and `simulate
+/// --resume` (which must not continue from a state `verify` rejects): the last snapshot holds
+/// the run's disks in its box with finite values, sits where the run end says (the end
+/// snapshot at its `end_event` and `end_time`, any other one not after them), and has the first
+/// snapshot's total energy and momentum; an engine checkpoint comes right after the end snapshot,
+/// passes the engine's own checks and restores exactly that snapshot's state. Reads nothing:
+/// `end` is [`Recording::end_state`]. The error says what is wrong.
+pub fn check_end_state(rec: &Recording, end: &EndState) -> Result<(), String> {
+    let d = rec.description();
+    let run_end = rec.end();
+    let Some(last) = &end.last_snapshot else {
+        return match end.checkpoint {
+            Some(_) => {
+                Err("the engine checkpoint does not come right after the end snapshot".into())
+            }
+            None => Ok(()),
+        };
+    };
+    check_shape(last, d.n, d.box_size)?;
+    let s = &last.snapshot;
+    let what = what(last);
+    if last.kind == SnapshotKind::End {
+        if run_end.end_event.is_some_and(|e| e != s.collisions) {
+            return Err(format!(
+                "the end {what} is not at the run end's last event {}",
+                run_end.end_event.unwrap_or_default()
+            ));
+        }
+        if run_end.end_time.is_some_and(|t| t != s.time) {
+            return Err(format!(
+                "the end {what} is not at the run end's end time {}",
+                run_end.end_time.unwrap_or_default()
+            ));
+        }
+    } else if run_end.end_event.is_some_and(|e| s.collisions > e)
+        || run_end.end_time.is_some_and(|t| s.time > t)
+    {
+        return Err(format!(
+            "the {what} is after the run end (event {:?}, t = {:?})",
+            run_end.end_event, run_end.end_time
+        ));
+    }
+    if let Some(first) = &end.first_snapshot {
+        check_shape(first, d.n, d.box_size)?;
+        let (energy0, momentum0) = totals(first.snapshot.velocities.iter().copied());
+        let (e, p) = totals(s.velocities.iter().copied());
+        let de = ((e - energy0) / energy0).abs();
+        if de.is_nan() || de > TOLERANCE {
+            return Err(format!(
+                "{what}: total energy {e} differs from the first snapshot's {energy0} (relative {de:.3e})"
+            ));
+        }
+        let dp = (p[0] - momentum0[0]).abs().max((p[1] - momentum0[1]).abs());
+        if dp.is_nan() || dp > TOLERANCE * (d.n as f64).sqrt().max(1.0) {
+            return Err(format!(
+                "{what}: total momentum {p:?} differs from the first snapshot's {momentum0:?}"
+            ));
+        }
+    }
+    if let Some(c) = &end.checkpoint {
+        if last.kind != SnapshotKind::End {
+            return Err("the engine checkpoint does not come right after the end snapshot".into());
+        }
+        let sim = Simulation::<CalendarQueue>::from_checkpoint(c)
+            .map_err(|e| format!("the engine checkpoint: {e}"))?;
+        if sim.state().snapshot() != *s {
+            return Err("the engine checkpoint does not restore the end snapshot's state".into());
+        }
+    }
+    Ok(())
 }
 
 /// What the measurements are checked against: the sample grid t₀ + kΔt from the

@@ -595,3 +595,41 @@ fn recover_refuses_an_existing_output_unless_told_and_never_the_input() {
     assert!(helfand_record::recover_with(&src, &src, true).is_err());
     assert_eq!(Recording::open(&src).unwrap().events(), 500);
 }
+
+/// Issue 19 item 7: two runs racing for one path. The loser's complete recording was left in
+/// its temporary file without a word; the error now names where it is.
+#[test]
+fn a_file_that_appears_during_the_run_is_kept_and_the_recording_is_named() {
+    let cfg = config(50, 0.3, Lattice::Square, 52);
+    let plan = plan(0.3, 0, 1000);
+    let side = (50.0 * std::f64::consts::PI / (4.0 * 0.3)).sqrt();
+    let d = helfand_record::describe(&cfg, &plan, [side, side], &RecordOptions::default());
+    let path = temp("raced.mcap");
+    let _ = std::fs::remove_file(&path);
+    let sink = helfand_record::McapSink::create(&path, &d, SinkOptions::default()).unwrap();
+    // the other run finished first
+    std::fs::write(&path, b"the winner").unwrap();
+    let e = sink.finish(EndReason::Completed).unwrap_err().to_string();
+    let partial = helfand_record::partial_path(&path);
+    assert!(
+        e.contains("appeared") && e.contains(&partial.display().to_string()),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&path).unwrap(), b"the winner");
+    assert!(
+        Recording::open(&partial).is_ok(),
+        "the loser's recording is complete"
+    );
+    // a chunk size that could not be held in memory (an allocation abort before)
+    let e = helfand_record::McapSink::create(
+        &temp("huge-chunks.mcap"),
+        &d,
+        SinkOptions {
+            chunk_size: u64::MAX,
+            ..SinkOptions::default()
+        },
+    )
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("at most"), "{e}");
+}
