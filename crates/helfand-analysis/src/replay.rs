@@ -21,6 +21,8 @@ const INITIAL_BLOCK: u64 = 64;
 /// fraction of t_E, so no gap comes near this; a damaged or crafted time (1e300, finite) would
 /// otherwise keep the replay emitting grid points for ever.
 const MAX_GRID_POINTS_PER_GAP: f64 = 1e9;
+/// The finest sample grid accepted, in t_E (a disk collides about once per t_E).
+const MIN_DT_TE: f64 = 1e-6;
 
 /// One sampling grid of the Helfand moments.
 #[derive(Debug, Clone)]
@@ -116,6 +118,18 @@ impl Replay {
             if !dts.iter().any(|&x| (x - a).abs() <= 1e-12 * a) {
                 dts.push(a);
             }
+        }
+        // a grid far finer than the collisions adds nothing but time, and below this the gap
+        // guard (MAX_GRID_POINTS_PER_GAP intervals) would call an ordinary gap between events
+        // damage: --dt-abs 1e-300 was reported as "the recording's times are damaged"
+        if let Some(&dt) = dts.iter().find(|&&dt| !(dt >= MIN_DT_TE * t_e)) {
+            return Err(AnalysisError::Option {
+                option: "dt (--dt, --dt-abs, --dt-scan)",
+                reason: format!(
+                    "a grid interval of {dt:e} is {:e} t_E, finer than {MIN_DT_TE:e} t_E (t_E = {t_e}); choose a larger one",
+                    dt / t_e
+                ),
+            });
         }
         let max_lag = options.max_lag_te * t_e;
         let both_modes = options.mode == KineticMode::Sampled || !options.dt_scan.is_empty();
@@ -344,6 +358,38 @@ impl Replay {
         }
     }
 
+    /// The collision rule `verify` checks (helfand-record's `check_collision`, same tolerance):
+    /// the pair in contact (|r_ij| = σ), approaching, and δv_i = s·r_ij with the elastic
+    /// s = −(v_ij·r_ij)/|r_ij|². A recording whose CRCs are valid but whose collision breaks it
+    /// (a rewritten file, a writer bug) would otherwise give a wrong Z with exit 0.
+    #[inline]
+    fn check_collision_rule(&self, c: &Collision) -> Result<(), AnalysisError> {
+        const TOLERANCE: f64 = 1e-9;
+        let (vi, vj) = (
+            self.flight.velocity(c.i as usize),
+            self.flight.velocity(c.j as usize),
+        );
+        let (r, dv) = (c.r_ij, c.dv_i);
+        let r2 = r[0] * r[0] + r[1] * r[1];
+        let b = (vi[0] - vj[0]) * r[0] + (vi[1] - vj[1]) * r[1];
+        let elastic = -b / r2;
+        let s = (dv[0] * r[0] + dv[1] * r[1]) / r2;
+        let across = (dv[0] * r[1] - dv[1] * r[0]).abs() / r2.sqrt();
+        let tol = TOLERANCE * elastic.max(1.0);
+        // written as "within" so that NaN fails
+        let contact = (r2.sqrt() - 1.0).abs() <= TOLERANCE;
+        if contact && b < 0.0 && (s - elastic).abs() <= tol && across <= tol {
+            return Ok(());
+        }
+        Err(self.invalid(
+            c,
+            format!(
+                "breaks the collision rule (|r_ij| = {}, v_ij . r_ij = {b:e}, velocity change {dv:?}: factor {s} along r_ij, elastic {elastic}); `helfand verify` names the first bad event",
+                r2.sqrt()
+            ),
+        ))
+    }
+
     /// Applies one collision. Collisions must come in non-decreasing time order, not before the
     /// snapshot.
     #[inline]
@@ -375,6 +421,7 @@ impl Replay {
             }
             self.emit_before(t, false);
         }
+        self.check_collision_rule(c)?;
         let v = self.flight.apply(c);
         self.helfand.collision(c, &v);
         self.pressure.collision(c, &v);

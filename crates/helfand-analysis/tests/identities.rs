@@ -473,21 +473,11 @@ fn free_flight_has_closed_form_curves() {
         dt_scan: vec![Interval::Absolute(0.25)],
         ..AnalysisOptions::default()
     };
-    let mut replay = Replay::new(&snap, &o).unwrap();
+    let replay = Replay::new(&snap, &o).unwrap();
     let t_e = replay.mean_free_time();
     let end = 10.0 + 40.0 * t_e;
-    let a = {
-        replay
-            .push(&Collision {
-                time: 10.0,
-                i: 0,
-                j: 1,
-                r_ij: [1.0, 0.0],
-                dv_i: [0.0, 0.0],
-            })
-            .unwrap();
-        replay.finish(end).unwrap()
-    };
+    // (no event at all: a null one, dv = 0, breaks the collision rule the replay checks)
+    let a = replay.finish(end).unwrap();
     let sum = |f: &dyn Fn([f64; 2]) -> f64| v.iter().map(|&w| f(w)).sum::<f64>();
     let e = |w: [f64; 2]| 0.5 * (w[0] * w[0] + w[1] * w[1]);
     let v2 = sum(&|w| w[0] * w[0] + w[1] * w[1]) / n as f64;
