@@ -284,7 +284,20 @@ impl SystemConfig {
     }
 
     fn no_triangular_fit(&self) -> EngineError {
-        let (below, above) = nearest_triangular_n(self.n);
+        // only numbers that this nu accepts too (at nu = 0.5, N = 3 suggested N = 2, whose box
+        // is then too small)
+        let fits = |m: usize| {
+            triangular_cells(m).is_some()
+                && SystemConfig {
+                    n: m,
+                    cells: None,
+                    ..self.clone()
+                }
+                .box_size()
+                .is_ok()
+        };
+        let below = (2..self.n).rev().find(|&m| fits(m));
+        let above = (self.n + 1..=self.n.saturating_mul(4).max(64)).find(|&m| fits(m));
         let nearby: Vec<String> = below
             .into_iter()
             .chain(above)
