@@ -37,12 +37,20 @@ pub fn cells(s: &str) -> Result<[usize; 2], String> {
 /// A chunk size in bytes, at least [`helfand_record::MIN_CHUNK_SIZE`] (refused, not raised, when
 /// smaller: the file would not have the layout asked for).
 pub fn chunk_size(s: &str) -> Result<u64, String> {
+    let (min, max) = (
+        helfand_record::MIN_CHUNK_SIZE,
+        helfand_record::MAX_CHUNK_SIZE,
+    );
     let bytes: u64 = s
         .parse()
-        .map_err(|_| format!("'{s}' is not a whole number of bytes"))?;
-    let min = helfand_record::MIN_CHUNK_SIZE;
+        .map_err(|_| format!("'{s}' is not a whole number of bytes from {min} to {max} (1 GiB)"))?;
     if bytes < min {
         return Err(format!("must be at least {min} bytes, got {bytes}"));
+    }
+    // a chunk is held in memory whole: a larger one aborts on allocation (and no reader would
+    // read it back)
+    if bytes > max {
+        return Err(format!("must be at most {max} bytes (1 GiB), got {bytes}"));
     }
     Ok(bytes)
 }

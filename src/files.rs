@@ -27,6 +27,8 @@ pub enum OutputFileError {
         to: PathBuf,
         source: std::io::Error,
     },
+    #[error("the temporary name {} is taken by an existing file, which is not truncated; move it away", path.display())]
+    TemporaryTaken { path: PathBuf },
 }
 
 /// Writes `path` through a temporary name in its folder, renamed into place only when `write`
@@ -38,10 +40,15 @@ pub fn write_replacing<E: From<OutputFileError>>(
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<(), E>,
 ) -> Result<(), E> {
     write_replacing_with(path, force, |partial| {
-        let file = std::fs::File::create(partial).map_err(|source| OutputFileError::Create {
-            path: partial.to_path_buf(),
-            source,
-        })?;
+        // create_new: never truncate a file that has the temporary name
+        let file = std::fs::File::options()
+            .write(true)
+            .create_new(true)
+            .open(partial)
+            .map_err(|source| OutputFileError::Create {
+                path: partial.to_path_buf(),
+                source,
+            })?;
         let mut out = BufWriter::new(file);
         write(&mut out)?;
         out.flush().map_err(|source| {
@@ -69,6 +76,10 @@ pub fn write_replacing_with<E: From<OutputFileError>>(
         .into());
     }
     let partial = helfand_record::partial_path(path);
+    // a file under the temporary name is not this write's: neither truncated nor removed
+    if std::fs::symlink_metadata(&partial).is_ok() {
+        return Err(OutputFileError::TemporaryTaken { path: partial }.into());
+    }
     let result = (|| {
         write(&partial)?;
         if exists() {

@@ -18,12 +18,15 @@ fn canonical(path: &Path) -> Option<PathBuf> {
     Some(parent.canonicalize().ok()?.join(path.file_name()?))
 }
 
-/// True if `a` and `b` name the same file, however they are spelled.
+/// True if `a` and `b` name the same file, however they are reached: the same device and inode
+/// (a hard link or a bind mount of a file is that file), or, for files yet to be written, the
+/// same absolute path.
 pub fn same_file(a: &Path, b: &Path) -> bool {
-    match (canonical(a), canonical(b)) {
-        (Some(a), Some(b)) => a == b,
-        _ => false,
-    }
+    helfand_record::same_file(a, b)
+        || match (canonical(a), canonical(b)) {
+            (Some(a), Some(b)) => a == b,
+            _ => false,
+        }
 }
 
 /// Refuses an output `path` (given as `flag`) that is one of `inputs`, even with `--force`,

@@ -621,3 +621,288 @@ fn a_zeroed_chunk_crc_does_not_switch_the_check_off() {
         a.stderr
     );
 }
+
+// Issue 19: files whose every CRC is valid but whose checkpoint or messages were changed (the
+// rewrite above recompresses each chunk and recomputes its CRCs), and runs resumed from them.
+
+/// The fixture with its engine checkpoint decoded, edited and encoded again.
+fn with_checkpoint(
+    dir: &Path,
+    name: &str,
+    edit: impl Fn(&mut helfand_engine::Checkpoint),
+) -> PathBuf {
+    rewritten(
+        dir,
+        name,
+        |_, topic, data| {
+            if topic != "/helfand/checkpoint" {
+                return vec![data.to_vec()];
+            }
+            let mut c = helfand_record::decode_checkpoint(data).expect("the fixture's checkpoint");
+            edit(&mut c);
+            let mut buf = Vec::new();
+            helfand_record::encode_checkpoint(&c, &mut buf);
+            vec![buf]
+        },
+        same,
+    )
+}
+
+/// `simulate --resume` of `p` into a new file in `dir`.
+fn resume(case: &str, dir: &Path, p: &Path) -> (Outcome, PathBuf) {
+    let out = dir.join(format!(
+        "resumed-{}.mcap",
+        p.file_stem().unwrap().to_str().unwrap()
+    ));
+    let _ = std::fs::remove_file(&out);
+    let args = [
+        "simulate",
+        "--resume",
+        p.to_str().unwrap(),
+        "--record",
+        out.to_str().unwrap(),
+        "--collisions-per-disk",
+        "1",
+    ];
+    let o = run(case, &args);
+    clean(case, &args, &o);
+    (o, out)
+}
+
+#[test]
+fn resume_refuses_a_checkpoint_that_verify_rejects() {
+    let dir = scratch("fault-checkpoint");
+    // the checkpoint decoded and encoded unchanged: verify and an exact resume both work
+    let p = with_checkpoint(&dir, "unchanged.mcap", |_| {});
+    assert_eq!(
+        run("unchanged", &["verify", p.to_str().unwrap()]).code,
+        Some(0)
+    );
+    let (o, out) = resume("unchanged", &dir, &p);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    assert!(o.stdout.contains("its exact continuation"), "{}", o.stdout);
+    assert!(out.exists());
+    type Edit = fn(&mut helfand_engine::Checkpoint);
+    let cases: [(&str, Edit); 5] = [
+        ("vx[0] += 1", |c| c.vx[0] += 1.0),
+        ("collisions = 2^64 - 1", |c| c.collisions = u64::MAX),
+        ("collisions = 0", |c| c.collisions = 0),
+        // the run's samples fell due at every step of an endless loop (40 MB in 20 s)
+        ("epoch = 1e300", |c| c.epoch = 1e300),
+        ("x[3] moved by 0.25", |c| c.x[3] += 0.25),
+    ];
+    for (k, (case, edit)) in cases.into_iter().enumerate() {
+        let p = with_checkpoint(&dir, &format!("checkpoint-{k}.mcap"), edit);
+        let before = std::fs::read(&p).unwrap();
+        let v = run(case, &["verify", p.to_str().unwrap()]);
+        assert!(
+            !clean(case, &["verify"], &v),
+            "seed {SEED}, {case}: verify accepted it"
+        );
+        let (o, out) = resume(case, &dir, &p);
+        assert_eq!(
+            o.code,
+            Some(1),
+            "seed {SEED}, {case}: resumed: {}",
+            o.stdout
+        );
+        assert!(
+            o.stderr.contains("not resumed") && o.stderr.contains("checkpoint"),
+            "{case}: {}",
+            o.stderr
+        );
+        assert!(!out.exists(), "{case}: a recording was written");
+        assert_eq!(std::fs::read(&p).unwrap(), before);
+        eprintln!("{case}: verify and resume refuse it: {}", o.stderr.trim());
+    }
+}
+
+/// The fixture with event `k` of collision batch `batch` changed by `edit`.
+fn with_collision(
+    dir: &Path,
+    name: &str,
+    batch: usize,
+    k: usize,
+    edit: fn(&mut helfand_engine::Collision),
+) -> PathBuf {
+    let mut seen = 0;
+    rewritten(
+        dir,
+        name,
+        move |_, topic, data| {
+            if topic != "/helfand/collisions" {
+                return vec![data.to_vec()];
+            }
+            seen += 1;
+            if seen != batch {
+                return vec![data.to_vec()];
+            }
+            let b = helfand_record::CollisionBatch::decode(data).unwrap();
+            let mut events: Vec<_> = (0..b.len()).map(|e| b.collision(e)).collect();
+            edit(&mut events[k]);
+            let mut buf = Vec::new();
+            helfand_record::CollisionBatch::encode_events(b.first_event, &events, &mut buf);
+            vec![buf]
+        },
+        same,
+    )
+}
+
+#[test]
+fn analyse_refuses_a_collision_that_breaks_the_collision_rule_as_verify_does() {
+    let dir = scratch("fault-collision-rule");
+    let reference = reference();
+    type Edit = fn(&mut helfand_engine::Collision);
+    let cases: [(&str, Edit); 3] = [
+        // dv_factor = 0: Z came out 4.2059 against 4.1784, exit 0
+        ("dv_i = 0", |c| c.dv_i = [0.0, 0.0]),
+        ("dv_i doubled", |c| {
+            c.dv_i = [2.0 * c.dv_i[0], 2.0 * c.dv_i[1]]
+        }),
+        ("dv_i turned across r_ij", |c| {
+            c.dv_i = [-c.dv_i[1], c.dv_i[0]]
+        }),
+    ];
+    for (k, (case, edit)) in cases.into_iter().enumerate() {
+        // batch 300 of 326: in the measurement phase
+        let p = with_collision(&dir, &format!("rule-{k}.mcap"), 300, 5, edit);
+        let outcome = exercise_with(case, &p, &reference, false);
+        assert_eq!(&outcome[1..3], ["error", "error"], "seed {SEED}, {case}");
+        let a = run(case, &["analyse", p.to_str().unwrap()]);
+        assert!(a.stderr.contains("collision rule"), "{case}: {}", a.stderr);
+        eprintln!("{case}: {outcome:?}: {}", a.stderr.trim());
+    }
+}
+
+#[test]
+fn recover_salvages_the_rest_of_a_chunk_with_one_malformed_message() {
+    let dir = scratch("fault-malformed-message");
+    let mut seen = 0;
+    let p = rewritten(
+        &dir,
+        "malformed.mcap",
+        move |_, topic, data| {
+            if topic == "/helfand/collisions" {
+                seen += 1;
+                if seen == 150 {
+                    // a batch message cut short inside its (CRC-valid) chunk
+                    return vec![data[..12].to_vec()];
+                }
+            }
+            vec![data.to_vec()]
+        },
+        same,
+    );
+    let out = dir.join("out.mcap");
+    let args = ["recover", p.to_str().unwrap(), out.to_str().unwrap()];
+    let o = run("malformed batch", &args);
+    assert_eq!(o.code, Some(0), "recover gave up: {}", o.stderr);
+    assert!(o.stdout.contains("does not decode"), "{}", o.stdout);
+    assert!(o.stdout.contains("gap:"), "{}", o.stdout);
+    let v = run("malformed batch", &["verify", out.to_str().unwrap()]);
+    assert_eq!(v.code, Some(0), "{}", v.stderr);
+    let info = run(
+        "malformed batch",
+        &["info", out.to_str().unwrap(), "--json"],
+    );
+    let info: serde_json::Value = serde_json::from_str(&info.stdout).unwrap();
+    // the lost batch, and what follows it up to the next snapshot, are all that is missing
+    let events = info["collisions"]
+        .as_u64()
+        .expect("info --json has the event count");
+    assert!(
+        events > 5000 && events < 9920,
+        "{events} events kept: {}",
+        o.stdout
+    );
+    eprintln!(
+        "malformed batch: {events} of 9920 events kept\n{}",
+        o.stdout
+    );
+}
+
+#[test]
+fn recover_says_when_measurements_are_lost_with_the_measurement_start_snapshot() {
+    let dir = scratch("fault-measurement-start");
+    let p = rewritten(
+        &dir,
+        "no-start.mcap",
+        |_, topic, data| {
+            let start = topic == "/helfand/snapshot"
+                && helfand_record::RecordedSnapshot::decode(data).unwrap().kind
+                    == helfand_record::SnapshotKind::MeasurementStart;
+            if start {
+                vec![]
+            } else {
+                vec![data.to_vec()]
+            }
+        },
+        same,
+    );
+    let out = dir.join("out.mcap");
+    let args = ["recover", p.to_str().unwrap(), out.to_str().unwrap()];
+    let o = run("measurement start lost", &args);
+    clean("measurement start lost", &args, &o);
+    assert!(
+        o.stdout.contains("measurements are left out")
+            && o.stdout.contains("measurement-start snapshot"),
+        "recover dropped the measurements silently: {}",
+        o.stdout
+    );
+    eprintln!("measurement start lost: {}", o.stdout);
+}
+
+/// The fixture with every chunk's compression field renamed from `zstd` to `lz4` (lengths
+/// adjusted; the data stays zstd: what is refused is the name, before any decompression).
+fn lz4_named(bytes: &[u8]) -> Vec<u8> {
+    let mut out = bytes[..8].to_vec();
+    for (opcode, at, len) in records(bytes) {
+        let record = &bytes[at..at + len];
+        if opcode != 0x06 {
+            out.extend_from_slice(record);
+            continue;
+        }
+        let body = &record[9..];
+        let name_len = u32::from_le_bytes(body[28..32].try_into().unwrap()) as usize;
+        assert_eq!(&body[32..32 + name_len], b"zstd");
+        let mut new = body[..28].to_vec();
+        new.extend_from_slice(&3u32.to_le_bytes());
+        new.extend_from_slice(b"lz4");
+        new.extend_from_slice(&body[32 + name_len..]);
+        out.push(0x06);
+        out.extend_from_slice(&(new.len() as u64).to_le_bytes());
+        out.extend_from_slice(&new);
+    }
+    let tail = records(bytes).last().map(|&(_, at, len)| at + len).unwrap();
+    out.extend_from_slice(&bytes[tail..]);
+    out
+}
+
+#[test]
+fn an_lz4_file_is_named_as_such_not_called_damaged() {
+    let dir = scratch("fault-lz4");
+    let p = write(
+        &dir,
+        "lz4.mcap",
+        &lz4_named(&std::fs::read(fixture()).unwrap()),
+    );
+    let out = dir.join("out.mcap");
+    // (only recover: the other readers stop at the summary, whose CRC this rewrite breaks)
+    let args = ["recover", p.to_str().unwrap(), out.to_str().unwrap()];
+    let o = run("lz4", &args);
+    assert!(!clean("lz4", &args, &o), "{args:?} succeeded: {}", o.stdout);
+    assert!(
+        o.stderr.contains("lz4") && o.stderr.contains("not a helfand compression"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.exists());
+    let partials = std::fs::read_dir(&dir).unwrap().filter(|e| {
+        e.as_ref()
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .contains("partial")
+    });
+    assert_eq!(partials.count(), 0, "a temporary file was left");
+}

@@ -254,3 +254,25 @@ fn a_recording_never_replaces_an_existing_file_and_an_aborted_one_stays_aside() 
     assert_eq!(Recording::open(&path).unwrap().description().seed, 4);
     only_keep();
 }
+
+/// Issue 19 item 8: `analyse --curves`, `structure` and `report` write through a temporary
+/// name; an existing file that happens to have that name was truncated. It is left alone now.
+#[test]
+fn a_file_with_the_temporary_name_is_not_truncated() {
+    let dir = scratch("temporary-name");
+    let out = dir.join("curves.csv");
+    let partial = helfand_record::partial_path(&out);
+    std::fs::write(&partial, b"someone else's data").unwrap();
+    let e = helfand::files::write_replacing::<helfand::files::OutputFileError>(&out, true, |w| {
+        use std::io::Write;
+        w.write_all(b"new")
+            .map_err(|source| helfand::files::OutputFileError::Write {
+                path: out.clone(),
+                source,
+            })
+    })
+    .unwrap_err();
+    assert!(e.to_string().contains("temporary name"), "{e}");
+    assert_eq!(std::fs::read(&partial).unwrap(), b"someone else's data");
+    assert!(!out.exists());
+}

@@ -189,10 +189,35 @@ fn a_full_disk_says_so_and_recover_saves_the_file() {
     let recovered = partial
         .first()
         .map(|p| helfand(&["recover", p.to_str().unwrap(), saved.to_str().unwrap()]));
+    // recovering into the full disk: said so, and no temporary file left to fill it further
+    let onto_full = helfand(&[
+        "recover",
+        fixture().to_str().unwrap(),
+        mount.join("x.mcap").to_str().unwrap(),
+    ]);
+    let left: Vec<PathBuf> = std::fs::read_dir(&mount)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     unmount();
     assert!(!out.status.success(), "a full disk must fail the run");
     assert!(err.contains("no space left on device"), "{err}");
-    assert!(err.contains("helfand recover"), "{err}");
+    // the file named is the one that exists (issue 19 item 7)
+    let named = partial.first().map(|p| p.display().to_string());
+    assert!(
+        named.is_some_and(|p| err.contains(&format!("helfand recover {p}"))),
+        "{err} {partial:?}"
+    );
+    let onto_err = String::from_utf8_lossy(&onto_full.stderr);
+    assert_eq!(onto_full.status.code(), Some(1), "{onto_err}");
+    assert!(
+        onto_err.contains("no space left on device") && onto_err.contains("nothing was written"),
+        "{onto_err}"
+    );
+    assert_eq!(
+        left, partial,
+        "recover left a temporary file on the full disk"
+    );
     assert!(!target.exists(), "nothing under the asked name");
     assert_eq!(partial.len(), 1, "{partial:?}");
     let recovered = recovered.unwrap();
@@ -231,4 +256,165 @@ fn recover_reports_the_gap_and_analyse_refuses_to_bridge_it() {
         "{out:?}"
     );
     assert_one_line_error(&["analyse", f], "does not bridge a gap");
+}
+
+/// Issue 19 items 4, 5, 7: plans and sizes that would not stop or would abort are refused
+/// before anything is allocated, with a short message.
+#[test]
+fn intervals_and_sizes_that_cannot_finish_or_fit_are_refused() {
+    // ran 12 minutes after SIGINT and SIGTERM (time between snapshots far below t_E)
+    assert_one_line_error(
+        &[
+            "simulate",
+            "--n",
+            "16",
+            "--nu",
+            "0.3",
+            "--collisions-per-disk",
+            "10",
+            "--record",
+            "/tmp/helfand-never-written.mcap",
+            "--snapshot-every-abs",
+            "1e-12",
+        ],
+        "--snapshot-every-abs 1e-12 writes about",
+    );
+    assert!(!std::path::Path::new("/tmp/helfand-never-written.mcap").exists());
+    // capacity overflow (exit 101) and an allocation abort
+    for size in ["18446744073709551615", "100000000000"] {
+        let out = helfand(&[
+            "simulate",
+            "--n",
+            "100",
+            "--record",
+            "/tmp/helfand-never.mcap",
+            "--chunk-size",
+            size,
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains("at most 1073741824 bytes"), "{err}");
+    }
+    // a 40 GB allocation abort
+    assert_one_line_error(
+        &[
+            "structure",
+            fixture().to_str().unwrap(),
+            "--bin-width",
+            "1e-9",
+        ],
+        "--bin-width",
+    );
+    // aborted at 16 GB without the estimate simulate has
+    assert_one_line_error(&["bench", "--n", "1000000000", "--nu", "0.5"], "memory");
+}
+
+#[test]
+fn messages_name_the_real_problem() {
+    // "measure at least inf collisions per disk"
+    assert_one_line_error(&["simulate", "--n", "0"], "at least 2 disks");
+    // 300 digits echoed
+    let out = helfand(&["theory", "--nu", "1e300"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("1e300") && err.len() < 200, "{err}");
+    // Luding's g2 = 1.18e270 at nu = 1e-300
+    assert_one_line_error(&["theory", "--nu", "1e-300"], "below 1e-6");
+    // --branch-seed was ignored without --resume
+    let out = helfand(&[
+        "simulate",
+        "--n",
+        "64",
+        "--branch-seed",
+        "3",
+        "--collisions-per-disk",
+        "5",
+    ]);
+    assert!(!out.status.success(), "--branch-seed without --resume ran");
+    // "N = 2" was suggested, then refused
+    let out = helfand(&["simulate", "--n", "3", "--lattice", "triangular"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && !err.contains("N = 2"), "{err}");
+    // "the recording's times are damaged" for an option out of range
+    let out = helfand(&["analyse", fixture().to_str().unwrap(), "--dt-abs", "1e-300"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        !err.contains("damaged") && err.contains("--dt-abs"),
+        "{err}"
+    );
+}
+
+#[test]
+fn recover_into_a_folder_is_refused_before_it_writes() {
+    let dir = scratch("recover-into-folder");
+    std::fs::create_dir_all(dir.join("adir")).unwrap();
+    let (f, d) = (fixture(), dir.join("adir"));
+    assert_one_line_error(
+        &[
+            "recover",
+            f.to_str().unwrap(),
+            d.to_str().unwrap(),
+            "--force",
+        ],
+        "is a folder",
+    );
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        1,
+        "a temporary file was left"
+    );
+}
+
+/// Issue 19 item 4: after SIGTERM, `--trajectories 100000` went on starting trajectories and
+/// printed "stopped before measuring" 36 568 times over 30 s. The batch now stops at once.
+#[cfg(unix)]
+#[test]
+fn sigterm_stops_a_batch_of_trajectories_at_once() {
+    use std::io::{BufRead, BufReader};
+    let dir = scratch("sigterm-batch");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args([
+            "simulate",
+            "--n",
+            "64",
+            "--collisions-per-disk",
+            "20",
+            "--trajectories",
+            "100000",
+            "--record-dir",
+        ])
+        .arg(dir.join("runs"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    // the batch is running once a trajectory has finished
+    let first = lines.next().unwrap().unwrap();
+    assert!(first.starts_with("seed "), "{first}");
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{rest:?}");
+    let per_seed = rest.iter().filter(|l| l.starts_with("seed ")).count();
+    let not_started = rest.iter().find(|l| l.contains("were not started"));
+    assert!(
+        not_started.is_some(),
+        "{:?}",
+        &rest[rest.len().saturating_sub(5)..]
+    );
+    // only the trajectories already running (and those that started before the signal was
+    // handled) report; the rest of the 100 000 never start
+    assert!(
+        per_seed < 50_000,
+        "{per_seed} trajectories reported after SIGTERM"
+    );
+    eprintln!(
+        "after SIGTERM: {per_seed} lines, then {}",
+        not_started.unwrap()
+    );
 }

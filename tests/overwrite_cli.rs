@@ -251,3 +251,200 @@ fn recover_never_writes_over_its_input_or_an_existing_file_without_force() {
     ok(&dir, &["verify", "out.mcap"]);
     assert_eq!(names(&dir), ["cut.mcap", "out.mcap", "recordings"]);
 }
+
+/// Issue 19 item 1: `--record-dir DIR --force` replaced the recording being branched from when
+/// it was DIR/seed-S.mcap (a 414 826-byte parent became a 33 KB branch).
+#[test]
+fn record_dir_force_never_replaces_the_recording_being_resumed() {
+    let dir = temp_dir("branch-over-parent");
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--n",
+            "64",
+            "--collisions-per-disk",
+            "20",
+            "--record",
+            "p.mcap",
+        ],
+    );
+    std::fs::create_dir_all(dir.join("bd")).unwrap();
+    std::fs::copy(dir.join("recordings/p.mcap"), dir.join("bd/seed-1.mcap")).unwrap();
+    // and a hard link to it under another seed's name
+    std::fs::hard_link(dir.join("bd/seed-1.mcap"), dir.join("bd/seed-2.mcap")).unwrap();
+    let parent = std::fs::read(dir.join("bd/seed-1.mcap")).unwrap();
+    for seed in ["1", "2"] {
+        let err = fails(
+            &dir,
+            &[
+                "simulate",
+                "--resume",
+                "bd/seed-1.mcap",
+                "--branch-seed",
+                seed,
+                "--trajectories",
+                "2",
+                "--record-dir",
+                "bd",
+                "--force",
+                "--collisions-per-disk",
+                "10",
+            ],
+        );
+        assert!(err.contains("is the recording being resumed"), "{err}");
+        assert_eq!(std::fs::read(dir.join("bd/seed-1.mcap")).unwrap(), parent);
+        assert_eq!(names(&dir.join("bd")), ["seed-1.mcap", "seed-2.mcap"]);
+    }
+}
+
+/// Issue 19 item 2: "the same file" is the same device and inode: a hard link of an input is
+/// the input (a path comparison let `--force` destroy it).
+#[test]
+fn a_hard_link_of_an_input_is_the_input() {
+    let dir = temp_dir("hard-links");
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--n",
+            "64",
+            "--collisions-per-disk",
+            "50",
+            "--record",
+            "a.mcap",
+        ],
+    );
+    let a = dir.join("recordings/a.mcap");
+    let good = std::fs::read(&a).unwrap();
+    std::fs::create_dir_all(dir.join("d")).unwrap();
+    std::fs::hard_link(&a, dir.join("d/a.mcap")).unwrap();
+    let cases: [&[&str]; 4] = [
+        &[
+            "simulate",
+            "--resume",
+            "recordings/a.mcap",
+            "--record",
+            "d/a.mcap",
+            "--force",
+            "--collisions-per-disk",
+            "5",
+        ],
+        &[
+            "analyse",
+            "recordings/a.mcap",
+            "--curves",
+            "d/a.mcap",
+            "--force",
+        ],
+        &["recover", "recordings/a.mcap", "d/a.mcap", "--force"],
+        &[
+            "structure",
+            "recordings/a.mcap",
+            "--csv",
+            "d/a.mcap",
+            "--force",
+        ],
+    ];
+    for args in cases {
+        let err = fails(&dir, args);
+        assert!(
+            err.contains("input")
+                || err.contains("being resumed")
+                || err.contains("different file"),
+            "{args:?}: {err}"
+        );
+        assert_eq!(
+            std::fs::read(&a).unwrap(),
+            good,
+            "{args:?} changed the input"
+        );
+        assert_eq!(std::fs::read(dir.join("d/a.mcap")).unwrap(), good);
+    }
+    // one file named twice through a hard link is one trajectory, not two
+    let err = fails(&dir, &["analyse", "recordings/a.mcap", "d/a.mcap"]);
+    assert!(err.contains("are the same file"), "{err}");
+}
+
+/// Issue 19 item 2 with a bind mount (needs root; skipped with a message otherwise): the same
+/// file reached through another mount point.
+#[test]
+fn a_bind_mount_of_an_input_is_the_input() {
+    let dir = temp_dir("bind-mount");
+    ok(
+        &dir,
+        &[
+            "simulate",
+            "--n",
+            "64",
+            "--collisions-per-disk",
+            "50",
+            "--record",
+            "a.mcap",
+        ],
+    );
+    let (s, d) = (dir.join("recordings"), dir.join("d"));
+    std::fs::create_dir_all(&d).unwrap();
+    let mounted = std::process::Command::new("mount")
+        .arg("--bind")
+        .arg(&s)
+        .arg(&d)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("skipped: cannot bind-mount here (needs root)");
+        return;
+    }
+    let good = std::fs::read(s.join("a.mcap")).unwrap();
+    let cases: [&[&str]; 3] = [
+        &[
+            "simulate",
+            "--resume",
+            "recordings/a.mcap",
+            "--record",
+            "d/a.mcap",
+            "--force",
+            "--collisions-per-disk",
+            "5",
+        ],
+        &[
+            "analyse",
+            "recordings/a.mcap",
+            "--curves",
+            "d/a.mcap",
+            "--force",
+        ],
+        &["recover", "recordings/a.mcap", "d/a.mcap", "--force"],
+    ];
+    let mut errors = Vec::new();
+    for args in cases {
+        let out = run(
+            &dir,
+            &args.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+        );
+        errors.push((
+            args,
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        ));
+        if std::fs::read(s.join("a.mcap")).unwrap() != good {
+            break;
+        }
+    }
+    let intact = std::fs::read(s.join("a.mcap")).unwrap() == good;
+    let _ = std::process::Command::new("umount").arg(&d).status();
+    assert!(
+        intact,
+        "an input was destroyed through a bind mount: {errors:?}"
+    );
+    for (args, code, err) in errors {
+        assert_eq!(code, Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("input")
+                || err.contains("being resumed")
+                || err.contains("different file"),
+            "{args:?}: {err}"
+        );
+    }
+}

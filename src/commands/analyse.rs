@@ -172,19 +172,18 @@ fn snapshot_fingerprint(s: &Snapshot) -> u64 {
 /// Refuses an input named twice (under any spelling) and two recordings of the same run (see
 /// [`same_start`]), naming both files: they are not independent trajectories.
 fn refuse_duplicates(files: &[PathBuf], recordings: &[Recording]) -> Result<()> {
-    let mut canonical: Vec<PathBuf> = Vec::with_capacity(files.len());
     for (i, f) in files.iter().enumerate() {
-        let c = f
-            .canonicalize()
-            .with_context(|| format!("cannot read {}", f.display()))?;
-        if let Some(j) = canonical.iter().position(|d| *d == c) {
+        // by device and inode: a hard link or a bind mount of a file is that file
+        if let Some(j) = files[..i]
+            .iter()
+            .position(|d| helfand_record::same_file(d, f))
+        {
             bail!(
                 "{} and {} are the same file: one trajectory cannot count twice",
                 files[j].display(),
                 f.display()
             );
         }
-        canonical.push(c);
         let d = recordings[i].description();
         if let Some(j) = recordings[..i]
             .iter()

@@ -166,6 +166,19 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
                 None => e,
             }
         })?;
+        // the estimate `simulate` checks, before anything is allocated (10⁹ disks aborted on
+        // allocation at 16 GB)
+        let options = EngineOptions {
+            cell_occupancy: args.cell_occupancy,
+        };
+        let needed = helfand_engine::estimated_memory_bytes(&config, options).map_err(cli_error)?;
+        if let Err(e) = helfand::check_memory(needed, helfand::available_memory_bytes()) {
+            bail!(
+                "--n {n}: this state needs about {} of memory but only {} is available (MemAvailable in /proc/meminfo); time fewer disks",
+                helfand::human_bytes(e.needed),
+                helfand::human_bytes(e.available)
+            );
+        }
     } else if let Some(&(smallest, _)) = STATES.iter().min_by_key(|s| s.0) {
         if args.max_n < smallest {
             bail!(

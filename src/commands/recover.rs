@@ -18,6 +18,14 @@ pub struct RecoverArgs {
 }
 
 pub fn run(args: RecoverArgs) -> Result<ExitCode> {
+    // with --force the rename onto a folder would fail only after the whole copy
+    if args.out.is_dir() {
+        anyhow::bail!(
+            "OUT {} is a folder; recover writes one FILE.mcap (e.g. {})",
+            args.out.display(),
+            args.out.join("recovered.mcap").display()
+        );
+    }
     crate::output::check_output(
         &args.out,
         "OUT",
@@ -58,10 +66,11 @@ pub fn run(args: RecoverArgs) -> Result<ExitCode> {
             r.unreplayable_events
         );
     }
-    match (r.input_problem, r.damaged.is_empty()) {
-        (None, _) => println!("the input was read to its end"),
-        (Some(p), true) => println!("input problem: {p}"),
-        (Some(_), false) => {}
+    for note in &r.notes {
+        println!("note: {note}");
+    }
+    if r.input_problem.is_none() {
+        println!("the input was read to its end");
     }
     Ok(ExitCode::SUCCESS)
 }

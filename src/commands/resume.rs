@@ -3,7 +3,7 @@
 use super::simulate::SimulateArgs;
 use anyhow::{bail, Context, Result};
 use helfand::RunStart;
-use helfand_engine::{CalendarQueue, Lattice, Simulation};
+use helfand_engine::Lattice;
 use helfand_record::{Continuation, EndReason, ParentRun, Recording, SnapshotKind};
 
 /// Reads the end of the recording `--resume` names and makes `args` a run that continues it:
@@ -12,6 +12,10 @@ use helfand_record::{Continuation, EndReason, ParentRun, Recording, SnapshotKind
 /// cannot be exact.
 pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
     let Some(given) = args.resume.clone() else {
+        // clap's `requires` does not fire for it (the flag was silently ignored)
+        if let Some(seed) = args.branch_seed {
+            bail!("--branch-seed {seed} branches a recorded run: it needs --resume REC.mcap");
+        }
         return Ok(());
     };
     if args.trajectories > 1 && args.branch_seed.is_none() {
@@ -25,11 +29,8 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
     let rec = Recording::open(&path)?;
     if let Some(out) = &args.record {
         let out = super::record::resolve_path(out)?;
-        let same = match (path.canonicalize(), out.canonicalize()) {
-            (Ok(a), Ok(b)) => a == b,
-            _ => false,
-        };
-        if same {
+        // by device and inode: a hard link or a bind mount of the input is the input
+        if helfand_record::same_file(&path, &out) {
             bail!(
                 "--record {} is the recording being resumed; record the continuation into a new file",
                 out.display()
@@ -50,6 +51,13 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
     let end = rec
         .end_state()
         .with_context(|| format!("cannot read the end of {}", path.display()))?;
+    // the checks `verify` makes on the same state: a run never continues from one it rejects
+    helfand_record::check_end_state(&rec, &end).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: {e}; not resumed (`helfand verify` checks the whole file; `helfand recover` copies it without the checkpoint, to continue from its last snapshot)",
+            path.display()
+        )
+    })?;
     let (start, continuation, index, time) = match (end.checkpoint, end.last_snapshot) {
         (_, Some(s)) if args.branch_seed.is_some() => {
             check_disks(&path, s.snapshot.positions.len(), d.n)?;
@@ -72,13 +80,6 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
                     d.box_size
                 );
             }
-            // checked here, so a damaged checkpoint is reported as such, not as a failed run
-            Simulation::<CalendarQueue>::from_checkpoint(&c).map_err(|e| {
-                anyhow::anyhow!(
-                    "{}: its engine checkpoint is damaged ({e}); `helfand verify` checks the file",
-                    path.display()
-                )
-            })?;
             let (index, time) = (c.collisions, c.time());
             (
                 RunStart::Checkpoint(Box::new(c)),

@@ -172,7 +172,7 @@ impl SimulateArgs {
         }
     }
 
-    fn snapshot_every_abs(&self) -> Option<f64> {
+    pub fn snapshot_every_abs(&self) -> Option<f64> {
         let every = match (self.snapshot_every_te, self.snapshot_every_abs) {
             (Some(t_te), _) => Span::EnskogTimes(t_te),
             (None, Some(t)) => Span::Absolute(t),
@@ -381,6 +381,20 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         .map(|k| args.seed.checked_add(k))
         .collect::<Option<_>>()
         .context("--seed + --trajectories overflows")?;
+    // `--force` replaces seed-S.mcap files: never the recording the branches start from
+    // (also under another name: a hard link or a bind mount of it)
+    if let Some(parent) = args.resume.as_deref().map(super::record::find_recording) {
+        for &seed in &seeds {
+            let path = dir.join(format!("seed-{seed}.mcap"));
+            if helfand_record::same_file(&path, &parent) {
+                bail!(
+                    "--record-dir {}: {} is the recording being resumed; branch into another folder",
+                    dir.display(),
+                    path.display()
+                );
+            }
+        }
+    }
     // every trajectory has the same size; as many run at once as rayon has threads
     let concurrent = rayon::current_num_threads().min(seeds.len());
     check_memory(
@@ -388,9 +402,14 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
         &args.spec(args.seed, Some(&dir.join("estimate"))),
         concurrent,
     )?;
-    let runs: Vec<Result<RunReport>> = seeds
+    let stop = super::record::stop_flag()?;
+    let runs: Vec<Result<Option<RunReport>>> = seeds
         .par_iter()
         .map(|&seed| {
+            // after SIGINT/SIGTERM no trajectory starts: the batch stops with the running ones
+            if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                return Ok(None);
+            }
             let path = dir.join(format!("seed-{seed}.mcap"));
             // recorded under a hidden staging name (not *.mcap) and moved to seed-S.mcap only
             // when it measured: with --force, a run stopped before measuring must not have
@@ -428,10 +447,17 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
                     path.display()
                 );
             }
-            Ok(run)
+            Ok(Some(run))
         })
         .collect();
-    let runs: Vec<RunReport> = runs.into_iter().collect::<Result<_>>()?;
+    let runs: Vec<Option<RunReport>> = runs.into_iter().collect::<Result<_>>()?;
+    let not_started: Vec<u64> = seeds
+        .iter()
+        .zip(&runs)
+        .filter(|(_, r)| r.is_none())
+        .map(|(&seed, _)| seed)
+        .collect();
+    let runs: Vec<RunReport> = runs.into_iter().flatten().collect();
     // a run interrupted before its measurement phase measured nothing (its Z is NaN) and its
     // recording holds no measurement phase: it is left out of the mean and named
     let unmeasured: Vec<u64> = runs
@@ -452,6 +478,7 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
     if args.json {
         let value = json!({
             "trajectories": runs.len(),
+            "trajectories_not_started": not_started.len(),
             "trajectories_measured": z.len(),
             "record_dir": dir.display().to_string(),
             "z_virial_mean": mean,
@@ -481,8 +508,15 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
             println!("analyse them with: helfand analyse {}", dir.display());
         }
     }
-    if runs.iter().any(RunReport::interrupted) {
+    if runs.iter().any(RunReport::interrupted) || !not_started.is_empty() {
         eprintln!("interrupted: the runs stopped early; every recording kept is complete");
+        if !not_started.is_empty() {
+            eprintln!(
+                "{} of the {} trajectories were not started (no recording of their seeds)",
+                not_started.len(),
+                seeds.len()
+            );
+        }
         if !unmeasured.is_empty() {
             let seeds: Vec<String> = unmeasured.iter().map(u64::to_string).collect();
             eprintln!(

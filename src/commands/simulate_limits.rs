@@ -11,12 +11,21 @@ use helfand_engine::MIN_PACKING;
 /// measurement message per sample (10⁷ samples: ~6 GB).
 pub const MAX_SAMPLES: f64 = 1e7;
 
+/// Most snapshots one recorded run may write: each holds every disk (~40 bytes a disk), and
+/// between two events the engine writes every snapshot that falls there, so an interval far
+/// below the time between collisions makes a run that crawls and fills the disk.
+pub const MAX_SNAPSHOTS: f64 = 1e6;
+
 /// Checks the measurement phase: its expected collisions (a disk collides once per t_E on
 /// average, so a span of T is N·T/(2 t_E) collisions) and its samples.
 pub fn check(args: &SimulateArgs) -> Result<()> {
     // the engine refuses such a nu itself (with its reason; NaN is refused by the parser)
     if args.nu < MIN_PACKING {
         return Ok(());
+    }
+    if args.n < 2 {
+        // the engine says so too, but only after the plan's arithmetic has divided by N
+        bail!("--n {}: a run needs at least 2 disks", args.n);
     }
     let t_e = Enskog::henderson(args.nu).mean_free_time;
     let n = args.n as f64;
@@ -67,6 +76,27 @@ pub fn check(args: &SimulateArgs) -> Result<()> {
             shortest(MAX_SAMPLES)
         );
     }
+    if let Some(every) = args.snapshot_every_abs() {
+        // the equilibration counts too when it is recorded
+        let recorded = if args.record_equilibration {
+            time + args.equilibrate() * t_e
+        } else {
+            time
+        };
+        let snapshots = recorded / every;
+        if snapshots > MAX_SNAPSHOTS {
+            let every_arg = match args.snapshot_every_te {
+                Some(t) => format!("--snapshot-every {}", shortest(t)),
+                None => format!("--snapshot-every-abs {}", shortest(every)),
+            };
+            bail!(
+                "{every_arg} writes about {} snapshots over the recorded run ({what}), more than \
+                 {} (each holds every disk): use a larger interval",
+                estimate(snapshots),
+                shortest(MAX_SNAPSHOTS)
+            );
+        }
+    }
     if samples > 10.0 * collisions {
         eprintln!(
             "warning: {sample_arg} takes about {} samples for about {} collisions: far more \
@@ -80,7 +110,7 @@ pub fn check(args: &SimulateArgs) -> Result<()> {
 
 /// A float in its shortest round-trip form, with an exponent when it is very large or small
 /// (1e-9, 0.05, 37, 1e7).
-fn shortest(x: f64) -> String {
+pub fn shortest(x: f64) -> String {
     if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
         format!("{x:e}")
     } else {

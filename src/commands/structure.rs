@@ -173,6 +173,9 @@ pub(crate) fn recording_clock(
     ))
 }
 
+/// Most bins of g(r) and g₆(r) (each frame keeps its curves: 10⁶ bins are ~50 MB a frame).
+const MAX_BINS: f64 = 1e6;
+
 pub fn run(args: StructureArgs) -> Result<ExitCode> {
     let path = super::record::find_recording(&args.file);
     let recording = Recording::open(&path)?;
@@ -236,6 +239,16 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
         }
     }
 
+    // g(r) holds a few numbers per bin and frame: 1e-9 asked for 40 GB and aborted
+    let bins = 0.5 * lx.min(ly) / args.bin_width;
+    if bins > MAX_BINS {
+        bail!(
+            "--bin-width {} makes about {} bins up to half the box ({}), more than {MAX_BINS:e}; choose a wider bin",
+            short(args.bin_width),
+            short(bins.round()),
+            short(0.5 * lx.min(ly))
+        );
+    }
     let options = StructureOptions {
         bin_width: args.bin_width,
         ..StructureOptions::default()

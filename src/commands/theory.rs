@@ -4,6 +4,7 @@ use crate::args::positive;
 use anyhow::{bail, Result};
 use clap::Args;
 use helfand_engine::theory::{Enskog, LudingParams, NU_MAX};
+use helfand_engine::MIN_PACKING;
 use serde_json::json;
 use std::process::ExitCode;
 
@@ -37,10 +38,19 @@ fn values(e: &Enskog) -> serde_json::Value {
 }
 
 pub fn run(args: TheoryArgs) -> Result<ExitCode> {
+    let shortest = super::simulate_limits::shortest;
     if args.nu >= NU_MAX {
         bail!(
             "invalid --nu: {} is not below close packing {NU_MAX:.6}",
-            args.nu
+            shortest(args.nu)
+        );
+    }
+    // Luding's merging term m(ν)·P_dense/(2ν) grows as 1/ν: at ν = 1e-300 it made g₂ᴸ = 1e270
+    if args.nu < MIN_PACKING {
+        bail!(
+            "invalid --nu: {} is below {MIN_PACKING:e}, the most dilute state helfand simulates; there Henderson's g2 is 1 within {:.0e} and Luding's g2 formula is meaningless (its merging term grows as 1/nu)",
+            shortest(args.nu),
+            2.0 * MIN_PACKING
         );
     }
     let params = LudingParams {
