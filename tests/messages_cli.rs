@@ -314,9 +314,19 @@ fn messages_name_the_real_problem() {
     // "measure at least inf collisions per disk"
     assert_one_line_error(&["simulate", "--n", "0"], "at least 2 disks");
     // 300 digits echoed
-    let out = helfand(&["theory", "--nu", "1e300"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("1e300") && err.len() < 200, "{err}");
+    let f = fixture();
+    for args in [
+        &["theory", "--nu", "1e300"][..],
+        &["simulate", "--nu", "1e300"],
+        &["structure", f.to_str().unwrap(), "--bin-width", "1e300"],
+    ] {
+        let out = helfand(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("1e300") && !err.contains("0000000000"),
+            "{args:?}: {err}"
+        );
+    }
     // Luding's g2 = 1.18e270 at nu = 1e-300
     assert_one_line_error(&["theory", "--nu", "1e-300"], "below 1e-6");
     // --branch-seed was ignored without --resume

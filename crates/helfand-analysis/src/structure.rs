@@ -339,7 +339,7 @@ pub fn pair_correlation(
     }
     if !(bin_width > 0.0 && bin_width.is_finite()) {
         return Err(StructureError::Configuration(format!(
-            "bin width {bin_width} is not positive and finite"
+            "bin width {bin_width:?} is not positive and finite"
         )));
     }
     let [lx, ly] = box_size;
@@ -347,7 +347,7 @@ pub fn pair_correlation(
     let bins = (r_max / bin_width).floor() as usize;
     if bins == 0 {
         return Err(StructureError::Configuration(format!(
-            "bin width {bin_width} is larger than half the box"
+            "bin width {bin_width:?} is larger than half the box"
         )));
     }
     let mut pairs = vec![0u64; bins];

@@ -194,7 +194,8 @@ impl SystemConfig {
             return Err(EngineError::config(
                 "nu",
                 format!(
-                    "{} is not below {}, the limit of a {} lattice",
+                    // Debug: 1e300 prints as 1e300, not as 301 digits
+                    "{:?} is not below {}, the limit of a {} lattice",
                     self.nu, limit, self.lattice
                 ),
             ));
