@@ -372,15 +372,20 @@ impl Replay {
         let (r, dv) = (c.r_ij, c.dv_i);
         let r2 = r[0] * r[0] + r[1] * r[1];
         let b = (vi[0] - vj[0]) * r[0] + (vi[1] - vj[1]) * r[1];
-        let elastic = -b / r2;
-        let s = (dv[0] * r[0] + dv[1] * r[1]) / r2;
-        let across = (dv[0] * r[1] - dv[1] * r[0]).abs() / r2.sqrt();
-        let tol = TOLERANCE * elastic.max(1.0);
+        // without a square root or a division on the hot path: with |r|² = 1 within 2·10⁻⁹,
+        // |s − elastic| = |δv·r + b|/|r|² and the part across r is |δv × r|/|r| to 10⁻⁹
+        let tol = TOLERANCE * (-b).max(r2);
+        let along = dv[0] * r[0] + dv[1] * r[1];
+        let across = (dv[0] * r[1] - dv[1] * r[0]).abs();
         // written as "within" so that NaN fails
-        let contact = (r2.sqrt() - 1.0).abs() <= TOLERANCE;
-        if contact && b < 0.0 && (s - elastic).abs() <= tol && across <= tol {
+        if (r2 - 1.0).abs() <= 2.0 * TOLERANCE
+            && b < 0.0
+            && (along + b).abs() <= tol
+            && across <= tol
+        {
             return Ok(());
         }
+        let (s, elastic) = (along / r2, -b / r2);
         Err(self.invalid(
             c,
             format!(
