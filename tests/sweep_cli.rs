@@ -474,3 +474,63 @@ fn reproduce_paper_states_its_cost_and_asks_for_yes() {
     assert!(err.contains("pass --yes"), "{err}");
     assert!(!a.exists(), "nothing planned or started without --yes");
 }
+
+/// Issue 19 items 6–8: two `sweep run --all` at once run each task once (a lock file claims
+/// it); a result file that differs from the plan is named as such when collected; a task file
+/// of a future version is refused, not collected.
+#[test]
+fn concurrent_runs_share_the_tasks_and_odd_task_files_are_named() {
+    let a = scratch("sweep-concurrent");
+    let mut plan = vec!["sweep", "plan", s(&a)];
+    plan.extend(GRID);
+    ok(&plan);
+    let spawn = || {
+        Command::new(env!("CARGO_BIN_EXE_helfand"))
+            .args(["sweep", "run", s(&a), "--all", "--jobs", "1"])
+            .stderr(Stdio::piped())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let (one, two) = (spawn(), spawn());
+    let mut ran = 0;
+    for child in [one, two] {
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{err}");
+        // "K tasks in T s of wall time" (or "… already finished, running the other K")
+        for line in err.lines() {
+            if let Some((k, _)) = line.split_once(" tasks in ") {
+                ran += k.trim().parse::<usize>().unwrap();
+            }
+        }
+    }
+    assert_eq!(ran, 4, "the 4 tasks ran {ran} times over the two processes");
+    let names: Vec<String> = std::fs::read_dir(a.join("tasks"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!names.iter().any(|n| n.ends_with(".lock")), "{names:?}");
+    ok(&["sweep", "collect", s(&a)]);
+    // a result of another task under task 0's name: "missing 1 tasks: 0" said no more
+    let mut files: Vec<_> = names.iter().map(|n| a.join("tasks").join(n)).collect();
+    files.sort();
+    let (first, second) = (files[0].clone(), files[1].clone());
+    let keep = std::fs::read(&first).unwrap();
+    std::fs::copy(&second, &first).unwrap();
+    let out = helfand(&["sweep", "collect", s(&a)]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("differs from the plan"), "{err}");
+    // a future version is refused with what to do
+    let mut v: serde_json::Value = serde_json::from_slice(&keep).unwrap();
+    v["version"] = serde_json::json!(2);
+    std::fs::write(&first, v.to_string()).unwrap();
+    let out = helfand(&["sweep", "collect", s(&a)]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("version 2") && err.contains("reads helfand-sweep-task version 1"),
+        "{err}"
+    );
+}

@@ -400,7 +400,78 @@ fn read_result(dir: &Path, task: &Task) -> Result<Option<TaskResult>> {
             task.index
         )
     })?;
+    // a result of another format or version is not read as this one's (a future version was
+    // collected as if it were version 1)
+    if result.format != sweep::TASK_FORMAT || result.version != sweep::FORMAT_VERSION {
+        bail!(
+            "{} is {} version {} (written by helfand {}); this helfand reads {} version {}: collect it with that helfand, or delete it to rerun task {}",
+            path.display(),
+            result.format,
+            result.version,
+            result.helfand_version,
+            sweep::TASK_FORMAT,
+            sweep::FORMAT_VERSION,
+            task.index
+        );
+    }
     Ok((result.task == *task).then_some(result))
+}
+
+/// A claim on a task by one `sweep run` process: `DIR/tasks/RESULT.lock`, created atomically
+/// (`create_new`), holding the claimant's process id; removed when the task ends. Two
+/// concurrent `sweep run --all` ran every task twice; now each task is run by one of them. A
+/// lock whose process is gone (killed) is stale and taken over.
+struct TaskLock(PathBuf);
+
+impl TaskLock {
+    /// The lock of `task`, or `None` if another living process holds it.
+    fn claim(dir: &Path, task: &Task) -> Result<Option<TaskLock>> {
+        let path = dir
+            .join("tasks")
+            .join(format!("{}.lock", task.result_name()));
+        if let Some(folder) = path.parent() {
+            std::fs::create_dir_all(folder)
+                .with_context(|| format!("cannot create {}", folder.display()))?;
+        }
+        for _ in 0..2 {
+            match std::fs::File::options()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    writeln!(f, "{}", std::process::id())
+                        .with_context(|| format!("cannot write {}", path.display()))?;
+                    return Ok(Some(TaskLock(path)));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|t| t.trim().parse::<u32>().ok());
+                    // alive unless its /proc entry is gone (where /proc exists at all); a lock
+                    // being written (no id yet) is alive too
+                    let gone = holder.is_some_and(|pid| {
+                        Path::new("/proc/self").exists()
+                            && !Path::new(&format!("/proc/{pid}")).exists()
+                    });
+                    if !gone {
+                        return Ok(None);
+                    }
+                    let _ = std::fs::remove_file(&path);
+                }
+                Err(e) => {
+                    return Err(e).with_context(|| format!("cannot create {}", path.display()))
+                }
+            }
+        }
+        Ok(None)
+    }
+}
+
+impl Drop for TaskLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
 }
 
 fn run_command(a: RunArgs) -> Result<ExitCode> {
@@ -439,6 +510,17 @@ fn run_command(a: RunArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
+    // the estimate `run --all` and `simulate` check, before anything is allocated
+    if let Ok(bytes) = task.spec().estimated_memory_bytes() {
+        helfand::check_memory(bytes, helfand::available_memory_bytes())?;
+    }
+    let Some(_lock) = TaskLock::claim(&a.dir, task)? else {
+        eprintln!(
+            "task {index} is being run by another `sweep run` of {}",
+            a.dir.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    };
     let stop = super::record::stop_flag()?;
     match run_and_write(&a.dir, &plan, task, &stop)? {
         Some(r) => {
@@ -547,6 +629,7 @@ fn run_unfinished(dir: &Path, plan: &SweepPlan, jobs: Option<u32>) -> Result<boo
     // one worker per job, each taking the next task of the list (largest first) when it is
     // free: a parallel iterator would split the list in halves and start one worker mid-list
     let next = AtomicUsize::new(0);
+    let claimed_elsewhere = AtomicUsize::new(0);
     let outcome: Mutex<Vec<Result<bool>>> = Mutex::new(Vec::new());
     pool.scope(|scope| {
         for _ in 0..jobs.min(todo.len()) {
@@ -556,7 +639,27 @@ fn run_unfinished(dir: &Path, plan: &SweepPlan, jobs: Option<u32>) -> Result<boo
                 if stop.load(Ordering::Relaxed) {
                     break;
                 }
-                let r = run_and_write(dir, plan, task, &stop);
+                // another `sweep run` may hold it, or have finished it since the list was made
+                let lock = match TaskLock::claim(dir, task) {
+                    Ok(Some(lock)) => lock,
+                    Ok(None) => {
+                        claimed_elsewhere.fetch_add(1, Ordering::Relaxed);
+                        continue;
+                    }
+                    Err(e) => {
+                        outcome.lock().expect("outcome lock").push(Err(e));
+                        continue;
+                    }
+                };
+                let r = match read_result(dir, task) {
+                    Ok(Some(_)) => {
+                        claimed_elsewhere.fetch_add(1, Ordering::Relaxed);
+                        continue;
+                    }
+                    Ok(None) => run_and_write(dir, plan, task, &stop),
+                    Err(e) => Err(e),
+                };
+                drop(lock);
                 if let Ok(Some(_)) = &r {
                     let mut k = finished.lock().expect("progress lock");
                     *k += 1;
@@ -586,7 +689,14 @@ fn run_unfinished(dir: &Path, plan: &SweepPlan, jobs: Option<u32>) -> Result<boo
             "{ran} tasks finished and were kept; rerun to resume"
         )));
     }
-    if ran < todo.len() {
+    let elsewhere = claimed_elsewhere.into_inner();
+    if elsewhere > 0 {
+        eprintln!(
+            "{elsewhere} tasks were left to another `sweep run` of {} that had claimed or finished them",
+            dir.display()
+        );
+    }
+    if ran + elsewhere < todo.len() {
         eprintln!(
             "interrupted: {} of {} tasks finished and are kept in {}; rerun the same command to resume",
             done + ran,
@@ -655,8 +765,24 @@ fn collect(dir: &Path, plan: &SweepPlan, partial: bool) -> Result<ExitCode> {
             .iter()
             .map(|i| i.to_string())
             .collect();
+        // a result file that is there but of another task (an earlier plan) is not this one's
+        let stale: Vec<String> = summary
+            .missing_tasks
+            .iter()
+            .filter(|&&i| task_path(dir, &plan.tasks[i]).exists())
+            .map(|i| i.to_string())
+            .collect();
+        let why = if stale.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " ({} of them, task {}, has a result file of a task that differs from the plan, e.g. of an earlier plan: it is rerun)",
+                stale.len(),
+                stale.join(",")
+            )
+        };
         eprintln!(
-            "missing {} tasks: {}",
+            "missing {} tasks: {}{why}",
             summary.missing_tasks.len(),
             list.join(",")
         );
