@@ -6,9 +6,9 @@
 mod common;
 
 use common::{assert_one_line_error, ok, scratch};
-use helfand::{run_one, RunSpec, Span};
 use helfand_analysis::{combine, Analysis, AnalysisOptions, Interval, ReplayObserver, Transport};
 use helfand_engine::{Lattice, SystemConfig};
+use helfand_study::{run_one, RunSpec, Span};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -191,6 +191,40 @@ fn fit_plot_report_on_a_tiny_sweep() {
         before
     );
     ok(&["plot", d, "--out", f, "--force", "--format", "svg"]);
+    // issue 19: a state whose states/*.json is damaged (then missing) was dropped from the
+    // curve figures without a word
+    let states: Vec<_> = std::fs::read_dir(dir.join("states"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    // a state of the curve figures: the N with the most densities (the largest on a tie)
+    let n_of = |p: &std::path::PathBuf| -> usize {
+        let name = p.file_name().unwrap().to_str().unwrap();
+        name[1..name.find('-').unwrap()].parse().unwrap()
+    };
+    let count = |n: usize| states.iter().filter(|p| n_of(p) == n).count();
+    let curve_n = states
+        .iter()
+        .map(n_of)
+        .max_by_key(|&n| (count(n), n))
+        .unwrap();
+    let victim = states.iter().find(|p| n_of(p) == curve_n).unwrap().clone();
+    let kept = std::fs::read(&victim).unwrap();
+    for damage in [Some(&b"{\"not\": "[..]), None] {
+        match damage {
+            Some(bytes) => std::fs::write(&victim, bytes).unwrap(),
+            None => std::fs::remove_file(&victim).unwrap(),
+        }
+        let out = common::helfand(&["plot", d, "--out", f, "--force", "--format", "svg"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        assert!(
+            err.contains("is left out of the curve figures")
+                && err.contains(victim.file_name().unwrap().to_str().unwrap()),
+            "{err}"
+        );
+    }
+    std::fs::write(&victim, kept).unwrap();
 
     // report: every item has a verdict or "not measured"; figures linked
     let md_path = dir.join("REPRODUCTION.md");
@@ -239,10 +273,10 @@ fn fit_plot_report_on_a_tiny_sweep() {
 
     // the library entry point of `helfand reproduce`
     let out = dir.join("repro-out");
-    let r = helfand::reproduction::write_reproduction(&dir, &out, false).unwrap();
+    let r = helfand_study::reproduction::write_reproduction(&dir, &out, false).unwrap();
     assert!(r.markdown.exists() && out.join("figures/fig08-heat-ratio.svg").exists());
-    assert!(helfand::reproduction::write_reproduction(&dir, &out, false).is_err());
-    helfand::reproduction::write_reproduction(&dir, &out, true).unwrap();
+    assert!(helfand_study::reproduction::write_reproduction(&dir, &out, false).is_err());
+    helfand_study::reproduction::write_reproduction(&dir, &out, true).unwrap();
     remove_unless_kept(&dir);
 }
 

@@ -38,7 +38,7 @@ fn values(e: &Enskog) -> serde_json::Value {
 }
 
 pub fn run(args: TheoryArgs) -> Result<ExitCode> {
-    let shortest = super::simulate_limits::shortest;
+    let shortest = crate::shared::shortest;
     if args.nu >= NU_MAX {
         bail!(
             "invalid --nu: {} is not below close packing {NU_MAX:.6}",
