@@ -374,6 +374,18 @@ fn run_command(a: RunArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
+    // the estimate `run --all` and `simulate` check, before anything is allocated
+    if let Ok(bytes) = task.spec().estimated_memory_bytes() {
+        helfand_study::check_memory(bytes, helfand_study::available_memory_bytes())
+            .map_err(crate::args::memory_hint)?;
+    }
+    let Some(_lock) = dir.claim(task).map_err(crate::args::sweep_error)? else {
+        eprintln!(
+            "task {index} is being run by another `sweep run`: {}",
+            dir.lock_path(task).display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    };
     let stop = crate::shared::stop_flag()?;
     match dir
         .run_task(&plan, task, &stop)
@@ -467,6 +479,13 @@ fn run_unfinished(dir: &Path, plan: &SweepPlan, jobs: Option<u32>) -> Result<boo
     if ran.todo == 0 {
         return Ok(false);
     }
+    if ran.elsewhere > 0 {
+        eprintln!(
+            "{} tasks were left to another `sweep run` of {} that had claimed or finished them",
+            ran.elsewhere,
+            dir.display()
+        );
+    }
     if ran.interrupted {
         eprintln!(
             "interrupted: {} of {} tasks finished and are kept in {}; rerun the same command to resume",
@@ -505,8 +524,24 @@ fn collect(dir: &Path, plan: &SweepPlan, partial: bool) -> Result<ExitCode> {
             .iter()
             .map(|i| i.to_string())
             .collect();
+        // a result file that is there but of another task (an earlier plan) is not this one's
+        let stale: Vec<String> = summary
+            .missing_tasks
+            .iter()
+            .filter(|&&i| sweep_dir.result_path(&plan.tasks[i]).exists())
+            .map(|i| i.to_string())
+            .collect();
+        let why = if stale.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " ({} of them, task {}, has a result file of a task that differs from the plan, e.g. of an earlier plan: it is rerun)",
+                stale.len(),
+                stale.join(",")
+            )
+        };
         eprintln!(
-            "missing {} tasks: {}",
+            "missing {} tasks: {}{why}",
             summary.missing_tasks.len(),
             list.join(",")
         );

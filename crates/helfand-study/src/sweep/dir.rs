@@ -10,7 +10,7 @@
 
 use super::{
     csv_header, csv_row, run_task, state_file_name, summarize, Summary, SweepError, SweepPlan,
-    Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT,
+    Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT, TASK_FORMAT,
 };
 use crate::files::write_replacing;
 use helfand_analysis::Analysis;
@@ -46,10 +46,22 @@ pub struct RunSummary {
     pub todo: usize,
     /// Tasks this run finished.
     pub ran: usize,
+    /// Tasks left to another process that had claimed or finished them ([`SweepDir::claim`]).
+    pub elsewhere: usize,
     /// A stop was asked for before every task finished.
     pub interrupted: bool,
     /// Wall time of this run, s.
     pub wall_seconds: f64,
+}
+
+/// A task claimed by this process ([`SweepDir::claim`]); the lock file goes when it is dropped.
+#[derive(Debug)]
+pub struct TaskLock(PathBuf);
+
+impl Drop for TaskLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
 }
 
 /// What [`SweepDir::collect`] did.
@@ -254,7 +266,71 @@ impl SweepDir {
                 task: task.index,
                 message: e.to_string(),
             })?;
+        // a future version was collected as if it were this one
+        if result.format != TASK_FORMAT || result.version != FORMAT_VERSION {
+            return Err(SweepError::ResultVersion {
+                path,
+                task: task.index,
+                format: result.format,
+                version: result.version,
+                helfand_version: result.helfand_version,
+            });
+        }
         Ok((result.task == *task).then_some(result))
+    }
+
+    /// The lock file of `task`: DIR/tasks/RESULT.lock.
+    pub fn lock_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir()
+            .join(format!("{}.lock", task.result_name()))
+    }
+
+    /// Claims `task` for this process: its lock file, created atomically (`create_new`) with the
+    /// process id, removed when the [`TaskLock`] is dropped. `None` if another living process
+    /// holds it (two concurrent `sweep run --all` ran every task twice); a lock whose process is
+    /// gone (killed: its /proc entry is missing) is stale and taken over.
+    pub fn claim(&self, task: &Task) -> Result<Option<TaskLock>, SweepError> {
+        let path = self.lock_path(task);
+        Self::create_dir(&self.tasks_dir())?;
+        for _ in 0..2 {
+            match std::fs::File::options()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    writeln!(f, "{}", std::process::id()).map_err(|source| SweepError::Io {
+                        action: "write",
+                        path: path.clone(),
+                        source,
+                    })?;
+                    return Ok(Some(TaskLock(path)));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|t| t.trim().parse::<u32>().ok());
+                    // alive unless /proc exists and lacks it; a lock still being written (no
+                    // id yet) is alive too
+                    let gone = holder.is_some_and(|pid| {
+                        Path::new("/proc/self").exists()
+                            && !Path::new(&format!("/proc/{pid}")).exists()
+                    });
+                    if !gone {
+                        return Ok(None);
+                    }
+                    let _ = std::fs::remove_file(&path);
+                }
+                Err(source) => {
+                    return Err(SweepError::Io {
+                        action: "create",
+                        path,
+                        source,
+                    })
+                }
+            }
+        }
+        Ok(None)
     }
 
     /// Runs `task` of `plan` and writes its result atomically (a stale result of an earlier plan
@@ -327,6 +403,7 @@ impl SweepDir {
             already_done,
             todo: todo.len(),
             ran: 0,
+            elsewhere: 0,
             interrupted: false,
             wall_seconds: 0.0,
         };
@@ -350,6 +427,7 @@ impl SweepDir {
         // one worker per job, each taking the next task of the list (largest first) when it is
         // free: a parallel iterator would split the list in halves and start one worker mid-list
         let next = AtomicUsize::new(0);
+        let elsewhere = AtomicUsize::new(0);
         let outcome: Mutex<Vec<Result<bool, SweepError>>> = Mutex::new(Vec::new());
         std::thread::scope(|scope| {
             for _ in 0..jobs {
@@ -359,7 +437,27 @@ impl SweepDir {
                     if stop.load(Ordering::Relaxed) {
                         break;
                     }
-                    let r = self.run_task(plan, task, stop);
+                    // another `sweep run` may hold it, or have finished it since the list
+                    let lock = match self.claim(task) {
+                        Ok(Some(lock)) => lock,
+                        Ok(None) => {
+                            elsewhere.fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
+                        Err(e) => {
+                            outcome.lock().expect("outcome lock").push(Err(e));
+                            continue;
+                        }
+                    };
+                    let r = match self.result(task) {
+                        Ok(Some(_)) => {
+                            elsewhere.fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
+                        Ok(None) => self.run_task(plan, task, stop),
+                        Err(e) => Err(e),
+                    };
+                    drop(lock);
                     if let Ok(Some(_)) = &r {
                         progress.finished(task);
                     }
@@ -387,7 +485,8 @@ impl SweepDir {
                 source: Box::new(e),
             });
         }
-        summary.interrupted = summary.ran < summary.todo;
+        summary.elsewhere = elsewhere.into_inner();
+        summary.interrupted = summary.ran + summary.elsewhere < summary.todo;
         Ok(summary)
     }
 

@@ -19,7 +19,7 @@ mod order_drift;
 mod summary;
 mod task;
 
-pub use dir::SweepDir;
+pub use dir::{SweepDir, TaskLock};
 pub use summary::{csv_header, csv_row, state_file_name, summarize, StateSummary, Summary};
 pub use task::{run_task, TaskResult};
 
@@ -213,6 +213,20 @@ pub enum SweepError {
         task: usize,
         /// The parser's message.
         message: String,
+    },
+    /// A task result of another format or version (a future helfand's): not read as this one's.
+    #[error("{} is {format} version {version} (written by helfand {helfand_version}); this helfand reads {} version {}: collect it with that helfand, or delete it to rerun task {task}", path.display(), TASK_FORMAT, FORMAT_VERSION)]
+    ResultVersion {
+        /// The result's path.
+        path: PathBuf,
+        /// The task index.
+        task: usize,
+        /// Its format name.
+        format: String,
+        /// Its format version.
+        version: u32,
+        /// The helfand version that wrote it.
+        helfand_version: String,
     },
     /// A file that is not JSON or not the sweep file it should be.
     #[error("{} is not valid JSON or not a sweep summary: {message}", path.display())]
