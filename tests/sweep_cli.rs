@@ -5,6 +5,7 @@
 mod common;
 
 use common::{assert_one_line_error, helfand, ok, scratch};
+use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -345,18 +346,26 @@ fn collect_lists_the_missing_tasks_and_fails_unless_partial() {
 }
 
 #[test]
-fn the_job_array_runs_every_task_once_with_the_absolute_binary_and_directory() {
+fn the_submission_batches_tasks_with_the_absolute_binary_and_directory() {
     let dir = scratch("sweep-sbatch");
     let a = dir.join("a");
     let mut plan = vec!["sweep", "plan", s(&a)];
     plan.extend(GRID);
-    plan.extend(["--partition", "short", "--account", "phys42"]);
+    plan.extend([
+        "--partition",
+        "short",
+        "--account",
+        "phys42",
+        "--rate",
+        "2e6",
+    ]);
     ok(&plan);
     let text = std::fs::read_to_string(a.join("sweep.sbatch")).unwrap();
     let abs = std::path::absolute(&a).unwrap();
+    // the four tasks take well under the hour a batch aims at: one batch, one element
     for line in [
         "#!/bin/bash",
-        "#SBATCH --array=0-3",
+        "#SBATCH --array=0-0",
         "#SBATCH --cpus-per-task=1",
         "#SBATCH --partition=short",
         "#SBATCH --account=phys42",
@@ -364,7 +373,7 @@ fn the_job_array_runs_every_task_once_with_the_absolute_binary_and_directory() {
         "#SBATCH --time=0-00:10:00",
         &format!("#SBATCH --output={}/slurm/%A_%a.out", abs.display()),
         &format!(
-            "exec '{}' sweep run '{}'",
+            "exec '{}' sweep run '{}' --batch \"$(( ${{1:-0}} + SLURM_ARRAY_TASK_ID ))\"",
             env!("CARGO_BIN_EXE_helfand"),
             abs.display()
         ),
@@ -374,7 +383,108 @@ fn the_job_array_runs_every_task_once_with_the_absolute_binary_and_directory() {
             "missing {line:?} in\n{text}"
         );
     }
+    let submit = std::fs::read_to_string(a.join("submit.sh")).unwrap();
+    let sbatch_lines: Vec<&str> = submit.lines().filter(|l| l.starts_with("sbatch")).collect();
+    assert_eq!(
+        sbatch_lines,
+        [format!(
+            "sbatch \"$@\" --array=0-0 --time=0-00:10:00 '{}/sweep.sbatch' 0 &",
+            abs.display()
+        )],
+        "{submit}"
+    );
+    let batches: Value =
+        serde_json::from_slice(&std::fs::read(a.join("batches.json")).unwrap()).unwrap();
+    assert_eq!(batches["ranges"], serde_json::json!([[0, 4]]));
     assert!(a.join("slurm").is_dir());
+}
+
+#[test]
+fn arrays_stay_within_max_array_size_and_each_element_runs_its_batch() {
+    let dir = scratch("sweep-arrays");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let mut plan = vec!["sweep", "plan", s(&a)];
+    plan.extend(GRID);
+    plan.extend([
+        "--rate",
+        "2e6",
+        "--tasks-per-batch",
+        "1",
+        "--max-array-size",
+        "3",
+    ]);
+    ok(&plan);
+    let abs = std::path::absolute(&a).unwrap();
+    let submit = std::fs::read_to_string(a.join("submit.sh")).unwrap();
+    let arrays: Vec<String> = submit
+        .lines()
+        .filter(|l| l.starts_with("sbatch"))
+        .map(|l| {
+            l.split_whitespace()
+                .filter(|w| w.starts_with("--array") || w.chars().all(|c| c.is_ascii_digit()))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect();
+    // 4 tasks one per element, at most 3 elements (indices 0..=2) per array
+    assert_eq!(arrays, ["--array=0-2 0", "--array=0-0 3"], "{submit}");
+    // each element as Slurm starts it: the job script with the array's first batch and its index
+    for (first, index) in [("0", "0"), ("0", "2"), ("3", "0"), ("0", "1")] {
+        let out = Command::new("bash")
+            .arg(abs.join("sweep.sbatch"))
+            .arg(first)
+            .env("SLURM_ARRAY_TASK_ID", index)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "batch {first} + {index}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    ok(&["sweep", "collect", s(&a)]);
+    assert!(sweep_in(&b, &[]).status.success());
+    assert_eq!(outputs(&a), outputs(&b));
+    assert_one_line_error(
+        &["sweep", "run", s(&a), "--batch", "4"],
+        "batch 4 is not in",
+    );
+    assert_one_line_error(&["sweep", "run", s(&a), "--tasks", "2..9"], "are not in");
+    assert_one_line_error(&["sweep", "run", s(&a), "--tasks", "3..1"], "is empty");
+}
+
+#[test]
+fn status_counts_done_failed_and_gone_tasks_and_the_time_left() {
+    let dir = scratch("sweep-status");
+    let a = dir.join("a");
+    let mut plan = vec!["sweep", "plan", s(&a)];
+    plan.extend(GRID);
+    plan.extend(["--rate", "2e6"]);
+    ok(&plan);
+    let text = ok(&["sweep", "status", s(&a)]);
+    assert!(text.lines().any(|l| l == "done        0"), "{text}");
+    assert!(text.contains("unknown until a task has finished"), "{text}");
+    ok(&["sweep", "run", s(&a), "--tasks", "0..2"]);
+    // a task whose process is gone without a result: started here by a pid that does not run
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default();
+    std::fs::write(
+        a.join("tasks/task-3.running"),
+        format!(r#"{{"host":"{host}","pid":4294967295,"started_unix":0}}"#),
+    )
+    .unwrap();
+    let text = ok(&["sweep", "status", s(&a)]);
+    assert!(text.lines().any(|l| l == "done        2"), "{text}");
+    assert!(
+        text.lines().any(|l| l.starts_with("failed      1 3")),
+        "{text}"
+    );
+    assert!(text.lines().any(|l| l == "not started 1"), "{text}");
+    assert!(text.contains("task-hours at the finished tasks'"), "{text}");
+    // running it finishes it and clears the marker
+    ok(&["sweep", "run", s(&a), "--task", "3"]);
+    assert!(!a.join("tasks/task-3.running").exists());
 }
 
 #[test]

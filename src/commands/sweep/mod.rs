@@ -1,18 +1,14 @@
 //! `helfand sweep`: a grid of (N, ν) states × K trajectories, one task per (N, ν, seed), run in
-//! parallel over the cores or as a Slurm job array, resumable, summarized per state. The
-//! directory (the contract shared with `fit`/`plot`):
-//!
-//! * `DIR/sweep.json`: the plan ([`helfand_study::sweep::SweepPlan`]); `DIR/sweep.sbatch`: its job array;
-//! * `DIR/tasks/task-I.json`: one finished task each ([`helfand_study::sweep::TaskResult`]), written
-//!   through a temporary name and renamed, so a file there is always complete;
-//! * `DIR/summary.json`, `DIR/summary.csv`, `DIR/states/n{N}-nu{NU}.json`: written by `collect`
-//!   (and replaced by the next `collect`: they are derived from the tasks);
-//! * `DIR/recordings/`: MCAP recordings when `--record` asks; `DIR/slurm/`: the job array's logs.
+//! parallel over the cores or as Slurm job arrays of batches of tasks, resumable, summarized per
+//! state. The directory is [`helfand_study::sweep::SweepDir`]'s (its module says what is where);
+//! this command adds the flags, the progress bar, the Slurm limits of the cluster it runs on
+//! (`scontrol show config`) and the table.
 
 use crate::output::write_replacing;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use helfand_study::sweep::dir::RunProgress;
+use helfand_study::sweep::slurm;
 use helfand_study::sweep::{
     self, budget::Budget, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice,
     RunLength, SweepDir, SweepError, SweepPlan, Task,
@@ -26,14 +22,10 @@ use std::time::Duration;
 
 pub mod reproduce;
 
-/// Collisions per second of one task (engine + analyser with the default Δt scan) on one core
-/// that the job array's time limit assumes: sweep tasks ran at 2.3 M collisions per CPU-second on
-/// this project's 2-core VM (BENCHMARKS.md, "Sweep"); cluster cores may be slower and shared, so
-/// the limit assumes 1 M/s and is [`SBATCH_TIME_MARGIN`] times the longest task's estimate (at
-/// least 10 minutes).
-pub const SBATCH_COLLISIONS_PER_SECOND: f64 = 1.0e6;
-/// Safety factor of the job array's time limit over the estimate.
-pub const SBATCH_TIME_MARGIN: f64 = 3.0;
+/// Collisions per second and core [`print_estimate`] assumes when no rate is measured or given:
+/// sweep tasks ran at 2.3 M collisions per CPU-second on this project's 2-core VM (BENCHMARKS.md,
+/// "Sweep"); cluster cores may be slower and shared.
+pub const ASSUMED_COLLISIONS_PER_SECOND: f64 = 1.0e6;
 
 #[derive(Args, Debug)]
 #[command(
@@ -58,10 +50,16 @@ pub struct SweepArgs {
 
 #[derive(Subcommand, Debug)]
 pub enum SweepAction {
-    /// Write DIR/sweep.json (the tasks) and DIR/sweep.sbatch (a Slurm job array running them).
+    /// Write DIR/sweep.json (the tasks) and the Slurm submission: DIR/batches.json (the tasks in
+    /// batches of about --target-minutes each), DIR/sweep.sbatch (the job) and DIR/submit.sh (the
+    /// job arrays, within the cluster's MaxArraySize and job limit).
     Plan(Box<PlanArgs>),
-    /// Run one task of DIR (--task I, or $SLURM_ARRAY_TASK_ID), or every unfinished one (--all).
+    /// Run one task of DIR (--task I, or $SLURM_ARRAY_TASK_ID), a range (--tasks A..B), a batch
+    /// (--batch K, what a job array element runs) or every unfinished one (--all).
     Run(RunArgs),
+    /// How far DIR is: tasks done, running, failed, not started, and the time left at the
+    /// finished tasks' rate.
+    Status(StatusArgs),
     /// Merge the finished tasks of DIR into summary.json, summary.csv and states/; list the
     /// missing ones (exit 1 if any, unless --partial).
     Collect(CollectArgs),
@@ -84,13 +82,42 @@ pub struct PlanArgs {
 pub struct RunArgs {
     pub dir: PathBuf,
     /// The task index (default: $SLURM_ARRAY_TASK_ID).
-    #[arg(long, conflicts_with = "all")]
+    #[arg(long, conflicts_with_all = ["all", "tasks", "batch"])]
     pub task: Option<usize>,
+    /// The unfinished tasks with an index from A to B (B not included), in parallel.
+    #[arg(long, value_name = "A..B", value_parser = task_range, conflicts_with_all = ["all", "batch"])]
+    pub tasks: Option<std::ops::Range<usize>>,
+    /// Batch K of DIR/batches.json (what element I of a DIR/submit.sh array runs: K = the
+    /// array's first batch + I), its unfinished tasks one after the other unless --jobs.
+    #[arg(long, value_name = "K", conflicts_with = "all")]
+    pub batch: Option<usize>,
     /// Every unfinished task, in parallel.
     #[arg(long)]
     pub all: bool,
     #[command(flatten)]
     pub jobs: JobsArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct StatusArgs {
+    pub dir: PathBuf,
+}
+
+/// `A..B`: task indices A to B − 1.
+fn task_range(s: &str) -> Result<std::ops::Range<usize>, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("'{s}' is not a range A..B (B not included)"))?;
+    let parse = |x: &str| {
+        x.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("'{x}' in '{s}' is not a task index"))
+    };
+    let (a, b) = (parse(a)?, parse(b)?);
+    if b <= a {
+        return Err(format!("the range {s} is empty (B must be above A)"));
+    }
+    Ok(a..b)
 }
 
 #[derive(Args, Debug)]
@@ -110,12 +137,31 @@ pub struct JobsArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct SlurmArgs {
-    /// Slurm partition of the job array (#SBATCH --partition).
+    /// Slurm partition of the job arrays (#SBATCH --partition).
     #[arg(long)]
     pub partition: Option<String>,
-    /// Slurm account of the job array (#SBATCH --account).
+    /// Slurm account of the job arrays (#SBATCH --account).
     #[arg(long)]
     pub account: Option<String>,
+    /// Collisions per second of one task on one core of the cluster, to size the batches
+    /// [default: measured here, a ~1 s run of an N = 625 task].
+    #[arg(long, value_name = "PER_S", value_parser = crate::args::positive)]
+    pub rate: Option<f64>,
+    /// Wall time each array element aims at, minutes (at least 1; a task longer than this is a
+    /// batch of its own).
+    #[arg(long, value_name = "MIN", default_value_t = slurm::DEFAULT_TARGET_SECONDS / 60.0, value_parser = crate::args::positive)]
+    pub target_minutes: f64,
+    /// The cluster's MaxArraySize (array indices 0 .. N-1) [default: `scontrol show config`, else
+    /// Slurm's default 1001].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_array_size: Option<u64>,
+    /// Most jobs (array elements) queued at once [default: MaxJobCount of `scontrol show config`,
+    /// else Slurm's default 10000].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_submit_jobs: Option<u64>,
+    /// Tasks per array element, fixed, instead of sizing batches by time.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    pub tasks_per_batch: Option<u64>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -265,18 +311,22 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     match args.action {
         Some(SweepAction::Plan(a)) => {
             let plan = a.grid.plan()?;
-            write_plan(&a.dir, &plan, a.force, &a.slurm)?;
+            write_plan(&a.dir, &plan, a.force)?;
+            let (sub, rate) = write_submission(&a.dir, &plan, &a.slurm)?;
             println!(
-                "planned {} tasks in {}; run them with `helfand sweep run {} --all`, or on Slurm with `sbatch {}`",
+                "planned {} tasks in {}; run them with `helfand sweep run {} --all`, or on Slurm with `{}` ({} batches in {} job arrays)",
                 plan.tasks.len(),
                 a.dir.display(),
                 a.dir.display(),
-                a.dir.join("sweep.sbatch").display()
+                SweepDir::new(&a.dir).submit_path().display(),
+                sub.batches.ranges.len(),
+                sub.arrays.len()
             );
-            print_estimate(&plan, None);
+            print_estimate(&plan, Some(rate));
             Ok(ExitCode::SUCCESS)
         }
         Some(SweepAction::Run(a)) => run_command(a),
+        Some(SweepAction::Status(a)) => status(&a.dir),
         Some(SweepAction::Collect(a)) => {
             let plan = read_plan(&a.dir)?;
             collect(&a.dir, &plan, a.partial)
@@ -296,41 +346,148 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
 pub fn sweep_all(dir: &Path, plan: &SweepPlan, force: bool, jobs: Option<u32>) -> Result<ExitCode> {
     // the Ctrl-C handler first, so a signal during planning is a clean stop too
     crate::shared::stop_flag()?;
-    write_plan(
-        dir,
-        plan,
-        force,
-        &SlurmArgs {
-            partition: None,
-            account: None,
-        },
-    )?;
-    if run_unfinished(dir, plan, jobs)? {
+    write_plan(dir, plan, force)?;
+    if run_unfinished(dir, plan, None, jobs)? {
         return Ok(ExitCode::from(130));
     }
     collect(dir, plan, false)
 }
 
-/// Writes the plan and its job array into `dir`, or checks that the plan already there is the
-/// same sweep (then nothing is rewritten unless Slurm options are given: a resumed sweep keeps
-/// its files).
-fn write_plan(dir: &Path, plan: &SweepPlan, force: bool, slurm: &SlurmArgs) -> Result<()> {
-    let sweep_dir = SweepDir::new(dir);
-    let written = sweep_dir.create(plan, force).map_err(|e| match e {
+/// Writes the plan into `dir`, or checks that the plan already there is the same sweep (then
+/// nothing is rewritten: a resumed sweep keeps its files).
+fn write_plan(dir: &Path, plan: &SweepPlan, force: bool) -> Result<()> {
+    SweepDir::new(dir).create(plan, force).map_err(|e| match e {
         e @ SweepError::DifferentSweep { .. } => anyhow::anyhow!(
             "{e}; use another directory, or pass --force to replace the plan (its finished tasks that differ from the new plan are then rerun)"
         ),
         other => crate::args::sweep_error(other),
     })?;
-    if !written && slurm.partition.is_none() && slurm.account.is_none() {
-        return Ok(());
-    }
+    Ok(())
+}
+
+/// MaxArraySize and MaxJobCount of `scontrol show config`, where Slurm is installed.
+fn cluster_limits() -> (Option<usize>, Option<usize>) {
+    let Ok(out) = std::process::Command::new("scontrol")
+        .args(["show", "config"])
+        .output()
+    else {
+        return (None, None);
+    };
+    let text = String::from_utf8_lossy(&out.stdout);
+    let value = |key: &str| {
+        text.lines().find_map(|l| {
+            let (k, v) = l.split_once('=')?;
+            (k.trim() == key)
+                .then(|| v.trim().parse::<usize>().ok())
+                .flatten()
+        })
+    };
+    (value("MaxArraySize"), value("MaxJobCount"))
+}
+
+/// Writes DIR/batches.json, DIR/sweep.sbatch and DIR/submit.sh (replacing earlier ones: they
+/// are derived from the plan); returns the submission and the rate it was sized with.
+fn write_submission(
+    dir: &Path,
+    plan: &SweepPlan,
+    args: &SlurmArgs,
+) -> Result<(slurm::Submission, f64)> {
+    let sweep_dir = SweepDir::new(dir);
+    let rate = match args.rate {
+        Some(r) => r,
+        None => {
+            let r = measure_throughput()?;
+            eprintln!(
+                "measured {:.2} M collisions per CPU-second here; the batches are sized with it (--rate for the cluster's)",
+                r / 1e6
+            );
+            r
+        }
+    };
+    let (array_size, job_count) = cluster_limits();
+    let limits = slurm::Limits {
+        max_array_size: args
+            .max_array_size
+            .map(|x| x as usize)
+            .or(array_size)
+            .unwrap_or(slurm::DEFAULT_MAX_ARRAY_SIZE),
+        max_submit_jobs: args
+            .max_submit_jobs
+            .map(|x| x as usize)
+            .or(job_count)
+            .unwrap_or(slurm::DEFAULT_MAX_SUBMIT_JOBS),
+        target_seconds: (args.target_minutes * 60.0).max(slurm::MIN_BATCH_SECONDS),
+        rate,
+        tasks_per_batch: args.tasks_per_batch.map(|x| x as usize),
+    };
+    let sub = slurm::submission(plan, &limits);
+    let abs_dir = std::path::absolute(dir)
+        .with_context(|| format!("cannot make {} absolute", dir.display()))?;
+    let binary = std::env::current_exe().context("cannot find the helfand binary's path")?;
+    let largest_bytes = plan
+        .tasks
+        .iter()
+        .filter_map(|t| t.spec().estimated_memory_bytes().ok())
+        .max()
+        .unwrap_or(0);
+    let max_n = plan.tasks.iter().map(|t| t.n).max().unwrap_or(0) as u64;
+    // the engine's estimate, the analysis (D's multiple-tau positions: ~2 KiB per disk), the
+    // program itself; at least 256 MiB
+    let mem_mib = ((largest_bytes + max_n * 2048 + (64 << 20)) >> 20).max(256);
+    let job = slurm::JobOptions {
+        partition: args.partition.clone(),
+        account: args.account.clone(),
+        mem_mib,
+    };
     std::fs::create_dir_all(sweep_dir.slurm_dir())
         .with_context(|| format!("cannot create {}", sweep_dir.slurm_dir().display()))?;
-    let sbatch = sbatch_script(dir, plan, slurm)?;
+    sweep_dir
+        .write_batches(&sub.batches)
+        .map_err(crate::args::sweep_error)?;
+    let job_script = sub.job_script(&binary, &abs_dir, &job);
     write_replacing(&sweep_dir.sbatch_path(), true, |out| {
-        Ok(out.write_all(sbatch.as_bytes())?)
-    })
+        Ok(out.write_all(job_script.as_bytes())?)
+    })?;
+    let submit = sub.submit_script(&abs_dir, &limits);
+    let submit_path = sweep_dir.submit_path();
+    write_replacing(&submit_path, true, |out| {
+        Ok(out.write_all(submit.as_bytes())?)
+    })?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&submit_path, std::fs::Permissions::from_mode(0o755))
+            .with_context(|| format!("cannot make {} executable", submit_path.display()))?;
+    }
+    if let Some(note) = &sub.note {
+        eprintln!("note: {note}");
+    }
+    Ok((sub, rate))
+}
+
+/// Collisions per CPU-second of one task here: a short run (N = 625, ν = 0.5, about
+/// 2 · 10⁶ collisions, ~1 s) through the same engine + analyser as every task, timed by the
+/// thread's CPU clock (other load on the machine slows the wall clock, not this).
+pub fn measure_throughput() -> Result<f64> {
+    let task = Task {
+        index: 0,
+        n: 625,
+        nu: 0.5,
+        seed: 1,
+        lattice: helfand_engine::Lattice::Square,
+        equilibrate_per_disk: 100.0,
+        measure_collisions_per_disk: Some(6000.0),
+        measure_time_te: None,
+        record: false,
+    };
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let wall = std::time::Instant::now();
+    let t0 = crate::shared::cpu_seconds(wall);
+    let r = sweep::run_task(&task, &PlanAnalysis::default(), None, &never)
+        .map_err(crate::args::sweep_error)?
+        .expect("a run without a stop flag finishes");
+    let seconds = (crate::shared::cpu_seconds(wall) - t0).max(1e-6);
+    Ok(r.total_collisions as f64 / seconds)
 }
 
 fn read_plan(dir: &Path) -> Result<SweepPlan> {
@@ -347,8 +504,36 @@ fn read_plan(dir: &Path) -> Result<SweepPlan> {
 fn run_command(a: RunArgs) -> Result<ExitCode> {
     let plan = read_plan(&a.dir)?;
     let dir = SweepDir::new(&a.dir);
-    if a.all {
-        return Ok(if run_unfinished(&a.dir, &plan, a.jobs.jobs)? {
+    if a.all || a.tasks.is_some() || a.batch.is_some() {
+        let (range, jobs) = match (&a.tasks, a.batch) {
+            (Some(r), _) => (Some(r.clone()), a.jobs.jobs),
+            (None, Some(k)) => {
+                let batches = dir.batches().map_err(crate::args::sweep_error)?;
+                let range = batches.range(k).with_context(|| {
+                    format!(
+                        "batch {k} is not in {} ({} batches)",
+                        dir.batches_path().display(),
+                        batches.ranges.len()
+                    )
+                })?;
+                // an array element asks for one CPU
+                (Some(range), Some(a.jobs.jobs.unwrap_or(1)))
+            }
+            (None, None) => (None, a.jobs.jobs),
+        };
+        if let Some(r) = &range {
+            if r.end > plan.tasks.len() {
+                bail!(
+                    "tasks {}..{} are not in {} ({} tasks: 0..{})",
+                    r.start,
+                    r.end,
+                    dir.plan_path().display(),
+                    plan.tasks.len(),
+                    plan.tasks.len()
+                );
+            }
+        }
+        return Ok(if run_unfinished(&a.dir, &plan, range, jobs)? {
             ExitCode::from(130)
         } else {
             ExitCode::SUCCESS
@@ -438,19 +623,25 @@ impl RunProgress for Bar {
 
 /// Runs every unfinished task of the plan in parallel; true if interrupted (finished tasks are
 /// kept, the others left for the next run).
-fn run_unfinished(dir: &Path, plan: &SweepPlan, jobs: Option<u32>) -> Result<bool> {
+fn run_unfinished(
+    dir: &Path,
+    plan: &SweepPlan,
+    range: Option<std::ops::Range<usize>>,
+    jobs: Option<u32>,
+) -> Result<bool> {
     let jobs = jobs
         .map(|j| j as usize)
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let stop = crate::shared::stop_flag()?;
+    let selected = range.as_ref().map_or(plan.tasks.len(), |r| r.len());
     let bar = Bar {
         dir: dir.to_path_buf(),
-        tasks: plan.tasks.len(),
+        tasks: selected,
         bar: ProgressBar::new(0),
         finished: AtomicUsize::new(0),
         todo: AtomicUsize::new(0),
     };
-    let result = SweepDir::new(dir).run_unfinished(plan, None, jobs, &stop, &bar);
+    let result = SweepDir::new(dir).run_unfinished(plan, range, jobs, &stop, &bar);
     bar.bar.finish_and_clear();
     let ran = match result {
         Ok(r) => r,
@@ -559,9 +750,9 @@ fn print_table(summary: &sweep::Summary) {
 }
 
 /// Prints the sweep's estimated cost (collisions at `rate` per second and core, default
-/// [`SBATCH_COLLISIONS_PER_SECOND`]); returns the CPU hours.
+/// [`ASSUMED_COLLISIONS_PER_SECOND`]); returns the CPU hours.
 pub fn print_estimate(plan: &SweepPlan, rate: Option<f64>) -> f64 {
-    let rate = rate.unwrap_or(SBATCH_COLLISIONS_PER_SECOND);
+    let rate = rate.unwrap_or(ASSUMED_COLLISIONS_PER_SECOND);
     let collisions: f64 = plan.tasks.iter().map(Task::estimated_collisions).sum();
     let cpu_hours = collisions / rate / 3600.0;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -576,73 +767,91 @@ pub fn print_estimate(plan: &SweepPlan, rate: Option<f64>) -> f64 {
     cpu_hours
 }
 
-/// The job array: one task per index, one CPU each, memory and time from the largest task.
-pub fn sbatch_script(dir: &Path, plan: &SweepPlan, slurm: &SlurmArgs) -> Result<String> {
-    let abs_dir = std::path::absolute(dir)
-        .with_context(|| format!("cannot make {} absolute", dir.display()))?;
-    let binary = std::env::current_exe().context("cannot find the helfand binary's path")?;
-    let largest_collisions = plan
-        .tasks
-        .iter()
-        .map(Task::estimated_collisions)
-        .fold(0.0, f64::max);
-    let largest_bytes = plan
-        .tasks
-        .iter()
-        .filter_map(|t| t.spec().estimated_memory_bytes().ok())
-        .max()
-        .unwrap_or(0);
-    let max_n = plan.tasks.iter().map(|t| t.n).max().unwrap_or(0) as u64;
-    // the engine's estimate, the analysis (D's multiple-tau positions: ~2 KiB per disk), the
-    // program itself; at least 256 MiB
-    let mem_mib = ((largest_bytes + max_n * 2048 + (64 << 20)) >> 20).max(256);
-    let seconds = (SBATCH_TIME_MARGIN * largest_collisions / SBATCH_COLLISIONS_PER_SECOND)
-        .max(600.0)
-        .ceil() as u64;
-    let time = format!(
-        "{}-{:02}:{:02}:{:02}",
-        seconds / 86400,
-        seconds % 86400 / 3600,
-        seconds % 3600 / 60,
-        seconds % 60
-    );
-    let tasks = plan.tasks.len();
-    let mut s = String::from("#!/bin/bash\n");
-    s += &format!(
-        "# helfand sweep job array, written by `helfand sweep plan` ({} {}): {tasks} tasks, one per\n\
-         # array index, each `helfand sweep run DIR` with SLURM_ARRAY_TASK_ID. A finished task is never\n\
-         # rerun, so resubmitting the array (or a slice of it) finishes what is missing.\n\
-         # Resources of the largest task: {:.3e} collisions, about {:.0} s at {:.1} M collisions/s per\n\
-         # core; the time limit is {SBATCH_TIME_MARGIN}x that (at least 10 minutes); memory: the engine's\n\
-         # estimate plus the analysis and the program.\n\
-         # If the cluster's MaxArraySize is below {tasks}, submit slices: sbatch --array=0-999 ...\n\
-         # After the array: helfand sweep collect DIR\n",
-        sweep::HELFAND_VERSION,
-        plan.budget.as_deref().map_or("custom grid".to_string(), |b| format!("budget {b}")),
-        largest_collisions,
-        largest_collisions / SBATCH_COLLISIONS_PER_SECOND,
-        SBATCH_COLLISIONS_PER_SECOND / 1e6
-    );
-    s += "#SBATCH --job-name=helfand-sweep\n";
-    s += &format!("#SBATCH --array=0-{}\n", tasks.saturating_sub(1));
-    s += "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=1\n";
-    s += &format!("#SBATCH --mem={mem_mib}M\n");
-    s += &format!("#SBATCH --time={time}\n");
-    s += &format!("#SBATCH --output={}/slurm/%A_%a.out\n", abs_dir.display());
-    if let Some(p) = &slurm.partition {
-        s += &format!("#SBATCH --partition={p}\n");
+/// `sweep status DIR`.
+fn status(dir: &Path) -> Result<ExitCode> {
+    let plan = read_plan(dir)?;
+    let st = SweepDir::new(dir)
+        .status(&plan)
+        .map_err(crate::args::sweep_error)?;
+    let squeue = |job: &str| -> Option<bool> {
+        let out = std::process::Command::new("squeue")
+            .args(["-h", "-j", job, "-o", "%T"])
+            .output()
+            .ok()?;
+        // an unknown job id is an error of squeue (the job ended long ago): not running
+        Some(out.status.success() && !String::from_utf8_lossy(&out.stdout).trim().is_empty())
+    };
+    let here = helfand_study::sweep::dir::hostname();
+    let mut running = Vec::new();
+    let mut gone = Vec::new();
+    let mut unknown = Vec::new();
+    for (i, m) in &st.started {
+        let alive = match &m.slurm_job_id {
+            Some(job) => squeue(job),
+            None if m.host == here => {
+                Some(std::path::Path::new(&format!("/proc/{}", m.pid)).exists())
+            }
+            None => None,
+        };
+        match alive {
+            Some(true) => running.push(*i),
+            Some(false) => gone.push(*i),
+            None => unknown.push(*i),
+        }
     }
-    if let Some(a) = &slurm.account {
-        s += &format!("#SBATCH --account={a}\n");
+    let list = |v: &[usize]| {
+        let mut s: Vec<String> = v.iter().take(20).map(|i| i.to_string()).collect();
+        if v.len() > 20 {
+            s.push(format!("… ({} more)", v.len() - 20));
+        }
+        s.join(",")
+    };
+    let not_started = st.tasks - st.done - st.started.len() - st.failed.len();
+    println!("{}: {} tasks", dir.display(), st.tasks);
+    println!("done        {}", st.done);
+    println!("running     {} {}", running.len(), list(&running));
+    if !unknown.is_empty() {
+        println!(
+            "started     {} {} (on another host, without Slurm: not known whether still running)",
+            unknown.len(),
+            list(&unknown)
+        );
     }
-    s += &format!(
-        "exec {} sweep run {}\n",
-        shell_quote(&binary.display().to_string()),
-        shell_quote(&abs_dir.display().to_string())
-    );
-    Ok(s)
-}
-
-fn shell_quote(s: &str) -> String {
-    format!("'{}'", s.replace('\'', "'\\''"))
+    let failed: Vec<usize> = st
+        .failed
+        .iter()
+        .map(|(i, _)| *i)
+        .chain(gone.iter().copied())
+        .collect();
+    println!("failed      {} {}", failed.len(), list(&failed));
+    for (i, m) in st.failed.iter().take(5) {
+        println!(
+            "  task {i}: {}",
+            m.error.as_deref().unwrap_or("(no message)")
+        );
+    }
+    if !gone.is_empty() {
+        println!(
+            "  {} started but their job or process is gone without a result (killed, timed out or crashed)",
+            gone.len()
+        );
+    }
+    println!("not started {not_started}");
+    match st.task_seconds_left() {
+        Some(left) if st.done < st.tasks => {
+            let at_once = running.len().max(1);
+            println!(
+                "time left   {:.2} task-hours at the finished tasks' {:.2} M collisions per task-second; {:.2} h of wall time with {at_once} running at once",
+                left / 3600.0,
+                st.rate().unwrap_or(0.0) / 1e6,
+                left / 3600.0 / at_once as f64
+            );
+        }
+        Some(_) => println!(
+            "time left   0 (every task is done: `helfand sweep collect {}`)",
+            dir.display()
+        ),
+        None => println!("time left   unknown until a task has finished"),
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -5,10 +5,9 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use helfand_study::sweep::{self, budget::Budget, PlanAnalysis, Task};
+use helfand_study::sweep::{self, budget::Budget};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::AtomicBool;
 
 /// Above this many CPU hours, `reproduce` asks for --yes.
 pub const CONFIRM_ABOVE_CPU_HOURS: f64 = 1.0;
@@ -36,30 +35,6 @@ pub struct ReproduceArgs {
     pub report_dir: Option<PathBuf>,
 }
 
-/// Collisions per CPU-second of one task here: a short run (N = 625, ν = 0.5, about
-/// 2 · 10⁶ collisions, ~1 s) through the same engine + analyser as every task, timed by the
-/// thread's CPU clock (other load on the machine slows the wall clock, not this).
-pub fn measure_throughput() -> Result<f64> {
-    let task = Task {
-        index: 0,
-        n: 625,
-        nu: 0.5,
-        seed: 1,
-        lattice: helfand_engine::Lattice::Square,
-        equilibrate_per_disk: 100.0,
-        measure_collisions_per_disk: Some(6000.0),
-        measure_time_te: None,
-        record: false,
-    };
-    let never = AtomicBool::new(false);
-    let wall = std::time::Instant::now();
-    let t0 = crate::shared::cpu_seconds(wall);
-    let r = sweep::run_task(&task, &PlanAnalysis::default(), None, &never)?
-        .expect("a run without a stop flag finishes");
-    let seconds = (crate::shared::cpu_seconds(wall) - t0).max(1e-6);
-    Ok(r.total_collisions as f64 / seconds)
-}
-
 pub fn run(args: ReproduceArgs) -> Result<ExitCode> {
     let plan = sweep::budget::budget_plan(args.budget, std::env::args().collect())
         .map_err(crate::args::sweep_error)?;
@@ -67,11 +42,11 @@ pub fn run(args: ReproduceArgs) -> Result<ExitCode> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("reproduce-{}", args.budget.name())));
-    let rate = measure_throughput()?;
+    let rate = super::measure_throughput()?;
     let cpu_hours = super::print_estimate(&plan, Some(rate));
     if cpu_hours > CONFIRM_ABOVE_CPU_HOURS && !args.yes {
         bail!(
-            "the {} budget needs about {cpu_hours:.1} CPU hours; pass --yes to start it here, or run it on a cluster: `helfand sweep plan DIR --budget {}` then `sbatch DIR/sweep.sbatch`",
+            "the {} budget needs about {cpu_hours:.1} CPU hours; pass --yes to start it here, or run it on a cluster: `helfand sweep plan DIR --budget {}` then `DIR/submit.sh`",
             args.budget.name(),
             args.budget.name()
         );

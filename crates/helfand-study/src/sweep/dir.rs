@@ -8,12 +8,14 @@
 //!   [`SweepDir::collect`] (and replaced by the next collect: they are derived from the tasks);
 //! * `DIR/recordings/`: MCAP recordings when the plan asks; `DIR/slurm/`: the job arrays' logs.
 
+use super::slurm::{Batches, BATCHES_FORMAT};
 use super::{
     csv_header, csv_row, run_task, state_file_name, summarize, Summary, SweepError, SweepPlan,
     Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT,
 };
 use crate::files::write_replacing;
 use helfand_analysis::Analysis;
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -65,6 +67,47 @@ pub struct Collected {
     pub task_seconds: f64,
 }
 
+/// Who runs a task: written to `DIR/tasks/task-I.running` when it starts and removed when it
+/// ends (renamed to `task-I.failed`, with the error, when it fails), so `sweep status` can tell a
+/// running task from one whose job is gone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Marker {
+    /// The host it runs on (`/proc/sys/kernel/hostname`; empty elsewhere).
+    pub host: String,
+    /// The process.
+    pub pid: u32,
+    /// `SLURM_JOB_ID` of the job it runs in, if any.
+    #[serde(default)]
+    pub slurm_job_id: Option<String>,
+    /// When it started, s since the Unix epoch.
+    pub started_unix: u64,
+    /// Why it failed (only in `task-I.failed`).
+    #[serde(default)]
+    pub error: Option<String>,
+}
+
+impl Marker {
+    /// This process, now.
+    pub fn here() -> Marker {
+        Marker {
+            host: hostname(),
+            pid: std::process::id(),
+            slurm_job_id: std::env::var("SLURM_JOB_ID").ok(),
+            started_unix: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+            error: None,
+        }
+    }
+}
+
+/// The host name (Linux), or "" where it cannot be read.
+pub fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default()
+}
+
 /// How far a sweep is ([`SweepDir::status`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Status {
@@ -72,6 +115,10 @@ pub struct Status {
     pub tasks: usize,
     /// Tasks with a result.
     pub done: usize,
+    /// Tasks without a result that started (their marker: who runs them).
+    pub started: Vec<(usize, Marker)>,
+    /// Tasks that failed (the marker with the error).
+    pub failed: Vec<(usize, Marker)>,
     /// Collisions of the finished tasks (both phases).
     pub done_collisions: f64,
     /// Task-seconds of the finished tasks.
@@ -126,6 +173,54 @@ impl SweepDir {
     /// `DIR/tasks/task-I.json`.
     pub fn result_path(&self, task: &Task) -> PathBuf {
         self.tasks_dir().join(task.result_name())
+    }
+
+    /// `DIR/tasks/task-I.running`: who runs the task ([`Marker`]).
+    pub fn running_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir()
+            .join(format!("task-{}.running", task.index))
+    }
+
+    /// `DIR/tasks/task-I.failed`: why the task failed ([`Marker`] with its error).
+    pub fn failed_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir().join(format!("task-{}.failed", task.index))
+    }
+
+    /// `DIR/batches.json`: the plan's batches for Slurm ([`Batches`]).
+    pub fn batches_path(&self) -> PathBuf {
+        self.path.join("batches.json")
+    }
+
+    /// `DIR/submit.sh`: the script that submits the job arrays.
+    pub fn submit_path(&self) -> PathBuf {
+        self.path.join("submit.sh")
+    }
+
+    /// Writes DIR/batches.json.
+    pub fn write_batches(&self, batches: &Batches) -> Result<(), SweepError> {
+        let text = serde_json::to_string_pretty(batches).expect("batches serialize");
+        Self::write_text(&self.batches_path(), &text)
+    }
+
+    /// Reads DIR/batches.json (written with the Slurm scripts by `sweep plan`).
+    pub fn batches(&self) -> Result<Batches, SweepError> {
+        let path = self.batches_path();
+        let text = std::fs::read_to_string(&path).map_err(|source| SweepError::Io {
+            action: "read",
+            path: path.clone(),
+            source,
+        })?;
+        let batches: Batches = serde_json::from_str(&text).map_err(|e| SweepError::Json {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        if batches.format != BATCHES_FORMAT {
+            return Err(SweepError::Json {
+                path,
+                message: format!("format {}, not {BATCHES_FORMAT}", batches.format),
+            });
+        }
+        Ok(batches)
     }
 
     /// `DIR/recordings/`.
@@ -272,7 +367,30 @@ impl SweepDir {
         } else {
             None
         };
-        let Some(result) = run_task(task, &plan.analysis, recording, stop)? else {
+        let running = self.running_path(task);
+        let marker = Marker::here();
+        let _ = std::fs::remove_file(self.failed_path(task));
+        Self::write_text(
+            &running,
+            &serde_json::to_string(&marker).expect("a marker serializes"),
+        )?;
+        let result = match run_task(task, &plan.analysis, recording, stop) {
+            Ok(r) => r,
+            Err(e) => {
+                let failed = Marker {
+                    error: Some(e.to_string()),
+                    ..marker
+                };
+                let _ = Self::write_text(
+                    &self.failed_path(task),
+                    &serde_json::to_string(&failed).expect("a marker serializes"),
+                );
+                let _ = std::fs::remove_file(&running);
+                return Err(e);
+            }
+        };
+        let _ = std::fs::remove_file(&running);
+        let Some(result) = result else {
             return Ok(None);
         };
         let text = serde_json::to_string(&result).expect("a task result serializes");
@@ -452,15 +570,22 @@ impl SweepDir {
         serde_json::from_value(inner).ok()
     }
 
-    /// How far the sweep of `plan` is: the tasks with a result, their rate, and the collisions
-    /// left for an estimate of the time left.
+    /// How far the sweep of `plan` is: the tasks with a result, their rate, the tasks started
+    /// (with who runs them) or failed (with why), and the collisions left for an estimate of the
+    /// time left. Whether a started task still runs is for the caller to ask (its job in the
+    /// queue, its process on its host).
     pub fn status(&self, plan: &SweepPlan) -> Result<Status, SweepError> {
         let mut status = Status {
             tasks: plan.tasks.len(),
             done: 0,
+            started: Vec::new(),
+            failed: Vec::new(),
             done_collisions: 0.0,
             done_task_seconds: 0.0,
             left_collisions: 0.0,
+        };
+        let marker = |path: &Path| -> Option<Marker> {
+            serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
         };
         for task in &plan.tasks {
             match self.result(task)? {
@@ -469,7 +594,14 @@ impl SweepDir {
                     status.done_collisions += r.total_collisions as f64;
                     status.done_task_seconds += r.wall_seconds;
                 }
-                None => status.left_collisions += task.estimated_collisions(),
+                None => {
+                    status.left_collisions += task.estimated_collisions();
+                    if let Some(m) = marker(&self.running_path(task)) {
+                        status.started.push((task.index, m));
+                    } else if let Some(m) = marker(&self.failed_path(task)) {
+                        status.failed.push((task.index, m));
+                    }
+                }
             }
         }
         Ok(status)

@@ -16,6 +16,7 @@ pub mod budget;
 pub mod dir;
 mod drift;
 mod order_drift;
+pub mod slurm;
 mod summary;
 mod task;
 
