@@ -315,6 +315,22 @@ impl SweepDir {
         if let Some((i, t)) = plan.tasks.iter().enumerate().find(|(i, t)| t.index != *i) {
             return Err(bad(format!("task {i} is malformed (index {})", t.index)));
         }
+        // exactly one measurement length: neither would run no measurement at all
+        if let Some(t) = plan
+            .tasks
+            .iter()
+            .find(|t| t.measure_collisions_per_disk.is_some() == t.measure_time_te.is_some())
+        {
+            return Err(bad(format!(
+                "task {} has {} measurement length (it needs collisions per disk or a time in t_E)",
+                t.index,
+                if t.measure_time_te.is_some() {
+                    "two, a"
+                } else {
+                    "no"
+                }
+            )));
+        }
         Ok(plan)
     }
 
@@ -605,5 +621,38 @@ impl SweepDir {
             }
         }
         Ok(status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::{
+        plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
+    };
+
+    #[test]
+    fn a_plan_task_without_a_measurement_length_is_refused() {
+        let grid = Grid {
+            n: vec![16],
+            nu: vec![0.3],
+            trajectories: 1,
+            seed: 1,
+            run_length: RunLength::CollisionsPerDisk(10.0),
+            equilibrate: Equilibration::CollisionsPerDisk(0.0),
+            lattice: LatticeChoice::Square,
+            record: RecordChoice::None,
+        };
+        let mut p = plan(&[grid], &PlanAnalysis::default(), vec![]).unwrap();
+        let dir = SweepDir::new(
+            std::env::temp_dir().join(format!("helfand-study-dir-{}", std::process::id())),
+        );
+        dir.create(&p, false).unwrap();
+        assert!(dir.plan().is_ok());
+        p.tasks[0].measure_collisions_per_disk = None;
+        dir.create(&p, true).unwrap();
+        let e = dir.plan().unwrap_err().to_string();
+        assert!(e.contains("task 0 has no measurement length"), "{e}");
+        std::fs::remove_dir_all(dir.path()).unwrap();
     }
 }

@@ -406,6 +406,7 @@ impl Task {
         let measure = match (self.measure_collisions_per_disk, self.measure_time_te) {
             (Some(c), _) => Span::CollisionsPerDisk(c),
             (None, Some(t)) => Span::EnskogTimes(t),
+            // refused when a plan is read (SweepDir::plan); a Task built by hand measures nothing
             (None, None) => Span::CollisionsPerDisk(0.0),
         };
         RunSpec::new(
