@@ -590,8 +590,8 @@ fn reproduce_paper_states_its_cost_and_asks_for_yes() {
     assert!(!a.exists(), "nothing planned or started without --yes");
 }
 
-/// Issue 19 items 6–8: two `sweep run --all` at once run each task once (a lock file claims
-/// it); a result file that differs from the plan is named as such when collected; a task file
+/// Issue 19 items 6–8: two `sweep run --all` at once run each task once (its `.running` marker
+/// claims it); a result file that differs from the plan is named as such when collected; a task file
 /// of a future version is refused, not collected.
 #[test]
 fn concurrent_runs_share_the_tasks_and_odd_task_files_are_named() {
@@ -625,7 +625,7 @@ fn concurrent_runs_share_the_tasks_and_odd_task_files_are_named() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert!(!names.iter().any(|n| n.ends_with(".lock")), "{names:?}");
+    assert!(!names.iter().any(|n| n.ends_with(".running")), "{names:?}");
     ok(&["sweep", "collect", s(&a)]);
     // a result of another task under task 0's name: "missing 1 tasks: 0" said no more
     let mut files: Vec<_> = names.iter().map(|n| a.join("tasks").join(n)).collect();

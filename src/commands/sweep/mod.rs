@@ -567,7 +567,7 @@ fn run_command(a: RunArgs) -> Result<ExitCode> {
     let Some(_lock) = dir.claim(task).map_err(crate::args::sweep_error)? else {
         eprintln!(
             "task {index} is being run by another `sweep run`: {}",
-            dir.lock_path(task).display()
+            dir.running_path(task).display()
         );
         return Ok(ExitCode::SUCCESS);
     };

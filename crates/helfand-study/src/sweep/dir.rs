@@ -187,7 +187,8 @@ impl SweepDir {
         self.tasks_dir().join(task.result_name())
     }
 
-    /// `DIR/tasks/task-I.running`: who runs the task ([`Marker`]).
+    /// `DIR/tasks/task-I.running`: who runs the task ([`Marker`]); also its claim
+    /// ([`Self::claim`]): created atomically, so one process runs a task at a time.
     pub fn running_path(&self, task: &Task) -> PathBuf {
         self.tasks_dir()
             .join(format!("task-{}.running", task.index))
@@ -390,19 +391,16 @@ impl SweepDir {
         Ok((result.task == *task).then_some(result))
     }
 
-    /// The lock file of `task`: DIR/tasks/RESULT.lock.
-    pub fn lock_path(&self, task: &Task) -> PathBuf {
-        self.tasks_dir()
-            .join(format!("{}.lock", task.result_name()))
-    }
-
-    /// Claims `task` for this process: its lock file, created atomically (`create_new`) with the
-    /// process id, removed when the [`TaskLock`] is dropped. `None` if another living process
-    /// holds it (two concurrent `sweep run --all` ran every task twice); a lock whose process is
-    /// gone (killed: its /proc entry is missing) is stale and taken over.
+    /// Claims `task` for this process: its `task-I.running` file ([`Self::running_path`]),
+    /// created atomically (`create_new`) with this process's [`Marker`], removed when the
+    /// [`TaskLock`] is dropped. `None` if another living process holds it (two concurrent
+    /// `sweep run --all` ran every task twice). A marker of this host whose process is gone
+    /// (killed: its /proc entry is missing) is stale and taken over; one of another host cannot
+    /// be checked from here and counts as held (`sweep status` lists it with its host and job).
     pub fn claim(&self, task: &Task) -> Result<Option<TaskLock>, SweepError> {
-        let path = self.lock_path(task);
+        let path = self.running_path(task);
         Self::create_dir(&self.tasks_dir())?;
+        let marker = serde_json::to_string(&Marker::here()).expect("a marker serializes");
         for _ in 0..2 {
             match std::fs::File::options()
                 .write(true)
@@ -410,7 +408,7 @@ impl SweepDir {
                 .open(&path)
             {
                 Ok(mut f) => {
-                    writeln!(f, "{}", std::process::id()).map_err(|source| SweepError::Io {
+                    writeln!(f, "{marker}").map_err(|source| SweepError::Io {
                         action: "write",
                         path: path.clone(),
                         source,
@@ -420,12 +418,13 @@ impl SweepDir {
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
                     let holder = std::fs::read_to_string(&path)
                         .ok()
-                        .and_then(|t| t.trim().parse::<u32>().ok());
-                    // alive unless /proc exists and lacks it; a lock still being written (no
-                    // id yet) is alive too
-                    let gone = holder.is_some_and(|pid| {
-                        Path::new("/proc/self").exists()
-                            && !Path::new(&format!("/proc/{pid}")).exists()
+                        .and_then(|t| serde_json::from_str::<Marker>(t.trim()).ok());
+                    // alive unless it is this host's and /proc exists and lacks it; a marker
+                    // still being written (not yet readable) is alive too
+                    let gone = holder.is_some_and(|m| {
+                        m.host == hostname()
+                            && Path::new("/proc/self").exists()
+                            && !Path::new(&format!("/proc/{}", m.pid)).exists()
                     });
                     if !gone {
                         return Ok(None);
@@ -459,13 +458,8 @@ impl SweepDir {
         } else {
             None
         };
-        let running = self.running_path(task);
         let marker = Marker::here();
         let _ = std::fs::remove_file(self.failed_path(task));
-        Self::write_text(
-            &running,
-            &serde_json::to_string(&marker).expect("a marker serializes"),
-        )?;
         let result = match run_task(task, &plan.analysis, recording, stop) {
             Ok(r) => r,
             Err(e) => {
@@ -477,11 +471,9 @@ impl SweepDir {
                     &self.failed_path(task),
                     &serde_json::to_string(&failed).expect("a marker serializes"),
                 );
-                let _ = std::fs::remove_file(&running);
                 return Err(e);
             }
         };
-        let _ = std::fs::remove_file(&running);
         let Some(result) = result else {
             return Ok(None);
         };
