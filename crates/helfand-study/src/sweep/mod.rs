@@ -16,10 +16,11 @@ pub mod budget;
 pub mod dir;
 mod drift;
 mod order_drift;
+pub mod slurm;
 mod summary;
 mod task;
 
-pub use dir::SweepDir;
+pub use dir::{SweepDir, TaskLock};
 pub use summary::{csv_header, csv_row, state_file_name, summarize, StateSummary, Summary};
 pub use task::{run_task, TaskResult};
 
@@ -214,6 +215,20 @@ pub enum SweepError {
         /// The parser's message.
         message: String,
     },
+    /// A task result of another format or version (a future helfand's): not read as this one's.
+    #[error("{} is {format} version {version} (written by helfand {helfand_version}); this helfand reads {} version {}: collect it with that helfand, or delete it to rerun task {task}", path.display(), TASK_FORMAT, FORMAT_VERSION)]
+    ResultVersion {
+        /// The result's path.
+        path: PathBuf,
+        /// The task index.
+        task: usize,
+        /// Its format name.
+        format: String,
+        /// Its format version.
+        version: u32,
+        /// The helfand version that wrote it.
+        helfand_version: String,
+    },
     /// A file that is not JSON or not the sweep file it should be.
     #[error("{} is not valid JSON or not a sweep summary: {message}", path.display())]
     Json {
@@ -405,6 +420,7 @@ impl Task {
         let measure = match (self.measure_collisions_per_disk, self.measure_time_te) {
             (Some(c), _) => Span::CollisionsPerDisk(c),
             (None, Some(t)) => Span::EnskogTimes(t),
+            // refused when a plan is read (SweepDir::plan); a Task built by hand measures nothing
             (None, None) => Span::CollisionsPerDisk(0.0),
         };
         RunSpec::new(
