@@ -38,6 +38,10 @@ pub struct EngineBenchArgs {
     /// Packing fraction of the one state of `--n`.
     #[arg(long, requires = "n")]
     pub nu: Option<f64>,
+    /// Start lattice of the one state of `--n`: triangular (the standard states') or square
+    /// (what sweeps use for N = 625 or 2401, which have no triangular crystal that fits).
+    #[arg(long, default_value = "triangular", requires = "n")]
+    pub lattice: Lattice,
     /// Collisions per disk to time on each state, at least 2·10⁶ collisions (after 20 per disk
     /// of warm-up).
     #[arg(long, default_value_t = 100.0)]
@@ -95,7 +99,11 @@ fn plan(args: &EngineBenchArgs) -> String {
     let states = states(args);
     let mut collisions = 0u64;
     let mut seconds = 0.0;
-    for &(n, _) in &states {
+    let mut nus: Vec<f64> = states.iter().map(|s| s.1).collect();
+    nus.sort_by(f64::total_cmp);
+    nus.dedup();
+    let references = nus.iter().map(|&nu| (LOCALITY_REFERENCE_N, nu));
+    for (n, _) in states.iter().copied().chain(references) {
         let (warm_up, timed) = collisions_of(args, n);
         let c = warm_up + u64::from(args.repeat) * timed;
         collisions += c;
@@ -114,9 +122,10 @@ fn plan(args: &EngineBenchArgs) -> String {
     };
     format!(
         "helfand bench: {} state(s) ({list}), each 20 collisions per disk of warm-up and {} timed \
-         run(s) of max({} collisions per disk, 2e6 collisions): {:.2e} collisions, about {duration} \
-         on an idle core (longer on a busy machine; --max-n, --collisions-per-disk and --repeat \
-         make it shorter)",
+         run(s) of max({} collisions per disk, 2e6 collisions), and the same at N = \
+         {LOCALITY_REFERENCE_N} for each nu (the locality figure is a state's rate over that one): \
+         {:.2e} collisions, about {duration} on an idle core (longer on a busy machine; --max-n, \
+         --collisions-per-disk and --repeat make it shorter)",
         states.len(),
         args.repeat,
         args.collisions_per_disk,
@@ -147,6 +156,81 @@ fn huge_page_bytes() -> Option<u64> {
     Some(kib * 1024)
 }
 
+/// N of the state every rate is compared with (the locality figure): 10³ disks, whose whole
+/// state (≈ 130 kB) sits in the L2 of every machine measured.
+pub const LOCALITY_REFERENCE_N: usize = 1000;
+
+/// What timing one state gives.
+struct Timing {
+    timed: u64,
+    best_seconds: f64,
+    heap_bytes: usize,
+    on_huge_pages: String,
+    crossings_per_collision: f64,
+    stale_per_collision: f64,
+}
+
+impl Timing {
+    /// Collisions per CPU-second of the best repetition.
+    fn rate(&self) -> f64 {
+        self.timed as f64 / self.best_seconds
+    }
+}
+
+/// Times the start of `n` disks at `nu` on `lattice` (seed 1): warm-up, then `--repeat` stretches.
+fn time_state(
+    args: &EngineBenchArgs,
+    options: EngineOptions,
+    (n, nu, lattice): (usize, f64, Lattice),
+    origin: Instant,
+) -> Result<Timing> {
+    let config = SystemConfig {
+        n,
+        nu,
+        lattice,
+        seed: 1,
+        cells: None,
+    };
+    let before = live_bytes();
+    let huge_before = huge_page_bytes();
+    let mut sim: Simulation =
+        Simulation::from_state(&config.initial_state().map_err(cli_error)?, options)?;
+    let heap_bytes = live_bytes().saturating_sub(before);
+    let on_huge_pages = match (huge_before, huge_page_bytes()) {
+        (Some(a), Some(b)) if heap_bytes > 0 => {
+            format!(
+                "{:.0} %",
+                100.0 * b.saturating_sub(a) as f64 / heap_bytes as f64
+            )
+        }
+        _ => "unknown".to_string(),
+    };
+    let (warm_up, timed) = collisions_of(args, n);
+    sim.advance(Limit::Collisions(warm_up), None, &mut ())?;
+    let mut best = f64::INFINITY;
+    let mut per_collision = (0.0, 0.0);
+    for _ in 0..args.repeat {
+        let counts = sim.event_counters();
+        let start = cpu_seconds(origin);
+        sim.advance(Limit::Collisions(timed), None, &mut ())?;
+        let secs = cpu_seconds(origin) - start;
+        let after = sim.event_counters();
+        per_collision = (
+            (after.cell_crossings - counts.cell_crossings) as f64 / timed as f64,
+            (after.stale_predictions - counts.stale_predictions) as f64 / timed as f64,
+        );
+        best = best.min(secs);
+    }
+    Ok(Timing {
+        timed,
+        best_seconds: best,
+        heap_bytes,
+        on_huge_pages,
+        crossings_per_collision: per_collision.0,
+        stale_per_collision: per_collision.1,
+    })
+}
+
 fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
     if let (Some(n), Some(nu)) = (args.n, args.nu) {
         // the configuration checks ν's range and whether N has a triangular crystal; check it
@@ -154,7 +238,7 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
         let config = SystemConfig {
             n,
             nu,
-            lattice: Lattice::Triangular,
+            lattice: args.lattice,
             seed: 1,
             cells: None,
         };
@@ -179,51 +263,39 @@ fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
         cell_occupancy: args.cell_occupancy,
     };
     println!(
-        "| N | nu | collisions timed | CPU s | M collisions / CPU s | heap bytes/disk | heap on huge pages | crossings/collision | stale/collision |"
+        "| N | nu | collisions timed | CPU s | M collisions / CPU s | rate / rate at N = 1000 | heap bytes/disk | heap on huge pages | crossings/collision | stale/collision |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let origin = Instant::now();
+    // the rate of the same method at N = 10³ and the same ν (whole state in the L2): the
+    // locality figure is a state's rate over this one, timed once per ν
+    let mut reference: Vec<(f64, f64)> = Vec::new();
     for (n, nu) in states(&args) {
-        let config = SystemConfig {
-            n,
-            nu,
-            lattice: Lattice::Triangular,
-            seed: 1,
-            cells: None,
-        };
-        let before = live_bytes();
-        let huge_before = huge_page_bytes();
-        let mut sim: Simulation =
-            Simulation::from_state(&config.initial_state().map_err(cli_error)?, options)?;
-        let bytes = live_bytes().saturating_sub(before);
-        let on_huge_pages = match (huge_before, huge_page_bytes()) {
-            (Some(a), Some(b)) if bytes > 0 => {
-                format!("{:.0} %", 100.0 * b.saturating_sub(a) as f64 / bytes as f64)
+        let small = match reference.iter().find(|r| r.0 == nu) {
+            Some(&(_, rate)) => rate,
+            None => {
+                let reference_state = (LOCALITY_REFERENCE_N, nu, Lattice::Triangular);
+                let rate = time_state(&args, options, reference_state, origin)?.rate();
+                reference.push((nu, rate));
+                rate
             }
-            _ => "unknown".to_string(),
         };
-        let (warm_up, timed) = collisions_of(&args, n);
-        sim.advance(Limit::Collisions(warm_up), None, &mut ())?;
-        let mut best = f64::INFINITY;
-        let mut per_collision = (0.0, 0.0);
-        for _ in 0..args.repeat {
-            let counts = sim.event_counters();
-            let start = cpu_seconds(origin);
-            sim.advance(Limit::Collisions(timed), None, &mut ())?;
-            let secs = cpu_seconds(origin) - start;
-            let after = sim.event_counters();
-            per_collision = (
-                (after.cell_crossings - counts.cell_crossings) as f64 / timed as f64,
-                (after.stale_predictions - counts.stale_predictions) as f64 / timed as f64,
-            );
-            best = best.min(secs);
-        }
+        let lattice = if args.n.is_some() {
+            args.lattice
+        } else {
+            Lattice::Triangular
+        };
+        let timing = time_state(&args, options, (n, nu, lattice), origin)?;
         println!(
-            "| {n} | {nu} | {timed} | {best:.3} | {:.3} | {:.1} | {on_huge_pages} | {:.3} | {:.3} |",
-            timed as f64 / best / 1e6,
-            bytes as f64 / n as f64,
-            per_collision.0,
-            per_collision.1,
+            "| {n} | {nu} | {} | {:.3} | {:.3} | {:.2} | {:.1} | {} | {:.3} | {:.3} |",
+            timing.timed,
+            timing.best_seconds,
+            timing.rate() / 1e6,
+            timing.rate() / small,
+            timing.heap_bytes as f64 / n as f64,
+            timing.on_huge_pages,
+            timing.crossings_per_collision,
+            timing.stale_per_collision,
         );
     }
     Ok(ExitCode::SUCCESS)
@@ -253,7 +325,12 @@ mod tests {
             small.contains("1 state(s) (N = 1024 at nu = 0.5)"),
             "{small}"
         );
-        assert!(small.contains("2.01e6 collisions, about 1 s"), "{small}");
+        // the state and its reference at N = 1000: 2·(2·10⁶ + 10⁴) collisions
+        assert!(small.contains("4.02e6 collisions, about 1 s"), "{small}");
+        assert!(
+            small.contains("the same at N = 1000 for each nu"),
+            "{small}"
+        );
     }
 
     /// `--n`/`--nu` replace the standard states by that one state; without them `--max-n` picks.
