@@ -178,7 +178,7 @@ pub fn estimated_memory_bytes(
     let box_size = config.box_size()?;
     let n = config.n as u64;
     let (cells, _, capacity) = CellGrid::layout(box_size, config.n, options.cell_occupancy);
-    let cells = CellGrid::stored_cells(cells) as u64;
+    let cells = (cells[0] * cells[1]) as u64;
     let initial_state = n * 2 * size_of::<[f64; 2]>() as u64;
     let per_disk = size_of::<Disk>()
         + size_of::<[i32; 2]>() // images

@@ -43,11 +43,6 @@ pub(crate) struct CellGrid {
     /// Slots per cell. Cells narrower than √2 σ can never hold more than four disks; wider
     /// (dilute) cells start with eight slots and the grid grows if one ever fills.
     pub capacity: usize,
-    /// Tiles per row of tiles ([`Self::index`]).
-    pub tiles_x: usize,
-    /// The column's and the row's share of a cell's storage index ([`Self::index`]).
-    pub column_part: Vec<u32>,
-    pub row_part: Vec<u32>,
     pub members: Vec<u32>,
     pub len: Vec<u16>,
 }
@@ -55,58 +50,19 @@ pub(crate) struct CellGrid {
 /// Cells per side are capped so coordinates pack into 16 bits.
 const MAX_CELLS_PER_SIDE: usize = 1 << 15;
 
-/// Cells are stored in square tiles of 2^`TILE_BITS` cells per side ([`CellGrid::index`]).
-const TILE_BITS: usize = 2;
-const TILE: usize = 1 << TILE_BITS;
-
-/// Bits of x and y interleaved (x in the even bits): the cell's place along a Morton curve
-/// inside its tile.
-#[inline(always)]
-fn morton(x: usize, y: usize) -> usize {
-    let mut m = 0;
-    for bit in 0..TILE_BITS {
-        m |= ((x >> bit) & 1) << (2 * bit) | ((y >> bit) & 1) << (2 * bit + 1);
-    }
-    m
-}
-
 impl CellGrid {
     /// Cells of side ≥ max(σ, √(occupancy / n)): never narrower than a disk, so only the 3 × 3
     /// block around a disk can hold a partner, and at low density not so many that empty cells
     /// and cell crossings dominate.
     pub fn new(box_size: [f64; 2], n: usize, occupancy: f64) -> Self {
         let (cells, width, capacity) = Self::layout(box_size, n, occupancy);
-        Self::empty(cells, width, capacity)
-    }
-
-    /// An empty grid of `cells` of `width` with `capacity` slots each.
-    pub fn empty(cells: [usize; 2], width: [f64; 2], capacity: usize) -> Self {
-        let stored = Self::stored_cells(cells);
-        let tiles_x = cells[0].div_ceil(TILE);
-        // the index of (cx, cy) is tile · TILE² + morton(cx mod TILE, cy mod TILE), with
-        // tile = (cy / TILE) · tiles_x + cx / TILE: both terms split into a column and a row part
-        let column_part = (0..cells[0])
-            .map(|cx| ((cx / TILE) * TILE * TILE + morton(cx % TILE, 0)) as u32)
-            .collect();
-        let row_part = (0..cells[1])
-            .map(|cy| ((cy / TILE) * tiles_x * TILE * TILE + morton(0, cy % TILE)) as u32)
-            .collect();
         CellGrid {
             cells,
             width,
             capacity,
-            tiles_x,
-            column_part,
-            row_part,
-            members: memory::filled(stored * capacity, NONE),
-            len: memory::filled(stored, 0),
+            members: memory::filled(cells[0] * cells[1] * capacity, NONE),
+            len: memory::filled(cells[0] * cells[1], 0),
         }
-    }
-
-    /// Cells the arrays hold for a grid of `cells`: the grid padded to whole tiles (the padding
-    /// cells stay empty and are never a neighbour).
-    pub fn stored_cells(cells: [usize; 2]) -> usize {
-        cells[0].div_ceil(TILE) * cells[1].div_ceil(TILE) * TILE * TILE
     }
 
     /// Cells per side, their width and the slots per cell of a new grid (no allocation, so the
@@ -134,32 +90,9 @@ impl CellGrid {
         ((cy as u32) << 16) | cx as u32
     }
 
-    /// Where cell (cx, cy) is stored: tiles of `TILE` × `TILE` cells one after the other (row
-    /// by row of tiles), the cells of a tile along a Morton curve, so the 3 × 3 block around a
-    /// cell lies in a few neighbouring lines of the slot and length arrays instead of in three
-    /// rows a grid width apart. Only where a cell's data sits changes; which cells are
-    /// neighbours, and the order they are scanned in, do not.
-    /// A Morton index is the sum of a part from the column and a part from the row (x's bits in
-    /// the even places, y's in the odd), so the index is two small table loads and an add, no
-    /// more work than row-major's multiply (`column_part`, `row_part`).
     #[inline(always)]
     pub fn index(&self, cx: usize, cy: usize) -> usize {
-        (self.column_part[cx] + self.row_part[cy]) as usize
-    }
-
-    /// The cell stored at `index` (the inverse of [`Self::index`]; a padding cell gives
-    /// coordinates outside the grid).
-    pub fn cell_of_index(&self, index: usize) -> (usize, usize) {
-        let (tile, within) = (index / (TILE * TILE), index % (TILE * TILE));
-        let (mut x, mut y) = (0, 0);
-        for bit in 0..TILE_BITS {
-            x |= ((within >> (2 * bit)) & 1) << bit;
-            y |= ((within >> (2 * bit + 1)) & 1) << bit;
-        }
-        (
-            (tile % self.tiles_x) * TILE + x,
-            (tile / self.tiles_x) * TILE + y,
-        )
+        cy * self.cells[0] + cx
     }
 
     /// The cell holding a folded position (clamped, so round-off at the box edge stays inside).

@@ -167,11 +167,18 @@ impl<Q: EventQueue> Simulation<Q> {
         if width[0] < 1.0 || width[1] < 1.0 {
             return Err(bad(format!("cells {width:?} are narrower than a disk")));
         }
-        nx.checked_mul(ny)
+        let cell_count = nx
+            .checked_mul(ny)
             .and_then(|k| k.checked_mul(capacity))
             .filter(|&slots| slots <= 16 * n.max(1 << 16))
             .ok_or_else(|| bad("its grid is far larger than its disks need"))?;
-        let mut grid = CellGrid::empty([nx, ny], width, capacity);
+        let mut grid = CellGrid {
+            cells: [nx, ny],
+            width,
+            capacity,
+            members: memory::filled(cell_count, NONE),
+            len: memory::filled(nx * ny, 0),
+        };
         let mut disks = memory::with_capacity(n);
         for i in 0..n {
             let values = [c.x[i], c.y[i], c.vx[i], c.vy[i], c.t[i]];
@@ -250,7 +257,7 @@ impl<Q: EventQueue> Simulation<Q> {
         for (index, &len) in grid.len.iter().enumerate() {
             let start = index * capacity;
             if grid.members[start..start + len as usize].contains(&NONE) {
-                let (cx, cy) = grid.cell_of_index(index);
+                let (cx, cy) = (index % nx, index / nx);
                 return Err(bad(format!("cell ({cx}, {cy}) has a hole in its slots")));
             }
         }
