@@ -353,6 +353,11 @@ mod tests {
             states(&standard),
             vec![(1024, 0.5), (10_000, 0.5), (10_000, 0.7)]
         );
+        // the lattice is the triangular crystal unless asked, and only for one state
+        assert_eq!(one.lattice, helfand_engine::Lattice::Triangular);
+        let square = parse(&["bench", "--n", "625", "--nu", "0.5", "--lattice", "square"]).unwrap();
+        assert_eq!(square.lattice, helfand_engine::Lattice::Square);
+        assert!(parse(&["bench", "--lattice", "square"]).is_err());
         // each needs the other, and a single state has no --max-n
         assert!(parse(&["bench", "--n", "4096"]).is_err());
         assert!(parse(&["bench", "--nu", "0.5"]).is_err());
