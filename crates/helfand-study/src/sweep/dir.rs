@@ -1,0 +1,757 @@
+//! The sweep directory, with one owner: every path in it and every read and write of it go
+//! through [`SweepDir`]. The layout (the contract shared with `fit`/`plot`/`report`):
+//!
+//! * `DIR/sweep.json`: the plan ([`SweepPlan`]); `DIR/sweep.sbatch`: its Slurm submission;
+//! * `DIR/tasks/task-I.json`: one finished task each ([`TaskResult`]), written through a
+//!   temporary name and renamed, so a file there is always complete;
+//! * `DIR/summary.json`, `DIR/summary.csv`, `DIR/states/n{N}-nu{NU}.json`: written by
+//!   [`SweepDir::collect`] (and replaced by the next collect: they are derived from the tasks);
+//! * `DIR/recordings/`: MCAP recordings when the plan asks; `DIR/slurm/`: the job arrays' logs.
+
+use super::slurm::{Batches, BATCHES_FORMAT};
+use super::{
+    csv_header, csv_row, run_task, state_file_name, summarize, Summary, SweepError, SweepPlan,
+    Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT, TASK_FORMAT,
+};
+use crate::files::write_replacing;
+use helfand_analysis::Analysis;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// A sweep directory (nothing is read or created until a method asks).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SweepDir {
+    path: PathBuf,
+}
+
+/// What [`SweepDir::run_unfinished`] reports as it goes (the command line's progress bar).
+pub trait RunProgress: Sync {
+    /// `todo` (largest first) are about to run; `done` tasks of the selection were finished before.
+    fn start(&self, _done: usize, _todo: &[&Task]) {}
+    /// `task` finished and its result is written.
+    fn finished(&self, _task: &Task) {}
+}
+
+impl RunProgress for () {}
+
+/// What [`SweepDir::run_unfinished`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSummary {
+    /// Tasks of the selection finished before this run.
+    pub already_done: usize,
+    /// Tasks of the selection this run was asked to run.
+    pub todo: usize,
+    /// Tasks this run finished.
+    pub ran: usize,
+    /// Tasks left to another process that had claimed or finished them ([`SweepDir::claim`]).
+    pub elsewhere: usize,
+    /// A stop was asked for before every task finished.
+    pub interrupted: bool,
+    /// Wall time of this run, s.
+    pub wall_seconds: f64,
+}
+
+/// A task claimed by this process ([`SweepDir::claim`]); the lock file goes when it is dropped.
+#[derive(Debug)]
+pub struct TaskLock(PathBuf);
+
+impl Drop for TaskLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// What [`SweepDir::collect`] did.
+#[derive(Debug, Clone)]
+pub struct Collected {
+    /// The summary written (without the curves, which are in states/).
+    pub summary: Summary,
+    /// Finished tasks collected.
+    pub results: usize,
+    /// Collisions of the finished tasks (both phases).
+    pub collisions: u64,
+    /// The tasks' wall time, s (on a busy machine larger than their CPU time).
+    pub task_seconds: f64,
+}
+
+/// Who runs a task: written to `DIR/tasks/task-I.running` when it starts and removed when it
+/// ends (renamed to `task-I.failed`, with the error, when it fails), so `sweep status` can tell a
+/// running task from one whose job is gone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Marker {
+    /// The host it runs on (`/proc/sys/kernel/hostname`; empty elsewhere).
+    pub host: String,
+    /// The process.
+    pub pid: u32,
+    /// `SLURM_JOB_ID` of the job it runs in, if any.
+    #[serde(default)]
+    pub slurm_job_id: Option<String>,
+    /// When it started, s since the Unix epoch.
+    pub started_unix: u64,
+    /// Why it failed (only in `task-I.failed`).
+    #[serde(default)]
+    pub error: Option<String>,
+}
+
+impl Marker {
+    /// This process, now.
+    pub fn here() -> Marker {
+        Marker {
+            host: hostname(),
+            pid: std::process::id(),
+            slurm_job_id: std::env::var("SLURM_JOB_ID").ok(),
+            started_unix: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+            error: None,
+        }
+    }
+}
+
+/// The host name (Linux), or "" where it cannot be read.
+pub fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default()
+}
+
+/// How far a sweep is ([`SweepDir::status`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Status {
+    /// Tasks in the plan.
+    pub tasks: usize,
+    /// Tasks with a result.
+    pub done: usize,
+    /// Tasks without a result that started (their marker: who runs them).
+    pub started: Vec<(usize, Marker)>,
+    /// Tasks that failed (the marker with the error).
+    pub failed: Vec<(usize, Marker)>,
+    /// Collisions of the finished tasks (both phases).
+    pub done_collisions: f64,
+    /// Task-seconds of the finished tasks.
+    pub done_task_seconds: f64,
+    /// Estimated collisions of the unfinished tasks ([`Task::estimated_collisions`]).
+    pub left_collisions: f64,
+}
+
+impl Status {
+    /// The finished tasks' rate, collisions per task-second (`None` before any finished).
+    pub fn rate(&self) -> Option<f64> {
+        (self.done_task_seconds > 0.0).then(|| self.done_collisions / self.done_task_seconds)
+    }
+
+    /// Task-seconds the unfinished tasks need at the finished tasks' rate.
+    pub fn task_seconds_left(&self) -> Option<f64> {
+        self.rate().map(|r| self.left_collisions / r)
+    }
+}
+
+impl SweepDir {
+    /// The sweep directory at `path`.
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        SweepDir { path: path.into() }
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// `DIR/sweep.json`.
+    pub fn plan_path(&self) -> PathBuf {
+        self.path.join("sweep.json")
+    }
+
+    /// `DIR/sweep.sbatch`.
+    pub fn sbatch_path(&self) -> PathBuf {
+        self.path.join("sweep.sbatch")
+    }
+
+    /// `DIR/slurm/`, the job arrays' logs.
+    pub fn slurm_dir(&self) -> PathBuf {
+        self.path.join("slurm")
+    }
+
+    /// `DIR/tasks/`.
+    pub fn tasks_dir(&self) -> PathBuf {
+        self.path.join("tasks")
+    }
+
+    /// `DIR/tasks/task-I.json`.
+    pub fn result_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir().join(task.result_name())
+    }
+
+    /// `DIR/tasks/task-I.running`: who runs the task ([`Marker`]).
+    pub fn running_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir()
+            .join(format!("task-{}.running", task.index))
+    }
+
+    /// `DIR/tasks/task-I.failed`: why the task failed ([`Marker`] with its error).
+    pub fn failed_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir().join(format!("task-{}.failed", task.index))
+    }
+
+    /// `DIR/batches.json`: the plan's batches for Slurm ([`Batches`]).
+    pub fn batches_path(&self) -> PathBuf {
+        self.path.join("batches.json")
+    }
+
+    /// `DIR/submit.sh`: the script that submits the job arrays.
+    pub fn submit_path(&self) -> PathBuf {
+        self.path.join("submit.sh")
+    }
+
+    /// Writes DIR/batches.json.
+    pub fn write_batches(&self, batches: &Batches) -> Result<(), SweepError> {
+        let text = serde_json::to_string_pretty(batches).expect("batches serialize");
+        Self::write_text(&self.batches_path(), &text)
+    }
+
+    /// Reads DIR/batches.json (written with the Slurm scripts by `sweep plan`).
+    pub fn batches(&self) -> Result<Batches, SweepError> {
+        let path = self.batches_path();
+        let text = std::fs::read_to_string(&path).map_err(|source| SweepError::Io {
+            action: "read",
+            path: path.clone(),
+            source,
+        })?;
+        let batches: Batches = serde_json::from_str(&text).map_err(|e| SweepError::Json {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        if batches.format != BATCHES_FORMAT {
+            return Err(SweepError::Json {
+                path,
+                message: format!("format {}, not {BATCHES_FORMAT}", batches.format),
+            });
+        }
+        Ok(batches)
+    }
+
+    /// `DIR/recordings/`.
+    pub fn recordings_dir(&self) -> PathBuf {
+        self.path.join("recordings")
+    }
+
+    /// `DIR/summary.json`.
+    pub fn summary_path(&self) -> PathBuf {
+        self.path.join("summary.json")
+    }
+
+    /// `DIR/summary.csv`.
+    pub fn summary_csv_path(&self) -> PathBuf {
+        self.path.join("summary.csv")
+    }
+
+    /// `DIR/states/`.
+    pub fn states_dir(&self) -> PathBuf {
+        self.path.join("states")
+    }
+
+    /// `DIR/states/n{N}-nu{NU}.json` (NU printed with `{}` of f64).
+    pub fn state_path(&self, n: usize, nu: f64) -> PathBuf {
+        self.states_dir().join(state_file_name(n, nu))
+    }
+
+    fn create_dir(path: &Path) -> Result<(), SweepError> {
+        std::fs::create_dir_all(path).map_err(|source| SweepError::Io {
+            action: "create",
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    fn write_text(path: &Path, text: &str) -> Result<(), SweepError> {
+        write_replacing::<SweepError>(path, true, |out| {
+            writeln!(out, "{text}").map_err(|source| SweepError::Io {
+                action: "write",
+                path: path.to_path_buf(),
+                source,
+            })
+        })
+    }
+
+    /// Makes the directory (and tasks/, slurm/) for `plan` and writes sweep.json, or checks
+    /// that the plan already there is the same sweep: then nothing is rewritten (a resumed
+    /// sweep keeps its files) and `false` is returned. A different plan is refused unless
+    /// `force` (its finished tasks that differ from the new plan are then rerun).
+    pub fn create(&self, plan: &SweepPlan, force: bool) -> Result<bool, SweepError> {
+        Self::create_dir(&self.tasks_dir())?;
+        let path = self.plan_path();
+        if path.exists() {
+            let existing = self.plan()?;
+            if existing.same_sweep(plan) {
+                return Ok(false);
+            }
+            if !force {
+                return Err(SweepError::DifferentSweep {
+                    path,
+                    tasks: existing.tasks.len(),
+                    command_line: existing.command_line.join(" "),
+                });
+            }
+        }
+        let text = serde_json::to_string_pretty(plan).expect("a plan serializes");
+        Self::write_text(&path, &text)?;
+        Self::create_dir(&self.slurm_dir())?;
+        Ok(true)
+    }
+
+    /// Reads and checks DIR/sweep.json.
+    pub fn plan(&self) -> Result<SweepPlan, SweepError> {
+        let path = self.plan_path();
+        let text = std::fs::read_to_string(&path).map_err(|source| SweepError::NoPlan {
+            path: path.clone(),
+            dir: self.path.clone(),
+            source,
+        })?;
+        let bad = |message: String| SweepError::BadPlan {
+            path: path.clone(),
+            message,
+        };
+        let plan: SweepPlan =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not a sweep plan: {e}")))?;
+        if plan.format != PLAN_FORMAT || plan.version != FORMAT_VERSION {
+            return Err(bad(format!(
+                "is {} version {}, not {PLAN_FORMAT} version {FORMAT_VERSION}",
+                plan.format, plan.version
+            )));
+        }
+        if let Some((i, t)) = plan.tasks.iter().enumerate().find(|(i, t)| t.index != *i) {
+            return Err(bad(format!("task {i} is malformed (index {})", t.index)));
+        }
+        // exactly one measurement length: neither would run no measurement at all
+        if let Some(t) = plan
+            .tasks
+            .iter()
+            .find(|t| t.measure_collisions_per_disk.is_some() == t.measure_time_te.is_some())
+        {
+            return Err(bad(format!(
+                "task {} has {} measurement length (it needs collisions per disk or a time in t_E)",
+                t.index,
+                if t.measure_time_te.is_some() {
+                    "two, a"
+                } else {
+                    "no"
+                }
+            )));
+        }
+        Ok(plan)
+    }
+
+    /// The task `index` of `plan`.
+    pub fn task<'p>(&self, plan: &'p SweepPlan, index: usize) -> Result<&'p Task, SweepError> {
+        plan.tasks.get(index).ok_or_else(|| SweepError::NoSuchTask {
+            index,
+            path: self.plan_path(),
+            tasks: plan.tasks.len(),
+        })
+    }
+
+    /// The finished result of `task`, if DIR/tasks holds one for exactly this task. A result of a
+    /// different task (an earlier plan replaced with force) is not finished; a file that does not
+    /// parse is an error (results are renamed into place whole, so it was edited by hand).
+    pub fn result(&self, task: &Task) -> Result<Option<TaskResult>, SweepError> {
+        let path = self.result_path(task);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => {
+                return Err(SweepError::Io {
+                    action: "read",
+                    path,
+                    source,
+                })
+            }
+        };
+        let result: TaskResult =
+            serde_json::from_str(&text).map_err(|e| SweepError::BadResult {
+                path: path.clone(),
+                task: task.index,
+                message: e.to_string(),
+            })?;
+        // a future version was collected as if it were this one
+        if result.format != TASK_FORMAT || result.version != FORMAT_VERSION {
+            return Err(SweepError::ResultVersion {
+                path,
+                task: task.index,
+                format: result.format,
+                version: result.version,
+                helfand_version: result.helfand_version,
+            });
+        }
+        Ok((result.task == *task).then_some(result))
+    }
+
+    /// The lock file of `task`: DIR/tasks/RESULT.lock.
+    pub fn lock_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir()
+            .join(format!("{}.lock", task.result_name()))
+    }
+
+    /// Claims `task` for this process: its lock file, created atomically (`create_new`) with the
+    /// process id, removed when the [`TaskLock`] is dropped. `None` if another living process
+    /// holds it (two concurrent `sweep run --all` ran every task twice); a lock whose process is
+    /// gone (killed: its /proc entry is missing) is stale and taken over.
+    pub fn claim(&self, task: &Task) -> Result<Option<TaskLock>, SweepError> {
+        let path = self.lock_path(task);
+        Self::create_dir(&self.tasks_dir())?;
+        for _ in 0..2 {
+            match std::fs::File::options()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    writeln!(f, "{}", std::process::id()).map_err(|source| SweepError::Io {
+                        action: "write",
+                        path: path.clone(),
+                        source,
+                    })?;
+                    return Ok(Some(TaskLock(path)));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|t| t.trim().parse::<u32>().ok());
+                    // alive unless /proc exists and lacks it; a lock still being written (no
+                    // id yet) is alive too
+                    let gone = holder.is_some_and(|pid| {
+                        Path::new("/proc/self").exists()
+                            && !Path::new(&format!("/proc/{pid}")).exists()
+                    });
+                    if !gone {
+                        return Ok(None);
+                    }
+                    let _ = std::fs::remove_file(&path);
+                }
+                Err(source) => {
+                    return Err(SweepError::Io {
+                        action: "create",
+                        path,
+                        source,
+                    })
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// Runs `task` of `plan` and writes its result atomically (a stale result of an earlier plan
+    /// is replaced); `Ok(None)` if `stop` was set before it finished (nothing is written).
+    pub fn run_task(
+        &self,
+        plan: &SweepPlan,
+        task: &Task,
+        stop: &AtomicBool,
+    ) -> Result<Option<TaskResult>, SweepError> {
+        let recording = if task.record {
+            let folder = self.recordings_dir();
+            Self::create_dir(&folder)?;
+            Some(folder.join(task.recording_name()))
+        } else {
+            None
+        };
+        let running = self.running_path(task);
+        let marker = Marker::here();
+        let _ = std::fs::remove_file(self.failed_path(task));
+        Self::write_text(
+            &running,
+            &serde_json::to_string(&marker).expect("a marker serializes"),
+        )?;
+        let result = match run_task(task, &plan.analysis, recording, stop) {
+            Ok(r) => r,
+            Err(e) => {
+                let failed = Marker {
+                    error: Some(e.to_string()),
+                    ..marker
+                };
+                let _ = Self::write_text(
+                    &self.failed_path(task),
+                    &serde_json::to_string(&failed).expect("a marker serializes"),
+                );
+                let _ = std::fs::remove_file(&running);
+                return Err(e);
+            }
+        };
+        let _ = std::fs::remove_file(&running);
+        let Some(result) = result else {
+            return Ok(None);
+        };
+        let text = serde_json::to_string(&result).expect("a task result serializes");
+        // JSON has no NaN or infinity (serde writes null, which does not read back as a number): a
+        // result that would not load again is refused now, not when it is collected
+        if serde_json::from_str::<TaskResult>(&text).is_err() {
+            return Err(SweepError::NotFinite {
+                task: task.index,
+                n: task.n,
+                nu: task.nu,
+                seed: task.seed,
+            });
+        }
+        Self::write_text(&self.result_path(task), &text)?;
+        Ok(Some(result))
+    }
+
+    /// The tasks of `plan` (those with an index in `range`, or all) without a result.
+    pub fn unfinished<'p>(
+        &self,
+        plan: &'p SweepPlan,
+        range: Option<Range<usize>>,
+    ) -> Result<Vec<&'p Task>, SweepError> {
+        let range = range.unwrap_or(0..plan.tasks.len());
+        let mut todo = Vec::new();
+        for task in plan.tasks.get(range).unwrap_or_default() {
+            if self.result(task)?.is_none() {
+                todo.push(task);
+            }
+        }
+        Ok(todo)
+    }
+
+    /// Runs the unfinished tasks of `plan` (of `range`, or all), `jobs` at once, largest first
+    /// (the cores stay busy to the end), each worker taking the next task when it is free.
+    /// Finished tasks are kept when `stop` is set or a task fails; the next call resumes. The
+    /// memory of `jobs` of the largest task is checked first against what the machine has.
+    pub fn run_unfinished(
+        &self,
+        plan: &SweepPlan,
+        range: Option<Range<usize>>,
+        jobs: usize,
+        stop: &AtomicBool,
+        progress: &dyn RunProgress,
+    ) -> Result<RunSummary, SweepError> {
+        let selected = range.as_ref().map_or(plan.tasks.len(), |r| {
+            r.end.min(plan.tasks.len()).saturating_sub(r.start)
+        });
+        let mut todo = self.unfinished(plan, range)?;
+        let already_done = selected - todo.len();
+        let mut summary = RunSummary {
+            already_done,
+            todo: todo.len(),
+            ran: 0,
+            elsewhere: 0,
+            interrupted: false,
+            wall_seconds: 0.0,
+        };
+        progress.start(already_done, &todo);
+        if todo.is_empty() {
+            return Ok(summary);
+        }
+        todo.sort_by(|a, b| {
+            b.estimated_collisions()
+                .total_cmp(&a.estimated_collisions())
+        });
+        let jobs = jobs.clamp(1, todo.len());
+        if let Ok(bytes) = todo[0].spec().estimated_memory_bytes() {
+            crate::check_memory(
+                bytes.saturating_mul(jobs as u64),
+                crate::available_memory_bytes(),
+            )
+            .map_err(|source| SweepError::Memory { jobs, source })?;
+        }
+        let started = Instant::now();
+        // one worker per job, each taking the next task of the list (largest first) when it is
+        // free: a parallel iterator would split the list in halves and start one worker mid-list
+        let next = AtomicUsize::new(0);
+        let elsewhere = AtomicUsize::new(0);
+        let outcome: Mutex<Vec<Result<bool, SweepError>>> = Mutex::new(Vec::new());
+        std::thread::scope(|scope| {
+            for _ in 0..jobs {
+                scope.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&task) = todo.get(i) else { break };
+                    if stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    // another `sweep run` may hold it, or have finished it since the list
+                    let lock = match self.claim(task) {
+                        Ok(Some(lock)) => lock,
+                        Ok(None) => {
+                            elsewhere.fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
+                        Err(e) => {
+                            outcome.lock().expect("outcome lock").push(Err(e));
+                            continue;
+                        }
+                    };
+                    let r = match self.result(task) {
+                        Ok(Some(_)) => {
+                            elsewhere.fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
+                        Ok(None) => self.run_task(plan, task, stop),
+                        Err(e) => Err(e),
+                    };
+                    drop(lock);
+                    if let Ok(Some(_)) = &r {
+                        progress.finished(task);
+                    }
+                    outcome
+                        .lock()
+                        .expect("outcome lock")
+                        .push(r.map(|r| r.is_some()));
+                });
+            }
+        });
+        summary.wall_seconds = started.elapsed().as_secs_f64();
+        let mut first_error = None;
+        for o in outcome.into_inner().expect("outcome lock") {
+            match o {
+                Ok(true) => summary.ran += 1,
+                Ok(false) => {}
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        if let Some(e) = first_error {
+            return Err(SweepError::Stopped {
+                ran: summary.ran,
+                source: Box::new(e),
+            });
+        }
+        summary.elsewhere = elsewhere.into_inner();
+        summary.interrupted = summary.ran + summary.elsewhere < summary.todo;
+        Ok(summary)
+    }
+
+    /// Reads every finished task of `plan`, writes summary.json, summary.csv and states/ (the
+    /// states with their curves), and returns the summary; tasks without a result are listed in
+    /// its `missing_tasks`.
+    pub fn collect(&self, plan: &SweepPlan) -> Result<Collected, SweepError> {
+        let mut results = Vec::new();
+        for task in &plan.tasks {
+            if let Some(r) = self.result(task)? {
+                results.push(r);
+            }
+        }
+        let mut summary = summarize(plan, &results)?;
+        Self::create_dir(&self.states_dir())?;
+        for s in &summary.states {
+            let text = serde_json::to_string(&s.analysis).expect("an analysis serializes");
+            Self::write_text(&self.state_path(s.n, s.nu), &text)?;
+        }
+        for s in &mut summary.states {
+            s.analysis.curves.clear();
+        }
+        let text = serde_json::to_string_pretty(&summary).expect("a summary serializes");
+        Self::write_text(&self.summary_path(), &text)?;
+        let csv_path = self.summary_csv_path();
+        write_replacing::<SweepError>(&csv_path, true, |out| {
+            let io = |source| SweepError::Io {
+                action: "write",
+                path: csv_path.clone(),
+                source,
+            };
+            writeln!(out, "{}", csv_header()).map_err(io)?;
+            for s in &summary.states {
+                writeln!(out, "{}", csv_row(s)).map_err(io)?;
+            }
+            Ok(())
+        })?;
+        Ok(Collected {
+            summary,
+            results: results.len(),
+            collisions: results.iter().map(|r| r.total_collisions).sum(),
+            task_seconds: results.iter().map(|r| r.wall_seconds).sum(),
+        })
+    }
+
+    /// Reads DIR/summary.json ([`Summary::read`]).
+    pub fn summary(&self) -> Result<Summary, SweepError> {
+        if !self.path.is_dir() {
+            return Err(SweepError::NotADirectory {
+                path: self.path.clone(),
+            });
+        }
+        Summary::read(&self.summary_path())
+    }
+
+    /// The state's combined analysis with its curves, if its file exists and reads.
+    pub fn state_curves(&self, n: usize, nu: f64) -> Option<Analysis> {
+        let text = std::fs::read_to_string(self.state_path(n, nu)).ok()?;
+        // the file is the Analysis itself, or wraps it as the summary's states do
+        let value: serde_json::Value = serde_json::from_str(&text).ok()?;
+        let inner = value.get("analysis").cloned().unwrap_or(value);
+        serde_json::from_value(inner).ok()
+    }
+
+    /// How far the sweep of `plan` is: the tasks with a result, their rate, the tasks started
+    /// (with who runs them) or failed (with why), and the collisions left for an estimate of the
+    /// time left. Whether a started task still runs is for the caller to ask (its job in the
+    /// queue, its process on its host).
+    pub fn status(&self, plan: &SweepPlan) -> Result<Status, SweepError> {
+        let mut status = Status {
+            tasks: plan.tasks.len(),
+            done: 0,
+            started: Vec::new(),
+            failed: Vec::new(),
+            done_collisions: 0.0,
+            done_task_seconds: 0.0,
+            left_collisions: 0.0,
+        };
+        let marker = |path: &Path| -> Option<Marker> {
+            serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+        };
+        for task in &plan.tasks {
+            match self.result(task)? {
+                Some(r) => {
+                    status.done += 1;
+                    status.done_collisions += r.total_collisions as f64;
+                    status.done_task_seconds += r.wall_seconds;
+                }
+                None => {
+                    status.left_collisions += task.estimated_collisions();
+                    if let Some(m) = marker(&self.running_path(task)) {
+                        status.started.push((task.index, m));
+                    } else if let Some(m) = marker(&self.failed_path(task)) {
+                        status.failed.push((task.index, m));
+                    }
+                }
+            }
+        }
+        Ok(status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::{
+        plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
+    };
+
+    #[test]
+    fn a_plan_task_without_a_measurement_length_is_refused() {
+        let grid = Grid {
+            n: vec![16],
+            nu: vec![0.3],
+            trajectories: 1,
+            seed: 1,
+            run_length: RunLength::CollisionsPerDisk(10.0),
+            equilibrate: Equilibration::CollisionsPerDisk(0.0),
+            lattice: LatticeChoice::Square,
+            record: RecordChoice::None,
+        };
+        let mut p = plan(&[grid], &PlanAnalysis::default(), vec![]).unwrap();
+        let dir = SweepDir::new(
+            std::env::temp_dir().join(format!("helfand-study-dir-{}", std::process::id())),
+        );
+        dir.create(&p, false).unwrap();
+        assert!(dir.plan().is_ok());
+        p.tasks[0].measure_collisions_per_disk = None;
+        dir.create(&p, true).unwrap();
+        let e = dir.plan().unwrap_err().to_string();
+        assert!(e.contains("task 0 has no measurement length"), "{e}");
+        std::fs::remove_dir_all(dir.path()).unwrap();
+    }
+}
