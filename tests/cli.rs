@@ -322,4 +322,39 @@ fn bench_times_one_state_given_by_n_and_nu() {
         .expect("a huge-page column");
     let cell = rows[0].split('|').nth(column).unwrap().trim();
     assert!(cell == "unknown" || cell.ends_with(" %"), "{table}");
+    // the locality figure: the rate over that of N = 1000 at the same nu, a positive number
+    let column = header
+        .iter()
+        .position(|h| h.trim() == "rate / rate at N = 1000")
+        .expect("a locality column");
+    let figure: f64 = rows[0]
+        .split('|')
+        .nth(column)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert!(figure > 0.0 && figure.is_finite(), "{table}");
+}
+
+/// `--lattice square` times the square start, which N = 625 needs (odd: no triangular crystal).
+#[test]
+fn bench_times_a_square_start() {
+    let args = ["bench", "--n", "625", "--nu", "0.5", "--repeat", "1"];
+    assert_one_line_error(&args, "no triangular");
+    let out = helfand(&[&args[..], &["--lattice", "square"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table
+            .lines()
+            .nth(2)
+            .unwrap()
+            .starts_with("| 625 | 0.5 | 2000000 |"),
+        "{table}"
+    );
 }
