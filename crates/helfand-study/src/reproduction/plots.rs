@@ -183,6 +183,21 @@ fn nu_range(summary: &Summary) -> (f64, f64) {
     (lo.min(0.05), hi.max(0.5))
 }
 
+/// The states of the curve figures (the largest N of the widest density sweep) whose
+/// `states/*.json` is missing or does not read: `(N, ν)`.
+pub fn missing_state_curves(dir: &Path, summary: &Summary) -> Vec<(usize, f64)> {
+    summary
+        .density_sweep_size()
+        .map(|n| {
+            summary
+                .states_of(n)
+                .filter(|s| SweepDir::new(dir).state_curves(s.n, s.nu).is_none())
+                .map(|s| (s.n, s.nu))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// The charts of a sweep (those with data).
 pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, Vec<Figure>) {
     let mut charts = Vec::new();
@@ -206,6 +221,20 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                 .collect()
         })
         .unwrap_or_default();
+    // a state whose states/*.json is missing or damaged is left out of the curves: said in the
+    // caption (it was dropped silently)
+    let lost = missing_state_curves(dir, summary);
+    let lost_note = if lost.is_empty() {
+        String::new()
+    } else {
+        format!(
+            ". Left out: {} (its states/*.json file is missing or unreadable)",
+            lost.iter()
+                .map(|(n, nu)| format!("N = {n}, ν = {nu}"))
+                .collect::<Vec<_>>()
+                .join("; ")
+        )
+    };
     for (t, stem, fig) in [
         (Transport::Diffusion, "fig01-msd", "Fig. 1"),
         (
@@ -227,7 +256,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
         let description = format!(
             "the mean-square increment of {} scaled by its Enskog value, prefactor·⟨ΔG²⟩/(X_E t_E), against the lag in t_E for each ν of the largest N with a full ν grid (log–log); its slope is X/X_E, the dashed line is Enskog (slope 1); one colour per ν, dark (dilute) to light (dense). The curves are means over time origins and trajectories: the sweep keeps no per-lag error, so they carry no band (the coefficients' errors are in the tables)",
             symbol(t)
-        );
+        ) + &lost_note;
         let mut series = Vec::new();
         let mut lag_hi: f64 = 1.0;
         let mut lag_lo: f64 = f64::INFINITY;

@@ -8,12 +8,14 @@
 //!   [`SweepDir::collect`] (and replaced by the next collect: they are derived from the tasks);
 //! * `DIR/recordings/`: MCAP recordings when the plan asks; `DIR/slurm/`: the job arrays' logs.
 
+use super::slurm::{Batches, BATCHES_FORMAT};
 use super::{
     csv_header, csv_row, run_task, state_file_name, summarize, Summary, SweepError, SweepPlan,
-    Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT,
+    Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT, TASK_FORMAT,
 };
 use crate::files::write_replacing;
 use helfand_analysis::Analysis;
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -46,10 +48,22 @@ pub struct RunSummary {
     pub todo: usize,
     /// Tasks this run finished.
     pub ran: usize,
+    /// Tasks left to another process that had claimed or finished them ([`SweepDir::claim`]).
+    pub elsewhere: usize,
     /// A stop was asked for before every task finished.
     pub interrupted: bool,
     /// Wall time of this run, s.
     pub wall_seconds: f64,
+}
+
+/// A task claimed by this process ([`SweepDir::claim`]); the lock file goes when it is dropped.
+#[derive(Debug)]
+pub struct TaskLock(PathBuf);
+
+impl Drop for TaskLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
 }
 
 /// What [`SweepDir::collect`] did.
@@ -65,6 +79,47 @@ pub struct Collected {
     pub task_seconds: f64,
 }
 
+/// Who runs a task: written to `DIR/tasks/task-I.running` when it starts and removed when it
+/// ends (renamed to `task-I.failed`, with the error, when it fails), so `sweep status` can tell a
+/// running task from one whose job is gone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Marker {
+    /// The host it runs on (`/proc/sys/kernel/hostname`; empty elsewhere).
+    pub host: String,
+    /// The process.
+    pub pid: u32,
+    /// `SLURM_JOB_ID` of the job it runs in, if any.
+    #[serde(default)]
+    pub slurm_job_id: Option<String>,
+    /// When it started, s since the Unix epoch.
+    pub started_unix: u64,
+    /// Why it failed (only in `task-I.failed`).
+    #[serde(default)]
+    pub error: Option<String>,
+}
+
+impl Marker {
+    /// This process, now.
+    pub fn here() -> Marker {
+        Marker {
+            host: hostname(),
+            pid: std::process::id(),
+            slurm_job_id: std::env::var("SLURM_JOB_ID").ok(),
+            started_unix: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+            error: None,
+        }
+    }
+}
+
+/// The host name (Linux), or "" where it cannot be read.
+pub fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default()
+}
+
 /// How far a sweep is ([`SweepDir::status`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Status {
@@ -72,6 +127,10 @@ pub struct Status {
     pub tasks: usize,
     /// Tasks with a result.
     pub done: usize,
+    /// Tasks without a result that started (their marker: who runs them).
+    pub started: Vec<(usize, Marker)>,
+    /// Tasks that failed (the marker with the error).
+    pub failed: Vec<(usize, Marker)>,
     /// Collisions of the finished tasks (both phases).
     pub done_collisions: f64,
     /// Task-seconds of the finished tasks.
@@ -126,6 +185,55 @@ impl SweepDir {
     /// `DIR/tasks/task-I.json`.
     pub fn result_path(&self, task: &Task) -> PathBuf {
         self.tasks_dir().join(task.result_name())
+    }
+
+    /// `DIR/tasks/task-I.running`: who runs the task ([`Marker`]); also its claim
+    /// ([`Self::claim`]): created atomically, so one process runs a task at a time.
+    pub fn running_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir()
+            .join(format!("task-{}.running", task.index))
+    }
+
+    /// `DIR/tasks/task-I.failed`: why the task failed ([`Marker`] with its error).
+    pub fn failed_path(&self, task: &Task) -> PathBuf {
+        self.tasks_dir().join(format!("task-{}.failed", task.index))
+    }
+
+    /// `DIR/batches.json`: the plan's batches for Slurm ([`Batches`]).
+    pub fn batches_path(&self) -> PathBuf {
+        self.path.join("batches.json")
+    }
+
+    /// `DIR/submit.sh`: the script that submits the job arrays.
+    pub fn submit_path(&self) -> PathBuf {
+        self.path.join("submit.sh")
+    }
+
+    /// Writes DIR/batches.json.
+    pub fn write_batches(&self, batches: &Batches) -> Result<(), SweepError> {
+        let text = serde_json::to_string_pretty(batches).expect("batches serialize");
+        Self::write_text(&self.batches_path(), &text)
+    }
+
+    /// Reads DIR/batches.json (written with the Slurm scripts by `sweep plan`).
+    pub fn batches(&self) -> Result<Batches, SweepError> {
+        let path = self.batches_path();
+        let text = std::fs::read_to_string(&path).map_err(|source| SweepError::Io {
+            action: "read",
+            path: path.clone(),
+            source,
+        })?;
+        let batches: Batches = serde_json::from_str(&text).map_err(|e| SweepError::Json {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        if batches.format != BATCHES_FORMAT {
+            return Err(SweepError::Json {
+                path,
+                message: format!("format {}, not {BATCHES_FORMAT}", batches.format),
+            });
+        }
+        Ok(batches)
     }
 
     /// `DIR/recordings/`.
@@ -220,6 +328,22 @@ impl SweepDir {
         if let Some((i, t)) = plan.tasks.iter().enumerate().find(|(i, t)| t.index != *i) {
             return Err(bad(format!("task {i} is malformed (index {})", t.index)));
         }
+        // exactly one measurement length: neither would run no measurement at all
+        if let Some(t) = plan
+            .tasks
+            .iter()
+            .find(|t| t.measure_collisions_per_disk.is_some() == t.measure_time_te.is_some())
+        {
+            return Err(bad(format!(
+                "task {} has {} measurement length (it needs collisions per disk or a time in t_E)",
+                t.index,
+                if t.measure_time_te.is_some() {
+                    "two, a"
+                } else {
+                    "no"
+                }
+            )));
+        }
         Ok(plan)
     }
 
@@ -254,7 +378,69 @@ impl SweepDir {
                 task: task.index,
                 message: e.to_string(),
             })?;
+        // a future version was collected as if it were this one
+        if result.format != TASK_FORMAT || result.version != FORMAT_VERSION {
+            return Err(SweepError::ResultVersion {
+                path,
+                task: task.index,
+                format: result.format,
+                version: result.version,
+                helfand_version: result.helfand_version,
+            });
+        }
         Ok((result.task == *task).then_some(result))
+    }
+
+    /// Claims `task` for this process: its `task-I.running` file ([`Self::running_path`]),
+    /// created atomically (`create_new`) with this process's [`Marker`], removed when the
+    /// [`TaskLock`] is dropped. `None` if another living process holds it (two concurrent
+    /// `sweep run --all` ran every task twice). A marker of this host whose process is gone
+    /// (killed: its /proc entry is missing) is stale and taken over; one of another host cannot
+    /// be checked from here and counts as held (`sweep status` lists it with its host and job).
+    pub fn claim(&self, task: &Task) -> Result<Option<TaskLock>, SweepError> {
+        let path = self.running_path(task);
+        Self::create_dir(&self.tasks_dir())?;
+        let marker = serde_json::to_string(&Marker::here()).expect("a marker serializes");
+        for _ in 0..2 {
+            match std::fs::File::options()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    writeln!(f, "{marker}").map_err(|source| SweepError::Io {
+                        action: "write",
+                        path: path.clone(),
+                        source,
+                    })?;
+                    return Ok(Some(TaskLock(path)));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|t| serde_json::from_str::<Marker>(t.trim()).ok());
+                    // alive unless it is this host's and /proc exists and lacks it; a marker
+                    // still being written (not yet readable) is alive too
+                    let gone = holder.is_some_and(|m| {
+                        m.host == hostname()
+                            && Path::new("/proc/self").exists()
+                            && !Path::new(&format!("/proc/{}", m.pid)).exists()
+                    });
+                    if !gone {
+                        return Ok(None);
+                    }
+                    let _ = std::fs::remove_file(&path);
+                }
+                Err(source) => {
+                    return Err(SweepError::Io {
+                        action: "create",
+                        path,
+                        source,
+                    })
+                }
+            }
+        }
+        Ok(None)
     }
 
     /// Runs `task` of `plan` and writes its result atomically (a stale result of an earlier plan
@@ -272,7 +458,23 @@ impl SweepDir {
         } else {
             None
         };
-        let Some(result) = run_task(task, &plan.analysis, recording, stop)? else {
+        let marker = Marker::here();
+        let _ = std::fs::remove_file(self.failed_path(task));
+        let result = match run_task(task, &plan.analysis, recording, stop) {
+            Ok(r) => r,
+            Err(e) => {
+                let failed = Marker {
+                    error: Some(e.to_string()),
+                    ..marker
+                };
+                let _ = Self::write_text(
+                    &self.failed_path(task),
+                    &serde_json::to_string(&failed).expect("a marker serializes"),
+                );
+                return Err(e);
+            }
+        };
+        let Some(result) = result else {
             return Ok(None);
         };
         let text = serde_json::to_string(&result).expect("a task result serializes");
@@ -327,6 +529,7 @@ impl SweepDir {
             already_done,
             todo: todo.len(),
             ran: 0,
+            elsewhere: 0,
             interrupted: false,
             wall_seconds: 0.0,
         };
@@ -350,6 +553,7 @@ impl SweepDir {
         // one worker per job, each taking the next task of the list (largest first) when it is
         // free: a parallel iterator would split the list in halves and start one worker mid-list
         let next = AtomicUsize::new(0);
+        let elsewhere = AtomicUsize::new(0);
         let outcome: Mutex<Vec<Result<bool, SweepError>>> = Mutex::new(Vec::new());
         std::thread::scope(|scope| {
             for _ in 0..jobs {
@@ -359,7 +563,27 @@ impl SweepDir {
                     if stop.load(Ordering::Relaxed) {
                         break;
                     }
-                    let r = self.run_task(plan, task, stop);
+                    // another `sweep run` may hold it, or have finished it since the list
+                    let lock = match self.claim(task) {
+                        Ok(Some(lock)) => lock,
+                        Ok(None) => {
+                            elsewhere.fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
+                        Err(e) => {
+                            outcome.lock().expect("outcome lock").push(Err(e));
+                            continue;
+                        }
+                    };
+                    let r = match self.result(task) {
+                        Ok(Some(_)) => {
+                            elsewhere.fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
+                        Ok(None) => self.run_task(plan, task, stop),
+                        Err(e) => Err(e),
+                    };
+                    drop(lock);
                     if let Ok(Some(_)) = &r {
                         progress.finished(task);
                     }
@@ -387,7 +611,8 @@ impl SweepDir {
                 source: Box::new(e),
             });
         }
-        summary.interrupted = summary.ran < summary.todo;
+        summary.elsewhere = elsewhere.into_inner();
+        summary.interrupted = summary.ran + summary.elsewhere < summary.todo;
         Ok(summary)
     }
 
@@ -452,15 +677,22 @@ impl SweepDir {
         serde_json::from_value(inner).ok()
     }
 
-    /// How far the sweep of `plan` is: the tasks with a result, their rate, and the collisions
-    /// left for an estimate of the time left.
+    /// How far the sweep of `plan` is: the tasks with a result, their rate, the tasks started
+    /// (with who runs them) or failed (with why), and the collisions left for an estimate of the
+    /// time left. Whether a started task still runs is for the caller to ask (its job in the
+    /// queue, its process on its host).
     pub fn status(&self, plan: &SweepPlan) -> Result<Status, SweepError> {
         let mut status = Status {
             tasks: plan.tasks.len(),
             done: 0,
+            started: Vec::new(),
+            failed: Vec::new(),
             done_collisions: 0.0,
             done_task_seconds: 0.0,
             left_collisions: 0.0,
+        };
+        let marker = |path: &Path| -> Option<Marker> {
+            serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
         };
         for task in &plan.tasks {
             match self.result(task)? {
@@ -469,9 +701,49 @@ impl SweepDir {
                     status.done_collisions += r.total_collisions as f64;
                     status.done_task_seconds += r.wall_seconds;
                 }
-                None => status.left_collisions += task.estimated_collisions(),
+                None => {
+                    status.left_collisions += task.estimated_collisions();
+                    if let Some(m) = marker(&self.running_path(task)) {
+                        status.started.push((task.index, m));
+                    } else if let Some(m) = marker(&self.failed_path(task)) {
+                        status.failed.push((task.index, m));
+                    }
+                }
             }
         }
         Ok(status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::{
+        plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
+    };
+
+    #[test]
+    fn a_plan_task_without_a_measurement_length_is_refused() {
+        let grid = Grid {
+            n: vec![16],
+            nu: vec![0.3],
+            trajectories: 1,
+            seed: 1,
+            run_length: RunLength::CollisionsPerDisk(10.0),
+            equilibrate: Equilibration::CollisionsPerDisk(0.0),
+            lattice: LatticeChoice::Square,
+            record: RecordChoice::None,
+        };
+        let mut p = plan(&[grid], &PlanAnalysis::default(), vec![]).unwrap();
+        let dir = SweepDir::new(
+            std::env::temp_dir().join(format!("helfand-study-dir-{}", std::process::id())),
+        );
+        dir.create(&p, false).unwrap();
+        assert!(dir.plan().is_ok());
+        p.tasks[0].measure_collisions_per_disk = None;
+        dir.create(&p, true).unwrap();
+        let e = dir.plan().unwrap_err().to_string();
+        assert!(e.contains("task 0 has no measurement length"), "{e}");
+        std::fs::remove_dir_all(dir.path()).unwrap();
     }
 }
