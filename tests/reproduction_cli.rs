@@ -241,9 +241,9 @@ fn fit_plot_report_on_a_tiny_sweep() {
         .take_while(|l| !l.is_empty())
         .filter(|l| l.starts_with("| ") && !l.starts_with("| item"))
         .collect();
-    // 16 Table I coefficients, 8 Table I values at ν = 0.3 and 0.5, c, ν_η, A, b, the λ parts'
-    // crossing, N₀, the D crossing, λ's maximum, 6 Z
-    assert_eq!(table.len(), 16 + 8 + 8 + 6, "{md}");
+    // Table I's 4 cubics as curves, c, ν_η, A, b, the λ parts' crossing, N₀, the D crossing,
+    // λ's maximum, magnitude and N dependence, Sec. IV A's tails, 6 Z
+    assert_eq!(table.len(), 4 + 2 + 3 + 1 + 1 + 3 + 1 + 6, "{md}");
     for row in &table {
         let verdict = row.trim_end_matches('|').rsplit('|').next().unwrap().trim();
         assert!(
@@ -251,6 +251,9 @@ fn fit_plot_report_on_a_tiny_sweep() {
                 || verdict.starts_with("differs")
                 || verdict == "not measured"
                 || verdict.starts_with("not determined")
+                || verdict.starts_with("not compared")
+                || verdict.starts_with("no maximum")
+                || verdict.starts_with("contradicted")
                 || verdict.starts_with("no error bar"),
             "{row}"
         );
@@ -325,13 +328,12 @@ fn synthetic_summary_recovers_known_answers() {
             .unwrap()
             .to_string()
     };
-    for p in ["a", "b", "c", "d"] {
-        assert!(
-            verdict(&format!("Table I, N = 625: {p}")).starts_with("agrees"),
-            "{p}: {v}"
-        );
-    }
-    assert!(verdict("Table I, N = 169: a") == "not measured");
+    // Table I is compared as a curve: the data are its N = 625 cubic
+    assert!(
+        verdict("Table I's cubic as a curve, N = 625: D/D_E at ν ≤ 0.5").starts_with("agrees"),
+        "{v}"
+    );
+    assert!(verdict("Table I's cubic as a curve, N = 169: D/D_E at ν ≤ 0.5") == "not measured");
     assert!(verdict("Eq. 33: c").starts_with("agrees"), "{v}");
     assert!(verdict("Eq. 33: ν_η").starts_with("agrees"), "{v}");
     let heat = &v["fits"]["heat_ratio"][0]["fit"]["parameters"];

@@ -427,8 +427,15 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             .find(|e| e.n.is_none() && e.fit.is_some())
             .or_else(|| fits.pole.iter().rev().find(|e| e.fit.is_some()))
             .and_then(|e| e.fit.as_ref());
-        if let Some(main) = main {
-            let nu_eta = main.values()[1];
+        // without an Eq. 33 fit the paper's pole is the reference of the axis
+        let (nu_eta, whose) = match main {
+            Some(f) => (f.values()[1], "our Eq. 33 fit"),
+            None => (
+                paper::POLE_NU_ETA.value,
+                "the paper's, no Eq. 33 fit of ours",
+            ),
+        };
+        {
             let mut series = Vec::new();
             let mut past = 0;
             for (i, &n) in sizes.iter().enumerate() {
@@ -456,16 +463,18 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                 .collect();
             let lo = xs.iter().copied().fold(f64::INFINITY, f64::min).min(0.005);
             let hi = xs.iter().copied().fold(0.0, f64::max).max(0.2);
-            let v = main.values();
-            series.push(line(
-                format!("our Eq. 33: {:.4}/(ν_η − ν), ν_η = {:.4}", v[0], v[1]),
-                RGBColor(0, 0, 0),
-                log_grid(lo, hi, 60)
-                    .into_iter()
-                    .map(|x| (x, v[0] / x))
-                    .collect(),
-                false,
-            ));
+            if let Some(main) = main {
+                let v = main.values();
+                series.push(line(
+                    format!("our Eq. 33: {:.4}/(ν_η − ν), ν_η = {:.4}", v[0], v[1]),
+                    RGBColor(0, 0, 0),
+                    log_grid(lo, hi, 60)
+                        .into_iter()
+                        .map(|x| (x, v[0] / x))
+                        .collect(),
+                    false,
+                ));
+            }
             if let Some(f) = fits
                 .pole_free_exponent
                 .as_ref()
@@ -506,24 +515,16 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
             charts.push(Chart {
                 file_stem: "fig06-shear-divergence".to_string(),
                 title: "Fig. 6 analogue: η/η_E − 1 against ν_η − ν".to_string(),
-                x_label: format!("ν_η − ν (ν_η = {nu_eta:.4}, our Eq. 33 fit)"),
+                x_label: format!("ν_η − ν (ν_η = {nu_eta:.4}, {whose})"),
                 y_label: "η/η_E − 1".to_string(),
                 x_log: true,
                 y_log: true,
                 x_ticks: None,
                 series,
                 description: format!(
-                    "η/η_E − 1 of the dense states (ν ≥ {}, with a plateau) against the distance to our fitted pole ν_η = {nu_eta:.4}, log–log, so that Eq. 33 (slope −1, black) and the free-exponent fit (orange) can be told apart; the paper's 0.037/(0.71 − ν) dashed (it ends at its own pole). {past} state(s) at or past our pole, or with η/η_E ≤ 1, are left out",
+                    "η/η_E − 1 of the dense states (ν ≥ {}, with a plateau) against the distance to the pole ν_η = {nu_eta:.4} ({whose}), log–log, so that Eq. 33 (slope −1, black) and the free-exponent fit (orange) can be told apart; the paper's 0.037/(0.71 − ν) dashed (it ends at its own pole). {past} state(s) at or past our pole, or with η/η_E ≤ 1, are left out",
                     fits::POLE_NU_FROM
                 ),
-            });
-        } else {
-            skipped.push(Figure {
-                file_stem: "fig06-shear-divergence".to_string(),
-                title: "Fig. 6 analogue".to_string(),
-                description: String::new(),
-                files: vec![],
-                note: Some("no Eq. 33 fit (too few dense states with a plateau)".to_string()),
             });
         }
     }
@@ -572,7 +573,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                 }
                 let label = match mode {
                     KineticMode::Exact => "exact (event-resolved) kinetic increments".to_string(),
-                    KineticMode::Sampled => "sampled, the paper's Eq. 11 (open)".to_string(),
+                    KineticMode::Sampled => "sampled, the paper's Eq. 11 (dashed)".to_string(),
                 };
                 series.push(line(
                     String::new(),
@@ -616,7 +617,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                     x_ticks: None,
                     series,
                     description: format!(
-                        "η/η_E against the grid interval Δt for one state (N = {}, ν = {}; {scans} states of the sweep have a dt scan, all in summary.json), with exact (event-resolved, filled) and sampled (the paper's Eq. 11, open) kinetic increments and standard errors over trajectories: the sampled mode drifts once Δt approaches t_E",
+                        "η/η_E against the grid interval Δt for one state (N = {}, ν = {}; {scans} states of the sweep have a dt scan, all in summary.json), with exact (event-resolved, solid) and sampled (the paper's Eq. 11, dashed) kinetic increments and standard errors over trajectories: the sampled mode drifts once Δt approaches t_E",
                         st.n, st.nu
                     ),
                 });
@@ -762,7 +763,7 @@ pub fn charts(dir: &Path, summary: &Summary, fits: &SweepFits) -> (Vec<Chart>, V
                 y_log: true,
                 x_ticks: None,
                 series,
-                description: format!("λ/λ_E − 1 for ν ≥ 0.6 with Henderson's g₂ (filled) and with Luding's g₂ᴸ at the paper's ν_c = 0.71, m₀ = 0.01 (open, its starred series), and the paper's constant 0.15 (dashed); log axis as the paper's, so the {not_positive} point(s) at or below Enskog (λ/λ_E ≤ 1) are not drawn: they are in the table of states"),
+                description: format!("λ/λ_E − 1 for ν ≥ 0.6 with Henderson's g₂ and with Luding's g₂ᴸ at the paper's ν_c = 0.71, m₀ = 0.01 (its starred series; same colour per N, another marker), and the paper's constant 0.15 (dashed); log axis as the paper's, so the {not_positive} point(s) at or below Enskog (λ/λ_E ≤ 1) are not drawn: they are in the table of states"),
             });
         }
     }
