@@ -22,6 +22,7 @@
 //! Stopping on SIGINT is the caller's observer: pass a [`helfand_engine::StopOnFlag`] on a flag
 //! that the caller's signal handler sets; the recording then ends as `interrupted`.
 
+pub mod eos;
 pub mod files;
 pub mod reproduction;
 

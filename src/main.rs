@@ -56,6 +56,9 @@ enum Command {
     Plot(commands::plot::PlotArgs),
     /// Write REPRODUCTION.md: the paper's numbers beside a sweep's, with verdicts.
     Report(commands::report::ReportArgs),
+    /// The equation of state through melting: honestly started states (melt, compress,
+    /// equilibrate, stationarity-checked blocks), and the loop's equal-area analysis.
+    Eos(commands::eos::EosArgs),
 }
 
 /// Writing into a pipe whose reader is gone (`helfand analyse x.mcap | head -c1`) should end the
@@ -93,6 +96,7 @@ fn main() -> ExitCode {
         Command::Fit(a) => commands::fit::run(a),
         Command::Plot(a) => commands::plot::run(a),
         Command::Report(a) => commands::report::run(a),
+        Command::Eos(a) => commands::eos::dispatch(a),
     };
     match result {
         Ok(code) => code,

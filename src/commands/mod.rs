@@ -1,6 +1,7 @@
 pub mod analyse;
 pub mod bench;
 pub mod bench_record;
+pub mod eos;
 pub mod fit;
 pub mod info;
 pub mod plot;

@@ -214,6 +214,7 @@
 //!   prefactor is 1/(2 V k_BT).
 
 mod combine;
+pub mod eos;
 mod error;
 pub mod fit;
 mod layout;

@@ -1,0 +1,301 @@
+//! One state of the equation of state through melting (`helfand eos`), started honestly: a
+//! triangular crystal melted at a fluid density, compressed to ν ([`helfand_engine::compress`]),
+//! equilibrated, then measured in consecutive blocks whose first and second halves must agree
+//! (stationarity) in Z and in Ψ₆.
+//!
+//! Each block is a fresh [`OnlineMeasurements`] over `block_per_disk` collisions per disk, so the
+//! blocks are (nearly) independent estimates of Z when a block is much longer than the pressure's
+//! correlation time; Z's error is the standard error over the blocks. Ψ₆ (global
+//! bond-orientational order) is computed on the configuration at each block's end.
+
+use helfand_analysis::orientational_order;
+use helfand_engine::measure::OnlineMeasurements;
+use helfand_engine::{
+    collisions_for, compress, CompressionPlan, EngineError, EngineOptions, InitialState, Lattice,
+    Limit, Measure, Observer, RunPlan, Simulation, SystemConfig,
+};
+use serde::{Deserialize, Serialize};
+
+/// What to run for one state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EosSpec {
+    pub n: usize,
+    pub nu: f64,
+    pub seed: u64,
+    /// Packing fraction where the triangular start is melted (a stable fluid).
+    pub melt_nu: f64,
+    /// Collisions per disk run at `melt_nu`.
+    pub melt_per_disk: f64,
+    /// Collisions per disk run at ν after the compression, before the first block.
+    pub equilibrate_per_disk: f64,
+    pub blocks: usize,
+    pub block_per_disk: f64,
+}
+
+/// One measurement block.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EosBlock {
+    pub z: f64,
+    pub p_xx: f64,
+    pub p_yy: f64,
+    /// Ψ₆ of the configuration at the block's end.
+    pub psi6: f64,
+}
+
+/// Two halves of a series: their means, the difference and its standard error (from the
+/// spread within each half).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Halves {
+    pub first: f64,
+    pub second: f64,
+    pub difference: f64,
+    pub difference_stderr: f64,
+    /// |difference| ≤ 3 standard errors.
+    pub stationary: bool,
+}
+
+impl Halves {
+    /// `None` with fewer than 4 values (a half needs two for its spread).
+    pub fn of(values: &[f64]) -> Option<Halves> {
+        if values.len() < 4 {
+            return None;
+        }
+        let (a, b) = values.split_at(values.len() / 2);
+        let (ma, ea) = mean_and_error(a);
+        let (mb, eb) = mean_and_error(b);
+        let se = (ea * ea + eb * eb).sqrt();
+        Some(Halves {
+            first: ma,
+            second: mb,
+            difference: mb - ma,
+            difference_stderr: se,
+            stationary: (mb - ma).abs() <= 3.0 * se,
+        })
+    }
+}
+
+/// Mean and standard error of the mean of values taken as independent.
+pub fn mean_and_error(values: &[f64]) -> (f64, f64) {
+    let k = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / k;
+    if values.len() < 2 {
+        return (mean, f64::NAN);
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0);
+    (mean, (var / k).sqrt())
+}
+
+/// The result of one state (serialised as `states/nu<ν>.json` by `helfand eos`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EosState {
+    pub n: usize,
+    pub nu: f64,
+    pub seed: u64,
+    pub box_size: [f64; 2],
+    pub melt_nu: f64,
+    pub melt_per_disk: f64,
+    /// Ψ₆ after melting (a fluid has Ψ₆ ~ N^-1/2).
+    pub melted_psi6: f64,
+    pub compression_steps: u64,
+    pub compression_pushes: u64,
+    pub compression_per_disk: f64,
+    pub equilibrate_per_disk: f64,
+    pub block_per_disk: f64,
+    pub blocks: Vec<EosBlock>,
+    pub z: f64,
+    pub z_stderr: f64,
+    /// βPσ² = Z ρ σ² with ρ = 4ν/π.
+    pub pressure: f64,
+    pub pressure_stderr: f64,
+    pub psi6: f64,
+    pub psi6_stderr: f64,
+    pub z_halves: Option<Halves>,
+    pub psi6_halves: Option<Halves>,
+    /// Mean (P_xx − P_yy)/(P_xx + P_yy)·2 over the blocks: a strained crystal shows it.
+    pub anisotropy: f64,
+    pub anisotropy_stderr: f64,
+    pub wall_seconds: f64,
+    pub collisions: u64,
+}
+
+/// The state's final configuration (for the structure analysis).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EosConfiguration {
+    pub n: usize,
+    pub nu: f64,
+    pub box_size: [f64; 2],
+    pub positions: Vec<[f64; 2]>,
+}
+
+/// Why a state failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EosError {
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error("structure: {0}")]
+    Structure(#[from] helfand_analysis::StructureError),
+    #[error("{0}")]
+    Spec(String),
+}
+
+fn state_of(sim: &Simulation) -> InitialState {
+    let s = sim.state().snapshot();
+    InitialState {
+        box_size: s.box_size,
+        positions: s.positions,
+        velocities: s.velocities,
+    }
+}
+
+/// Runs one state (module docs); `observer` sees every collision of every phase (a stop flag).
+pub fn run_eos_state<O: Observer>(
+    spec: &EosSpec,
+    observer: &mut O,
+) -> Result<(EosState, EosConfiguration), EosError> {
+    let started = std::time::Instant::now();
+    if spec.blocks < 4 {
+        return Err(EosError::Spec(format!(
+            "need at least 4 blocks for the stationarity check, got {}",
+            spec.blocks
+        )));
+    }
+    let melt_nu = spec.melt_nu.min(spec.nu);
+    let config = SystemConfig {
+        n: spec.n,
+        nu: melt_nu,
+        lattice: Lattice::Triangular,
+        seed: spec.seed,
+        cells: None,
+    };
+    let mut collisions = 0u64;
+    let mut sim = Simulation::new(&config)?;
+    sim.advance(
+        Limit::Collisions(collisions_for(spec.melt_per_disk, spec.n)),
+        None,
+        observer,
+    )?;
+    collisions += sim.state().collisions();
+    let melted = state_of(&sim);
+    let melted_psi6 = orientational_order(&melted.positions, melted.box_size)?.global_psi6;
+    let compressed = compress(&melted, &CompressionPlan::to(spec.nu), observer)?;
+    collisions += compressed.collisions;
+    let mut sim: Simulation = Simulation::from_state(&compressed.state, EngineOptions::default())?;
+    sim.advance(
+        Limit::Collisions(collisions_for(spec.equilibrate_per_disk, spec.n)),
+        None,
+        observer,
+    )?;
+    let mut blocks = Vec::with_capacity(spec.blocks);
+    let t_e = helfand_engine::theory::Enskog::henderson(spec.nu).mean_free_time;
+    for _ in 0..spec.blocks {
+        let mut m = OnlineMeasurements::new(spec.nu);
+        let plan = RunPlan {
+            equilibrate_collisions: 0,
+            measure: Measure::Collisions(collisions_for(spec.block_per_disk, spec.n)),
+            sample_dt: Some(10.0 * t_e),
+        };
+        let outcome = helfand_engine::run(&mut sim, &plan, &mut (&mut m, &mut *observer))?;
+        if outcome.stopped_early {
+            return Err(EosError::Spec(format!(
+                "stopped at nu = {} after {} of {} blocks",
+                spec.nu,
+                blocks.len(),
+                spec.blocks
+            )));
+        }
+        let r = m.report(sim.state());
+        let s = sim.state().snapshot();
+        let psi6 = orientational_order(&s.positions, s.box_size)?.global_psi6;
+        blocks.push(EosBlock {
+            z: r.z_virial,
+            p_xx: r.pressure_tensor[0],
+            p_yy: r.pressure_tensor[1],
+            psi6,
+        });
+    }
+    collisions += sim.state().collisions();
+    let zs: Vec<f64> = blocks.iter().map(|b| b.z).collect();
+    let psis: Vec<f64> = blocks.iter().map(|b| b.psi6).collect();
+    let anis: Vec<f64> = blocks
+        .iter()
+        .map(|b| 2.0 * (b.p_xx - b.p_yy) / (b.p_xx + b.p_yy))
+        .collect();
+    let (z, z_stderr) = mean_and_error(&zs);
+    let (psi6, psi6_stderr) = mean_and_error(&psis);
+    let (anisotropy, anisotropy_stderr) = mean_and_error(&anis);
+    let rho = 4.0 * spec.nu / std::f64::consts::PI;
+    let end = sim.state().snapshot();
+    Ok((
+        EosState {
+            n: spec.n,
+            nu: spec.nu,
+            seed: spec.seed,
+            box_size: end.box_size,
+            melt_nu,
+            melt_per_disk: spec.melt_per_disk,
+            melted_psi6,
+            compression_steps: compressed.steps,
+            compression_pushes: compressed.pushes,
+            compression_per_disk: 2.0 * compressed.collisions as f64 / spec.n as f64,
+            equilibrate_per_disk: spec.equilibrate_per_disk,
+            block_per_disk: spec.block_per_disk,
+            z_halves: Halves::of(&zs),
+            psi6_halves: Halves::of(&psis),
+            blocks,
+            z,
+            z_stderr,
+            pressure: z * rho,
+            pressure_stderr: z_stderr * rho,
+            psi6,
+            psi6_stderr,
+            anisotropy,
+            anisotropy_stderr,
+            wall_seconds: started.elapsed().as_secs_f64(),
+            collisions,
+        },
+        EosConfiguration {
+            n: spec.n,
+            nu: spec.nu,
+            box_size: end.box_size,
+            positions: end.positions,
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn halves_flag_a_drift_and_pass_a_flat_series() {
+        let flat = [1.0, 1.1, 0.9, 1.0, 1.05, 0.95, 1.0, 1.0];
+        assert!(Halves::of(&flat).unwrap().stationary);
+        let drift = [1.0, 1.1, 0.9, 1.0, 2.0, 2.1, 1.9, 2.0];
+        let h = Halves::of(&drift).unwrap();
+        assert!(!h.stationary && (h.difference - 1.0).abs() < 1e-12, "{h:?}");
+        assert!(Halves::of(&[1.0, 2.0, 3.0]).is_none());
+    }
+
+    #[test]
+    fn a_small_fluid_state_is_stationary_and_on_the_fluid_branch() {
+        // N = 400 at ν = 0.60, seed 5: Henderson's Z = (1 + ν²/8)/(1 − ν)² is within 1.5 % there
+        let spec = EosSpec {
+            n: 400,
+            nu: 0.60,
+            seed: 5,
+            melt_nu: 0.50,
+            melt_per_disk: 20.0,
+            equilibrate_per_disk: 50.0,
+            blocks: 8,
+            block_per_disk: 50.0,
+        };
+        let (s, c) = run_eos_state(&spec, &mut ()).unwrap();
+        let henderson = (1.0 + 0.36 / 8.0) / 0.16;
+        assert!((s.z / henderson - 1.0).abs() < 0.03, "seed 5: {s:?}");
+        assert!(s.z_stderr > 0.0 && s.z_stderr < 0.05 * s.z, "{s:?}");
+        assert!(s.psi6 < 0.3, "a fluid: Psi6 = {}", s.psi6);
+        assert_eq!(c.positions.len(), 400);
+        assert!((c.nu - 0.60).abs() < 1e-15);
+        assert!(s.compression_steps > 0);
+    }
+}
