@@ -222,6 +222,7 @@ mod multitau;
 mod notes;
 mod observer;
 mod options;
+pub mod ordering;
 mod replay;
 mod report;
 mod structure;
