@@ -155,10 +155,510 @@ pub struct EosArgs {
 pub enum EosCommand {
     /// Run the states (resumable: states already in DIR are skipped).
     Run(EosRunArgs),
+    /// Z, the loop and its equal-area construction, the references, and the ordering of the
+    /// final configurations (η₆ / ξ₆, local densities) of a folder made by `eos run`.
+    Report(EosReportArgs),
 }
 
 pub fn dispatch(args: EosArgs) -> Result<ExitCode> {
     match args.command {
         EosCommand::Run(a) => run(a),
+        EosCommand::Report(a) => report(a),
     }
+}
+
+/// The references of docs/hard-disk-eos-references.csv (compiled in, so every number printed
+/// beside ours is traceable to that file and its citation).
+pub static REFERENCES_CSV: &str = include_str!("../../docs/hard-disk-eos-references.csv");
+
+/// One reference row.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Reference {
+    pub source: String,
+    pub method: String,
+    pub n: usize,
+    pub aspect: String,
+    pub nu: f64,
+    pub pressure: f64,
+    pub stderr: f64,
+}
+
+pub fn references() -> Vec<Reference> {
+    REFERENCES_CSV
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("source,") && !l.trim().is_empty())
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Reference {
+                source: f[0].into(),
+                method: f[1].into(),
+                n: f[2].parse().expect("reference n"),
+                aspect: f[3].into(),
+                nu: f[4].parse().expect("reference nu"),
+                pressure: f[5].parse().expect("reference pressure"),
+                stderr: f[6].parse().expect("reference stderr"),
+            }
+        })
+        .collect()
+}
+
+/// The reference for a state of N disks at ν: the same N (and our box's aspect 1 : √3/2 when
+/// there is a choice) if tabulated, else the largest N of the EDMD data, else the N = 870 ECMC
+/// fluid below the transition (where the fluid's N dependence is small).
+pub fn reference_for(refs: &[Reference], n: usize, nu: f64) -> Option<&Reference> {
+    let at: Vec<&Reference> = refs.iter().filter(|r| (r.nu - nu).abs() < 1e-9).collect();
+    at.iter()
+        .find(|r| r.n == n && r.aspect.contains("sqrt(3)/2") && !r.aspect.contains("30"))
+        .or_else(|| at.iter().find(|r| r.n == n))
+        .or_else(|| at.iter().find(|r| r.method == "EDMD"))
+        .or_else(|| at.first())
+        .copied()
+}
+
+#[derive(Args, Debug)]
+pub struct EosReportArgs {
+    /// A folder made by `eos run`.
+    pub dir: PathBuf,
+    /// Fit the loop to the states with ν in this range (comma separated: from,to).
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0.69, 0.73])]
+    pub loop_range: Vec<f64>,
+    /// Bootstrap replicas of the equal-area construction.
+    #[arg(long, default_value_t = 400)]
+    pub replicas: usize,
+    /// Write the figures (SVG and PNG) into this folder (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// Replace existing figures.
+    #[arg(long)]
+    pub force: bool,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What the report computes of one final configuration.
+#[derive(Debug, serde::Serialize)]
+struct OrderingOf {
+    nu: f64,
+    psi6: f64,
+    orientational: Option<helfand_analysis::ordering::DecayFits>,
+    positional: Option<helfand_analysis::ordering::DecayFits>,
+    sub_boxes: Vec<helfand_analysis::ordering::SubBoxDensities>,
+    voronoi_packing_mean: f64,
+    voronoi_packing_std: f64,
+}
+
+fn ordering_of(c: &helfand::eos::EosConfiguration) -> Result<OrderingOf> {
+    use helfand_analysis::ordering::*;
+    let order = helfand_analysis::orientational_order(&c.positions, c.box_size)?;
+    let pc = helfand_analysis::pair_correlation(&c.positions, c.box_size, &order.psi6, 0.02)?;
+    let spacing = lattice_spacing(c.n, c.box_size);
+    let local = local_packing(&voronoi_areas(&c.positions, c.box_size)?);
+    let (m, sd) = helfand::eos::mean_and_error(&local);
+    Ok(OrderingOf {
+        nu: c.nu,
+        psi6: order.global_psi6,
+        orientational: orientational_decay(&pc, spacing),
+        positional: positional_decay(&pc, spacing),
+        sub_boxes: sub_box_densities(&c.positions, c.box_size, &[4, 8, 16], 60)?,
+        voronoi_packing_mean: m,
+        voronoi_packing_std: sd * (local.len() as f64).sqrt(),
+    })
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{} is not an eos state file", path.display()))
+}
+
+fn fit_text(f: &Option<helfand_analysis::ordering::DecayFits>, power: &str, exp: &str) -> String {
+    use helfand_analysis::ordering::DecayModel;
+    match f {
+        None => "no fit (fewer than 3 positive envelope points)".into(),
+        Some(f) => {
+            let (p, e) = (&f.power_law, &f.exponential);
+            let better = match f.better {
+                DecayModel::PowerLaw => format!(
+                    "power law: {power} = {:.3} ± {:.3}",
+                    p.parameter, p.parameter_stderr
+                ),
+                DecayModel::Exponential => format!(
+                    "exponential: {exp} = {:.2} ± {:.2} sigma",
+                    e.parameter, e.parameter_stderr
+                ),
+            };
+            format!(
+                "{better} (rss power {:.3}, exponential {:.3})",
+                p.rss, e.rss
+            )
+        }
+    }
+}
+
+pub fn report(args: EosReportArgs) -> Result<ExitCode> {
+    use helfand::eos::{EosConfiguration, EosState};
+    use helfand_analysis::eos::{analyse_loop, EosPoint};
+    let dir = &args.dir;
+    let mut states: Vec<EosState> = Vec::new();
+    let listing = std::fs::read_dir(dir.join("states"))
+        .with_context(|| format!("{} has no states/ folder (made by eos run)", dir.display()))?;
+    for entry in listing {
+        let path = entry?.path();
+        if path.extension().is_some_and(|e| e == "json") {
+            states.push(read_json(&path)?);
+        }
+    }
+    if states.is_empty() {
+        bail!("{}: no state files yet", dir.join("states").display());
+    }
+    states.sort_by(|a, b| a.nu.total_cmp(&b.nu));
+    let n = states[0].n;
+    if states.iter().any(|s| s.n != n) {
+        bail!("{}: states of different N in one folder", dir.display());
+    }
+    let refs = references();
+    let (lo, hi) = (args.loop_range[0], args.loop_range[1]);
+    let points: Vec<EosPoint> = states
+        .iter()
+        .filter(|s| s.nu >= lo - 1e-12 && s.nu <= hi + 1e-12)
+        .map(|s| EosPoint {
+            nu: s.nu,
+            pressure: s.pressure,
+            pressure_stderr: s.pressure_stderr,
+        })
+        .collect();
+    let loop_analysis = analyse_loop(&points, args.replicas, 21);
+    let mut orderings = Vec::new();
+    for s in &states {
+        let path = state_file(dir, "configurations", s.nu);
+        if path.exists() {
+            let c: EosConfiguration = read_json(&path)?;
+            orderings.push(ordering_of(&c).with_context(|| format!("ordering at nu = {}", s.nu))?);
+        }
+    }
+    if let Some(fig) = &args.figures {
+        std::fs::create_dir_all(fig).with_context(|| format!("cannot create {}", fig.display()))?;
+        write_eos_figures(
+            fig,
+            n,
+            &states,
+            &refs,
+            loop_analysis.as_ref().ok(),
+            &orderings,
+            args.force,
+        )?;
+    }
+    let rows: Vec<serde_json::Value> = states
+        .iter()
+        .map(|s| {
+            let r = reference_for(&refs, n, s.nu);
+            serde_json::json!({
+                "nu": s.nu, "z": s.z, "z_stderr": s.z_stderr,
+                "pressure": s.pressure, "pressure_stderr": s.pressure_stderr,
+                "psi6": s.psi6, "psi6_stderr": s.psi6_stderr,
+                "z_stationary": s.z_halves.as_ref().map(|h| h.stationary),
+                "z_halves": s.z_halves, "psi6_halves": s.psi6_halves,
+                "anisotropy": s.anisotropy, "anisotropy_stderr": s.anisotropy_stderr,
+                "per_disk": s.melt_per_disk + s.compression_per_disk + s.equilibrate_per_disk + s.block_per_disk * s.blocks.len() as f64,
+                "reference": r,
+                "relative_to_reference": r.map(|r| s.pressure / r.pressure - 1.0),
+            })
+        })
+        .collect();
+    if args.json {
+        let value = serde_json::json!({
+            "n": n,
+            "states": rows,
+            "loop": loop_analysis.as_ref().ok(),
+            "loop_error": loop_analysis.as_ref().err().map(|e| e.to_string()),
+            "engel2013_coexistence_pressure": 9.185,
+            "ordering": orderings,
+        });
+        println!("{value}");
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "helfand eos report: {}, N = {n}, {} states",
+        dir.display(),
+        states.len()
+    );
+    println!(
+        "{:>7} {:>9} {:>7} {:>9} {:>7} {:>6} {:>6} {:>8} {:>10} {:>8}  reference",
+        "nu", "Z", "+-", "betaP", "+-", "Psi6", "stat", "aniso", "ref betaP", "rel"
+    );
+    for (s, row) in states.iter().zip(&rows) {
+        let r = reference_for(&refs, n, s.nu);
+        println!(
+            "{:>7.4} {:>9.4} {:>7.4} {:>9.4} {:>7.4} {:>6.3} {:>6} {:>8.4} {:>10} {:>8}  {}",
+            s.nu,
+            s.z,
+            s.z_stderr,
+            s.pressure,
+            s.pressure_stderr,
+            s.psi6,
+            match (&s.z_halves, &s.psi6_halves) {
+                (Some(z), Some(p)) => format!(
+                    "{}{}",
+                    if z.stationary { "Z" } else { "z!" },
+                    if p.stationary { "P" } else { "p!" }
+                ),
+                _ => "-".into(),
+            },
+            s.anisotropy,
+            r.map_or("-".into(), |r| format!("{:.4}", r.pressure)),
+            row["relative_to_reference"]
+                .as_f64()
+                .map_or("-".into(), |x| format!("{:+.2}%", 100.0 * x)),
+            r.map_or(String::new(), |r| format!(
+                "{} {} N={}",
+                r.source, r.method, r.n
+            )),
+        );
+    }
+    println!("(stat: Z/P = first and second half of the blocks agree within 3 sigma in Z / Psi6; z!/p! = they do not)");
+    match &loop_analysis {
+        Err(e) => println!("loop: not analysed: {e}"),
+        Ok(a) => match &a.central {
+            None => println!(
+                "loop: the cubic fit of betaP(v) over nu in [{lo}, {hi}] ({} states, chi2 = {:.1} for {} dof) has no loop; {} of {} bootstrap replicas have one",
+                points.len(), a.chi2, a.dof, a.replicas_with_loop, a.replicas
+            ),
+            Some(e) => {
+                let se = |x: Option<f64>| x.map_or("n/a".into(), |x| format!("{x:.4}"));
+                println!(
+                    "loop (cubic in v over nu in [{lo}, {hi}], {} states, chi2 = {:.1} for {} dof): max at nu = {:.4} (betaP {:.4}), min at nu = {:.4} (betaP {:.4})",
+                    points.len(), a.chi2, a.dof, e.loop_max[0], e.loop_max[1], e.loop_min[0], e.loop_min[1]
+                );
+                println!(
+                    "equal area: betaP* = {:.4} ± {} (Engel et al. 2013: 9.185), nu_liquid = {:.4} ± {}, nu_hexatic = {:.4} ± {} ({} of {} replicas with a loop, seed {})",
+                    e.pressure, se(a.pressure_stderr), e.nu_liquid, se(a.nu_liquid_stderr), e.nu_hexatic, se(a.nu_hexatic_stderr),
+                    a.replicas_with_loop, a.replicas, a.seed
+                );
+            }
+        },
+    }
+    for o in &orderings {
+        println!(
+            "nu = {:.4}: Psi6 = {:.3}, local packing (Voronoi) std {:.4}",
+            o.nu, o.psi6, o.voronoi_packing_std
+        );
+        println!(
+            "  g6 envelope: {}",
+            fit_text(&o.orientational, "eta6", "xi6")
+        );
+        println!("  g(r) peaks:  {}", fit_text(&o.positional, "eta", "xi"));
+        let sb: Vec<String> = o
+            .sub_boxes
+            .iter()
+            .map(|d| format!("m = {}: {:.4} ± {:.4}", d.divisions, d.mean, d.std))
+            .collect();
+        println!("  sub-box packing: {}", sb.join(", "));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_eos_figures(
+    dir: &Path,
+    n: usize,
+    states: &[helfand::eos::EosState],
+    refs: &[Reference],
+    loop_analysis: Option<&helfand_analysis::eos::LoopAnalysis>,
+    orderings: &[OrderingOf],
+    force: bool,
+) -> Result<()> {
+    use helfand::reproduction::plots::{render_png, render_svg, Chart, Series, Style};
+    use plotters::style::RGBColor;
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(140, 86, 75),
+    ];
+    let pts = |label: String, c: RGBColor, d: Vec<(f64, f64, f64)>| Series {
+        label,
+        colour: c,
+        data: d.iter().map(|p| (p.0, p.1)).collect(),
+        style: Style::Points {
+            errors: d.iter().map(|p| Some(p.2)).collect(),
+            hollow: false,
+        },
+    };
+    let mut series = vec![pts(
+        format!("helfand EDMD, N = {n}"),
+        colours[0],
+        states
+            .iter()
+            .map(|s| (s.nu, s.pressure, s.pressure_stderr))
+            .collect(),
+    )];
+    let groups: [(&str, &str, usize, &str); 3] = [
+        (
+            "engel2013",
+            "EDMD",
+            65536,
+            "Engel et al. 2013 EDMD, N = 256^2",
+        ),
+        (
+            "engel2013",
+            "MPMC",
+            1048576,
+            "Engel et al. 2013 MPMC, N = 1024^2",
+        ),
+        (
+            "li2022",
+            "MPMC",
+            16384,
+            "Li et al. 2022 MPMC, N = 128^2 (1 : sqrt(3)/2)",
+        ),
+    ];
+    for (k, (src, method, rn, label)) in groups.iter().enumerate() {
+        let d: Vec<(f64, f64)> = refs
+            .iter()
+            .filter(|r| {
+                r.source == *src
+                    && r.method == *method
+                    && r.n == *rn
+                    && (r.n != 16384 || r.aspect.contains("sqrt(3)/2"))
+            })
+            .map(|r| (r.nu, r.pressure))
+            .collect();
+        series.push(Series {
+            label: label.to_string(),
+            colour: colours[k + 1],
+            data: d,
+            style: if k == 0 { Style::Dashed } else { Style::Line },
+        });
+    }
+    if let Some(a) = loop_analysis {
+        let c = a.coefficients;
+        let (lo, hi) = (
+            states.first().map_or(0.68, |s| s.nu),
+            states.last().map_or(0.74, |s| s.nu),
+        );
+        let fit_from = states
+            .iter()
+            .map(|s| s.nu)
+            .filter(|&x| x >= 0.69 - 1e-12)
+            .fold(f64::INFINITY, f64::min)
+            .max(lo);
+        let fit_to = states
+            .iter()
+            .map(|s| s.nu)
+            .filter(|&x| x <= 0.73 + 1e-12)
+            .fold(f64::NEG_INFINITY, f64::max)
+            .min(hi);
+        let curve: Vec<(f64, f64)> = (0..=100)
+            .map(|i| {
+                let nu = fit_from + (fit_to - fit_from) * i as f64 / 100.0;
+                let v = helfand_analysis::eos::area_per_disk(nu);
+                (nu, c[0] + v * (c[1] + v * (c[2] + v * c[3])))
+            })
+            .collect();
+        series.push(Series {
+            label: "cubic fit in v".into(),
+            colour: colours[4],
+            data: curve,
+            style: Style::Dashed,
+        });
+        if let Some(e) = &a.central {
+            series.push(Series {
+                label: format!("equal area βP*σ^2 = {:.3}", e.pressure),
+                colour: colours[5],
+                data: vec![(e.nu_liquid, e.pressure), (e.nu_hexatic, e.pressure)],
+                style: Style::Line,
+            });
+        }
+    }
+    let eos = Chart {
+        file_stem: "eos".into(),
+        title: format!("Hard-disk equation of state through melting, N = {n}"),
+        x_label: "packing fraction ν".into(),
+        y_label: "βPσ^2".into(),
+        x_log: false,
+        y_log: false,
+        series,
+        description: "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv".into(),
+    };
+    let mut g6_series = Vec::new();
+    for (k, o) in orderings.iter().enumerate() {
+        if let Some(f) = &o.orientational {
+            g6_series.push(Series {
+                label: format!("ν = {:.3}", o.nu),
+                colour: colours[k % colours.len()],
+                data: f.r.iter().zip(&f.y).map(|(a, b)| (*a, *b)).collect(),
+                style: Style::Points {
+                    errors: vec![None; f.r.len()],
+                    hollow: false,
+                },
+            });
+        }
+    }
+    let g6 = Chart {
+        file_stem: "g6".into(),
+        title: format!("Envelope of g₆(r), N = {n} (power law: hexatic, exponential: liquid)"),
+        x_label: "r / σ".into(),
+        y_label: "g₆(r)".into(),
+        x_log: true,
+        y_log: true,
+        series: g6_series,
+        description: "g6 envelopes of the final configurations".into(),
+    };
+    let mut density_series = Vec::new();
+    for (k, o) in orderings.iter().enumerate() {
+        if let Some(d) = o.sub_boxes.iter().find(|d| d.divisions == 8) {
+            let total: u64 = d.histogram.iter().sum();
+            density_series.push(Series {
+                label: format!("ν = {:.3}", o.nu),
+                colour: colours[k % colours.len()],
+                data: d
+                    .histogram
+                    .iter()
+                    .enumerate()
+                    .filter(|(b, _)| (*b as f64 + 0.5) * d.bin_width > 0.6)
+                    .map(|(b, &c)| {
+                        (
+                            (b as f64 + 0.5) * d.bin_width,
+                            c as f64 / total as f64 / d.bin_width,
+                        )
+                    })
+                    .collect(),
+                style: Style::Line,
+            });
+        }
+    }
+    let densities = Chart {
+        file_stem: "sub_box_densities".into(),
+        title: format!("Packing fraction in 8 × 8 sub-boxes, N = {n}"),
+        x_label: "local ν".into(),
+        y_label: "probability density".into(),
+        x_log: false,
+        y_log: false,
+        series: density_series,
+        description: "sub-box packing distributions of the final configurations".into(),
+    };
+    for chart in [eos, g6, densities] {
+        let svg = render_svg(&chart)?;
+        write_replacing::<anyhow::Error>(
+            &dir.join(format!("{}.svg", chart.file_stem)),
+            force,
+            |w| {
+                use std::io::Write;
+                Ok(w.write_all(svg.as_bytes())?)
+            },
+        )?;
+        let png = render_png(&chart)?;
+        write_replacing::<anyhow::Error>(
+            &dir.join(format!("{}.png", chart.file_stem)),
+            force,
+            |w| {
+                use std::io::Write;
+                Ok(w.write_all(&png)?)
+            },
+        )?;
+    }
+    Ok(())
 }

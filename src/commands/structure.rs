@@ -6,7 +6,9 @@ use super::simulate_limits::shortest_12 as short;
 use crate::args::{non_negative, positive};
 use anyhow::{bail, Context, Result};
 use clap::{ArgGroup, Args};
-use helfand_analysis::{analyse_structure, ConfigurationReplay, Structure, StructureOptions};
+use helfand_analysis::{
+    analyse_structure, ordering, ConfigurationReplay, Structure, StructureOptions,
+};
 use helfand_engine::theory::Enskog;
 use helfand_engine::Collision;
 use helfand_record::Recording;
@@ -92,7 +94,7 @@ fn check_frame_span(from: f64, to: Option<f64>, span: f64, t_e: f64) -> Result<(
 }
 
 #[derive(Args, Debug)]
-#[command(group(ArgGroup::new("outputs").args(["csv", "png"]).multiple(true)))]
+#[command(group(ArgGroup::new("outputs").args(["csv", "png", "order_csv"]).multiple(true)))]
 pub struct StructureArgs {
     /// The recording (.mcap).
     pub file: PathBuf,
@@ -120,6 +122,15 @@ pub struct StructureArgs {
     /// follows the box's aspect ratio plus a 100 px legend band (at most 128 M pixels in all).
     #[arg(long, value_name = "PX", default_value_t = crate::picture::DEFAULT_PICTURE_WIDTH_PX, value_parser = png_width, requires = "png")]
     pub png_size: u32,
+    /// Also compute S(k) of every frame for |k| up to this many 1/σ (costs O(N · K_MAX²): about
+    /// 2 s per frame at N = 16 384, K_MAX = 10).
+    #[arg(long, value_name = "K_MAX", value_parser = positive, allow_negative_numbers = true)]
+    pub structure_factor: Option<f64>,
+    /// Write the ordering of every frame (g₆ and g(r)-peak envelopes, sub-box packing
+    /// histograms, Voronoi local packing histogram, S(k) if asked) to this CSV file, one row per
+    /// point: frame,time,quantity,x,y (refused if it exists, unless --force).
+    #[arg(long, value_name = "FILE.csv")]
+    pub order_csv: Option<PathBuf>,
     /// Replace an existing --csv or --png file.
     #[arg(long, requires = "outputs")]
     pub force: bool,
@@ -145,6 +156,58 @@ struct Frame {
     time: f64,
     since_start_te: f64,
     structure: Structure,
+    ordering: FrameOrdering,
+}
+
+/// Sub-box divisions m (m × m boxes) of the local-density distributions.
+pub const SUB_BOX_DIVISIONS: [usize; 3] = [4, 8, 16];
+/// Bins of the local packing histograms over [0, close packing].
+pub const LOCAL_PACKING_BINS: usize = 60;
+
+/// Ordering beyond ψ₆ of one frame (helfand_analysis::ordering).
+#[derive(serde::Serialize)]
+struct FrameOrdering {
+    orientational_decay: Option<ordering::DecayFits>,
+    positional_decay: Option<ordering::DecayFits>,
+    sub_boxes: Vec<ordering::SubBoxDensities>,
+    voronoi_packing_mean: f64,
+    voronoi_packing_std: f64,
+    voronoi_packing_histogram: Vec<u64>,
+    structure_factor: Option<ordering::StructureFactor>,
+}
+
+fn frame_ordering(
+    positions: &[[f64; 2]],
+    box_size: [f64; 2],
+    s: &Structure,
+    k_max: Option<f64>,
+) -> Result<FrameOrdering> {
+    let spacing = ordering::lattice_spacing(positions.len(), box_size);
+    let local = ordering::local_packing(&ordering::voronoi_areas(positions, box_size)?);
+    let k = local.len() as f64;
+    let mean = local.iter().sum::<f64>() / k;
+    let std = (local.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (k - 1.0).max(1.0)).sqrt();
+    let width = ordering::MAX_PACKING / LOCAL_PACKING_BINS as f64;
+    let mut histogram = vec![0u64; LOCAL_PACKING_BINS];
+    for v in &local {
+        histogram[((v / width) as usize).min(LOCAL_PACKING_BINS - 1)] += 1;
+    }
+    Ok(FrameOrdering {
+        orientational_decay: ordering::orientational_decay(&s.pair_correlation, spacing),
+        positional_decay: ordering::positional_decay(&s.pair_correlation, spacing),
+        sub_boxes: ordering::sub_box_densities(
+            positions,
+            box_size,
+            &SUB_BOX_DIVISIONS,
+            LOCAL_PACKING_BINS,
+        )?,
+        voronoi_packing_mean: mean,
+        voronoi_packing_std: std,
+        voronoi_packing_histogram: histogram,
+        structure_factor: k_max
+            .map(|k| ordering::structure_factor(positions, box_size, k, 0.05))
+            .transpose()?,
+    })
 }
 
 /// ν, k_BT and t_E of a recording's measurement-start snapshot: t_E as in `analyse`, Henderson's
@@ -218,6 +281,16 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
     if let Some(p) = &args.csv {
         crate::output::check_output(p, "--csv", std::slice::from_ref(&path), args.force)?;
     }
+    if let Some(p) = &args.order_csv {
+        crate::output::check_output(p, "--order-csv", std::slice::from_ref(&path), args.force)?;
+        if args
+            .csv
+            .as_ref()
+            .is_some_and(|c| crate::output::same_file(c, p))
+        {
+            bail!("--csv and --order-csv name the same file {}", p.display());
+        }
+    }
     if let Some(p) = &args.png {
         crate::output::check_output(p, "--png", std::slice::from_ref(&path), args.force)?;
         if args
@@ -285,10 +358,18 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
         let snapshot = replay.snapshot_at(t, &mut collisions)?;
         let structure = analyse_structure(&snapshot.positions, snapshot.box_size, &options)
             .with_context(|| format!("frame at t = {t}"))?;
+        let ordering = frame_ordering(
+            &snapshot.positions,
+            snapshot.box_size,
+            &structure,
+            args.structure_factor,
+        )
+        .with_context(|| format!("ordering of the frame at t = {t}"))?;
         frames.push(Frame {
             time: t,
             since_start_te: offset / t_e,
             structure,
+            ordering,
         });
     }
     if let Some(at) = pending_picture {
@@ -312,6 +393,42 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
         })?;
     }
 
+    if let Some(p) = &args.order_csv {
+        crate::output::write_replacing(p, args.force, |w| {
+            writeln!(w, "frame,time,quantity,x,y")?;
+            for (k, f) in frames.iter().enumerate() {
+                let o = &f.ordering;
+                let mut row = |q: &str, x: f64, y: f64| writeln!(w, "{k},{},{q},{x},{y}", f.time);
+                for (q, fits) in [
+                    ("g6_envelope", &o.orientational_decay),
+                    ("g_peaks", &o.positional_decay),
+                ] {
+                    if let Some(d) = fits {
+                        for (x, y) in d.r.iter().zip(&d.y) {
+                            row(q, *x, *y)?;
+                        }
+                    }
+                }
+                for d in &o.sub_boxes {
+                    let q = format!("sub_box_packing_m{}", d.divisions);
+                    for (b, c) in d.histogram.iter().enumerate() {
+                        row(&q, (b as f64 + 0.5) * d.bin_width, *c as f64)?;
+                    }
+                }
+                let width = ordering::MAX_PACKING / LOCAL_PACKING_BINS as f64;
+                for (b, c) in o.voronoi_packing_histogram.iter().enumerate() {
+                    row("voronoi_packing", (b as f64 + 0.5) * width, *c as f64)?;
+                }
+                if let Some(sk) = &o.structure_factor {
+                    for (x, y) in sk.k.iter().zip(&sk.s) {
+                        row("structure_factor", *x, *y)?;
+                    }
+                }
+            }
+            Ok(())
+        })?;
+    }
+
     if args.json {
         let frames: Vec<_> = frames
             .iter()
@@ -327,6 +444,7 @@ pub fn run(args: StructureArgs) -> Result<ExitCode> {
                     "psi6_abs_histogram": s.psi6_abs_histogram,
                     "g_peak_r": peak.map(|p| p.0),
                     "g_peak": peak.map(|p| p.1),
+                    "ordering": &f.ordering,
                 })
             })
             .collect();

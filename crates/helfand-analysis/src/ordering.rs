@@ -113,7 +113,7 @@ pub fn fit_decay(r: &[f64], y: &[f64]) -> Option<DecayFits> {
 /// when `window` is the lattice spacing, so the oscillation of the shells is not fitted.
 pub fn envelope(r: &[f64], y: &[f64], r_min: f64, r_max: f64, window: f64) -> (Vec<f64>, Vec<f64>) {
     let mut out = (Vec::new(), Vec::new());
-    if !(window > 0.0) {
+    if window.is_nan() || window <= 0.0 {
         return out;
     }
     let mut lo = r_min;
@@ -146,20 +146,47 @@ fn fit_range(pc: &PairCorrelation, spacing: f64) -> (f64, f64) {
     (2.0 * spacing, 0.9 * r_end)
 }
 
-/// g₆(r)'s envelope (one point per lattice spacing) fitted to a power law (η₆) and an
-/// exponential (ξ₆). `spacing` is [`lattice_spacing`].
-pub fn orientational_decay(pc: &PairCorrelation, spacing: f64) -> Option<DecayFits> {
+/// How far above its noise an envelope point must be to be fitted: a bin's mean over `p`
+/// pairs of a quantity of order one scatters by ~1/√p, and the largest of a window's bins is
+/// biased up by that scatter, so once the correlation has decayed into the noise the envelope
+/// flattens at the noise level and would fake a slow (power-law) decay. The envelope is cut at
+/// its first point below `NOISE_MULTIPLE / √p`.
+pub const NOISE_MULTIPLE: f64 = 5.0;
+
+/// The envelope of `values` (one point per lattice spacing in the fit range), cut where it
+/// first falls below its noise (see [`NOISE_MULTIPLE`]).
+fn envelope_above_noise(
+    pc: &PairCorrelation,
+    values: &[f64],
+    spacing: f64,
+) -> (Vec<f64>, Vec<f64>) {
     let (lo, hi) = fit_range(pc, spacing);
-    let (r, y) = envelope(&pc.r, &pc.g6, lo, hi, spacing);
+    let (r, y) = envelope(&pc.r, values, lo, hi, spacing);
+    let mut out = (Vec::new(), Vec::new());
+    for (rk, yk) in r.into_iter().zip(y) {
+        let k = ((rk / pc.bin_width) as usize).min(pc.pairs.len().saturating_sub(1));
+        let pairs = pc.pairs.get(k).copied().unwrap_or(0).max(1) as f64;
+        if yk < NOISE_MULTIPLE / pairs.sqrt() {
+            break;
+        }
+        out.0.push(rk);
+        out.1.push(yk);
+    }
+    out
+}
+
+/// g₆(r)'s envelope (one point per lattice spacing, cut at the noise) fitted to a power law
+/// (η₆) and an exponential (ξ₆). `spacing` is [`lattice_spacing`].
+pub fn orientational_decay(pc: &PairCorrelation, spacing: f64) -> Option<DecayFits> {
+    let (r, y) = envelope_above_noise(pc, &pc.g6, spacing);
     fit_decay(&r, &y)
 }
 
-/// The peaks of g(r) − 1 (one per lattice spacing) fitted to a power law and an exponential:
-/// positional order.
+/// The peaks of g(r) − 1 (one per lattice spacing, cut at the noise) fitted to a power law and
+/// an exponential: positional order.
 pub fn positional_decay(pc: &PairCorrelation, spacing: f64) -> Option<DecayFits> {
-    let (lo, hi) = fit_range(pc, spacing);
     let h: Vec<f64> = pc.g.iter().map(|g| g - 1.0).collect();
-    let (r, y) = envelope(&pc.r, &h, lo, hi, spacing);
+    let (r, y) = envelope_above_noise(pc, &h, spacing);
     fit_decay(&r, &y)
 }
 
@@ -560,5 +587,8 @@ mod tests {
                 .collect();
         let mean = far.iter().sum::<f64>() / far.len() as f64;
         assert!(mean.abs() < 0.02, "seed 3: {mean}");
+        // and its envelope is noise from the start: no decay is fitted to it
+        let spacing = lattice_spacing(gas.len(), [40.0, 40.0]);
+        assert!(orientational_decay(&pc, spacing).is_none(), "seed 3");
     }
 }
