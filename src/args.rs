@@ -37,12 +37,20 @@ pub fn cells(s: &str) -> Result<[usize; 2], String> {
 /// A chunk size in bytes, at least [`helfand_record::MIN_CHUNK_SIZE`] (refused, not raised, when
 /// smaller: the file would not have the layout asked for).
 pub fn chunk_size(s: &str) -> Result<u64, String> {
+    let (min, max) = (
+        helfand_record::MIN_CHUNK_SIZE,
+        helfand_record::MAX_CHUNK_SIZE,
+    );
     let bytes: u64 = s
         .parse()
-        .map_err(|_| format!("'{s}' is not a whole number of bytes"))?;
-    let min = helfand_record::MIN_CHUNK_SIZE;
+        .map_err(|_| format!("'{s}' is not a whole number of bytes from {min} to {max} (1 GiB)"))?;
     if bytes < min {
         return Err(format!("must be at least {min} bytes, got {bytes}"));
+    }
+    // a chunk is held in memory whole: a larger one aborts on allocation (and no reader would
+    // read it back)
+    if bytes > max {
+        return Err(format!("must be at most {max} bytes (1 GiB), got {bytes}"));
     }
     Ok(bytes)
 }
@@ -92,22 +100,74 @@ fn flag_of_field(field: &str) -> &str {
 }
 
 /// A library error for the command line: an invalid configuration names the flag to change.
-pub fn cli_error(e: impl Into<helfand::RunError>) -> anyhow::Error {
+pub fn cli_error(e: impl Into<helfand_study::RunError>) -> anyhow::Error {
     use helfand_engine::EngineError;
     match e.into() {
-        helfand::RunError::Engine(EngineError::InvalidConfig { field, reason }) => {
+        helfand_study::RunError::Engine(EngineError::InvalidConfig { field, reason }) => {
             // the engine's hint at its `cells` field, in the option's words
             let reason = reason.replace("(cells NX:NY", "(--cells NX:NY");
             anyhow::anyhow!("invalid {}: {reason}", flag_of_field(field))
         }
-        helfand::RunError::Record(e @ helfand_record::RecordError::Exists { .. }) => {
+        helfand_study::RunError::Record(e @ helfand_record::RecordError::Exists { .. }) => {
             crate::output::exists_hint(e.into())
         }
         other => other.into(),
     }
 }
 
-/// An error and its causes on one line.
+/// The memory check's refusal with what to do about it on the command line.
+pub fn memory_hint(e: helfand_study::MemoryError) -> anyhow::Error {
+    anyhow::anyhow!("{e}; use fewer disks or trajectories at once, or --allow-large to run anyway")
+}
+
+/// A sweep library error for the command line: the flags that fix it.
+pub fn sweep_error(e: helfand_study::sweep::SweepError) -> anyhow::Error {
+    use helfand_engine::EngineError;
+    use helfand_study::sweep::SweepError;
+    match e {
+        SweepError::BadInterval { .. } => {
+            anyhow::anyhow!("--dt and --dt-scan must be finite numbers > 0")
+        }
+        SweepError::EmptyGrid => anyhow::anyhow!("the grid is empty: give --n and --nu"),
+        SweepError::NoTrajectories => anyhow::anyhow!("--trajectories must be at least 1"),
+        SweepError::SeedOverflow { .. } => anyhow::anyhow!("--seed + --trajectories overflows"),
+        SweepError::Unbuildable {
+            n,
+            nu,
+            lattice,
+            source: EngineError::InvalidConfig { reason, .. },
+        } => anyhow::anyhow!(
+            "N = {n}, nu = {nu} ({lattice} start): {}",
+            // the engine's hint at its `cells` field: in a sweep only `simulate` can fix cells
+            reason.replace("(cells NX:NY", "(in `simulate`, --cells NX:NY")
+        ),
+        SweepError::Unbuildable { n, nu, source, .. } => {
+            anyhow::anyhow!("N = {n}, nu = {nu}: {source}")
+        }
+        e @ SweepError::Analysis { .. } => anyhow::anyhow!(
+            "{} (in a sweep: a longer run, --collisions-per-disk or --time, or auto)",
+            one_line_error(&e)
+        ),
+        other => other.into(),
+    }
+}
+
+/// A std error and its sources on one line, as [`one_line`] does for anyhow's.
+fn one_line_error(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut parts = vec![e.to_string()];
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let s = c.to_string();
+        if !parts.iter().any(|p| p.contains(&s)) {
+            parts.push(s);
+        }
+        cause = c.source();
+    }
+    parts.join(": ")
+}
+
+/// An error and its causes on one line, with the flag that helps where a library error has one:
+/// an output that exists is replaced with `--force`.
 pub fn one_line(e: &anyhow::Error) -> String {
     let mut parts: Vec<String> = Vec::new();
     for cause in e.chain() {
@@ -116,5 +176,25 @@ pub fn one_line(e: &anyhow::Error) -> String {
             parts.push(s);
         }
     }
-    parts.join(": ").replace('\n', " ")
+    use helfand_study::files::OutputFileError;
+    use helfand_study::reproduction::ReproductionError;
+    use helfand_study::sweep::SweepError;
+    // the library errors that wrap it transparently
+    let exists = e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<OutputFileError>(),
+            Some(OutputFileError::Exists { .. })
+        ) || matches!(
+            c.downcast_ref::<ReproductionError>(),
+            Some(ReproductionError::Output(OutputFileError::Exists { .. }))
+        ) || matches!(
+            c.downcast_ref::<SweepError>(),
+            Some(SweepError::Output(OutputFileError::Exists { .. }))
+        )
+    });
+    let mut line = parts.join(": ").replace('\n', " ");
+    if exists {
+        line = line.replace(" (not overwritten)", "; pass --force to overwrite it");
+    }
+    line
 }

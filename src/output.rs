@@ -18,12 +18,15 @@ fn canonical(path: &Path) -> Option<PathBuf> {
     Some(parent.canonicalize().ok()?.join(path.file_name()?))
 }
 
-/// True if `a` and `b` name the same file, however they are spelled.
+/// True if `a` and `b` name the same file, however they are reached: the same device and inode
+/// (a hard link or a bind mount of a file is that file), or, for files yet to be written, the
+/// same absolute path.
 pub fn same_file(a: &Path, b: &Path) -> bool {
-    match (canonical(a), canonical(b)) {
-        (Some(a), Some(b)) => a == b,
-        _ => false,
-    }
+    helfand_record::same_file(a, b)
+        || match (canonical(a), canonical(b)) {
+            (Some(a), Some(b)) => a == b,
+            _ => false,
+        }
 }
 
 /// Refuses an output `path` (given as `flag`) that is one of `inputs`, even with `--force`,
@@ -48,13 +51,13 @@ pub fn check_output(path: &Path, flag: &str, inputs: &[PathBuf], force: bool) ->
 /// Writes `path` through a temporary name in its folder, renamed into place only when `write`
 /// succeeded: a failed write leaves an existing file as it was. Without `force`, a file that
 /// appeared at `path` meanwhile is not replaced either. (The library's
-/// [`helfand::files::write_replacing`], with the path in the error.)
+/// [`helfand_study::files::write_replacing`], with the path in the error.)
 pub fn write_replacing(
     path: &Path,
     force: bool,
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<()>,
 ) -> Result<()> {
-    helfand::files::write_replacing::<anyhow::Error>(path, force, write)
+    helfand_study::files::write_replacing::<anyhow::Error>(path, force, write)
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
@@ -66,7 +69,7 @@ pub fn write_replacing_with(
     force: bool,
     write: impl FnOnce(&Path) -> Result<()>,
 ) -> Result<()> {
-    helfand::files::write_replacing_with::<anyhow::Error>(path, force, write)
+    helfand_study::files::write_replacing_with::<anyhow::Error>(path, force, write)
         .with_context(|| format!("cannot write {}", path.display()))
 }
 

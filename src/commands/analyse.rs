@@ -33,13 +33,16 @@ pub struct AnalyseArgs {
     /// the virial), so they are the headline values only.
     #[arg(long = "dt-scan", value_name = "DT_SCAN", value_delimiter = ',', value_parser = positive, allow_negative_numbers = true)]
     pub dt_scan_te: Vec<f64>,
-    /// Fit window A:B of the slope fits, in t_E [default: automatic, see the docs].
+    /// Fit window A:B of the slope fits, in t_E, taken as given (status fixed_window; the
+    /// convergence rule's choice is printed beside it) [default: the convergence rule: the
+    /// plateau of each coefficient's local slope, or no value where there is none].
     #[arg(long = "fit-window", value_parser = parse_window, value_name = "A:B")]
     pub fit_window_te: Option<[f64; 2]>,
-    /// D's fit window A:B in t_E, overriding --fit-window for D only [default: D's finite-box plateau].
+    /// D's fit window A:B in t_E, overriding --fit-window for D only [default: the convergence rule].
     #[arg(long = "fit-window-diffusion", value_parser = parse_window, value_name = "A:B")]
     pub diffusion_fit_window_te: Option<[f64; 2]>,
-    /// Longest lag of the Helfand moments, in t_E (D's lags always reach its plateau window).
+    /// Longest lag of the Helfand moments, in t_E (every correlator reaches at least 24 box
+    /// relaxation times, the convergence rule's box cut-off windows, and a given --fit-window).
     #[arg(long = "max-lag", value_name = "MAX_LAG", default_value_t = AnalysisOptions::default().max_lag_te, value_parser = positive, allow_negative_numbers = true)]
     pub max_lag_te: f64,
     /// ν_c of Luding's g₂ᴸ for the second set of Enskog ratios.
@@ -121,7 +124,7 @@ impl AnalyseArgs {
 fn recordings(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     for input in inputs {
-        let input = &super::record::find_recording(input);
+        let input = &crate::shared::find_recording(input);
         if input.is_dir() {
             let mut found: Vec<PathBuf> = std::fs::read_dir(input)
                 .with_context(|| format!("cannot read folder {}", input.display()))?
@@ -172,19 +175,18 @@ fn snapshot_fingerprint(s: &Snapshot) -> u64 {
 /// Refuses an input named twice (under any spelling) and two recordings of the same run (see
 /// [`same_start`]), naming both files: they are not independent trajectories.
 fn refuse_duplicates(files: &[PathBuf], recordings: &[Recording]) -> Result<()> {
-    let mut canonical: Vec<PathBuf> = Vec::with_capacity(files.len());
     for (i, f) in files.iter().enumerate() {
-        let c = f
-            .canonicalize()
-            .with_context(|| format!("cannot read {}", f.display()))?;
-        if let Some(j) = canonical.iter().position(|d| *d == c) {
+        // by device and inode: a hard link or a bind mount of a file is that file
+        if let Some(j) = files[..i]
+            .iter()
+            .position(|d| helfand_record::same_file(d, f))
+        {
             bail!(
                 "{} and {} are the same file: one trajectory cannot count twice",
                 files[j].display(),
                 f.display()
             );
         }
-        canonical.push(c);
         let d = recordings[i].description();
         if let Some(j) = recordings[..i]
             .iter()

@@ -1,14 +1,14 @@
 //! `helfand eos run`: the hard-disk equation of state through melting, one honestly started
-//! state per ν ([`helfand::eos`]), each written to `DIR/states/nu<ν>.json` (and its final
+//! state per ν ([`helfand_study::eos`]), each written to `DIR/states/nu<ν>.json` (and its final
 //! configuration to `DIR/configurations/nu<ν>.json`) as soon as it is done; states already in
 //! the folder are skipped, so a stopped run resumes.
 
 use crate::args::positive;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use helfand::eos::{run_eos_state, EosSpec};
-use helfand::files::write_replacing;
 use helfand_engine::StopOnFlag;
+use helfand_study::eos::{run_eos_state, EosSpec};
+use helfand_study::files::write_replacing;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -79,7 +79,7 @@ pub fn run(args: EosRunArgs) -> Result<ExitCode> {
         todo.len(),
         args.nu.len() - todo.len()
     );
-    let stop = super::record::stop_flag()?;
+    let stop = crate::shared::stop_flag()?;
     let next = AtomicUsize::new(0);
     let failures = Mutex::new(Vec::new());
     let pool = rayon::ThreadPoolBuilder::new()
@@ -248,13 +248,13 @@ struct OrderingOf {
     voronoi_packing_std: f64,
 }
 
-fn ordering_of(c: &helfand::eos::EosConfiguration) -> Result<OrderingOf> {
+fn ordering_of(c: &helfand_study::eos::EosConfiguration) -> Result<OrderingOf> {
     use helfand_analysis::ordering::*;
     let order = helfand_analysis::orientational_order(&c.positions, c.box_size)?;
     let pc = helfand_analysis::pair_correlation(&c.positions, c.box_size, &order.psi6, 0.02)?;
     let spacing = lattice_spacing(c.n, c.box_size);
     let local = local_packing(&voronoi_areas(&c.positions, c.box_size)?);
-    let (m, sd) = helfand::eos::mean_and_error(&local);
+    let (m, sd) = helfand_study::eos::mean_and_error(&local);
     Ok(OrderingOf {
         nu: c.nu,
         psi6: order.global_psi6,
@@ -298,8 +298,8 @@ fn fit_text(f: &Option<helfand_analysis::ordering::DecayFits>, power: &str, exp:
 }
 
 pub fn report(args: EosReportArgs) -> Result<ExitCode> {
-    use helfand::eos::{EosConfiguration, EosState};
     use helfand_analysis::eos::{analyse_loop, EosPoint};
+    use helfand_study::eos::{EosConfiguration, EosState};
     let dir = &args.dir;
     let mut states: Vec<EosState> = Vec::new();
     let listing = std::fs::read_dir(dir.join("states"))
@@ -462,13 +462,13 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
 fn write_eos_figures(
     dir: &Path,
     n: usize,
-    states: &[helfand::eos::EosState],
+    states: &[helfand_study::eos::EosState],
     refs: &[Reference],
     loop_analysis: Option<&helfand_analysis::eos::LoopAnalysis>,
     orderings: &[OrderingOf],
     force: bool,
 ) -> Result<()> {
-    use helfand::reproduction::plots::{render_png, render_svg, Chart, Series, Style};
+    use helfand_study::reproduction::plots::{render_png, render_svg, Chart, Series, Style};
     use plotters::style::RGBColor;
     let colours = [
         RGBColor(31, 119, 180),
