@@ -4,6 +4,7 @@
 
 pub mod analyse;
 pub mod bench;
+pub mod eos;
 pub mod fit;
 pub mod info;
 pub mod plot;

@@ -219,6 +219,7 @@
 
 mod combine;
 pub mod convergence;
+pub mod eos;
 mod error;
 pub mod fit;
 pub mod greenkubo;
@@ -227,6 +228,7 @@ mod multitau;
 mod notes;
 mod observer;
 mod options;
+pub mod ordering;
 mod replay;
 mod report;
 mod structure;

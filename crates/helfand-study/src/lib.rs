@@ -24,6 +24,9 @@
 
 #![deny(missing_docs)]
 
+// the equation of state through melting (issue 21): one honestly started state per nu
+#[allow(missing_docs)]
+pub mod eos;
 pub mod files;
 // its fits, figures and report are rewritten by issue 18, which documents them
 #[allow(missing_docs)]
