@@ -412,6 +412,33 @@ pub fn local_packing(areas: &[f64]) -> Vec<f64> {
     areas.iter().map(|a| PI / 4.0 / a).collect()
 }
 
+/// The packing fractions the density colouring spans ([`packing_colour`]): from a dense liquid
+/// well below freezing (0.55) to a crystal past melting (0.85, where a triangular lattice's
+/// cells are 6 % from close packing); outside, the end colours.
+pub const PACKING_COLOUR_RANGE: (f64, f64) = (0.55, 0.85);
+
+/// How a disk's local packing fraction φ is shown (the Rerun view's `density` colouring): full
+/// saturation and brightness, hue from 240° (blue) at the low end of [`PACKING_COLOUR_RANGE`]
+/// through cyan, green and yellow to 0° (red) at the high end, linear in φ and clamped. Bright
+/// at every φ, so unlike ψ₆'s colours a disk is never black; a NaN (no cell) is grey.
+pub fn packing_colour(packing: f64) -> [u8; 3] {
+    if packing.is_nan() {
+        return [128, 128, 128];
+    }
+    let (lo, hi) = PACKING_COLOUR_RANGE;
+    let t = ((packing - lo) / (hi - lo)).clamp(0.0, 1.0);
+    let sector = 4.0 * (1.0 - t); // hue / 60°, in [0, 4]
+    let ramp = 1.0 - (sector.rem_euclid(2.0) - 1.0).abs();
+    let (r, g, b) = match sector as u32 {
+        0 => (1.0, ramp, 0.0),
+        1 => (ramp, 1.0, 0.0),
+        2 => (0.0, 1.0, ramp),
+        _ => (0.0, ramp, 1.0),
+    };
+    let byte = |x: f64| (x * 255.0).round().clamp(0.0, 255.0) as u8;
+    [byte(r), byte(g), byte(b)]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -590,5 +617,26 @@ mod tests {
         // and its envelope is noise from the start: no decay is fitted to it
         let spacing = lattice_spacing(gas.len(), [40.0, 40.0]);
         assert!(orientational_decay(&pc, spacing).is_none(), "seed 3");
+    }
+
+    #[test]
+    fn packing_colour_runs_blue_to_red_over_the_range_and_clamps() {
+        let (lo, hi) = PACKING_COLOUR_RANGE;
+        assert_eq!(packing_colour(lo), [0, 0, 255]);
+        assert_eq!(packing_colour(lo - 0.2), [0, 0, 255]);
+        assert_eq!(packing_colour(hi), [255, 0, 0]);
+        assert_eq!(packing_colour(1.0), [255, 0, 0]);
+        assert_eq!(packing_colour(0.5 * (lo + hi)), [0, 255, 0]);
+        assert_eq!(packing_colour(lo + 0.25 * (hi - lo)), [0, 255, 255]);
+        assert_eq!(packing_colour(lo + 0.75 * (hi - lo)), [255, 255, 0]);
+        assert_eq!(packing_colour(f64::NAN), [128, 128, 128]);
+        // the hue falls monotonically with φ: red minus blue never decreases
+        let mut last = i32::MIN;
+        for k in 0..=300 {
+            let [r, _, b] = packing_colour(lo + (hi - lo) * k as f64 / 300.0);
+            let d = r as i32 - b as i32;
+            assert!(d >= last, "k = {k}");
+            last = d;
+        }
     }
 }
