@@ -197,3 +197,24 @@ pub fn recording_clock(
     helfand_engine::Clock::of_snapshot(start)
         .with_context(|| format!("{}: all disks are at rest", path.display()))
 }
+
+/// How `view` and `simulate --view` colour the disks (mapped onto `helfand_viz::Colouring`; here,
+/// outside the `viz` feature, so `simulate`'s flags are the same in every build).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ViewColour {
+    /// Bond-orientational order ψ₆: hue arg ψ₆, brightness |ψ₆| (as `structure --png`).
+    #[default]
+    Psi6,
+    /// Local packing fraction (π/4)/(Voronoi cell area): blue (≤ 0.55) to red (≥ 0.85).
+    Density,
+}
+
+#[cfg(feature = "viz")]
+impl From<ViewColour> for helfand_viz::Colouring {
+    fn from(c: ViewColour) -> Self {
+        match c {
+            ViewColour::Psi6 => helfand_viz::Colouring::Psi6,
+            ViewColour::Density => helfand_viz::Colouring::Density,
+        }
+    }
+}

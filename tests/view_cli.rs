@@ -168,6 +168,116 @@ fn saved_view_has_one_points2d_of_n_disks_per_frame_and_the_documented_entities(
     }
 }
 
+/// The disks' colours of each frame of `/box/disks` as RGB, in sim_time order.
+fn disk_colours(chunks: &[Chunk]) -> Vec<(i64, Vec<[u8; 3]>)> {
+    let component = rerun::Points2D::descriptor_colors().component;
+    let mut frames = Vec::new();
+    for c in chunks {
+        if c.entity_path().to_string() != "/box/disks" {
+            continue;
+        }
+        let times = c
+            .timelines()
+            .get(&rerun::TimelineName::from_static_str("sim_time"))
+            .unwrap()
+            .times_raw()
+            .to_vec();
+        // Rerun's Color is 0xRRGGBBAA
+        for (t, row) in times.into_iter().zip(c.iter_slices::<u32>(component)) {
+            let rgb = row
+                .iter()
+                .map(|&c| [(c >> 24) as u8, (c >> 16) as u8, (c >> 8) as u8])
+                .collect();
+            frames.push((t, rgb));
+        }
+    }
+    frames.sort_by_key(|f| f.0);
+    frames
+}
+
+/// The legend's markdown.
+fn legend_text(chunks: &[Chunk]) -> String {
+    let component = rerun::TextDocument::descriptor_text().component;
+    chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == "/legend")
+        .flat_map(|c| {
+            c.iter_slices::<String>(component)
+                .flatten()
+                .collect::<Vec<_>>()
+        })
+        .map(|s| s.to_string())
+        .collect()
+}
+
+#[test]
+fn view_colours_disks_by_psi6_or_local_packing_as_chosen() {
+    use helfand_analysis::ordering::{local_packing, packing_colour, voronoi_areas};
+    use helfand_analysis::{orientational_order, psi6_colour};
+    let dir = scratch("view-colour");
+    let start = helfand_record::Recording::open(Path::new(FIXTURE))
+        .unwrap()
+        .measurement_stream()
+        .unwrap()
+        .snapshot()
+        .clone();
+    let (positions, box_size) = (&start.positions, start.box_size);
+    // the first frame is the measurement start: its colours follow from the recorded snapshot
+    let expected_psi6: Vec<[u8; 3]> = orientational_order(positions, box_size)
+        .unwrap()
+        .psi6
+        .iter()
+        .map(|&z| psi6_colour(z))
+        .collect();
+    let packing = local_packing(&voronoi_areas(positions, box_size).unwrap());
+    let expected_density: Vec<[u8; 3]> = packing.iter().map(|&p| packing_colour(p)).collect();
+    assert_ne!(expected_psi6, expected_density);
+    for (colour, expected, legend) in [
+        (None, &expected_psi6, "Colours: ψ₆ (`--colour psi6`)"),
+        (
+            Some("psi6"),
+            &expected_psi6,
+            "Colours: ψ₆ (`--colour psi6`)",
+        ),
+        (
+            Some("density"),
+            &expected_density,
+            "Colours: local packing fraction (`--colour density`)",
+        ),
+    ] {
+        let rrd = dir.join(format!("{}.rrd", colour.unwrap_or("default")));
+        let mut args = vec!["view", FIXTURE, "--save", rrd.to_str().unwrap()];
+        args.extend(["--every", "100", "--to", "200"]);
+        if let Some(c) = colour {
+            args.extend(["--colour", c]);
+        }
+        ok(&args);
+        let chunks = recording_chunks(&rrd);
+        let frames = disk_colours(&chunks);
+        assert_eq!(frames.len(), 3, "{colour:?}");
+        assert_eq!(&frames[0].1, expected, "{colour:?}: first frame's colours");
+        // later frames moved on: different colours, still on the chosen map
+        assert!(frames[1..].iter().all(|f| &f.1 != expected), "{colour:?}");
+        if colour == Some("density") {
+            // every disk full brightness (one channel 255), which ψ₆'s colours are not
+            assert!(frames.iter().all(|f| f.1.iter().all(|c| c.contains(&255))));
+        }
+        let text = legend_text(&chunks);
+        assert!(text.contains(legend), "{colour:?}: legend lacks {legend:?}");
+        if let Some(rerun_cli) = rerun_cli() {
+            let verify = Command::new(rerun_cli)
+                .args(["rrd", "verify", rrd.to_str().unwrap()])
+                .output()
+                .unwrap();
+            assert!(verify.status.success(), "{colour:?}: rerun rrd verify");
+        }
+    }
+    assert_one_line_error(
+        &["view", FIXTURE, "--save", "x.rrd", "--colour", "speed"],
+        "invalid value 'speed'",
+    );
+}
+
 #[test]
 fn two_views_of_one_recording_hold_the_same_data() {
     let dir = scratch("view-deterministic");
@@ -368,5 +478,239 @@ fn simulate_streams_the_same_entities_to_a_headless_rerun() {
         verify.status.success(),
         "rerun rrd verify (stopped by SIGINT: {stopped}): {}",
         String::from_utf8_lossy(&verify.stderr)
+    );
+}
+
+/// Half crystal, half gas: the left half of the box a perfect triangular crystal (spacing 1.05,
+/// bonds along x, so ψ₆ = 1 with arg 0 inside it: pure red), the right half a gas of disks placed
+/// at random without overlap (packing ~0.25; dim, mixed colours). Returns positions and box.
+fn half_crystal_half_gas(seed: u64) -> (Vec<[f64; 2]>, [f64; 2]) {
+    let (a, nx, ny) = (1.05, 16usize, 36usize);
+    let h = a * 3f64.sqrt() / 2.0;
+    let box_size = [2.0 * nx as f64 * a, ny as f64 * h];
+    let mut p: Vec<[f64; 2]> = (0..nx * ny)
+        .map(|k| {
+            let (i, j) = (k % nx, k / nx);
+            [(i as f64 + 0.5 * (j % 2) as f64) * a, j as f64 * h]
+        })
+        .collect();
+    let crystal = p.len();
+    // xorshift64*: seeded, printed on failure by the caller
+    let mut state = seed.max(1);
+    let mut uniform = || {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    // gas centres in x ∈ [nx a + 0.6, 2 nx a − 1.1]: clear of the crystal on both sides (its
+    // disks reach x = (nx − 0.5) a + 0.5 and, periodically, −0.5)
+    let (x0, x1) = (nx as f64 * a + 0.6, 2.0 * nx as f64 * a - 1.1);
+    let target = (0.25 * (x1 - x0) * box_size[1] / (std::f64::consts::PI / 4.0)) as usize;
+    let mut tries = 0;
+    while p.len() < crystal + target && tries < 1_000_000 {
+        tries += 1;
+        let q = [x0 + (x1 - x0) * uniform(), box_size[1] * uniform()];
+        let clear = p[crystal..].iter().all(|o| {
+            let dx = q[0] - o[0];
+            let dy = (q[1] - o[1] + 0.5 * box_size[1]).rem_euclid(box_size[1]) - 0.5 * box_size[1];
+            dx * dx + dy * dy >= 1.0
+        });
+        if clear {
+            p.push(q);
+        }
+    }
+    assert_eq!(p.len(), crystal + target, "seed {seed}: gas not placed");
+    (p, box_size)
+}
+
+/// Hue in degrees of an RGB pixel (0 red, 120 green, 240 blue).
+fn hue_degrees([r, g, b]: [u8; 3]) -> f64 {
+    let (r, g, b) = (r as f64, g as f64, b as f64);
+    let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+    if max == min {
+        return 0.0;
+    }
+    let h = if max == r {
+        (g - b) / (max - min)
+    } else if max == g {
+        2.0 + (b - r) / (max - min)
+    } else {
+        4.0 + (r - g) / (max - min)
+    };
+    (h * 60.0).rem_euclid(360.0)
+}
+
+/// The web viewer seen in headless Chromium (the recipe of engineering-notes "Rerun", loopback
+/// only): a half-crystal half-gas view written through `Scene`, served by `rerun --serve-web`,
+/// screenshot 1600×1000 px. The 2D view must be drawn (strongly coloured pixels, where the
+/// loading screen has none), the crystal half red (ψ₆'s colour for arg 0, |ψ₆| = 1) and the gas
+/// half not. Slow (~30 s) and needs `chromium` and `rerun` on PATH: `#[ignore]`d, run by name:
+/// `cargo test --release --features viz -p helfand --test view_cli viewer_screenshot_shows_disks
+/// -- --ignored --nocapture`. The PNG stays in the test's scratch folder (its path is printed).
+#[test]
+#[ignore]
+fn viewer_screenshot_shows_disks() {
+    use helfand_viz::{open_stream, Scene, SceneOptions, Sink};
+    let Some(rerun_cli) = rerun_cli() else {
+        return;
+    };
+    let has_chromium = Command::new("chromium")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_chromium {
+        eprintln!("SKIPPED: `chromium` is not on PATH (apt-get install -y chromium)");
+        return;
+    }
+    let seed = 21;
+    let dir = scratch("view-screenshot");
+    let rrd = dir.join("half.rrd");
+    let (positions, box_size) = half_crystal_half_gas(seed);
+    let rec = open_stream(&Sink::Save(rrd.clone()), Some("helfand-screenshot")).unwrap();
+    let mut scene = Scene::new(rec, positions.len(), box_size, SceneOptions::default()).unwrap();
+    scene
+        .log_description("# Screenshot test\n\nLeft half crystal, right half gas.\n")
+        .unwrap();
+    let velocities = vec![[0.0, 0.0]; positions.len()];
+    scene
+        .log_frame(0.0, 0, box_size, &positions, &velocities)
+        .unwrap();
+    scene.finish().unwrap();
+
+    let (grpc_port, web_port) = (free_port(), free_port());
+    let mut server = Command::new(rerun_cli)
+        .args(["--serve-web", "--bind", "127.0.0.1", "--port"])
+        .arg(grpc_port.to_string())
+        .arg("--web-viewer-port")
+        .arg(web_port.to_string())
+        .args(["-j", "1"])
+        .arg(&rrd)
+        .process_group(0)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let group = -(server.id() as i32);
+    let listening = (0..300).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        std::net::TcpStream::connect(("127.0.0.1", web_port)).is_ok()
+            && std::net::TcpStream::connect(("127.0.0.1", grpc_port)).is_ok()
+    });
+    let png = dir.join("viewer.png");
+    let profile = dir.join("chromium-profile");
+    let shot = listening.then(|| {
+        Command::new("timeout")
+            .arg("180")
+            .arg("chromium")
+            .args([
+                "--headless=new",
+                "--no-sandbox",
+                "--use-angle=swiftshader",
+                "--enable-unsafe-swiftshader",
+                "--window-size=1600,1000",
+                "--virtual-time-budget=20000",
+                // nothing but the loopback server: no update checks or other background traffic
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--no-first-run",
+            ])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .arg(format!("--screenshot={}", png.display()))
+            .arg(format!(
+                "http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
+            ))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap()
+    });
+    // SAFETY: kill(2) on the process group of the server this test started
+    unsafe {
+        libc::kill(group, libc::SIGINT);
+    }
+    let stopped = (0..50).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        server.try_wait().is_ok_and(|s| s.is_some())
+    });
+    if !stopped {
+        unsafe {
+            libc::kill(group, libc::SIGKILL);
+        }
+        let _ = server.wait();
+    }
+    assert!(listening, "rerun --serve-web never listened");
+    assert!(shot.unwrap().success(), "chromium failed or timed out");
+    eprintln!("screenshot: {}", png.display());
+
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = match info.color_type {
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        other => panic!("unexpected PNG colour type {other:?}"),
+    };
+    let (w, h) = (info.width as usize, info.height as usize);
+    let pixel = |x: usize, y: usize| {
+        let k = (y * w + x) * channels;
+        [buf[k], buf[k + 1], buf[k + 2]]
+    };
+    let strong = |c: [u8; 3]| c.iter().max().unwrap() - c.iter().min().unwrap() > 60;
+    // the default blueprint puts the 2D view at about 13–58 % of the width, 5–78 % of the
+    // height (engineering-notes): the disks are the strongly coloured pixels there (the UI is
+    // grey); their bounding box is the drawn box, its halves the crystal and the gas
+    let (rx, ry) = (w * 13 / 100..w * 58 / 100, h * 5 / 100..h * 78 / 100);
+    let coloured: Vec<(usize, usize)> = ry
+        .clone()
+        .flat_map(|y| rx.clone().map(move |x| (x, y)))
+        .filter(|&(x, y)| strong(pixel(x, y)))
+        .collect();
+    let region = rx.len() * ry.len();
+    let fraction = coloured.len() as f64 / region as f64;
+    eprintln!("strongly coloured: {:.3} of the 2D view region", fraction);
+    assert!(
+        fraction > 0.2,
+        "the 2D view is not drawn ({fraction:.3} coloured)"
+    );
+    let x_min = coloured.iter().map(|p| p.0).min().unwrap();
+    let x_max = coloured.iter().map(|p| p.0).max().unwrap();
+    let (y_min, y_max) = (
+        coloured.iter().map(|p| p.1).min().unwrap(),
+        coloured.iter().map(|p| p.1).max().unwrap(),
+    );
+    let mid = (x_min + x_max) / 2;
+    let red = |c: [u8; 3]| {
+        let hue = hue_degrees(c);
+        strong(c) && c[0] > 150 && !(30.0..=330.0).contains(&hue)
+    };
+    // the inner parts of each half (a 10 % margin off the drawn box's edges and the middle)
+    let margin = (x_max - x_min) / 20;
+    let count = |xs: std::ops::Range<usize>| {
+        let (mut n, mut r, mut s) = (0usize, 0usize, 0usize);
+        for y in y_min + margin..y_max - margin {
+            for x in xs.clone() {
+                let c = pixel(x, y);
+                n += 1;
+                r += usize::from(red(c));
+                s += usize::from(strong(c));
+            }
+        }
+        (r as f64 / n as f64, s as f64 / n as f64)
+    };
+    let (crystal_red, crystal_strong) = count(x_min + margin..mid - margin);
+    let (gas_red, gas_strong) = count(mid + margin..x_max - margin);
+    eprintln!(
+        "box drawn at x {x_min}..{x_max}, y {y_min}..{y_max} px; crystal half: red {crystal_red:.3}, \
+         coloured {crystal_strong:.3}; gas half: red {gas_red:.3}, coloured {gas_strong:.3}"
+    );
+    assert!(
+        crystal_red > 0.5 && crystal_red > 0.9 * crystal_strong,
+        "seed {seed}: the crystal half is not red ({crystal_red:.3} red, {crystal_strong:.3} coloured)"
+    );
+    assert!(
+        gas_red < 0.5 * crystal_red,
+        "seed {seed}: the gas half is as red as the crystal ({gas_red:.3} against {crystal_red:.3})"
     );
 }

@@ -63,6 +63,10 @@ mod with_viz {
         /// Also show each disk's velocity as an arrow (velocity × 0.5 time units).
         #[arg(long)]
         pub velocities: bool,
+        /// What the disks' colours show: ψ₆ (hue arg ψ₆, brightness |ψ₆|) or the local packing
+        /// fraction of each disk's Voronoi cell (blue 0.55 → red 0.85); the legend says which.
+        #[arg(long, value_enum, default_value_t = crate::shared::ViewColour::Psi6)]
+        pub colour: crate::shared::ViewColour,
         /// Replace an existing --save file.
         #[arg(long, requires = "save")]
         pub force: bool,
@@ -142,10 +146,15 @@ mod with_viz {
         };
         // identity from what the view shows: the recording's description and end, the frames
         let identity = format!(
-            "{}|{:?}|{from}|{last}|{every}|{}",
+            "{}|{:?}|{from}|{last}|{every}|{}{}",
             recording.description_json(),
             recording.end(),
-            args.velocities
+            args.velocities,
+            // psi6 adds nothing, so a default view keeps the id it had before --colour existed
+            match args.colour {
+                crate::shared::ViewColour::Psi6 => "",
+                crate::shared::ViewColour::Density => "|density",
+            }
         );
         let recording_id = format!("helfand-view-{:016x}", fnv1a(identity.as_bytes()));
         let write = |sink: &Sink| -> Result<usize> {
@@ -156,6 +165,7 @@ mod with_viz {
                 start.box_size,
                 SceneOptions {
                     velocities: args.velocities,
+                    colouring: args.colour.into(),
                 },
             )?;
             scene.log_description(&description_markdown(&recording))?;

@@ -1,4 +1,5 @@
-//! The Rerun view of helfand: disks coloured by their bond-orientational order ψ₆, the box, the
+//! The Rerun view of helfand: disks coloured by their bond-orientational order ψ₆ or by their
+//! local packing fraction (Voronoi cell, [`Colouring`]), the box, the
 //! disks that collided since the previous frame, optional velocity arrows, and time series of Ψ₆,
 //! the 6-fold fraction, Z and the collision rate, on a `sim_time` timeline (plus `event_index`).
 //!
@@ -13,8 +14,9 @@
 //! which the root package's `viz` feature turns on: without it this crate is an empty library,
 //! so `cargo build/test --workspace` never compiles Rerun.
 //!
-//! Colours are `helfand_analysis::psi6_colour`, the same as `helfand structure --png`: hue arg ψ₆,
-//! brightness |ψ₆|.
+//! Colours are `helfand_analysis::psi6_colour`, the same as `helfand structure --png` (hue arg ψ₆,
+//! brightness |ψ₆|), or `helfand_analysis::ordering::packing_colour` (blue → red over
+//! φ = 0.55–0.85).
 #![cfg(feature = "rerun")]
 
 mod error;
@@ -27,7 +29,7 @@ pub use rerun;
 pub use error::VizError;
 pub use live::LiveView;
 pub use scene::{
-    open_stream, FrameSummary, Scene, SceneOptions, Sink, COLLIDED, DESCRIPTION, DISKS,
+    open_stream, Colouring, FrameSummary, Scene, SceneOptions, Sink, COLLIDED, DESCRIPTION, DISKS,
     EVENT_INDEX, LEGEND, OUTLINE, PLOT_COLLISION_RATE, PLOT_PSI6, PLOT_SIX_FOLD, PLOT_Z, SIM_TIME,
     VELOCITIES, VELOCITY_ARROW_TIME,
 };

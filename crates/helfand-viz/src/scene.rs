@@ -2,6 +2,9 @@
 //! and measurement by measurement (from a recording or from a running engine).
 
 use crate::error::VizError;
+use helfand_analysis::ordering::{
+    local_packing, packing_colour, voronoi_areas, PACKING_COLOUR_RANGE,
+};
 use helfand_analysis::{orientational_order, psi6_colour};
 use rerun::blueprint::{
     Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Tabs, TextDocumentView,
@@ -18,7 +21,8 @@ pub const SIM_TIME: &str = "sim_time";
 /// The sequence timeline: collisions executed since the start of the run (both phases), the
 /// recording's event index of the next collision.
 pub const EVENT_INDEX: &str = "event_index";
-/// Points2D: every disk, radius σ/2, in box coordinates (folded into [0, L)), coloured by ψ₆.
+/// Points2D: every disk, radius σ/2, in box coordinates (folded into [0, L)), coloured as
+/// [`SceneOptions::colouring`] says.
 pub const DISKS: &str = "box/disks";
 /// Ellipses2D: a ring around each disk that collided since the previous frame.
 pub const COLLIDED: &str = "box/collided";
@@ -83,11 +87,26 @@ pub fn open_stream(sink: &Sink, recording_id: Option<&str>) -> Result<RecordingS
     Ok(rec)
 }
 
-/// What a scene shows besides the disks.
+/// What the disks' colours show.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Colouring {
+    /// Bond-orientational order ψ₆ (`helfand_analysis::psi6_colour`: hue arg ψ₆, brightness
+    /// |ψ₆|), as `helfand structure --png`.
+    #[default]
+    Psi6,
+    /// Local packing fraction (π/4)/(Voronoi cell area)
+    /// (`helfand_analysis::ordering::packing_colour`: blue → red over
+    /// `PACKING_COLOUR_RANGE`).
+    Density,
+}
+
+/// What a scene shows besides the disks, and how it colours them.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SceneOptions {
     /// Velocity arrows ([`VELOCITIES`]).
     pub velocities: bool,
+    /// The disks' colouring.
+    pub colouring: Colouring,
 }
 
 /// What one frame measured.
@@ -99,16 +118,40 @@ pub struct FrameSummary {
     pub collided: usize,
 }
 
+/// What the disk colours mean (markdown), per colouring.
+fn colour_markdown(colouring: Colouring) -> String {
+    match colouring {
+        Colouring::Psi6 => "# Colours: ψ₆ (`--colour psi6`)\n\
+             Each disk (diameter σ, box coordinates) is coloured by its bond-orientational order \
+             ψ₆ = (1/n_b) Σ exp(6iθ) over its Voronoi neighbours, as in `helfand structure --png`:\n\n\
+             * **hue: arg ψ₆**, the 6-fold bond angle (arg 0 red, 120° green, −120° blue; a \
+               lattice turned by 60° has the same hue, so crystallites of different orientation \
+               differ in colour);\n\
+             * **brightness: |ψ₆|** (black: no 6-fold order).\n\n"
+            .to_string(),
+        Colouring::Density => {
+            let (lo, hi) = PACKING_COLOUR_RANGE;
+            format!(
+                "# Colours: local packing fraction (`--colour density`)\n\
+                 Each disk (diameter σ, box coordinates) is coloured by its local packing \
+                 fraction φ = (π/4)/A, A its Voronoi cell area (σ = 1), as `helfand structure`'s \
+                 Voronoi packing:\n\n\
+                 * **blue** φ ≤ {lo}, **cyan** {c}, **green** {g}, **yellow** {y}, **red** \
+                   φ ≥ {hi} (hue linear in φ between, full brightness; close packing is \
+                   0.9069);\n\
+                 * a dense (solid or hexatic) patch is yellow–red beside a blue–green liquid.\n\n",
+                c = lo + 0.25 * (hi - lo),
+                g = lo + 0.5 * (hi - lo),
+                y = lo + 0.75 * (hi - lo),
+            )
+        }
+    }
+}
+
 /// The legend: what the colours and marks mean (markdown).
-fn legend_markdown() -> String {
+fn legend_markdown(colouring: Colouring) -> String {
     format!(
-        "# Colours\n\
-         Each disk (diameter σ, box coordinates) is coloured by its bond-orientational order \
-         ψ₆ = (1/n_b) Σ exp(6iθ) over its Voronoi neighbours, as in `helfand structure --png`:\n\n\
-         * **hue: arg ψ₆**, the 6-fold bond angle (arg 0 red, 120° green, −120° blue; a lattice \
-           turned by 60° has the same hue, so crystallites of different orientation differ in \
-           colour);\n\
-         * **brightness: |ψ₆|** (black: no 6-fold order).\n\n\
+        "{}\
          White rings (`{COLLIDED}`): disks that collided since the previous frame. Arrows \
          (`{VELOCITIES}`, if shown): velocity × {VELOCITY_ARROW_TIME} time units.\n\n\
          Rerun draws 2D views with y downwards: the picture is `structure --png`'s mirrored top \
@@ -123,6 +166,7 @@ fn legend_markdown() -> String {
          previous measurement.\n\n\
          Written with Rerun {}; Rerun promises to read an .rrd with the same or the next \
          version only.\n",
+        colour_markdown(colouring),
         crate::RERUN_VERSION
     )
 }
@@ -183,8 +227,11 @@ impl Scene {
                 .with_colors([Color::from_rgb(128, 128, 128)]),
         )
         .map_err(VizError::rerun)?;
-        rec.log_static(LEGEND, &TextDocument::from_markdown(legend_markdown()))
-            .map_err(VizError::rerun)?;
+        rec.log_static(
+            LEGEND,
+            &TextDocument::from_markdown(legend_markdown(options.colouring)),
+        )
+        .map_err(VizError::rerun)?;
         for (path, name) in [
             (PLOT_PSI6, "Ψ₆"),
             (PLOT_SIX_FOLD, "6-fold fraction"),
@@ -233,7 +280,7 @@ impl Scene {
     }
 
     /// One configuration at `time` (`event_index` collisions executed before it): the disks
-    /// coloured by ψ₆, the rings of the disks collided since the previous frame (then cleared), the
+    /// coloured by ψ₆ or local packing, the rings of the disks collided since the previous frame (then cleared), the
     /// velocity arrows if asked for, and Ψ₆ and the 6-fold fraction.
     pub fn log_frame(
         &mut self,
@@ -252,13 +299,19 @@ impl Scene {
             .iter()
             .map(|p| [p[0].rem_euclid(lx) as f32, p[1].rem_euclid(ly) as f32])
             .collect();
-        let colours: Vec<Color> = order
-            .psi6
-            .iter()
-            .map(|&z| {
-                let [r, g, b] = psi6_colour(z);
-                Color::from_rgb(r, g, b)
-            })
+        let rgb: Vec<[u8; 3]> = match self.options.colouring {
+            Colouring::Psi6 => order.psi6.iter().map(|&z| psi6_colour(z)).collect(),
+            Colouring::Density => local_packing(
+                &voronoi_areas(positions, box_size)
+                    .map_err(|source| VizError::Structure { time, source })?,
+            )
+            .into_iter()
+            .map(packing_colour)
+            .collect(),
+        };
+        let colours: Vec<Color> = rgb
+            .into_iter()
+            .map(|[r, g, b]| Color::from_rgb(r, g, b))
             .collect();
         self.rec
             .log(

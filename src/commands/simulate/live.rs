@@ -47,7 +47,10 @@ pub fn live_view(args: &SimulateArgs) -> Result<Live> {
     Ok(Some(LiveView::new(
         rec,
         description,
-        SceneOptions::default(),
+        SceneOptions {
+            colouring: args.view_colour.into(),
+            ..SceneOptions::default()
+        },
         every,
     )?))
 }

@@ -125,6 +125,10 @@ pub struct SimulateArgs {
     /// rerun+http://127.0.0.1:9876/proxy.
     #[arg(long, value_name = "URL", group = "viewing")]
     pub view_connect: Option<String>,
+    /// What the live view's disk colours show: ψ₆ or the local packing fraction (as `view
+    /// --colour`).
+    #[arg(long = "view-colour", value_enum, default_value_t = crate::shared::ViewColour::Psi6, requires = "viewing")]
+    pub view_colour: crate::shared::ViewColour,
     /// Frame interval of the live view, in Enskog mean free times t_E [default: 2].
     #[arg(long = "view-every", value_name = "T_E", value_parser = positive, requires = "viewing", conflicts_with = "view_every_abs", allow_negative_numbers = true)]
     pub view_every_te: Option<f64>,
