@@ -580,6 +580,7 @@ fn write_eos_figures(
         y_label: "βPσ^2".into(),
         x_log: false,
         y_log: false,
+        x_ticks: None,
         series,
         description: "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv".into(),
     };
@@ -604,6 +605,7 @@ fn write_eos_figures(
         y_label: "g₆(r)".into(),
         x_log: true,
         y_log: true,
+        x_ticks: None,
         series: g6_series,
         description: "g6 envelopes of the final configurations".into(),
     };
@@ -637,6 +639,7 @@ fn write_eos_figures(
         y_label: "probability density".into(),
         x_log: false,
         y_log: false,
+        x_ticks: None,
         series: density_series,
         description: "sub-box packing distributions of the final configurations".into(),
     };
