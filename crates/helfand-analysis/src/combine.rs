@@ -2,12 +2,11 @@
 //! writer for the curves.
 
 use crate::convergence::{
-    decide, AutomaticChoice, Convergence, Decision, SlopeTable, Spread, Status, SOLID_LAG_RATIO,
-    SOLID_MSD_GROWTH,
+    decide, Convergence, Decision, SlopeTable, Spread, Status, SOLID_LAG_RATIO, SOLID_MSD_GROWTH,
 };
 use crate::error::AnalysisError;
 use crate::report::{
-    assemble, automatic_text, clear_value, Analysis, Coefficient, Curve, Pressure, ScanEntry,
+    assemble, beside_user_window, clear_value, Analysis, Coefficient, Curve, Pressure, ScanEntry,
     SlopeHalves,
 };
 use crate::transport::{ByTransport, Components, Transport};
@@ -114,21 +113,8 @@ fn combine_coefficient(t: Transport, cs: &[&Coefficient]) -> Coefficient {
     let d = combined_decision(t, cs);
     let mut c = if cs.iter().all(|c| c.status == Status::FixedWindow) {
         let (v, se) = mean_coefficient(cs);
-        let mut conv = d.convergence;
         let w = envelope(|c| c.fit_window_te);
-        conv.notes.push(format!(
-            "{}: fitted over the given window [{:.1}, {:.1}] t_E; the convergence rule would give {}",
-            t.label(),
-            w[0],
-            w[1],
-            automatic_text(d.status, d.window_te, d.value[0], d.stderr[0], &conv)
-        ));
-        conv.automatic = Some(AutomaticChoice {
-            status: d.status,
-            fit_window_te: d.window_te,
-            value: d.value[0],
-            stderr: d.stderr[0],
-        });
+        let conv = beside_user_window(t, w, d);
         assemble(Status::FixedWindow, v, se, enskog, Some(w), fit_lags, conv)
     } else {
         assemble(

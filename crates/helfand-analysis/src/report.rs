@@ -2,8 +2,8 @@
 //! jackknife errors, Enskog ratios, and the serializable result types.
 
 use crate::convergence::{
-    self, candidate_windows, decide, nullable, AutomaticChoice, Convergence, SlopeTable, Spread,
-    Status, PLATEAU_BOX_TIMES, SOLID_LAG_RATIO, SOLID_MSD_GROWTH,
+    self, candidate_windows, decide, nullable, AutomaticChoice, Convergence, Decision, SlopeTable,
+    Spread, Status, PLATEAU_BOX_TIMES, SOLID_LAG_RATIO, SOLID_MSD_GROWTH,
 };
 use crate::error::AnalysisError;
 use crate::layout::{SUMS, S_C, S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS};
@@ -651,20 +651,7 @@ fn coefficient(
             }
             let user = slope_table(ctx, &full, &reps, vec![w], prefactor);
             let se = [0, 1, 2, 3].map(|p| user.se(|r| r[0][p]));
-            let mut conv = d.convergence;
-            conv.notes.push(format!(
-                "{}: fitted over the given window [{:.1}, {:.1}] t_E; the convergence rule would give {}",
-                t.label(),
-                w[0],
-                w[1],
-                automatic_text(d.status, d.window_te, d.value[0], d.stderr[0], &conv)
-            ));
-            conv.automatic = Some(AutomaticChoice {
-                status: d.status,
-                fit_window_te: d.window_te,
-                value: d.value[0],
-                stderr: d.stderr[0],
-            });
+            let conv = beside_user_window(t, w, d);
             assemble(Status::FixedWindow, v, se, enskog.get(t), Some(w), m, conv)
         }
     };
@@ -673,6 +660,27 @@ fn coefficient(
         solid_check(t.label(), &lags, &full.kk, b_max_te, &mut c);
     }
     Ok((c, full))
+}
+
+/// The rule's record of a coefficient fitted over the user's window `w`: the automatic choice
+/// `d` kept beside it, as a note and as [`AutomaticChoice`] (one trajectory and a combination
+/// alike).
+pub(crate) fn beside_user_window(t: Transport, w: [f64; 2], d: Decision) -> Convergence {
+    let mut conv = d.convergence;
+    conv.notes.push(format!(
+        "{}: fitted over the given window [{:.1}, {:.1}] t_E; the convergence rule would give {}",
+        t.label(),
+        w[0],
+        w[1],
+        automatic_text(d.status, d.window_te, d.value[0], d.stderr[0], &conv)
+    ));
+    conv.automatic = Some(AutomaticChoice {
+        status: d.status,
+        fit_window_te: d.window_te,
+        value: d.value[0],
+        stderr: d.stderr[0],
+    });
+    conv
 }
 
 /// The rule's choice in words, for the note beside a user's window.
