@@ -468,16 +468,12 @@ fn write_eos_figures(
     orderings: &[OrderingOf],
     force: bool,
 ) -> Result<()> {
-    use helfand_study::reproduction::plots::{render_png, render_svg, Chart, Series, Style};
+    use helfand_study::reproduction::plots::{
+        render_png, render_svg, Chart, Series, Style, PALETTE,
+    };
     use plotters::style::RGBColor;
-    let colours = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-        RGBColor(255, 127, 14),
-        RGBColor(140, 86, 75),
-    ];
+    // the first six of the reproduction's colours (the figures cycle through six)
+    let colours = &PALETTE[..6];
     let pts = |label: String, c: RGBColor, d: Vec<(f64, f64, f64)>| Series {
         label,
         colour: c,

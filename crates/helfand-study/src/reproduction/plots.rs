@@ -93,7 +93,7 @@ pub struct Figure {
 }
 
 /// Ten distinct colours (matplotlib's tab10), so that no two series of a figure share one.
-const PALETTE: [RGBColor; 10] = [
+pub const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
