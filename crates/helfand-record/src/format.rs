@@ -608,7 +608,9 @@ pub struct RunDescription {
     pub helfand_version: String,
     pub n: usize,
     pub nu: f64,
-    pub lattice: String,
+    /// The start lattice, stored as its name ("square", "triangular"); an unknown name makes the
+    /// run description unreadable (a one-line error), not a silent square start.
+    pub lattice: helfand_engine::Lattice,
     pub seed: u64,
     /// `[columns, rows]` of a triangular start given explicitly (`SystemConfig::cells`); absent
     /// when the start chose its own (the box then says which), so older files read unchanged.

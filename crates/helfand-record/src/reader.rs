@@ -799,3 +799,59 @@ pub struct EndState {
     pub last_snapshot: Option<RecordedSnapshot>,
     pub checkpoint: Option<helfand_engine::Checkpoint>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The run description of a small square start, as the recorder writes it.
+    fn description_json() -> String {
+        let config = helfand_engine::SystemConfig {
+            n: 64,
+            nu: 0.5,
+            lattice: helfand_engine::Lattice::Square,
+            seed: 7,
+            cells: None,
+        };
+        let plan = helfand_engine::RunPlan {
+            equilibrate_collisions: 0,
+            measure: helfand_engine::Measure::Collisions(100),
+            sample_dt: None,
+        };
+        let l = (64.0 * std::f64::consts::PI / (4.0 * 0.5)).sqrt();
+        let d = crate::describe(&config, &plan, [l, l], &crate::RecordOptions::default());
+        serde_json::to_string(&d).unwrap()
+    }
+
+    #[test]
+    fn the_lattice_is_stored_by_name_and_read_back() {
+        let json = description_json();
+        // the bytes a String field wrote before the field became the engine's Lattice
+        assert!(json.contains(r#""lattice":"square""#), "{json}");
+        let d = parse_description(Path::new("r.mcap"), &json).unwrap();
+        assert_eq!(d.lattice, helfand_engine::Lattice::Square);
+        let triangular = json.replace(r#""lattice":"square""#, r#""lattice":"triangular""#);
+        let d = parse_description(Path::new("r.mcap"), &triangular).unwrap();
+        assert_eq!(d.lattice, helfand_engine::Lattice::Triangular);
+    }
+
+    #[test]
+    fn an_unknown_lattice_is_a_one_line_error() {
+        let json = description_json().replace(r#""lattice":"square""#, r#""lattice":"hexagonal""#);
+        match parse_description(Path::new("r.mcap"), &json) {
+            Err(e @ RecordError::Malformed { .. }) => {
+                let text = e.to_string();
+                assert!(!text.contains('\n'), "{text}");
+                assert!(
+                    text.contains("r.mcap") && text.contains("hexagonal"),
+                    "{text}"
+                );
+                assert!(
+                    text.contains("square") && text.contains("triangular"),
+                    "{text}"
+                );
+            }
+            other => panic!("expected Malformed, got {other:?}"),
+        }
+    }
+}

@@ -80,7 +80,7 @@ pub fn describe(
         helfand_version: env!("CARGO_PKG_VERSION").to_string(),
         n: config.n,
         nu: config.nu,
-        lattice: config.lattice.name().to_string(),
+        lattice: config.lattice,
         seed: config.seed,
         cells: config.cells,
         rng: RNG_NAME.to_string(),

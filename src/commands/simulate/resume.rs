@@ -2,7 +2,6 @@
 
 use super::SimulateArgs;
 use anyhow::{bail, Context, Result};
-use helfand_engine::Lattice;
 use helfand_record::{Continuation, EndReason, ParentRun, Recording, SnapshotKind};
 use helfand_study::RunStart;
 
@@ -44,10 +43,7 @@ pub fn prepare(args: &mut SimulateArgs) -> Result<()> {
             path.display()
         );
     }
-    let lattice: Lattice = d
-        .lattice
-        .parse()
-        .map_err(|e| anyhow::anyhow!("{}: lattice {:?}: {e}", path.display(), d.lattice))?;
+    let lattice = d.lattice;
     let end = rec
         .end_state()
         .with_context(|| format!("cannot read the end of {}", path.display()))?;
