@@ -42,7 +42,7 @@ fn measure(n: usize, nu: f64, seeds: &[u64], scan: bool) -> Analysis {
                 config,
                 50.0,
                 Span::CollisionsPerDisk(400.0),
-                Span::EnskogTimes(1.0),
+                Some(Interval::EnskogTimes(1.0)),
             );
             let mut observer = ReplayObserver::new(options.clone());
             run_one(&spec, &mut observer).expect("the run works");
@@ -429,7 +429,7 @@ fn standin_sweep_of_realistic_length() {
                 config,
                 500.0,
                 Span::EnskogTimes(run_te),
-                Span::EnskogTimes(1.0),
+                Some(Interval::EnskogTimes(1.0)),
             );
             let mut observer = ReplayObserver::new(options);
             run_one(&spec, &mut observer).expect("the run works");

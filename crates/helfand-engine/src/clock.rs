@@ -27,6 +27,15 @@ impl Interval {
             Interval::Absolute(x) => x,
         }
     }
+
+    /// The interval in t_E, given t_E: as given when it was given in t_E (no round trip through
+    /// absolute time, so 0.3 stays 0.3), else divided by t_E.
+    pub fn in_te(self, t_e: f64) -> f64 {
+        match self {
+            Interval::EnskogTimes(x) => x,
+            Interval::Absolute(x) => x / t_e,
+        }
+    }
 }
 
 /// N, box, ν, k_BT and t_E of a run.

@@ -4,9 +4,9 @@
 //!
 //! ```
 //! use helfand_study::{run_one, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK};
-//! use helfand_engine::{Lattice, SystemConfig};
+//! use helfand_engine::{Interval, Lattice, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1, cells: None };
-//! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, Span::CollisionsPerDisk(200.0), Span::EnskogTimes(1.0));
+//! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, Span::CollisionsPerDisk(200.0), Some(Interval::EnskogTimes(1.0)));
 //! let report = run_one(&spec, &mut ()).unwrap();
 //! assert_eq!(report.measurements.collisions, 10_000);
 //! assert!(!report.interrupted());
@@ -40,8 +40,8 @@ pub static FONT_DEJAVU_SANS_SUBSET: &[u8] =
 
 use helfand_engine::measure::{Measurements, OnlineMeasurements};
 use helfand_engine::{
-    collisions_for, Checkpoint, Clock, EngineError, Measure, Observer, RunOutcome, RunPlan,
-    Simulation, Snapshot, SystemConfig,
+    collisions_for, Checkpoint, Clock, EngineError, Interval, Measure, Observer, RunOutcome,
+    RunPlan, Simulation, Snapshot, SystemConfig,
 };
 use helfand_record::{EndReason, RecordError, RecordOptions, Recorder, RecordingStats};
 use std::path::PathBuf;
@@ -86,6 +86,10 @@ pub struct RunSpec {
     pub config: SystemConfig,
     /// Equilibration, measurement and sample interval, in the engine's units.
     pub plan: RunPlan,
+    /// The sample interval as the caller gave it (t_E or absolute); `plan.sample_dt` is it in
+    /// absolute time, converted once by [`Interval::absolute`]. Kept so that what is reported
+    /// back in t_E is the caller's number, not a round trip through absolute time.
+    pub sample: Option<Interval>,
     /// Where to record it (`None`: not recorded).
     pub recording: Option<RecordingSpec>,
     /// Where the run starts: the configuration's initial state, or an earlier run's end.
@@ -123,12 +127,12 @@ pub struct RecordingSpec {
 impl RunSpec {
     /// A run of `config` without a recording: `equilibrate_per_disk` collisions per disk, then a
     /// measurement phase of `measure` (collisions per disk, or a time) sampled every `sample`
-    /// (a time; `CollisionsPerDisk` means no samples).
+    /// (`None`: no samples).
     pub fn new(
         config: SystemConfig,
         equilibrate_per_disk: f64,
         measure: Span,
-        sample: Span,
+        sample: Option<Interval>,
     ) -> Self {
         let measure = match measure {
             Span::CollisionsPerDisk(c) => Measure::Collisions(collisions_for(c, config.n)),
@@ -137,11 +141,12 @@ impl RunSpec {
         let plan = RunPlan {
             equilibrate_collisions: collisions_for(equilibrate_per_disk, config.n),
             measure,
-            sample_dt: sample.time_abs(config.nu),
+            sample_dt: sample.map(|s| s.absolute(Clock::t_e_at(config.nu))),
         };
         RunSpec {
             config,
             plan,
+            sample,
             recording: None,
             start: RunStart::Initial,
         }
@@ -243,6 +248,8 @@ pub struct RunReport {
     pub config: SystemConfig,
     /// The plan run.
     pub plan: RunPlan,
+    /// The sample interval as the spec gave it ([`RunSpec::sample`]).
+    pub sample: Option<Interval>,
     /// Box side lengths [L_x, L_y], σ.
     pub box_size: [f64; 2],
     /// How the run ended (completed, or stopped early by an observer).
@@ -356,6 +363,7 @@ pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunRepo
     Ok(RunReport {
         config,
         plan: spec.plan,
+        sample: spec.sample,
         box_size,
         outcome,
         measurements: measurements.report(sim.state()),
@@ -390,7 +398,7 @@ mod tests {
             },
             0.0,
             crate::Span::CollisionsPerDisk(1.0),
-            crate::Span::EnskogTimes(1.0),
+            Some(helfand_engine::Interval::EnskogTimes(1.0)),
         );
         let needed = spec.estimated_memory_bytes().unwrap();
         assert!(needed > 100 << 30, "{needed}");

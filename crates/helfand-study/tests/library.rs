@@ -2,8 +2,8 @@
 //! recording, and its typed errors.
 
 use helfand_engine::{
-    Collision, Control, EngineError, Lattice, Observer, ObserverResult, State, StopOnFlag,
-    SystemConfig,
+    Collision, Control, EngineError, Interval, Lattice, Observer, ObserverResult, State,
+    StopOnFlag, SystemConfig,
 };
 use helfand_record::{EndReason, RecordError, RecordOptions, Recording};
 use helfand_study::{run_one, RunError, RunSpec, Span};
@@ -51,7 +51,7 @@ fn extra_observers_see_every_collision_and_a_recording_matches_the_measurements(
         config(5),
         10.0,
         Span::CollisionsPerDisk(200.0),
-        Span::EnskogTimes(1.0),
+        Some(Interval::EnskogTimes(1.0)),
     )
     .recorded(&path, RecordOptions::default());
     let flag = AtomicBool::new(false);
@@ -79,7 +79,7 @@ fn extra_observers_see_every_collision_and_a_recording_matches_the_measurements(
         config(5),
         10.0,
         Span::CollisionsPerDisk(200.0),
-        Span::EnskogTimes(1.0),
+        Some(Interval::EnskogTimes(1.0)),
     );
     let again = run_one(&bare, &mut ()).unwrap();
     assert_eq!(again.measurements.z_virial, report.measurements.z_virial);
@@ -94,7 +94,7 @@ fn a_stop_flag_ends_a_recorded_run_as_interrupted_with_a_final_snapshot() {
         config(6),
         0.0,
         Span::CollisionsPerDisk(10_000.0),
-        Span::EnskogTimes(1.0),
+        Some(Interval::EnskogTimes(1.0)),
     )
     .recorded(&path, RecordOptions::default());
     let flag = AtomicBool::new(false);
@@ -131,7 +131,7 @@ fn errors_are_typed_and_name_fields_not_flags() {
         nu: 0.9,
         ..config(1)
     };
-    let spec = RunSpec::new(bad, 1.0, Span::Absolute(1.0), Span::Absolute(0.5));
+    let spec = RunSpec::new(bad, 1.0, Span::Absolute(1.0), Some(Interval::Absolute(0.5)));
     match run_one(&spec, &mut ()) {
         Err(RunError::Engine(EngineError::InvalidConfig { field, reason })) => {
             assert_eq!(field, "nu");
@@ -140,16 +140,26 @@ fn errors_are_typed_and_name_fields_not_flags() {
         other => panic!("expected an invalid nu, got {other:?}"),
     }
     let dir = scratch("errors");
-    let spec = RunSpec::new(config(1), 1.0, Span::Absolute(1.0), Span::Absolute(0.5))
-        .recorded(dir.join("no/such/folder/x.mcap"), RecordOptions::default());
+    let spec = RunSpec::new(
+        config(1),
+        1.0,
+        Span::Absolute(1.0),
+        Some(Interval::Absolute(0.5)),
+    )
+    .recorded(dir.join("no/such/folder/x.mcap"), RecordOptions::default());
     assert!(matches!(
         run_one(&spec, &mut ()),
         Err(RunError::Record(RecordError::Io { .. }))
     ));
     let mut options = RecordOptions::default();
     options.sink.chunk_size = helfand_record::MIN_CHUNK_SIZE - 1;
-    let spec = RunSpec::new(config(1), 1.0, Span::Absolute(1.0), Span::Absolute(0.5))
-        .recorded(dir.join("small.mcap"), options);
+    let spec = RunSpec::new(
+        config(1),
+        1.0,
+        Span::Absolute(1.0),
+        Some(Interval::Absolute(0.5)),
+    )
+    .recorded(dir.join("small.mcap"), options);
     let e = run_one(&spec, &mut ()).unwrap_err();
     assert!(e.to_string().contains("at least 1024"), "{e}");
 }
@@ -164,7 +174,7 @@ fn spans_convert_enskog_times_to_absolute_time() {
         config(1),
         0.0,
         Span::EnskogTimes(5.0),
-        Span::EnskogTimes(0.5),
+        Some(Interval::EnskogTimes(0.5)),
     );
     assert_eq!(spec.plan.measure, helfand_engine::Measure::Time(5.0 * t_e));
     assert_eq!(spec.plan.sample_dt, Some(0.5 * t_e));
@@ -195,7 +205,7 @@ fn a_recording_never_replaces_an_existing_file_and_an_aborted_one_stays_aside() 
             config(seed),
             0.0,
             Span::CollisionsPerDisk(20.0),
-            Span::EnskogTimes(1.0),
+            Some(Interval::EnskogTimes(1.0)),
         )
     };
     let done = run_one(&spec(1).recorded(&path, RecordOptions::default()), &mut ()).unwrap();

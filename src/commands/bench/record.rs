@@ -5,9 +5,9 @@ use crate::args::cli_error;
 use crate::shared::resolve_path;
 use anyhow::Result;
 use clap::Args;
-use helfand_engine::{Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
+use helfand_engine::{Clock, Interval, Lattice, Limit, Measure, RunPlan, Simulation, SystemConfig};
 use helfand_record::{thread_cpu_seconds, EndReason, RecordOptions, Recorder, Recording};
-use helfand_study::{Span, DEFAULT_SAMPLE_DT_TE};
+use helfand_study::DEFAULT_SAMPLE_DT_TE;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -82,7 +82,9 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
         equilibrate_collisions: 0,
         measure: Measure::Collisions(timed),
         // the sampling of `simulate --record`
-        sample_dt: Span::EnskogTimes(DEFAULT_SAMPLE_DT_TE).time_abs(args.nu),
+        sample_dt: Some(
+            Interval::EnskogTimes(DEFAULT_SAMPLE_DT_TE).absolute(Clock::t_e_at(args.nu)),
+        ),
     };
     let path = resolve_path(&args.out)?;
     // the benchmark deletes its file afterwards: it must not be someone's recording

@@ -59,10 +59,7 @@ pub fn check(args: &SimulateArgs) -> Result<()> {
             shortest(2.0 / n)
         );
     }
-    let dt = match args.sample_dt_abs {
-        Some(dt) => dt,
-        None => args.sample_dt_te * t_e,
-    };
+    let dt = args.sample_dt().absolute(t_e);
     let samples = time / dt;
     let sample_arg = match args.sample_dt_abs {
         Some(dt) => format!("--sample-dt-abs {}", shortest(dt)),

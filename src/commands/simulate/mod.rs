@@ -8,7 +8,7 @@ use crate::args::{cells, chunk_size, cli_error, non_negative, positive};
 use crate::progress::{Goal, Progress};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use helfand_engine::{Lattice, Measure, StopOnFlag, SystemConfig};
+use helfand_engine::{Clock, Interval, Lattice, Measure, StopOnFlag, SystemConfig};
 use helfand_record::{ParentRun, RecordOptions, SinkOptions, DEFAULT_CHUNK_SIZE};
 use helfand_study::{
     run_one, RunReport, RunSpec, RunStart, Span, DEFAULT_EQUILIBRATE_PER_DISK,
@@ -173,20 +173,22 @@ impl SimulateArgs {
         }
     }
 
-    fn sample_dt(&self) -> Span {
+    /// The sample interval in the unit it was given in (`--sample-dt` or `--sample-dt-abs`).
+    pub fn sample_dt(&self) -> Interval {
         match self.sample_dt_abs {
-            Some(dt) => Span::Absolute(dt),
-            None => Span::EnskogTimes(self.sample_dt_te),
+            Some(dt) => Interval::Absolute(dt),
+            None => Interval::EnskogTimes(self.sample_dt_te),
         }
     }
 
+    /// The snapshot interval in absolute time (what the recorder takes), if one was given.
     pub fn snapshot_every_abs(&self) -> Option<f64> {
         let every = match (self.snapshot_every_te, self.snapshot_every_abs) {
-            (Some(t_te), _) => Span::EnskogTimes(t_te),
-            (None, Some(t)) => Span::Absolute(t),
+            (Some(t_te), _) => Interval::EnskogTimes(t_te),
+            (None, Some(t)) => Interval::Absolute(t),
             (None, None) => return None,
         };
-        every.time_abs(self.nu)
+        Some(every.absolute(Clock::t_e_at(self.nu)))
     }
 
     /// The run of one seed, recorded into `record` if given (a path used as given).
@@ -195,7 +197,7 @@ impl SimulateArgs {
             self.config(seed),
             self.equilibrate(),
             self.measure(),
-            self.sample_dt(),
+            Some(self.sample_dt()),
         )
         .starting_from(self.start.clone());
         match record {
@@ -569,7 +571,12 @@ fn print_table(run: &RunReport) {
         box_size[1],
         plan.equilibrate_collisions,
         plan.sample_dt.unwrap_or(f64::NAN),
-        crate::shared::shortest_12(plan.sample_dt.unwrap_or(f64::NAN) / m.enskog.mean_free_time)
+        // as given when given in t_E; an absolute interval divided once
+        match run.sample {
+            Some(Interval::EnskogTimes(dt_te)) => crate::shared::shortest(dt_te),
+            Some(sample) => crate::shared::shortest_12(sample.in_te(m.enskog.mean_free_time)),
+            None => "no".to_string(),
+        }
     );
     println!();
     if run.interrupted() && run.outcome.measured_collisions == 0 {

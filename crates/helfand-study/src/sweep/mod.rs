@@ -430,7 +430,7 @@ impl Task {
             self.config(),
             self.equilibrate_per_disk,
             measure,
-            Span::EnskogTimes(DEFAULT_SAMPLE_DT_TE),
+            Some(Interval::EnskogTimes(DEFAULT_SAMPLE_DT_TE)),
         )
     }
 

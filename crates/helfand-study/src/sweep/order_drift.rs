@@ -228,7 +228,7 @@ pub fn psi6_drifts(difference: f64, stderr: Option<f64>, n: usize) -> bool {
 mod tests {
     use super::*;
     use crate::{run_one, RunSpec, Span};
-    use helfand_engine::{Lattice, SystemConfig};
+    use helfand_engine::{Interval, Lattice, SystemConfig};
 
     fn half(psi6: f64, scatter: f64) -> HalfPsi6 {
         HalfPsi6 {
@@ -308,7 +308,12 @@ mod tests {
             cells: None,
         };
         for measure in [Span::EnskogTimes(40.0), Span::CollisionsPerDisk(40.0)] {
-            let spec = RunSpec::new(config.clone(), 0.0, measure, Span::EnskogTimes(1.0));
+            let spec = RunSpec::new(
+                config.clone(),
+                0.0,
+                measure,
+                Some(Interval::EnskogTimes(1.0)),
+            );
             let mut observer = Psi6HalvesObserver::new(spec.plan.measure);
             run_one(&spec, &mut observer).unwrap();
             let h = observer.result().expect("both halves");
@@ -325,7 +330,12 @@ mod tests {
         // a run of 3 t_E has samples at 0, 1/3, 2/3 and 1 of it: the one at 1/3 serves all the
         // first half's planned points, 2/3 and the end are in the second half (a frame belongs to
         // the half it lies in), so the first half has no scatter and the state no Ψ₆ check
-        let spec = RunSpec::new(config, 0.0, Span::EnskogTimes(3.0), Span::EnskogTimes(1.0));
+        let spec = RunSpec::new(
+            config,
+            0.0,
+            Span::EnskogTimes(3.0),
+            Some(Interval::EnskogTimes(1.0)),
+        );
         let mut observer = Psi6HalvesObserver::new(spec.plan.measure);
         run_one(&spec, &mut observer).unwrap();
         let h = observer.result().expect("both halves");
