@@ -7,9 +7,9 @@
 //!   The recorder does not stop runs: the caller passes the end reason to [`Recorder::finish`].
 //!   The sink writes under [`partial_path`] and renames the file into place when it is complete
 //!   (not for an aborted run); an existing path is refused unless [`SinkOptions::overwrite`].
-//! * [`Topic`] and its row of [`TOPICS`] (`format.rs`) are the channels: MCAP topic, schema,
-//!   encodings. A new channel is a variant and a row there (plus its schema text in `schemas.rs`
-//!   for a JSON channel) and a `write_…` method on the sink.
+//! * [`Topic`] and its row of [`TOPICS`] (`format/topics.rs`) are the channels: MCAP topic,
+//!   schema, encodings. A new channel is a variant and a row there (plus its schema text in
+//!   `schemas.rs` for a JSON channel) and a `write_…` method on the sink.
 //! * [`Recording::open`] reads one back, streaming batches of events with flat memory;
 //!   [`Recording::measurement_stream`] and [`Recording::stream`] give a replay's input, a
 //!   starting snapshot and the collisions after it with their event indices checked.
