@@ -2,48 +2,105 @@
 
 use std::path::PathBuf;
 
+/// What went wrong with a recording; every variant names the file, and its message says what a
+/// user can do about it (`helfand recover`, upgrade, another path).
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
+    /// The operating system refused a read or write of `path`.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The file does not start with the MCAP magic bytes.
     #[error("{path} is not an MCAP file (it does not start with the MCAP magic bytes)")]
-    NotMcap { path: PathBuf },
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+    },
+    /// An MCAP file of another profile, or without a helfand run description.
     #[error("{path} is an MCAP file but not a helfand recording ({reason})")]
-    NotHelfand { path: PathBuf, reason: String },
+    NotHelfand {
+        /// The file.
+        path: PathBuf,
+        /// What it lacks (the profile it has, the missing `format` field).
+        reason: String,
+    },
+    /// A recording of a newer format version than this build reads.
     #[error("{path} uses recording format version {found}; this helfand reads versions up to {supported} (upgrade helfand)")]
     UnsupportedVersion {
+        /// The file.
         path: PathBuf,
+        /// The run description's `format_version`.
         found: u32,
+        /// The newest version this build reads ([`crate::FORMAT_VERSION`]).
         supported: u32,
     },
+    /// The file ends early (a killed run, a cut copy); what is complete can be recovered.
     #[error("{path} is truncated ({reason}; {file_bytes} bytes): {recoverable_events} complete collision events are recoverable with `helfand recover`")]
     Truncated {
+        /// The file.
         path: PathBuf,
+        /// Where the file stops (the record that is cut).
         reason: String,
+        /// Collision events in the complete chunks before the cut.
         recoverable_events: u64,
+        /// The file's length, bytes.
         file_bytes: u64,
     },
+    /// A stored CRC-32 does not match the bytes it covers: the file is corrupt.
     #[error("{path}: checksum mismatch in {what} (stored {stored:08x}, computed {computed:08x}); the file is corrupt: `helfand recover` saves its intact chunks")]
     ChecksumMismatch {
+        /// The file.
         path: PathBuf,
+        /// The part checked ("the data section", "chunk 3", …).
         what: String,
+        /// The CRC-32 written in the file.
         stored: u32,
+        /// The CRC-32 of the bytes read.
         computed: u32,
     },
+    /// A recovered file with lost events after the snapshot a replay would start from.
     #[error("{path} was recovered around damage and has a gap after its starting snapshot ({gap}); a replay does not bridge a gap (the time series would jump over the lost events), so it is refused: `helfand info` lists the segments, `helfand verify` checks each")]
-    Gap { path: PathBuf, gap: String },
+    Gap {
+        /// The file.
+        path: PathBuf,
+        /// The gap, as [`crate::Gap::describe`] says it.
+        gap: String,
+    },
+    /// The snapshot a replay starts from (the measurement start, or any) is not in the file.
     #[error("{path} has no {what} to replay from")]
-    NoStartSnapshot { path: PathBuf, what: &'static str },
+    NoStartSnapshot {
+        /// The file.
+        path: PathBuf,
+        /// The snapshot asked for ("measurement-start snapshot", …).
+        what: &'static str,
+    },
+    /// The file is a helfand recording but its contents break the format (FORMAT.md).
     #[error("{path}: malformed recording: {reason}")]
-    Malformed { path: PathBuf, reason: String },
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// The rule broken, in one line.
+        reason: String,
+    },
+    /// The output path exists and overwriting was not asked for.
     #[error("{path} already exists (not overwritten)")]
-    Exists { path: PathBuf },
+    Exists {
+        /// The existing file.
+        path: PathBuf,
+    },
+    /// The writer refused its options or its input (before or while writing `path`).
     #[error("writing {path}: {reason}")]
-    Write { path: PathBuf, reason: String },
+    Write {
+        /// The file being written.
+        path: PathBuf,
+        /// What was refused.
+        reason: String,
+    },
 }
 
 impl RecordError {

@@ -17,6 +17,8 @@
 //! * [`recover()`] rewrites a truncated recording as a valid one ([`recover_with`] may replace
 //!   an existing output).
 
+#![deny(missing_docs)]
+
 mod error;
 pub mod format;
 mod moments;

@@ -7,6 +7,9 @@ use crate::format::{HelfandMoments, Parts};
 use helfand_engine::moments::{Component, HelfandAccumulator, PairVelocities};
 use helfand_engine::{Collision, State};
 
+/// The Helfand moments of the measurement phase, kept up to date collision by collision for the
+/// recorder's measurement messages (the same accumulator as the analysis replay, so the channel and
+/// a replay agree).
 #[derive(Debug, Clone, Default)]
 pub struct MomentAccumulator {
     /// The raw moments (no bulk offset: the analyser subtracts the mean P V t).
@@ -51,11 +54,12 @@ impl MomentAccumulator {
         self.collisions += 1;
     }
 
-    /// Kinetic energy Σ|v|²/2 (the raw bulk rate) and momentum Σv as of the last
-    /// [`resum`](Self::resum) (one pass over the disks serves all three).
+    /// Kinetic energy Σ|v|²/2 (the raw bulk rate) as of the last [`resum`](Self::resum) (one
+    /// pass over the disks serves the rates, the energy and the momentum).
     pub fn kinetic_energy(&self) -> f64 {
         self.helfand.rates()[Component::BulkTrace.index()]
     }
+    /// Total momentum Σv as of the last [`resum`](Self::resum).
     pub fn momentum(&self) -> [f64; 2] {
         self.momentum
     }

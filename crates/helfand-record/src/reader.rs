@@ -220,22 +220,31 @@ impl RawStream {
 /// A decoded message of a recording.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Item {
+    /// A full state.
     Snapshot(RecordedSnapshot),
+    /// A batch of collision events.
     Batch(CollisionBatch),
+    /// A periodic measurement.
     Measurement(Measurement),
+    /// The run end message.
     RunEnd(RunEnd),
 }
 
 /// Which topics an [`Items`] stream decodes (the others are skipped without decoding).
 #[derive(Debug, Clone, Copy)]
 pub struct Select {
+    /// Decode snapshots.
     pub snapshots: bool,
+    /// Decode collision batches.
     pub batches: bool,
+    /// Decode measurements.
     pub measurements: bool,
+    /// Decode the run end message.
     pub run_end: bool,
 }
 
 impl Select {
+    /// Every topic.
     pub const ALL: Select = Select {
         snapshots: true,
         batches: true,
@@ -674,12 +683,15 @@ impl Recording {
         })
     }
 
+    /// The file, as it was opened.
     pub fn path(&self) -> &Path {
         &self.path
     }
+    /// Length of the file, bytes.
     pub fn file_bytes(&self) -> u64 {
         self.file_bytes
     }
+    /// The run description (the CRC-checked message's copy when it and the metadata differ).
     pub fn description(&self) -> &RunDescription {
         &self.description
     }
@@ -694,12 +706,15 @@ impl Recording {
     pub fn description_mismatch(&self) -> Option<&str> {
         self.description_mismatch.as_deref()
     }
+    /// The run end: why the recording ended and what it holds.
     pub fn end(&self) -> &RunEnd {
         &self.end
     }
+    /// Collision events in the file.
     pub fn events(&self) -> u64 {
         self.end.events
     }
+    /// MCAP chunks in the file.
     pub fn chunks(&self) -> u32 {
         self.chunks
     }
@@ -707,6 +722,7 @@ impl Recording {
     pub fn message_count(&self, topic: &str) -> u64 {
         self.message_counts.get(topic).copied().unwrap_or(0)
     }
+    /// File bytes per collision event (the whole file over its events; at least one event counted).
     pub fn bytes_per_collision(&self) -> f64 {
         self.file_bytes as f64 / self.end.events.max(1) as f64
     }
@@ -796,7 +812,10 @@ impl Recording {
 pub struct EndState {
     /// The file's first snapshot: the conserved totals the end must still have.
     pub first_snapshot: Option<RecordedSnapshot>,
+    /// The file's last snapshot: the state the run ended in (or a recovered file's last intact
+    /// one).
     pub last_snapshot: Option<RecordedSnapshot>,
+    /// The engine checkpoint after the end snapshot, if the run wrote one (for an exact resume).
     pub checkpoint: Option<helfand_engine::Checkpoint>,
 }
 

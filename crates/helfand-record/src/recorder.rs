@@ -46,6 +46,7 @@ pub struct RecordOptions {
     pub snapshot_every: Option<f64>,
     /// Events per collision batch message.
     pub batch_size: usize,
+    /// Options of the file writer (chunk size, compression, overwrite).
     pub sink: SinkOptions,
     /// The recording a resumed run continues, named in the run description.
     pub parent: Option<ParentRun>,
@@ -213,6 +214,8 @@ impl Recorder {
         })
     }
 
+    /// The path the recording will have when finished (it is written under [`crate::partial_path`]
+    /// until then).
     pub fn path(&self) -> &Path {
         &self.path
     }

@@ -36,8 +36,11 @@ pub struct RecoverReport {
 /// A byte range of the input that could not be read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Damage {
+    /// First byte of the damaged range.
     pub start_byte: u64,
+    /// One past its last byte.
     pub end_byte: u64,
+    /// Why it could not be read (a bad CRC, a cut record, …).
     pub reason: String,
 }
 

@@ -1,6 +1,8 @@
 //! JSON Schemas of the JSON channels (schema encoding `jsonschema`).
 
+/// Schema name of the run description message (`/helfand/run`).
 pub const RUN_SCHEMA_NAME: &str = "helfand.RunDescription";
+/// JSON schema of the run description ([`crate::RunDescription`]), stored in every recording.
 pub const RUN_SCHEMA: &str = r##"{
   "$schema": "https://json-schema.org/draft/2020-12/schema",
   "title": "helfand run description",
@@ -42,7 +44,9 @@ pub const RUN_SCHEMA: &str = r##"{
   "required": ["format", "format_version", "n", "nu", "seed", "box_size"]
 }"##;
 
+/// Schema name of the measurement message (`/helfand/measurement`).
 pub const MEASUREMENT_SCHEMA_NAME: &str = "helfand.Measurement";
+/// JSON schema of a measurement ([`crate::Measurement`]).
 pub const MEASUREMENT_SCHEMA: &str = r##"{
   "$schema": "https://json-schema.org/draft/2020-12/schema",
   "title": "helfand periodic measurement",
@@ -76,7 +80,9 @@ pub const MEASUREMENT_SCHEMA: &str = r##"{
   }
 }"##;
 
+/// Schema name of the run end message (`/helfand/run_end`).
 pub const RUN_END_SCHEMA_NAME: &str = "helfand.RunEnd";
+/// JSON schema of the run end ([`crate::RunEnd`]).
 pub const RUN_END_SCHEMA: &str = r##"{
   "$schema": "https://json-schema.org/draft/2020-12/schema",
   "title": "helfand run end",

@@ -346,6 +346,7 @@ impl McapSink {
         self.end.end_time = Some(time);
     }
 
+    /// Writes a snapshot message of `s`, logged at its time.
     pub fn write_snapshot(&mut self, s: &Snapshot, kind: SnapshotKind) -> Result<(), RecordError> {
         let mut buf = std::mem::take(&mut self.buf);
         RecordedSnapshot::encode(s, kind, &mut buf);
@@ -375,6 +376,7 @@ impl McapSink {
         r
     }
 
+    /// Writes a measurement message (JSON), logged at its time.
     pub fn write_measurement(&mut self, m: &Measurement) -> Result<(), RecordError> {
         let json = serde_json::to_vec(m).expect("serialisable");
         self.write_raw(Topic::Measurement, &json, log_time(m.time))
@@ -481,13 +483,16 @@ pub struct RecordingStats {
     /// Where the file is: the path asked for, or for an aborted run its temporary name
     /// ([`partial_path`]).
     pub path: PathBuf,
+    /// Length of the file, bytes.
     pub bytes: u64,
+    /// The run end written into it.
     pub end: RunEnd,
     /// CPU seconds the writer thread used (encoding, compression, I/O), where measurable.
     pub writer_cpu_seconds: Option<f64>,
 }
 
 impl RecordingStats {
+    /// File bytes per collision event (at least one event counted).
     pub fn bytes_per_collision(&self) -> f64 {
         self.bytes as f64 / self.end.events.max(1) as f64
     }

@@ -45,7 +45,12 @@ impl StreamStart {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
     /// Collision event `index` of the run (0 = its first collision).
-    Collision { index: u64, collision: Collision },
+    Collision {
+        /// The event's index in the run.
+        index: u64,
+        /// The event as the engine reported it.
+        collision: Collision,
+    },
     /// A later snapshot, taken after every collision before it and before the next.
     Snapshot(RecordedSnapshot),
 }

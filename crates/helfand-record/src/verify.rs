@@ -16,24 +16,42 @@ use helfand_engine::{CalendarQueue, Collision, FreeFlight, Neumaier, Simulation}
 /// Tolerance of every check (σ = 1 units; relative for energies).
 pub const TOLERANCE: f64 = 1e-9;
 
+/// Why a recording failed verification.
 #[derive(Debug, thiserror::Error)]
 pub enum VerifyError {
+    /// The file could not be read as a recording.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// The file reads, but its contents break the physics or the format (first violation only).
     #[error("{path}: {message}")]
-    Violation { path: String, message: String },
+    Violation {
+        /// The file.
+        path: String,
+        /// What was found where (event, disk, values), in one line.
+        message: String,
+    },
 }
 
 /// What a successful verification checked.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct VerifyReport {
+    /// Collision events replayed.
     pub events: u64,
+    /// Snapshots compared with the replayed state.
     pub snapshots_compared: u64,
+    /// Largest | |r_ij| − σ | at a recorded contact, σ.
     pub max_contact_error: f64,
+    /// Largest difference between a recorded r_ij and the replayed pair separation (minimum image,
+    /// per component), σ.
     pub max_separation_error: f64,
+    /// Largest deviation of a snapshot's unfolded positions from the replayed ones, σ.
     pub max_snapshot_position_error: f64,
+    /// Largest deviation of a snapshot's velocities from the replayed ones.
     pub max_snapshot_velocity_error: f64,
+    /// Largest relative drift of the replayed kinetic energy at a snapshot from its value at the
+    /// start.
     pub max_energy_error: f64,
+    /// Measurements compared with the replayed state.
     pub measurements_compared: u64,
     /// Largest relative deviation of a measurement's kinetic energy from the replayed one.
     pub max_measurement_energy_error: f64,

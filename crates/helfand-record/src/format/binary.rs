@@ -5,7 +5,9 @@ use super::cdr::{Cdr, CdrReader, CdrResult};
 use helfand_engine::Collision;
 use serde::{Deserialize, Serialize};
 
+/// Schema name of the snapshot message (`/helfand/snapshot`).
 pub const SNAPSHOT_SCHEMA_NAME: &str = "helfand_msgs/msg/Snapshot";
+/// The snapshot message's `ros2msg` schema text, stored in every recording (FORMAT.md §5.1).
 pub const SNAPSHOT_SCHEMA: &str = "\
 # Full state of all N disks at one instant (reduced units: sigma = m = k_BT = 1).
 float64 time          # simulated time
@@ -21,7 +23,9 @@ float64[] vy
 uint8 kind            # 0 recording start, 1 measurement start, 2 periodic, 3 end
 ";
 
+/// Schema name of the engine checkpoint message (`/helfand/checkpoint`).
 pub const CHECKPOINT_SCHEMA_NAME: &str = "helfand_msgs/msg/EngineCheckpoint";
+/// The checkpoint message's `ros2msg` schema text (FORMAT.md §5.3).
 pub const CHECKPOINT_SCHEMA: &str = "\
 # The engine's whole internal state at the end of a run, for an exact continuation (simulate --resume).
 float64 box_x
@@ -51,7 +55,9 @@ uint32[] cell               # cell, packed (cy << 16) | cx
 uint32[] slot               # slot in the cell's list
 ";
 
+/// Schema name of the collision batch message (`/helfand/collisions`).
 pub const BATCH_SCHEMA_NAME: &str = "helfand_msgs/msg/CollisionBatch";
+/// The collision batch's `ros2msg` schema text (FORMAT.md §5.2).
 pub const BATCH_SCHEMA: &str = "\
 # A contiguous run of collision events (structure of arrays, all arrays of equal length).
 uint64 first_event    # index of the first event in this batch (0 = first collision of the run)
@@ -67,13 +73,18 @@ float64[] dv_factor   # velocity change of i: dv_i = dv_factor * r_ij (product i
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SnapshotKind {
+    /// The state the recording starts from (after equilibration unless it is recorded too).
     RecordingStart = 0,
+    /// The start of the measurement phase: where an analysis replays from.
     MeasurementStart = 1,
+    /// Taken every `snapshot_every` of simulated time.
     Periodic = 2,
+    /// The state the run ended in.
     End = 3,
 }
 
 impl SnapshotKind {
+    /// The kind stored as byte `k` in a snapshot payload; `None` for a byte no kind has.
     pub fn from_u8(k: u8) -> Option<Self> {
         Some(match k {
             0 => SnapshotKind::RecordingStart,
@@ -177,19 +188,29 @@ pub fn decode_checkpoint(data: &[u8]) -> CdrResult<helfand_engine::Checkpoint> {
 /// One batch of collision events as stored (structure of arrays).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct CollisionBatch {
+    /// Index of the batch's first event (0 = the run's first collision); the others follow without
+    /// gaps.
     pub first_event: u64,
+    /// Simulated time of each contact.
     pub time: Vec<f64>,
+    /// First disk of each event.
     pub i: Vec<u32>,
+    /// Second disk of each event.
     pub j: Vec<u32>,
+    /// x of r_ij = r_i − r_j at contact (minimum image), σ.
     pub r_x: Vec<f64>,
+    /// y of r_ij, σ.
     pub r_y: Vec<f64>,
+    /// The factor s of dv_i = s · r_ij ([`dv_factor`]); disk j gets −dv_i.
     pub dv_factor: Vec<f64>,
 }
 
 impl CollisionBatch {
+    /// Events in the batch.
     pub fn len(&self) -> usize {
         self.time.len()
     }
+    /// A batch without events.
     pub fn is_empty(&self) -> bool {
         self.time.is_empty()
     }
@@ -235,6 +256,7 @@ impl CollisionBatch {
         inexact
     }
 
+    /// The mirror of [`CollisionBatch::encode_events`]; arrays of different lengths are an error.
     pub fn decode(data: &[u8]) -> CdrResult<Self> {
         let mut r = CdrReader::new(data)?;
         let b = CollisionBatch {
@@ -274,11 +296,14 @@ impl CollisionBatch {
 /// A recorded full state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordedSnapshot {
+    /// Why it was taken.
     pub kind: SnapshotKind,
+    /// The state: time, event index, box, positions, image counters, velocities.
     pub snapshot: helfand_engine::Snapshot,
 }
 
 impl RecordedSnapshot {
+    /// Appends the CDR payload of `s` (FORMAT.md §5.1) to `buf`.
     pub fn encode(s: &helfand_engine::Snapshot, kind: SnapshotKind, buf: &mut Vec<u8>) {
         let mut cdr = Cdr::new(buf);
         cdr.f64(s.time);
@@ -294,6 +319,8 @@ impl RecordedSnapshot {
         cdr.u8(kind as u8);
     }
 
+    /// The mirror of [`RecordedSnapshot::encode`]; arrays of different lengths or an unknown kind
+    /// are an error.
     pub fn decode(data: &[u8]) -> CdrResult<Self> {
         let mut r = CdrReader::new(data)?;
         let time = r.f64()?;

@@ -6,32 +6,49 @@ use serde::{Deserialize, Serialize};
 /// The run description: everything needed to re-run or re-analyse the recording.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunDescription {
+    /// Always [`crate::format::FORMAT_NAME`] ("helfand-recording"): what marks the file as a
+    /// helfand recording.
     pub format: String,
+    /// The format version the file was written in ([`crate::FORMAT_VERSION`] today).
     pub format_version: u32,
+    /// The helfand crate version that wrote it.
     pub helfand_version: String,
+    /// Number of disks N.
     pub n: usize,
+    /// Packing fraction ν = N π σ² / (4 L_x L_y), as asked for (it matches the box to 1e-9).
     pub nu: f64,
     /// The start lattice, stored as its name ("square", "triangular"); an unknown name makes the
     /// run description unreadable (a one-line error), not a silent square start.
     pub lattice: helfand_engine::Lattice,
+    /// Seed of the initial state ([`rng`](Self::rng) says which generator).
     pub seed: u64,
     /// `[columns, rows]` of a triangular start given explicitly (`SystemConfig::cells`); absent
     /// when the start chose its own (the box then says which), so older files read unchanged.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cells: Option<[usize; 2]>,
+    /// The random number generator behind the seed ([`helfand_engine::RNG_NAME`]), so a seed means
+    /// the same thing forever.
     pub rng: String,
+    /// Box side lengths [L_x, L_y], σ.
     pub box_size: [f64; 2],
+    /// Disk diameter σ: 1 (reduced units).
     pub sigma: f64,
+    /// Disk mass m: 1 (reduced units).
     pub mass: f64,
+    /// k_BT of the initial velocities: 1 (reduced units).
     #[serde(rename = "k_B_T")]
     pub k_b_t: f64,
     /// Interval of the periodic measurements (simulated time), if any.
     pub sample_dt: Option<f64>,
+    /// Collisions of the equilibration phase before the measurement.
     pub equilibration_collisions: u64,
-    /// Length of the measurement phase: a number of collisions or a simulated time.
+    /// Length of the measurement phase as a number of collisions (else `measure_time`).
     pub measure_collisions: Option<u64>,
+    /// Length of the measurement phase as simulated time (else `measure_collisions`).
     pub measure_time: Option<f64>,
+    /// Whether the equilibration phase is in the file too (else it starts at the measurement).
     pub record_equilibration: bool,
+    /// Interval of the periodic snapshots (simulated time), if any.
     pub snapshot_every: Option<f64>,
     /// Largest number of events in one collision batch.
     pub batch_size: u32,
@@ -48,8 +65,9 @@ pub struct RunDescription {
 pub struct ParentRun {
     /// The parent recording's file name, as it was given.
     pub file: String,
-    /// The parent's end: the event index of this run's first collision, and the time.
+    /// The parent's end: the event index of this run's first collision.
     pub event_index: u64,
+    /// The parent's end time (simulated), this run's start.
     pub time: f64,
     /// `checkpoint`: continued from the parent's engine checkpoint, so the collisions are
     /// exactly those the parent run would have gone on with; `snapshot`: started afresh from the
@@ -65,7 +83,10 @@ pub struct ParentRun {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Continuation {
+    /// From the parent's engine checkpoint: exactly the collisions the parent would have gone on
+    /// with.
     Checkpoint,
+    /// From the parent's last snapshot (it has no checkpoint): a new trajectory of that state.
     Snapshot,
     /// The parent's last positions with velocities drawn afresh from this run's seed
     /// (`simulate --resume REC --branch-seed S`): an independent trajectory.
@@ -75,21 +96,28 @@ pub enum Continuation {
 /// One periodic measurement (JSON).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Measurement {
+    /// Simulated time of the measurement.
     pub time: f64,
     /// Collisions since the start of the run (both phases).
     pub collisions: u64,
     /// Collisions since the start of the measurement phase.
     pub measurement_collisions: u64,
+    /// Total kinetic energy Σ m|v|²/2 (conserved: N k_BT).
     pub kinetic_energy: f64,
+    /// Total momentum Σ m v (conserved: zero for an initial state).
     pub momentum: XY,
     /// Z = P/(n k_BT) from the virial since the start of the measurement phase (null at its start).
     pub z_running: Option<f64>,
+    /// The Helfand moments since the start of the measurement phase.
     pub helfand: HelfandMoments,
 }
 
+/// A 2-vector in JSON as `{"x": …, "y": …}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct XY {
+    /// x component.
     pub x: f64,
+    /// y component.
     pub y: f64,
 }
 
@@ -97,7 +125,9 @@ pub struct XY {
 /// both zero at the start of the measurement phase.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Parts {
+    /// Time integral of the moment's kinetic rate.
     pub kinetic: f64,
+    /// Sum of the moment's collisional jumps.
     pub collisional: f64,
 }
 
@@ -133,20 +163,28 @@ pub enum EndReason {
 /// What the recording holds, written at its end (JSON, also as metadata).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunEnd {
+    /// Why the recording ended.
     pub reason: EndReason,
     /// Collision events in the file.
     pub events: u64,
-    /// Index of the first recorded event and one past the last (events = end − first, unless
-    /// the file has [`gaps`](Self::gaps)).
+    /// Index of the first recorded event (events = end − first, unless the file has
+    /// [`gaps`](Self::gaps)); `None` without events.
     pub first_event: Option<u64>,
+    /// Index one past the last recorded event; `None` without events.
     pub end_event: Option<u64>,
+    /// Simulated time of the first recorded event.
     pub first_event_time: Option<f64>,
+    /// Simulated time of the last recorded event.
     pub last_event_time: Option<f64>,
-    /// Time of the first and last snapshot.
+    /// Time of the first snapshot.
     pub start_time: Option<f64>,
+    /// Time of the last snapshot.
     pub end_time: Option<f64>,
+    /// Collision batch messages in the file.
     pub batches: u64,
+    /// Snapshot messages in the file.
     pub snapshots: u64,
+    /// Measurement messages in the file.
     pub measurements: u64,
     /// Events whose dv_factor reproduces the engine's dv_i only to about one ulp.
     pub dv_inexact: u64,

@@ -17,11 +17,17 @@ use super::binary::{
 /// follow it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Topic {
+    /// The run description (JSON), the first message of the file.
     Run,
+    /// Full states (CDR, [`crate::RecordedSnapshot`]).
     Snapshot,
+    /// Batches of collision events (CDR, [`crate::CollisionBatch`]).
     Collisions,
+    /// Periodic measurements (JSON, [`crate::Measurement`]).
     Measurement,
+    /// The run end (JSON, [`crate::RunEnd`]), the last message.
     RunEnd,
+    /// The engine's whole state at the end, for an exact resume (CDR).
     Checkpoint,
 }
 
@@ -30,9 +36,11 @@ pub enum Topic {
 pub struct TopicSpec {
     /// The MCAP channel topic.
     pub name: &'static str,
+    /// The schema's name (`helfand.RunDescription`, `helfand_msgs/msg/Snapshot`, …).
     pub schema_name: &'static str,
     /// `jsonschema` or `ros2msg`.
     pub schema_encoding: &'static str,
+    /// The schema text stored in the file.
     pub schema: &'static str,
     /// `json` or `cdr`.
     pub message_encoding: &'static str,
@@ -94,6 +102,7 @@ impl Topic {
         Topic::RunEnd,
         Topic::Checkpoint,
     ];
+    /// Number of topics: the length of the per-channel arrays.
     pub const COUNT: usize = Self::ALL.len();
 
     /// This topic's row of [`TOPICS`].
@@ -112,9 +121,11 @@ impl Topic {
     }
 }
 
-/// Metadata record names: the run description (before the first message) and the run end
-/// (after the last message).
+/// Name of the run-description metadata record, written before the first message (outside
+/// every chunk, so a reader finds it without decompressing; the run message in chunk 1 is the
+/// CRC-protected copy).
 pub const METADATA_RUN: &str = "helfand.run";
+/// Name of the run-end metadata record, written after the last message.
 pub const METADATA_RUN_END: &str = "helfand.run_end";
 
 /// Simulated time to MCAP `log_time`: 1 time unit = 1 s, rounded to the nanosecond. The exact
