@@ -68,6 +68,8 @@ pub struct Compressed {
     pub state: InitialState,
     /// Packing fraction of `state` (ν_target to round-off).
     pub nu: f64,
+    /// Compression steps taken (each shrinks the box, pushes overlapping pairs apart and runs
+    /// collisions).
     pub steps: u64,
     /// Pair overlaps removed over all steps (a pair pushed apart in two sweeps counts twice).
     pub pushes: u64,

@@ -16,7 +16,9 @@ pub const RNG_NAME: &str = "ChaCha20Rng (rand_chacha 0.10), seed_from_u64";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Lattice {
+    /// A square lattice, up to ν = π/4 (disks touching along both axes).
     Square,
+    /// A triangular lattice (the close-packed crystal), up to ν = π/(2√3).
     Triangular,
 }
 
@@ -39,6 +41,7 @@ impl Lattice {
         }
     }
 
+    /// The lattice's name on the command line and in files ("square", "triangular").
     pub fn name(self) -> &'static str {
         match self {
             Lattice::Square => "square",
@@ -70,9 +73,13 @@ impl FromStr for Lattice {
 /// optionally the lattice cells (σ = m = k_BT = 1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SystemConfig {
+    /// Number of disks N.
     pub n: usize,
+    /// Packing fraction ν = N π σ² / (4 L_x L_y); the box is sized for it.
     pub nu: f64,
+    /// The lattice the disks start on.
     pub lattice: Lattice,
+    /// Seed of the initial velocities ([`RNG_NAME`]).
     pub seed: u64,
     /// Triangular start only: `[columns, rows]` of the crystal, instead of the most nearly square
     /// choice of [`triangular_cells`]. `columns · rows` must be N and `rows` even.
@@ -129,8 +136,11 @@ pub fn nearest_triangular_n(n: usize) -> (Option<usize>, Option<usize>) {
 /// Positions, velocities and box of a state, in reduced units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InitialState {
+    /// Box side lengths [L_x, L_y], σ.
     pub box_size: [f64; 2],
+    /// Disk centres, folded into the box, σ.
     pub positions: Vec<[f64; 2]>,
+    /// Disk velocities, in units of √(k_BT/m).
     pub velocities: Vec<[f64; 2]>,
 }
 

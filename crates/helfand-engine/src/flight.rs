@@ -15,6 +15,8 @@ use crate::state::Snapshot;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("invalid snapshot: {reason}")]
 pub struct SnapshotError {
+    /// What is wrong with the snapshot (array lengths, the box, a non-finite time, position or
+    /// velocity).
     pub reason: String,
 }
 
@@ -44,10 +46,16 @@ impl Snapshot {
 /// replay reads all five fields of each.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlightDisk {
+    /// Unfolded x at the disk's clock `t`, σ.
     pub x: f64,
+    /// Unfolded y at the disk's clock `t`, σ.
     pub y: f64,
+    /// Velocity, x component.
     pub vx: f64,
+    /// Velocity, y component.
     pub vy: f64,
+    /// The disk's own clock: the time its position was last brought up to (its last collision, or
+    /// the snapshot).
     pub t: f64,
 }
 
@@ -59,6 +67,7 @@ impl FlightDisk {
         [self.x + self.vx * dt, self.y + self.vy * dt]
     }
 
+    /// [vx, vy].
     #[inline(always)]
     pub fn velocity(&self) -> [f64; 2] {
         [self.vx, self.vy]
@@ -83,9 +92,11 @@ impl FlightDisk {
 pub struct Deviation {
     /// Largest |Δ| of an unfolded position coordinate.
     pub position: f64,
+    /// The disk with the largest position difference.
     pub position_disk: usize,
     /// Largest |Δ| of a velocity component.
     pub velocity: f64,
+    /// The disk with the largest velocity difference.
     pub velocity_disk: usize,
 }
 
@@ -171,6 +182,7 @@ impl FreeFlight {
         self.disks.len()
     }
 
+    /// Box side lengths [L_x, L_y], σ (the snapshot's).
     pub fn box_size(&self) -> [f64; 2] {
         self.box_size
     }

@@ -25,6 +25,7 @@ struct BlockLevel {
 const MIN_BLOCKS: u64 = 32;
 
 impl Blocking {
+    /// Adds the next value of the series.
     pub fn push(&mut self, mut x: f64) {
         let mut level = 0;
         loop {
@@ -72,28 +73,37 @@ impl Blocking {
 /// The summary of a measurement phase, reduced units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Measurements {
+    /// Collisions of the measurement phase.
     pub collisions: u64,
+    /// Simulated time of the measurement phase.
     pub duration: f64,
     /// ω = 2 C / (N t).
     pub collision_rate_per_disk: f64,
     /// Z = P/(n k_BT) from the virial (kinetic + collisional pressure).
     pub z_virial: f64,
+    /// Standard error of `z_virial` from its block averages (`None` with too few blocks for one).
     pub z_virial_stderr: Option<f64>,
     /// Z from ω by Z − 1 = (√π/4) ω σ √(m/k_BT).
     pub z_from_collision_rate: f64,
+    /// Standard error of `z_from_collision_rate`, likewise.
     pub z_from_collision_rate_stderr: Option<f64>,
     /// Standard error of Z_virial − Z_collision_rate, from the blocks of their difference.
     pub z_difference_stderr: Option<f64>,
     /// Pressure tensor [xx, yy, xy], kinetic + collisional.
     pub pressure_tensor: [f64; 3],
+    /// Its kinetic part [xx, yy, xy] (Σ m v_a v_b / V, time-averaged).
     pub pressure_tensor_kinetic: [f64; 3],
+    /// Its collisional part [xx, yy, xy] (the virial of the collisions / (V t)).
     pub pressure_tensor_collisional: [f64; 3],
     /// Kinetic temperature k_BT = E_kin / N (2D).
     pub temperature: f64,
+    /// Total momentum at the end (conserved: zero for an initial state).
     pub momentum: [f64; 2],
     /// |E(end) − E(start)| / E(start) over the measurement phase.
     pub energy_drift_relative: f64,
+    /// Enskog theory (Henderson's g₂) at the run's ν, for comparison.
     pub enskog: Enskog,
+    /// Length of the blocks of the error bars: t_E, simulated time.
     pub block_time: f64,
 }
 
@@ -109,6 +119,8 @@ pub struct OnlineMeasurements {
 }
 
 impl OnlineMeasurements {
+    /// An observer for a run at packing fraction `nu` (its Enskog values and t_E, the block
+    /// length).
     pub fn new(nu: f64) -> Self {
         OnlineMeasurements {
             active: false,

@@ -114,7 +114,9 @@ pub fn kinetic_tensor(velocities: impl IntoIterator<Item = [f64; 2]>) -> [f64; 3
 /// The velocities of the two disks of a collision, before and after it (`[i, j]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairVelocities {
+    /// Velocities of disks i and j before the collision.
     pub before: [[f64; 2]; 2],
+    /// Velocities of disks i and j after it.
     pub after: [[f64; 2]; 2],
 }
 
@@ -261,19 +263,25 @@ impl HelfandAccumulator {
 /// Pressure tensor and Z of a stretch of collision stream, from [`VirialPressure::summary`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PressureSummary {
+    /// Simulated time of the stretch.
     pub duration: f64,
+    /// Collisions in it.
     pub collisions: u64,
     /// ω = 2 C / (N t).
     pub collision_rate_per_disk: f64,
     /// Pressure tensor [xx, yy, xy], kinetic + collisional, and its two parts.
     pub tensor: [f64; 3],
+    /// The kinetic part [xx, yy, xy].
     pub tensor_kinetic: [f64; 3],
+    /// The collisional (virial) part [xx, yy, xy].
     pub tensor_collisional: [f64; 3],
     /// Z = P/(n k_BT) from the trace of the tensor.
     pub z_virial: f64,
+    /// Standard error of `z_virial` from its block averages (`None` with too few blocks for one).
     pub z_virial_stderr: Option<f64>,
     /// Z from ω by Z − 1 = (√π/4) ω σ √(m/k_BT).
     pub z_from_collision_rate: f64,
+    /// Standard error of `z_from_collision_rate`, likewise.
     pub z_from_collision_rate_stderr: Option<f64>,
     /// Standard error of Z_virial − Z_collision_rate, from the blocks of their difference.
     pub z_difference_stderr: Option<f64>,

@@ -10,7 +10,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub struct Collision {
     /// Simulated time of contact.
     pub time: f64,
+    /// First disk.
     pub i: u32,
+    /// Second disk.
     pub j: u32,
     /// r_i − r_j at contact, minimum image (points from j to i; |r_ij| = σ up to round-off).
     pub r_ij: [f64; 2],
@@ -21,16 +23,21 @@ pub struct Collision {
 /// What an observer wants the run to do next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Control {
+    /// Go on with the plan.
     Continue,
+    /// Stop after this event (the run ends as stopped early).
     Stop,
 }
 
+/// What an observer's methods return: what to do next, or the error that stops the run.
 pub type ObserverResult = Result<Control, ObserverError>;
 
 /// The two phases of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
+    /// Collisions that bring the start to equilibrium; not measured.
     Equilibration,
+    /// The measured part of the run.
     Measurement,
 }
 
@@ -145,6 +152,7 @@ impl<'a> StopOnFlag<'a> {
     /// Collisions between two reads of the flag (a few milliseconds of simulation at most).
     pub const POLL_EVERY: u32 = 4096;
 
+    /// Stops the run at the first poll after `flag` is set (by the caller's signal handler).
     pub fn new(flag: &'a AtomicBool) -> Self {
         StopOnFlag {
             flag,

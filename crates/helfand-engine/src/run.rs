@@ -17,7 +17,9 @@ pub enum Measure {
 /// What to run. "Collisions per disk" c means c·N/2 collisions: every collision involves two disks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunPlan {
+    /// Collisions of the equilibration phase (0: measure from the start).
     pub equilibrate_collisions: u64,
+    /// Length of the measurement phase.
     pub measure: Measure,
     /// Observers' `sample` is called every `sample_dt` from the start of the measurement phase.
     pub sample_dt: Option<f64>,
@@ -28,10 +30,14 @@ pub fn collisions_for(per_disk: f64, n: usize) -> u64 {
     (per_disk * n as f64 / 2.0).round() as u64
 }
 
+/// How a run ended: where its measurement began and ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunOutcome {
+    /// Simulated time the measurement phase started.
     pub measurement_start: f64,
+    /// Simulated time of the run's end.
     pub end_time: f64,
+    /// Collisions of the measurement phase (fewer than planned if stopped early).
     pub measured_collisions: u64,
     /// An observer asked to stop before the plan was complete.
     pub stopped_early: bool,

@@ -190,14 +190,17 @@ impl CellGrid {
 /// A full copy of the state at one instant: what a recording stores to make a replay exact.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {
+    /// Simulated time of the snapshot.
     pub time: f64,
     /// Collisions executed before this instant (the index of the next collision event).
     pub collisions: u64,
+    /// Box side lengths [L_x, L_y], σ.
     pub box_size: [f64; 2],
     /// Positions folded into [0, L).
     pub positions: Vec<[f64; 2]>,
     /// Periodic image counters: unfolded = folded + image · L.
     pub images: Vec<[i32; 2]>,
+    /// Disk velocities.
     pub velocities: Vec<[f64; 2]>,
 }
 
@@ -235,10 +238,12 @@ pub struct State {
 }
 
 impl State {
+    /// Number of disks N.
     pub fn n(&self) -> usize {
         self.disks.len()
     }
 
+    /// Box side lengths [L_x, L_y], σ.
     pub fn box_size(&self) -> [f64; 2] {
         self.box_size
     }
@@ -258,6 +263,7 @@ impl State {
         self.collisions
     }
 
+    /// The phase the run is in.
     pub fn phase(&self) -> Phase {
         self.phase
     }
@@ -384,6 +390,7 @@ pub struct Neumaier {
 }
 
 impl Neumaier {
+    /// Adds `x` to the sum, keeping the low-order bits lost in the addition.
     pub fn add(&mut self, x: f64) {
         let t = self.sum + x;
         if self.sum.abs() >= x.abs() {
@@ -394,6 +401,7 @@ impl Neumaier {
         self.sum = t;
     }
 
+    /// The compensated sum so far.
     pub fn total(&self) -> f64 {
         self.sum + self.compensation
     }

@@ -67,9 +67,14 @@ pub struct Enskog {
     pub collision_rate_per_disk: f64,
     /// Mean free time t_E = 1/ω_E.
     pub mean_free_time: f64,
+    /// Self-diffusion coefficient D_E = √(k_BT/(π m)) / (2 n σ g₂) (first Sonine approximation;
+    /// `docs/physics-notes.md`).
     pub diffusion: f64,
+    /// Shear viscosity η_E = η₀ [1/g₂ + 2ν + (1 + 8/π) g₂ ν²], η₀ = √(m k_BT/π)/(2σ).
     pub shear_viscosity: f64,
+    /// Bulk viscosity ζ_E = (8 ν² g₂/(π σ)) √(m k_BT/π).
     pub bulk_viscosity: f64,
+    /// Heat conductivity λ_E = λ₀ [1/g₂ + 3ν + (9/4 + 4/π) ν² g₂], λ₀ = (2 k_B/σ) √(k_BT/(π m)).
     pub heat_conductivity: f64,
 }
 
