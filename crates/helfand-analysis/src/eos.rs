@@ -20,8 +20,11 @@ use std::f64::consts::PI;
 /// One measured state: packing fraction, βPσ² and its standard error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EosPoint {
+    /// Packing fraction ν.
     pub nu: f64,
+    /// Measured βPσ² (Z · n σ², n = 4ν/π).
     pub pressure: f64,
+    /// Standard error of `pressure` (must be positive and finite: it weights the fit).
     pub pressure_stderr: f64,
 }
 
@@ -35,11 +38,13 @@ pub fn area_per_disk(nu: f64) -> f64 {
 pub struct EqualArea {
     /// Coexistence pressure βP*σ².
     pub pressure: f64,
-    /// Packing fractions where the line P = P* meets the loop's outer branches.
+    /// Packing fraction where the line P = P* meets the loop's liquid (low-ν) branch.
     pub nu_liquid: f64,
+    /// Packing fraction where it meets the loop's dense (hexatic) branch.
     pub nu_hexatic: f64,
-    /// The loop's extrema: (ν, βPσ²) of the local maximum (liquid side) and minimum.
+    /// (ν, βPσ²) of the loop's local maximum (liquid side).
     pub loop_max: [f64; 2],
+    /// (ν, βPσ²) of the loop's local minimum (dense side).
     pub loop_min: [f64; 2],
 }
 
@@ -50,27 +55,41 @@ pub struct LoopAnalysis {
     pub central: Option<EqualArea>,
     /// Cubic coefficients c0..c3 of the fit in v.
     pub coefficients: [f64; 4],
-    /// χ² of the fit and its degrees of freedom (points − 4).
+    /// χ² of the fit.
     pub chi2: f64,
+    /// Degrees of freedom of the fit: points − 4.
     pub dof: usize,
+    /// Bootstrap replicas drawn.
     pub replicas: usize,
     /// Replicas whose redrawn cubic had a loop (the others have no construction).
     pub replicas_with_loop: usize,
+    /// Standard deviation of P* over the replicas with a loop (`None` with fewer than 2).
     pub pressure_stderr: Option<f64>,
+    /// Standard deviation of ν_liquid over those replicas.
     pub nu_liquid_stderr: Option<f64>,
+    /// Standard deviation of ν_hexatic over those replicas.
     pub nu_hexatic_stderr: Option<f64>,
+    /// Seed of the bootstrap's generator (ChaCha20), so the errors can be redrawn exactly.
     pub seed: u64,
 }
 
 /// Why the analysis cannot run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EosError {
+    /// Fewer than 5 points (the number given).
     #[error("need at least 5 points for a cubic fit with a residual, got {0}")]
     TooFewPoints(usize),
     #[error(
         "point {index} (nu = {nu}) has no positive finite standard error or a non-finite value"
     )]
-    BadPoint { index: usize, nu: f64 },
+    /// A point with a non-finite value or a standard error that is not positive and finite.
+    BadPoint {
+        /// Its position in the input.
+        index: usize,
+        /// Its packing fraction.
+        nu: f64,
+    },
+    /// The normal equations of the fit are singular.
     #[error("the cubic fit is singular (repeated packing fractions?)")]
     Singular,
 }

@@ -29,12 +29,16 @@ use serde::{Deserialize, Serialize};
 /// error bar.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitPoint {
+    /// Abscissa.
     pub x: f64,
+    /// Measured value.
     pub y: f64,
+    /// Standard error of `y`.
     pub sigma: Option<f64>,
 }
 
 impl FitPoint {
+    /// `y ± sigma` at `x`.
     pub fn new(x: f64, y: f64, sigma: Option<f64>) -> Self {
         FitPoint { x, y, sigma }
     }
@@ -48,8 +52,11 @@ impl FitPoint {
 /// estimate it from, unweighted fits only).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitParameter {
+    /// The parameter's name in the model's formula (`a`, `b`, …).
     pub name: String,
+    /// Fitted value.
     pub value: f64,
+    /// Its standard error.
     pub stderr: Option<f64>,
 }
 
@@ -58,6 +65,7 @@ pub struct FitParameter {
 pub struct Fit {
     /// The model, as a formula (`a + b·ν + c·ν² + d·ν³`).
     pub model: String,
+    /// Fitted parameters, in the model's order.
     pub parameters: Vec<FitParameter>,
     /// The parameters' covariance matrix (rows in parameter order), scaled as the standard
     /// errors are; empty when they are `None`.
@@ -67,9 +75,11 @@ pub struct Fit {
     pub points: usize,
     /// Smallest and largest x of the points used.
     pub x_range: [f64; 2],
-    /// χ² and χ²/dof (`None` for an unweighted fit or dof = 0).
+    /// χ² (`None` for an unweighted fit).
     pub chi2: Option<f64>,
+    /// Degrees of freedom: points − parameters.
     pub dof: usize,
+    /// χ²/dof (`None` for an unweighted fit or dof = 0).
     pub chi2_per_dof: Option<f64>,
     /// False when no point had an error bar (see the module docs).
     pub weighted: bool,
@@ -110,16 +120,28 @@ impl Fit {
 /// Why a fit could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
+    /// Fewer usable points than the model has parameters.
     #[error("{model}: {points} usable point(s), need at least {needed}")]
     TooFewPoints {
+        /// The model's formula.
         model: String,
+        /// Usable points given.
         points: usize,
+        /// Points the model needs.
         needed: usize,
     },
+    /// The normal equations are singular (e.g. repeated x).
     #[error("{model}: the points do not determine the parameters (singular normal equations)")]
-    Singular { model: String },
+    Singular {
+        /// The model's formula.
+        model: String,
+    },
+    /// A point, or the fit's result, is NaN or infinite.
     #[error("{model}: a point or the fit is not finite")]
-    NotFinite { model: String },
+    NotFinite {
+        /// The model's formula.
+        model: String,
+    },
 }
 
 /// The points a fit uses, their weights and the bookkeeping of the error-bar rule.

@@ -165,10 +165,13 @@ pub struct GreenKuboCoefficient {
     /// τ_n = (n + ½)Δt in t_E.
     #[serde(rename = "lag")]
     pub lag_te: Vec<f64>,
-    /// The running integral I(τ) (coefficient units), total and parts.
+    /// The running integral I(τ) (coefficient units), total.
     pub running: Vec<f64>,
+    /// Its kinetic–kinetic part.
     pub running_kinetic: Vec<f64>,
+    /// Its collisional–collisional part.
     pub running_collisional: Vec<f64>,
+    /// Its cross part (kinetic–collisional, both orders).
     pub running_cross: Vec<f64>,
     /// The normalised autocorrelation of the total flux, ⟨J(0)J(t)⟩/⟨J²⟩ (binned) from lag 0;
     /// for D the VACF C(t)/C(0) from lag Δt_v on (as `vacf_normalised`).
@@ -177,15 +180,18 @@ pub struct GreenKuboCoefficient {
     /// value, or its window lies beyond the GK lags).
     #[serde(rename = "window")]
     pub window_te: Option<[f64; 2]>,
-    /// Mean of I over that window, and its jackknife error (within a recording) or error over
-    /// trajectories.
+    /// Mean of I over that window.
     pub value: Option<f64>,
+    /// Its jackknife error (within a recording) or error over trajectories.
     pub stderr: Option<f64>,
-    /// The Helfand value and error it is compared with: the coefficient's own, or without a
-    /// value the local slope of the rule's last candidate window (`helfand_source` says which).
+    /// The Helfand value it is compared with: the coefficient's own, or without a value the
+    /// local slope of the rule's last candidate window (`helfand_source` says which).
     pub helfand: Option<f64>,
+    /// Which Helfand number `helfand` is: the coefficient's value or the local slope of the last
+    /// candidate window.
     #[serde(default)]
     pub helfand_source: String,
+    /// The standard error of `helfand`.
     pub helfand_stderr: Option<f64>,
     /// (GK − Helfand) / √(σ_GK² + σ_H²): the two share the data, so this is conservative.
     pub difference_sigmas: Option<f64>,
@@ -197,28 +203,39 @@ pub struct VacfTail {
     /// The lags averaged, in t_E.
     #[serde(rename = "window")]
     pub window_te: [f64; 2],
-    /// Mean of t·C(t)/C(0) over the window (t in reduced units), and its error.
+    /// Mean of t·C(t)/C(0) over the window (t in reduced units).
     pub amplitude: f64,
+    /// Its error (jackknife within a recording, or over trajectories).
     pub amplitude_stderr: Option<f64>,
     /// 1/(8π n (D + η/(n m))) with the measured D and η (Enskog values where they have none).
     pub mode_coupling: f64,
+    /// amplitude / mode_coupling: 1 where mode coupling holds.
     pub ratio: f64,
+    /// Error of the ratio (from the amplitude's alone).
     pub ratio_stderr: Option<f64>,
+    /// Which D and η the mode-coupling value used (measured, a local slope, or Enskog's).
     pub note: String,
 }
 
 /// The Green–Kubo results (`Analysis::green_kubo`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GreenKubo {
+    /// Bin of the Helfand fluxes, t_E ([`GreenKuboOptions::dt_te`]).
     #[serde(rename = "dt")]
     pub dt_te: f64,
+    /// Bin of the velocities, t_E ([`GreenKuboOptions::velocity_dt_te`]).
     #[serde(rename = "velocity_dt")]
     pub velocity_dt_te: f64,
+    /// The running integral and comparison of each coefficient (in the JSON, one field per
+    /// coefficient key).
     #[serde(flatten)]
     pub coefficients: ByTransport<GreenKuboCoefficient>,
     /// C(t)/C(0) of the velocities at lags kΔt_v (k ≥ 1), t in t_E.
     pub vacf_lag: Vec<f64>,
+    /// C(t)/C(0) at those lags.
     pub vacf_normalised: Vec<f64>,
+    /// The tail t·C(t)/C(0) against mode coupling over [5 t_E, min(τ_box/2, last lag)]; `None`
+    /// when that window ends before 10 t_E.
     pub vacf_tail: Option<VacfTail>,
 }
 

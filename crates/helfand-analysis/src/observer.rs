@@ -17,6 +17,8 @@ pub struct ReplayObserver {
 }
 
 impl ReplayObserver {
+    /// An observer that analyses the measurement phase with `options` (the replay starts at the
+    /// phase's first state).
     pub fn new(options: AnalysisOptions) -> Self {
         ReplayObserver {
             options,

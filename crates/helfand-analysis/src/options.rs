@@ -17,6 +17,7 @@ pub enum KineticMode {
 }
 
 impl KineticMode {
+    /// The mode's name in options and JSON ("exact", "sampled").
     pub fn name(self) -> &'static str {
         match self {
             KineticMode::Exact => "exact",

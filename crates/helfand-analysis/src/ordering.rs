@@ -19,13 +19,16 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DecayModel {
+    /// y = A r^(−η): quasi-long-range order.
     PowerLaw,
+    /// y = A exp(−r/ξ): short-range order.
     Exponential,
 }
 
 /// One least-squares fit of ln y: ln A − η ln r (power law) or ln A − r/ξ (exponential).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DecayFit {
+    /// The fitted A.
     pub amplitude: f64,
     /// η for the power law, ξ (σ) for the exponential.
     pub parameter: f64,
@@ -40,11 +43,15 @@ pub struct DecayFit {
 /// parameters).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DecayFits {
+    /// The power-law fit.
     pub power_law: DecayFit,
+    /// The exponential fit.
     pub exponential: DecayFit,
+    /// The fit with the smaller residual of ln y.
     pub better: DecayModel,
-    /// The envelope fitted: (r, y) with y > 0.
+    /// The envelope fitted: r (σ) of each point.
     pub r: Vec<f64>,
+    /// The envelope's value at each r (> 0).
     pub y: Vec<f64>,
 }
 
@@ -193,9 +200,11 @@ pub fn positional_decay(pc: &PairCorrelation, spacing: f64) -> Option<DecayFits>
 /// S(k) averaged over directions.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StructureFactor {
+    /// Width of the |k| bins, σ⁻¹.
     pub bin_width: f64,
     /// Bin centres in σ⁻¹.
     pub k: Vec<f64>,
+    /// S(k) = |Σ_j exp(i k·r_j)|²/N, mean over the bin's wave vectors.
     pub s: Vec<f64>,
     /// Wave vectors averaged in each bin (0: the bin holds none and s is 0).
     pub modes: Vec<u64>,
@@ -306,13 +315,18 @@ pub fn structure_factor(
 /// The packing fractions counted in the m × m sub-boxes for one m.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SubBoxDensities {
+    /// m: the box is cut into m × m sub-boxes.
     pub divisions: usize,
     /// Sub-box sides [L_x/m, L_y/m] in σ.
     pub side: [f64; 2],
+    /// Mean packing fraction of the sub-boxes.
     pub mean: f64,
+    /// Their standard deviation (over the m² sub-boxes, with m² − 1 in the denominator; 0 for
+    /// one sub-box).
     pub std: f64,
     /// Counts in `bins` equal bins of ν over [0, `max_packing`].
     pub histogram: Vec<u64>,
+    /// Width of the histogram's bins in ν.
     pub bin_width: f64,
     /// Packing fraction of each sub-box, row-major (y then x).
     #[serde(skip)]

@@ -59,8 +59,11 @@ pub struct SlopeHalves {
     /// The split point √(AB), in t_E.
     #[serde(rename = "split")]
     pub split_te: f64,
+    /// The slope (coefficient units) over the first half [A, √(AB)].
     pub first: f64,
+    /// The slope over the second half [√(AB), B].
     pub second: f64,
+    /// Standard error of second − first.
     pub difference_stderr: Option<f64>,
 }
 
@@ -76,6 +79,8 @@ pub struct Coefficient {
     /// (read from a file written before the rule).
     #[serde(default)]
     pub status: Status,
+    /// The coefficient (reduced units): the slope of ⟨ΔG²⟩ over the fit window times the prefactor;
+    /// NaN without a value.
     #[serde(with = "nullable")]
     pub value: f64,
     /// Jackknife over time blocks (one recording) or standard error over trajectories, with the
@@ -90,16 +95,22 @@ pub struct Coefficient {
     /// Cross part, 2⟨ΔG_K ΔG_C⟩.
     #[serde(with = "nullable")]
     pub cross: f64,
+    /// Standard error of the kinetic part.
     pub kinetic_stderr: Option<f64>,
+    /// Standard error of the collisional part.
     pub collisional_stderr: Option<f64>,
+    /// Standard error of the cross part.
     pub cross_stderr: Option<f64>,
     /// Enskog value with Henderson's g₂ (at the measured temperature).
     pub enskog: f64,
+    /// value / enskog.
     #[serde(with = "nullable")]
     pub ratio_enskog: f64,
+    /// stderr / enskog.
     pub ratio_enskog_stderr: Option<f64>,
     /// Enskog value with Luding's g₂ᴸ.
     pub enskog_luding: f64,
+    /// value / enskog_luding.
     #[serde(with = "nullable")]
     pub ratio_enskog_luding: f64,
     /// Fit window [A, B] in t_E (`[null, null]` without a value).
@@ -139,28 +150,39 @@ pub struct Pressure {
     pub z: f64,
     /// Blocking (Flyvbjerg–Petersen) over blocks of one t_E, or over trajectories.
     pub z_stderr: Option<f64>,
+    /// Enskog's Z = 1 + 2ν g₂ with Henderson's g₂.
     pub z_enskog: f64,
+    /// z / z_enskog.
     pub ratio_enskog: f64,
+    /// Enskog's Z with Luding's g₂ᴸ.
     pub z_enskog_luding: f64,
+    /// z / z_enskog_luding.
     pub ratio_enskog_luding: f64,
     /// Z from the collision rate, Z − 1 = (√π/4) ω √(m/k_BT).
     pub z_from_collision_rate: f64,
+    /// Its standard error (blocks of one t_E, or over trajectories).
     pub z_from_collision_rate_stderr: Option<f64>,
+    /// Measured collision frequency per disk ω = 2C/(N t).
     pub collision_rate_per_disk: f64,
     /// [xx, yy, xy].
     pub tensor: [f64; 3],
+    /// The kinetic part [xx, yy, xy].
     pub tensor_kinetic: [f64; 3],
+    /// The collisional (virial) part [xx, yy, xy].
     pub tensor_collisional: [f64; 3],
 }
 
 /// The coefficients of one (Δt, mode) pair of a dt scan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScanEntry {
-    /// Δt in t_E, and absolute.
+    /// Δt in t_E.
     #[serde(rename = "dt")]
     pub dt_te: f64,
+    /// Δt in absolute time.
     pub dt_abs: f64,
+    /// How the kinetic increments were integrated.
     pub mode: KineticMode,
+    /// Grid points (time origins) of this Δt, summed over trajectories.
     pub time_origins: u64,
     /// The coefficients [from the Helfand moments](Transport::from_helfand_moments).
     #[serde(flatten)]
@@ -177,16 +199,22 @@ pub struct Curve {
     /// Grid interval in t_E.
     #[serde(rename = "dt")]
     pub dt_te: f64,
+    /// How the kinetic increments were integrated.
     pub mode: KineticMode,
-    /// Lag in t_E, and absolute.
+    /// Lag in t_E.
     #[serde(rename = "lag")]
     pub lag_te: Vec<f64>,
+    /// Lag in absolute time.
     pub lag_abs: Vec<f64>,
     /// Time origins (windows) averaged at each lag.
     pub origins: Vec<f64>,
+    /// ⟨ΔG²⟩ at each lag (for D the MSD), total.
     pub total: Vec<f64>,
+    /// Its kinetic–kinetic part.
     pub kinetic: Vec<f64>,
+    /// Its collisional–collisional part.
     pub collisional: Vec<f64>,
+    /// Its cross part 2⟨ΔG_K ΔG_C⟩.
     pub cross: Vec<f64>,
     /// Multiply a slope of this curve by `prefactor` to get the coefficient.
     pub prefactor: f64,
@@ -195,22 +223,30 @@ pub struct Curve {
 /// The analysis of one recording, or the combination of several (see [`combine`](crate::combine)).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Analysis {
+    /// Number of disks N.
     pub n: usize,
+    /// Packing fraction ν (from the box).
     pub nu: f64,
+    /// Box side lengths [L_x, L_y], σ.
     pub box_size: [f64; 2],
     /// k_BT = E_kin/N at the end of the replay.
     pub temperature: f64,
     /// Enskog mean free time t_E (Henderson g₂) in reduced time units.
     pub mean_free_time: f64,
-    /// Replayed duration (per trajectory, mean when combined), reduced units and t_E.
+    /// Replayed duration (per trajectory, mean when combined), reduced time units.
     pub duration: f64,
+    /// The same in t_E.
     pub duration_te: f64,
+    /// Collisions replayed (summed over trajectories).
     pub collisions: u64,
-    /// Δt of the headline coefficients, in t_E, and absolute.
+    /// Δt of the headline coefficients, in t_E.
     #[serde(rename = "dt")]
     pub dt_te: f64,
+    /// The same in absolute time.
     pub dt_abs: f64,
+    /// How the headline coefficients' kinetic increments were integrated.
     pub mode: KineticMode,
+    /// Trajectories analysed (1 for one recording, K when combined).
     pub trajectories: usize,
     /// Grid points (time origins) of the headline grid, summed over trajectories.
     pub time_origins: u64,
@@ -231,7 +267,9 @@ pub struct Analysis {
     /// Every coefficient of [`Transport::ALL`] (JSON: one object per key, `diffusion`, …).
     #[serde(flatten)]
     pub coefficients: ByTransport<Coefficient>,
+    /// Z from the virial and from the collision rate, and the pressure tensor.
     pub pressure: Pressure,
+    /// Each component's own slope (shear xy and (xx−yy)/2, heat x and y, D along x and y).
     pub components: Components,
     /// Every Δt of the scan (the headline Δt included) in both modes; empty without a scan.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

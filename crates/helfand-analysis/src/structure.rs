@@ -36,10 +36,13 @@ pub const CONTACT_FIT_WIDTH: f64 = 0.1;
 /// What goes wrong in a structure computation.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum StructureError {
+    /// The configuration cannot be analysed (array lengths, a non-finite value, a bad box).
     #[error("configuration: {0}")]
     Configuration(String),
+    /// The Delaunay triangulation (spade) refused the points.
     #[error("triangulation failed: {0}")]
     Triangulation(String),
+    /// A collision of the stream does not fit the replay (bad disks, a time before the last).
     #[error("collision stream: {0}")]
     Stream(String),
 }
@@ -48,7 +51,9 @@ pub enum StructureError {
 /// periodic image actually adjacent).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bond {
+    /// The neighbour's disk index.
     pub disk: usize,
+    /// Bond vector from the disk to the neighbour's adjacent image, σ.
     pub vector: Vector2<f64>,
 }
 
@@ -242,6 +247,7 @@ pub fn psi6_colour(psi6: Complex<f64>) -> [u8; 3] {
 /// g(r) and g₆(r) in bins of width `bin_width` from r = 0 to min(L_x, L_y)/2 (minimum image).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PairCorrelation {
+    /// Width of the r bins, σ.
     pub bin_width: f64,
     /// Bin centres.
     pub r: Vec<f64>,
@@ -427,6 +433,7 @@ pub struct Structure {
     /// Per-disk ψ₆ as (re, im).
     #[serde(skip)]
     pub psi6: Vec<Complex<f64>>,
+    /// g(r) and g₆(r).
     pub pair_correlation: PairCorrelation,
 }
 
@@ -503,6 +510,7 @@ pub struct ConfigurationReplay {
 }
 
 impl ConfigurationReplay {
+    /// Starts at the snapshot's time; the collisions after it are fed in by the caller.
     pub fn new(start: &Snapshot) -> Result<Self, StructureError> {
         let flight = FreeFlight::from_snapshot(start)
             .map_err(|e| StructureError::Configuration(e.reason))?;

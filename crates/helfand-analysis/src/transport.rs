@@ -201,6 +201,7 @@ pub struct ByTransport<T> {
 }
 
 impl<T> ByTransport<T> {
+    /// An empty map: no coefficient present.
     pub fn new() -> Self {
         ByTransport {
             slots: std::array::from_fn(|_| None),
@@ -212,6 +213,7 @@ impl<T> ByTransport<T> {
         self.slots[transport as usize].replace(value)
     }
 
+    /// The value of `transport`, if present.
     pub fn get(&self, transport: Transport) -> Option<&T> {
         self.slots[transport as usize].as_ref()
     }
@@ -315,6 +317,7 @@ impl Components {
         self.values.iter().find(|(k, _)| k == key).map(|&(_, v)| v)
     }
 
+    /// (name, value) of every component, in the order of [`Transport::ALL`].
     pub fn iter(&self) -> impl Iterator<Item = (&str, f64)> {
         self.values.iter().map(|(k, v)| (k.as_str(), *v))
     }
