@@ -8,7 +8,7 @@ mod common;
 use common::{assert_one_line_error, ok, scratch};
 use helfand_analysis::{combine, Analysis, AnalysisOptions, Interval, ReplayObserver, Transport};
 use helfand_engine::{Lattice, SystemConfig};
-use helfand_study::{run_one, RunSpec, Span};
+use helfand_study::{run_one, RunLength, RunSpec};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -41,7 +41,7 @@ fn measure(n: usize, nu: f64, seeds: &[u64], scan: bool) -> Analysis {
             let spec = RunSpec::new(
                 config,
                 50.0,
-                Span::CollisionsPerDisk(400.0),
+                RunLength::CollisionsPerDisk(400.0),
                 Some(Interval::EnskogTimes(1.0)),
             );
             let mut observer = ReplayObserver::new(options.clone());
@@ -428,7 +428,7 @@ fn standin_sweep_of_realistic_length() {
             let spec = RunSpec::new(
                 config,
                 500.0,
-                Span::EnskogTimes(run_te),
+                RunLength::enskog_times(run_te),
                 Some(Interval::EnskogTimes(1.0)),
             );
             let mut observer = ReplayObserver::new(options);

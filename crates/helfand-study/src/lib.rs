@@ -3,10 +3,10 @@
 //! sweep driver (job arrays, rayon) calls [`run_one`] once per (ν, N, seed) task.
 //!
 //! ```
-//! use helfand_study::{run_one, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK};
+//! use helfand_study::{run_one, RunLength, RunSpec, DEFAULT_EQUILIBRATE_PER_DISK};
 //! use helfand_engine::{Interval, Lattice, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1, cells: None };
-//! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, Span::CollisionsPerDisk(200.0), Some(Interval::EnskogTimes(1.0)));
+//! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, RunLength::CollisionsPerDisk(200.0), Some(Interval::EnskogTimes(1.0)));
 //! let report = run_one(&spec, &mut ()).unwrap();
 //! assert_eq!(report.measurements.collisions, 10_000);
 //! assert!(!report.interrupted());
@@ -56,25 +56,44 @@ pub const DEFAULT_MEASURE_PER_DISK: f64 = 1000.0;
 /// Sample interval of the measurement phase unless told otherwise, in Enskog mean free times t_E.
 pub const DEFAULT_SAMPLE_DT_TE: f64 = 1.0;
 
-/// A length of a run or an interval, in the unit it was given in.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Span {
-    /// Collisions per disk c: c·N/2 collisions (every collision involves two disks). Only a run
-    /// length, not an interval.
+/// The length of a run's measurement phase, in the unit it was given in: the one run-length
+/// type of the command line, a sweep's plan and tasks, and [`RunSpec`]. The engine's
+/// [`Measure`] (total collisions or absolute time) is what it becomes, in one place
+/// ([`RunLength::measure`]).
+///
+/// Serialized as `{"collisions_per_disk": c}`, `{"enskog_times": t}` or `{"absolute": t}` (the
+/// time variants are [`Interval`]'s own form).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunLength {
+    /// Collisions per disk c: c·N/2 collisions (every collision involves two disks).
     CollisionsPerDisk(f64),
-    /// Enskog mean free times t_E of the packing fraction (Henderson g₂).
-    EnskogTimes(f64),
-    /// Simulated time in σ √(m / k_BT).
-    Absolute(f64),
+    /// A simulated time, in t_E or absolute.
+    #[serde(untagged)]
+    Time(Interval),
 }
 
-impl Span {
-    /// The simulated time this span is at packing fraction `nu`; `None` for collisions per disk.
+impl RunLength {
+    /// A length of `t_te` Enskog mean free times.
+    pub fn enskog_times(t_te: f64) -> Self {
+        RunLength::Time(Interval::EnskogTimes(t_te))
+    }
+
+    /// The engine's measurement of N = `n` disks at packing fraction `nu`: c·N/2 collisions
+    /// (rounded), or the time in absolute units (t_E of `nu`, converted by [`Interval`]).
+    pub fn measure(self, n: usize, nu: f64) -> Measure {
+        match self {
+            RunLength::CollisionsPerDisk(c) => Measure::Collisions(collisions_for(c, n)),
+            RunLength::Time(t) => Measure::Time(t.absolute(Clock::t_e_at(nu))),
+        }
+    }
+
+    /// The simulated time this length is at packing fraction `nu`; `None` for collisions per
+    /// disk.
     pub fn time_abs(self, nu: f64) -> Option<f64> {
         match self {
-            Span::CollisionsPerDisk(_) => None,
-            Span::EnskogTimes(t_te) => Some(t_te * Clock::t_e_at(nu)),
-            Span::Absolute(t) => Some(t),
+            RunLength::CollisionsPerDisk(_) => None,
+            RunLength::Time(t) => Some(t.absolute(Clock::t_e_at(nu))),
         }
     }
 }
@@ -131,13 +150,10 @@ impl RunSpec {
     pub fn new(
         config: SystemConfig,
         equilibrate_per_disk: f64,
-        measure: Span,
+        measure: RunLength,
         sample: Option<Interval>,
     ) -> Self {
-        let measure = match measure {
-            Span::CollisionsPerDisk(c) => Measure::Collisions(collisions_for(c, config.n)),
-            time => Measure::Time(time.time_abs(config.nu).expect("a time span")),
-        };
+        let measure = measure.measure(config.n, config.nu);
         let plan = RunPlan {
             equilibrate_collisions: collisions_for(equilibrate_per_disk, config.n),
             measure,
@@ -378,6 +394,31 @@ mod tests {
     use helfand_engine::{Lattice, SystemConfig};
 
     #[test]
+    fn a_run_length_is_written_as_the_plans_always_were() {
+        use crate::RunLength;
+        use helfand_engine::{Clock, Interval, Measure};
+        // the forms sweep.json has held since its first version (Grid::run_length)
+        for (length, json) in [
+            (RunLength::CollisionsPerDisk(10.0), r#"{"collisions_per_disk":10.0}"#),
+            (RunLength::enskog_times(2400.0), r#"{"enskog_times":2400.0}"#),
+            (RunLength::Time(Interval::Absolute(3.5)), r#"{"absolute":3.5}"#),
+        ] {
+            assert_eq!(serde_json::to_string(&length).unwrap(), json);
+            assert_eq!(serde_json::from_str::<RunLength>(json).unwrap(), length);
+        }
+        assert!(serde_json::from_str::<RunLength>(r#"{"collisions":10}"#).is_err());
+        // the one conversion: c·N/2 collisions, t · t_E(ν)
+        assert_eq!(
+            RunLength::CollisionsPerDisk(3.0).measure(5, 0.4),
+            Measure::Collisions(8)
+        );
+        assert_eq!(
+            RunLength::enskog_times(7.0).measure(5, 0.4),
+            Measure::Time(7.0 * Clock::t_e_at(0.4))
+        );
+    }
+
+    #[test]
     fn mem_available_is_read_in_bytes() {
         let meminfo =
             "MemTotal:       24683536 kB\nMemFree:  100 kB\nMemAvailable:   23699804 kB\n";
@@ -397,7 +438,7 @@ mod tests {
                 cells: None,
             },
             0.0,
-            crate::Span::CollisionsPerDisk(1.0),
+            crate::RunLength::CollisionsPerDisk(1.0),
             Some(helfand_engine::Interval::EnskogTimes(1.0)),
         );
         let needed = spec.estimated_memory_bytes().unwrap();

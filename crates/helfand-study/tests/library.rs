@@ -6,7 +6,7 @@ use helfand_engine::{
     StopOnFlag, SystemConfig,
 };
 use helfand_record::{EndReason, RecordError, RecordOptions, Recording};
-use helfand_study::{run_one, RunError, RunSpec, Span};
+use helfand_study::{run_one, RunError, RunLength, RunSpec};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 fn config(seed: u64) -> SystemConfig {
@@ -50,7 +50,7 @@ fn extra_observers_see_every_collision_and_a_recording_matches_the_measurements(
     let spec = RunSpec::new(
         config(5),
         10.0,
-        Span::CollisionsPerDisk(200.0),
+        RunLength::CollisionsPerDisk(200.0),
         Some(Interval::EnskogTimes(1.0)),
     )
     .recorded(&path, RecordOptions::default());
@@ -78,7 +78,7 @@ fn extra_observers_see_every_collision_and_a_recording_matches_the_measurements(
     let bare = RunSpec::new(
         config(5),
         10.0,
-        Span::CollisionsPerDisk(200.0),
+        RunLength::CollisionsPerDisk(200.0),
         Some(Interval::EnskogTimes(1.0)),
     );
     let again = run_one(&bare, &mut ()).unwrap();
@@ -93,7 +93,7 @@ fn a_stop_flag_ends_a_recorded_run_as_interrupted_with_a_final_snapshot() {
     let spec = RunSpec::new(
         config(6),
         0.0,
-        Span::CollisionsPerDisk(10_000.0),
+        RunLength::CollisionsPerDisk(10_000.0),
         Some(Interval::EnskogTimes(1.0)),
     )
     .recorded(&path, RecordOptions::default());
@@ -131,7 +131,12 @@ fn errors_are_typed_and_name_fields_not_flags() {
         nu: 0.9,
         ..config(1)
     };
-    let spec = RunSpec::new(bad, 1.0, Span::Absolute(1.0), Some(Interval::Absolute(0.5)));
+    let spec = RunSpec::new(
+        bad,
+        1.0,
+        RunLength::Time(Interval::Absolute(1.0)),
+        Some(Interval::Absolute(0.5)),
+    );
     match run_one(&spec, &mut ()) {
         Err(RunError::Engine(EngineError::InvalidConfig { field, reason })) => {
             assert_eq!(field, "nu");
@@ -143,7 +148,7 @@ fn errors_are_typed_and_name_fields_not_flags() {
     let spec = RunSpec::new(
         config(1),
         1.0,
-        Span::Absolute(1.0),
+        RunLength::Time(Interval::Absolute(1.0)),
         Some(Interval::Absolute(0.5)),
     )
     .recorded(dir.join("no/such/folder/x.mcap"), RecordOptions::default());
@@ -156,7 +161,7 @@ fn errors_are_typed_and_name_fields_not_flags() {
     let spec = RunSpec::new(
         config(1),
         1.0,
-        Span::Absolute(1.0),
+        RunLength::Time(Interval::Absolute(1.0)),
         Some(Interval::Absolute(0.5)),
     )
     .recorded(dir.join("small.mcap"), options);
@@ -167,13 +172,16 @@ fn errors_are_typed_and_name_fields_not_flags() {
 #[test]
 fn spans_convert_enskog_times_to_absolute_time() {
     let t_e = helfand_engine::theory::Enskog::henderson(0.3).mean_free_time;
-    assert_eq!(Span::EnskogTimes(2.0).time_abs(0.3), Some(2.0 * t_e));
-    assert_eq!(Span::Absolute(2.0).time_abs(0.3), Some(2.0));
-    assert_eq!(Span::CollisionsPerDisk(2.0).time_abs(0.3), None);
+    assert_eq!(RunLength::enskog_times(2.0).time_abs(0.3), Some(2.0 * t_e));
+    assert_eq!(
+        RunLength::Time(Interval::Absolute(2.0)).time_abs(0.3),
+        Some(2.0)
+    );
+    assert_eq!(RunLength::CollisionsPerDisk(2.0).time_abs(0.3), None);
     let spec = RunSpec::new(
         config(1),
         0.0,
-        Span::EnskogTimes(5.0),
+        RunLength::enskog_times(5.0),
         Some(Interval::EnskogTimes(0.5)),
     );
     assert_eq!(spec.plan.measure, helfand_engine::Measure::Time(5.0 * t_e));
@@ -204,7 +212,7 @@ fn a_recording_never_replaces_an_existing_file_and_an_aborted_one_stays_aside() 
         RunSpec::new(
             config(seed),
             0.0,
-            Span::CollisionsPerDisk(20.0),
+            RunLength::CollisionsPerDisk(20.0),
             Some(Interval::EnskogTimes(1.0)),
         )
     };

@@ -11,7 +11,7 @@ use clap::Args;
 use helfand_engine::{Clock, Interval, Lattice, Measure, StopOnFlag, SystemConfig};
 use helfand_record::{ParentRun, RecordOptions, SinkOptions, DEFAULT_CHUNK_SIZE};
 use helfand_study::{
-    run_one, RunReport, RunSpec, RunStart, Span, DEFAULT_EQUILIBRATE_PER_DISK,
+    run_one, RunLength, RunReport, RunSpec, RunStart, DEFAULT_EQUILIBRATE_PER_DISK,
     DEFAULT_MEASURE_PER_DISK, DEFAULT_SAMPLE_DT_TE,
 };
 use rayon::prelude::*;
@@ -165,11 +165,11 @@ impl SimulateArgs {
         }
     }
 
-    fn measure(&self) -> Span {
+    fn measure(&self) -> RunLength {
         match (self.time_te, self.time_abs) {
-            (Some(t_te), _) => Span::EnskogTimes(t_te),
-            (None, Some(t)) => Span::Absolute(t),
-            (None, None) => Span::CollisionsPerDisk(self.measure_per_disk),
+            (Some(t_te), _) => RunLength::enskog_times(t_te),
+            (None, Some(t)) => RunLength::Time(Interval::Absolute(t)),
+            (None, None) => RunLength::CollisionsPerDisk(self.measure_per_disk),
         }
     }
 

@@ -33,7 +33,7 @@ pub use order_drift::{
     PSI6_DRIFT_FLOOR, PSI6_DRIFT_STANDARD_ERRORS, PSI6_FRAMES_PER_HALF,
 };
 
-use crate::{RunError, RunSpec, Span, DEFAULT_SAMPLE_DT_TE};
+use crate::{RunError, RunSpec, DEFAULT_SAMPLE_DT_TE};
 use helfand_analysis::{
     box_relaxation_time, diffusion_plateau_window, AnalysisError, AnalysisOptions, Interval,
     AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO,
@@ -421,10 +421,10 @@ impl Task {
     /// The run of the task: equilibration, measurement, a sample every t_E (unrecorded).
     pub fn spec(&self) -> RunSpec {
         let measure = match (self.measure_collisions_per_disk, self.measure_time_te) {
-            (Some(c), _) => Span::CollisionsPerDisk(c),
-            (None, Some(t)) => Span::EnskogTimes(t),
+            (Some(c), _) => crate::RunLength::CollisionsPerDisk(c),
+            (None, Some(t)) => crate::RunLength::enskog_times(t),
             // refused when a plan is read (SweepDir::plan); a Task built by hand measures nothing
-            (None, None) => Span::CollisionsPerDisk(0.0),
+            (None, None) => crate::RunLength::CollisionsPerDisk(0.0),
         };
         RunSpec::new(
             self.config(),

@@ -227,7 +227,7 @@ pub fn psi6_drifts(difference: f64, stderr: Option<f64>, n: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{run_one, RunSpec, Span};
+    use crate::{run_one, RunLength, RunSpec};
     use helfand_engine::{Interval, Lattice, SystemConfig};
 
     fn half(psi6: f64, scatter: f64) -> HalfPsi6 {
@@ -307,7 +307,10 @@ mod tests {
             seed: 4,
             cells: None,
         };
-        for measure in [Span::EnskogTimes(40.0), Span::CollisionsPerDisk(40.0)] {
+        for measure in [
+            RunLength::enskog_times(40.0),
+            RunLength::CollisionsPerDisk(40.0),
+        ] {
             let spec = RunSpec::new(
                 config.clone(),
                 0.0,
@@ -333,7 +336,7 @@ mod tests {
         let spec = RunSpec::new(
             config,
             0.0,
-            Span::EnskogTimes(3.0),
+            RunLength::enskog_times(3.0),
             Some(Interval::EnskogTimes(1.0)),
         );
         let mut observer = Psi6HalvesObserver::new(spec.plan.measure);
