@@ -40,6 +40,7 @@
 //! A window given by the user (`--fit-window`) is used as given (`fixed_window`), and the
 //! automatic choice is computed beside it.
 
+use crate::window::AUTO_FIT_RUN_FRACTION;
 use serde::{Deserialize, Serialize};
 
 /// Start of the first candidate window, in t_E.
@@ -183,15 +184,59 @@ pub(crate) mod nullable {
     }
 }
 
+/// The starts a_k = 5 t_E · √2^k of every candidate window, k = 0, 1, … (unbounded): the one
+/// enumeration of the grid, so that the windows fitted and the run lengths planned for them
+/// carry the same round-off.
+fn candidate_starts() -> impl Iterator<Item = f64> {
+    std::iter::successors(Some(PLATEAU_FROM_TE), |a| Some(a * PLATEAU_STEP))
+}
+
 /// The candidate windows in t_E for a longest usable lag `b_max_te`.
 pub fn candidate_windows(b_max_te: f64) -> Vec<[f64; 2]> {
-    let mut out = Vec::new();
-    let mut a = PLATEAU_FROM_TE;
-    while PLATEAU_WIDTH * a <= b_max_te * (1.0 + 1e-9) {
-        out.push([a, PLATEAU_WIDTH * a]);
-        a *= PLATEAU_STEP;
+    candidate_starts()
+        .take_while(|&a| PLATEAU_WIDTH * a <= b_max_te * (1.0 + 1e-9))
+        .map(|a| [a, PLATEAU_WIDTH * a])
+        .collect()
+}
+
+/// Whether a candidate window starting at `start_te` may start the plateau once the run reaches
+/// the box cut-off `box_cutoff_te` (module docs, step 2).
+fn eligible(start_te: f64, box_cutoff_te: f64) -> bool {
+    start_te >= box_cutoff_te * (1.0 - 1e-9)
+}
+
+/// The index of the first of `windows` that may start the plateau past the box cut-off
+/// (`windows.len()` when none may); the rule reaches the cut-off when at least
+/// [`PLATEAU_MIN_WINDOWS`] windows from it on are candidates.
+pub fn first_eligible(windows_te: &[[f64; 2]], box_cutoff_te: f64) -> usize {
+    windows_te
+        .iter()
+        .position(|w| eligible(w[0], box_cutoff_te))
+        .unwrap_or(windows_te.len())
+}
+
+/// The end 4 a, in t_E, of the last of the first [`PLATEAU_MIN_WINDOWS`] candidates on the grid
+/// a_k that start at or after the box cut-off `box_cutoff_te`: the longest usable lag the rule
+/// needs to reach the cut-off (≥ 40 t_E, the end of the third window from 5 t_E).
+fn reach_from_cutoff_te(box_cutoff_te: f64) -> f64 {
+    if box_cutoff_te.is_nan() {
+        return f64::NAN;
     }
-    out
+    candidate_starts()
+        .filter(|&a| eligible(a, box_cutoff_te))
+        .nth(PLATEAU_MIN_WINDOWS - 1)
+        .map_or(f64::INFINITY, |a| PLATEAU_WIDTH * a)
+}
+
+/// The longest usable lag, in t_E, at which the rule reaches its finite-box cut-off
+/// [`PLATEAU_BOX_TIMES`] · τ_box with [`PLATEAU_MIN_WINDOWS`] candidate windows, on the actual
+/// grid a_k = 5 t_E · √2^k: between 24 and 34 τ_box (the first eligible a lies in
+/// [3 τ_box, 3√2 τ_box)), and at least 40 t_E. The correlators' lags
+/// ([`plateau_max_lag`](crate::plateau_max_lag)) and the sweep's `auto` run length (a tenth of
+/// the run is the longest usable lag, [`AUTO_FIT_RUN_FRACTION`](crate::AUTO_FIT_RUN_FRACTION))
+/// are both this, so neither can fall short of the rule.
+pub fn plateau_reach_te(box_relaxation_te: f64) -> f64 {
+    reach_from_cutoff_te(PLATEAU_BOX_TIMES * box_relaxation_te)
 }
 
 /// How replicates turn into a standard error.
@@ -303,8 +348,8 @@ pub(crate) fn decide(
         let why = if n < PLATEAU_MIN_WINDOWS {
             format!(
                 "{label}: no plateau test: {n} candidate window(s) [a, 4a] from {PLATEAU_FROM_TE} t_E fit below the longest usable lag {b_max_te:.1} t_E (a tenth of the run, or --max-lag); the rule needs {PLATEAU_MIN_WINDOWS}, i.e. lags to {:.1} t_E and a run {:.0} t_E long",
-                PLATEAU_FROM_TE * PLATEAU_WIDTH * PLATEAU_STEP.powi(PLATEAU_MIN_WINDOWS as i32 - 1),
-                10.0 * PLATEAU_FROM_TE * PLATEAU_WIDTH * PLATEAU_STEP.powi(PLATEAU_MIN_WINDOWS as i32 - 1),
+                reach_from_cutoff_te(0.0),
+                reach_from_cutoff_te(0.0) / AUTO_FIT_RUN_FRACTION,
             )
         } else {
             format!("{label}: no plateau test: a candidate window has no slope or no error bar (too few lags or blocks)")
@@ -313,9 +358,7 @@ pub(crate) fn decide(
         return no_plateau(&mut conv, why);
     }
     // step 2: the box cut-off
-    let first_after_box = (0..n)
-        .find(|&k| table.windows_te[k][0] >= box_cutoff_te * (1.0 - 1e-9))
-        .unwrap_or(n);
+    let first_after_box = first_eligible(&table.windows_te, box_cutoff_te);
     conv.box_cutoff_reached = n - first_after_box >= PLATEAU_MIN_WINDOWS;
     let k_min = if conv.box_cutoff_reached {
         if first_after_box > 0 {
@@ -327,8 +370,8 @@ pub(crate) fn decide(
     } else {
         conv.notes.push(format!(
             "{label}: the run does not reach the box cut-off 3 τ_box = {box_cutoff_te:.1} t_E with {PLATEAU_MIN_WINDOWS} windows (lags to {:.0} t_E, a run of {:.0} t_E): earlier windows are accepted where the slope is flat within its errors, a slower rise cannot be excluded",
-            box_cutoff_te * PLATEAU_WIDTH * PLATEAU_STEP.powi(PLATEAU_MIN_WINDOWS as i32 - 1),
-            10.0 * box_cutoff_te * PLATEAU_WIDTH * PLATEAU_STEP.powi(PLATEAU_MIN_WINDOWS as i32 - 1)
+            reach_from_cutoff_te(box_cutoff_te),
+            reach_from_cutoff_te(box_cutoff_te) / AUTO_FIT_RUN_FRACTION
         ));
         0
     };
@@ -609,6 +652,49 @@ mod tests {
         assert!(!d.convergence.box_cutoff_reached);
         assert_eq!(d.window_te.unwrap()[0], 5.0);
         assert!(d.convergence.notes[0].contains("does not reach the box cut-off"));
+    }
+
+    /// plateau_reach_te is where the rule itself (decide, on a flat slope) first reaches the box
+    /// cut-off: a longest usable lag of exactly the reach gives PLATEAU_MIN_WINDOWS eligible
+    /// windows, the last ending there; 1 % less gives one fewer, over τ_box from 0.1 to 5000
+    /// t_E (both sides of the first window's 5 t_E, cut-offs on and between grid points).
+    #[test]
+    fn the_plateau_reach_is_where_the_rule_reaches_the_box_cut_off() {
+        let mut taus: Vec<f64> = (0..60).map(|i| 0.1 * 1.2f64.powi(i)).collect();
+        // cut-offs exactly on the grid: 3 τ_box = 5 · √2^k
+        taus.extend((0..12).map(|k| PLATEAU_FROM_TE * PLATEAU_STEP.powi(k) / PLATEAU_BOX_TIMES));
+        for (i, &tau) in taus.iter().enumerate() {
+            let reach = plateau_reach_te(tau);
+            let cutoff = PLATEAU_BOX_TIMES * tau;
+            // noiseless: every window agrees, so the plateau starts at the first eligible one
+            let t = table(|_| 2.0, 0.0, 4, reach, 7 + i as u64);
+            assert_eq!(t.windows_te.last().unwrap()[1], reach, "tau {tau}");
+            let d = decide(&t, "D", cutoff, reach);
+            let first = first_eligible(&t.windows_te, cutoff);
+            assert_eq!(
+                t.windows_te.len() - first,
+                PLATEAU_MIN_WINDOWS,
+                "tau {tau}: {:?}",
+                t.windows_te
+            );
+            if cutoff > PLATEAU_FROM_TE {
+                // the cut-off is reached: the plateau starts past it
+                assert!(d.convergence.box_cutoff_reached, "tau {tau}");
+                assert_eq!(d.window_te, Some(t.windows_te[first]), "tau {tau}");
+                assert!(t.windows_te[first][0] >= cutoff * (1.0 - 1e-9), "tau {tau}");
+                assert!(first == 0 || t.windows_te[first - 1][0] < cutoff, "tau {tau}");
+                assert!(
+                    reach >= 8.0 * cutoff * (1.0 - 1e-9) && reach < 8.0 * PLATEAU_STEP * cutoff,
+                    "tau {tau}: reach {reach}"
+                );
+            } else {
+                assert!((reach - 40.0).abs() < 1e-9, "tau {tau}: reach {reach}");
+            }
+            let t = table(|_| 2.0, 0.0, 4, 0.99 * reach, 7 + i as u64);
+            let d = decide(&t, "D", cutoff, 0.99 * reach);
+            assert!(!d.convergence.box_cutoff_reached, "tau {tau}");
+        }
+        assert!(plateau_reach_te(f64::NAN).is_nan());
     }
 
     #[test]

@@ -181,7 +181,8 @@
 //!   lag) is `solid`. [`Coefficient::measured`] reads a value only where there is one. With a
 //!   user's window the rule's choice is reported beside it (`convergence.automatic`). D's
 //!   slopes over the two halves of its window ([`SlopeHalves`]) are reported too. Every
-//!   correlator's lags reach 24 τ_box ([`plateau_max_lag`]) whatever `max_lag_te` is.
+//!   correlator's lags reach the rule's box cut-off windows, 24–34 τ_box on its grid
+//!   ([`plateau_reach_te`], [`plateau_max_lag`]) whatever `max_lag_te` is.
 //!   Ordinary least squares over the lags inside (denser at short lags, where the increments
 //!   are less noisy). [`Analysis::notes`] says when a coefficient has no value, when a window
 //!   reaches past the lags with data, when a slope rests on fewer than [`MIN_FIT_LAGS`] lags,
@@ -236,7 +237,7 @@ mod transport;
 mod window;
 
 pub use combine::{combine, write_curves_csv};
-pub use convergence::{Convergence, LocalSlope, Status};
+pub use convergence::{plateau_reach_te, Convergence, LocalSlope, Status};
 pub use error::AnalysisError;
 pub use greenkubo::{GreenKubo, GreenKuboCoefficient, GreenKuboOptions, VacfTail};
 pub use notes::MIN_FIT_LAGS;

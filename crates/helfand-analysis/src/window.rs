@@ -48,16 +48,12 @@ pub fn diffusion_plateau_window(box_relaxation_te: f64) -> [f64; 2] {
 
 /// The longest lag in t_E of every correlator (D's positions and the Helfand moments):
 /// `max_lag_te`, extended so that the convergence rule can reach its finite-box cut-off:
-/// [`PLATEAU_MIN_WINDOWS`](crate::convergence::PLATEAU_MIN_WINDOWS) candidate windows from
-/// 3 τ_box on end at 3 τ_box · 4 · √2² = 24 τ_box (a correlator's memory grows only with the
+/// [`plateau_reach_te`](crate::convergence::plateau_reach_te), the end of the last of the
+/// first [`PLATEAU_MIN_WINDOWS`](crate::convergence::PLATEAU_MIN_WINDOWS) candidate windows
+/// from 3 τ_box on, 24–34 τ_box on the rule's grid (a correlator's memory grows only with the
 /// log of its longest lag; the lags a recording cannot fill cost nothing).
 pub fn plateau_max_lag(max_lag_te: f64, box_relaxation_te: f64) -> f64 {
-    use crate::convergence::{PLATEAU_BOX_TIMES, PLATEAU_MIN_WINDOWS, PLATEAU_STEP, PLATEAU_WIDTH};
-    let end = PLATEAU_BOX_TIMES
-        * box_relaxation_te
-        * PLATEAU_WIDTH
-        * PLATEAU_STEP.powi(PLATEAU_MIN_WINDOWS as i32 - 1);
-    max_lag_te.max(end)
+    max_lag_te.max(crate::convergence::plateau_reach_te(box_relaxation_te))
 }
 
 /// The longest lag of D's positions, in t_E: [`plateau_max_lag`], and at least the end of D's

@@ -181,9 +181,9 @@ pub struct GridArgs {
     /// First seed S.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
-    /// Measurement length per task in collisions per disk, or auto: 10 windows of the longest
-    /// automatic fit window (D's finite-box plateau window 4·max(10 t_E, 3 τ_box), at least
-    /// 20 t_E), so no automatic window is capped.
+    /// Measurement length per task in collisions per disk, or auto: the shortest run in which
+    /// the convergence rule reaches its box cut-off (3 candidate windows from 3 τ_box on, lags to
+    /// 24–34 τ_box and at least 40 t_E, ×10 since windows are capped at a tenth of the run).
     #[arg(
         long,
         value_name = "C|auto",

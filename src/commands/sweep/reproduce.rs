@@ -14,7 +14,7 @@ pub const CONFIRM_ABOVE_CPU_HOURS: f64 = 1.0;
 
 #[derive(Args, Debug)]
 pub struct ReproduceArgs {
-    /// quick (about 20 minutes on 2 cores) or paper (the paper's N and ensembles; for Slurm).
+    /// quick (about 30 minutes on 2 idle cores) or paper (the paper's N and ensembles; for Slurm).
     #[arg(long)]
     pub budget: Budget,
     /// The sweep directory (default: reproduce-BUDGET).

@@ -1,16 +1,18 @@
 //! The grids of `helfand reproduce --budget quick|paper` (and `helfand sweep plan --budget`), in
 //! one place.
 //!
-//! * `quick` (about 15 minutes of wall time on an idle 2-core machine: 3.6 · 10⁹ collisions at
-//!   the 2.3 M collisions per CPU-second measured for sweep tasks, BENCHMARKS.md): N = 169 and
+//! * `quick` (about 30 minutes of wall time on an idle 2-core machine: `helfand sweep plan
+//!   --budget quick` prints 1026 tasks, 8.294 · 10⁹ collisions, 1.00 CPU hours at the 2.3 M
+//!   collisions per CPU-second measured for sweep tasks, BENCHMARKS.md): N = 169 and
 //!   625 over 0.05 ≤ ν ≤ 0.74 with [`QUICK_TRAJECTORIES`] trajectories each, N = 1024 over the
 //!   same ν with [`QUICK_1024_TRAJECTORIES`], and ν = 0.5 at N = 400 and 2401 with
 //!   [`QUICK_DN_TRAJECTORIES`] for D(N) (paper Fig. 4: N = 169, 400, 625, 1024, 2401). Every run is
-//!   `auto` long (10 windows of D's plateau window), so each trajectory is measured as in the
-//!   paper budget; there are fewer of them, and no N = 2401 density sweep and no N = 10⁴.
+//!   `auto` long (the convergence rule reaches its box cut-off, [`auto_measure_te`](super::auto_measure_te)),
+//!   so each trajectory is measured as in the paper budget; there are fewer of them, and no
+//!   N = 2401 density sweep and no N = 10⁴.
 //! * `paper`: the paper's N = 169, 625, 1024, 2401 over the same ν with 300 trajectories each,
-//!   and N = 10⁴ at ν = 0.5 with 30 (its Fig. 4): 2.8 · 10¹¹ collisions, about 35 CPU hours at
-//!   2.3 M collisions/s (80 at the 1 M/s the job array's time limit assumes), meant for Slurm.
+//!   and N = 10⁴ at ν = 0.5 with 30 (its Fig. 4): 6.6 · 10¹¹ collisions, about 80 CPU hours at
+//!   2.3 M collisions/s (183 at the 1 M/s the job array's time limit assumes), meant for Slurm.
 
 use super::{
     plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength, SweepError,
@@ -20,7 +22,7 @@ use super::{
 /// A named sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Budget {
-    /// About 20 minutes on 2 cores.
+    /// About 30 minutes on 2 idle cores.
     Quick,
     /// The paper's ensemble, for a cluster.
     Paper,

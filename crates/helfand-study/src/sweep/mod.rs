@@ -5,12 +5,14 @@
 //! summary.json, summary.csv, states/) are written by the `helfand sweep` command; this module
 //! holds what they contain, so the library and the command line agree on it.
 //!
-//! Run lengths (`auto`, [`auto_measure_te`]): 10 windows of the longest fit window, i.e.
-//! duration = 10 · max(B*_D, 20 t_E) with D's plateau window [A*, B*] from
-//! [`diffusion_plateau_window`] (B* = 4 · max(10 t_E, 3 τ_box)) and 20 t_E the end of the
-//! automatic η, ζ, λ window: the automatic windows are capped at a tenth of the run
-//! ([`helfand_analysis::AUTO_FIT_RUN_FRACTION`]), so this is the shortest run whose automatic
-//! windows are not moved. Equilibration (`auto`, [`auto_equilibrate_per_disk`]).
+//! Run lengths (`auto`, [`auto_measure_te`]): the shortest run in which the convergence rule
+//! reaches its finite-box cut-off for every coefficient: its candidate windows are capped at a
+//! tenth of the run ([`helfand_analysis::AUTO_FIT_RUN_FRACTION`]), and it needs
+//! [`PLATEAU_MIN_WINDOWS`](helfand_analysis::convergence::PLATEAU_MIN_WINDOWS) of them starting
+//! at or after 3 τ_box on its grid a_k = 5 t_E · √2^k, i.e. lags to
+//! [`plateau_reach_te`] (24–34 τ_box, at least 40 t_E): duration = 1.01 · 10 · plateau_reach_te,
+//! 240–340 τ_box (the 1 % keeps round-off from capping the last window).
+//! Equilibration (`auto`, [`auto_equilibrate_per_disk`]).
 
 pub mod budget;
 pub mod dir;
@@ -35,8 +37,8 @@ pub use order_drift::{
 
 use crate::{RunError, RunSpec, Span, DEFAULT_SAMPLE_DT_TE};
 use helfand_analysis::{
-    box_relaxation_time, diffusion_plateau_window, AnalysisError, AnalysisOptions, Interval,
-    AUTO_FIT_RUN_FRACTION, AUTO_FIT_TO,
+    box_relaxation_time, plateau_reach_te, AnalysisError, AnalysisOptions, Interval,
+    AUTO_FIT_RUN_FRACTION,
 };
 use helfand_engine::{EngineError, Lattice, SystemConfig};
 use serde::{Deserialize, Serialize};
@@ -686,13 +688,12 @@ pub fn auto_lattice(n: usize, nu: f64) -> Lattice {
     }
 }
 
-/// The `auto` measurement length of a state in t_E (see the module docs): 10 windows of the
-/// longest automatic fit window, plus 1 % so that round-off never caps a window.
+/// The `auto` measurement length of a state in t_E (see the module docs): the run whose tenth
+/// reaches the convergence rule's box cut-off windows ([`plateau_reach_te`]), plus 1 % so that
+/// round-off never caps a window.
 pub fn auto_measure_te(nu: f64, box_size: [f64; 2]) -> f64 {
-    let tau_box = box_relaxation_time(nu, box_size);
-    let longest_window = diffusion_plateau_window(tau_box)[1].max(AUTO_FIT_TO);
-    let windows = 1.0 / AUTO_FIT_RUN_FRACTION;
-    (1.01 * windows * longest_window).ceil()
+    let reach = plateau_reach_te(box_relaxation_time(nu, box_size));
+    (1.01 * reach / AUTO_FIT_RUN_FRACTION).ceil()
 }
 
 /// The `auto` equilibration of a state in collisions per disk: [`EQUILIBRATE_FLUID_PER_DISK`]
@@ -756,8 +757,54 @@ mod tests {
         assert!(e.contains("N = 97") && e.contains("use N ="), "{e}");
     }
 
+    /// A run of exactly `auto_measure_te` gives the convergence rule (its own candidate windows
+    /// and box cut-off test, with the longest usable lag the analysis uses: a tenth of the run,
+    /// capped by the correlators' lags) PLATEAU_MIN_WINDOWS candidates past 3 τ_box, at every
+    /// state of the budgets (τ_box from a few t_E to thousands); a run 2 % shorter does not.
     #[test]
-    fn the_auto_run_length_fills_the_plateau_window_ten_times() {
+    fn the_auto_run_length_reaches_the_box_cut_off_with_enough_windows() {
+        use helfand_analysis::convergence::{
+            candidate_windows, first_eligible, PLATEAU_BOX_TIMES, PLATEAU_MIN_WINDOWS,
+        };
+        let eligible = |duration_te: f64, tau: f64| {
+            let b_max = (AUTO_FIT_RUN_FRACTION * duration_te).min(helfand_analysis::plateau_max_lag(
+                AnalysisOptions::default().max_lag_te,
+                tau,
+            ));
+            let w = candidate_windows(b_max);
+            w.len() - first_eligible(&w, PLATEAU_BOX_TIMES * tau)
+        };
+        let mut taus = Vec::new();
+        for n in [64, 169, 400, 625, 1024, 2401, 10_000] {
+            for nu in [0.05, 0.1, 0.3, 0.5, 0.68, 0.72, 0.74] {
+                let config = SystemConfig {
+                    n,
+                    nu,
+                    lattice: auto_lattice(n, nu),
+                    seed: 1,
+                    cells: None,
+                };
+                let Ok(b) = config.box_size() else { continue };
+                let tau = box_relaxation_time(nu, b);
+                let t = auto_measure_te(nu, b);
+                let k = eligible(t, tau);
+                assert!(
+                    k >= PLATEAU_MIN_WINDOWS,
+                    "N = {n}, nu = {nu}: tau_box {tau} t_E, run {t} t_E, {k} eligible windows"
+                );
+                let k = eligible(0.98 * t, tau);
+                assert!(
+                    k < PLATEAU_MIN_WINDOWS,
+                    "N = {n}, nu = {nu}: a run of {} t_E already has {k} eligible windows",
+                    0.98 * t
+                );
+                // 24–34 τ_box of lags, and never below the rule's three windows from 5 t_E
+                assert!(t >= 400.0 && t <= (1.01 * 340.0 * tau).max(404.0) + 1.0, "{t}");
+                taus.push(tau);
+            }
+        }
+        // the states span both regimes: 3 τ_box below and far above the first window's 5 t_E
+        assert!(taus.iter().any(|&t| 3.0 * t < 5.0) && taus.iter().any(|&t| t > 1000.0));
         let config = SystemConfig {
             n: 625,
             nu: 0.3,
@@ -767,10 +814,7 @@ mod tests {
         };
         let b = config.box_size().unwrap();
         let tau = box_relaxation_time(0.3, b);
-        let t = auto_measure_te(0.3, b);
         assert!((tau - 59.0).abs() < 2.0, "{tau}");
-        // B* = 4 · 3 τ_box ≈ 708 t_E, ten of them
-        assert!(t >= 10.0 * 12.0 * tau && t < 10.2 * 12.0 * tau, "{t}");
         // dense states equilibrate longer
         assert!(auto_equilibrate_per_disk(0.72, b) >= 5000.0);
         assert!(auto_equilibrate_per_disk(0.3, b) >= 3.0 * tau);
