@@ -71,11 +71,22 @@ fn combined_decision(t: Transport, cs: &[&Coefficient]) -> Decision {
             m
         })
         .collect();
+    // the lags inside a window are the same in every trajectory that filled it; the fewest
+    // counts (a shorter recording's)
+    let lags = (0..common)
+        .map(|k| {
+            cs.iter()
+                .map(|c| c.convergence.windows[k].lags)
+                .collect::<Option<Vec<usize>>>()
+                .and_then(|m| m.into_iter().min())
+        })
+        .collect();
     let table = SlopeTable {
         windows_te: first.windows[..common]
             .iter()
             .map(|w| w.window_te)
             .collect(),
+        lags,
         center,
         replicates,
         spread: Spread::Independent,
@@ -97,6 +108,7 @@ fn combine_coefficient(t: Transport, cs: &[&Coefficient]) -> Coefficient {
             cs.iter().map(|c| w(c)[1]).fold(f64::NEG_INFINITY, f64::max),
         ]
     };
+    // a user's window, or an old file: the same window in every trajectory (or the envelope)
     let fit_lags = cs.iter().map(|c| c.fit_lags).min().unwrap_or(0);
     if cs.iter().any(|c| c.status == Status::NotChecked) {
         let (v, se) = mean_coefficient(cs);
@@ -117,13 +129,20 @@ fn combine_coefficient(t: Transport, cs: &[&Coefficient]) -> Coefficient {
         let conv = beside_user_window(t, w, d);
         assemble(Status::FixedWindow, v, se, enskog, Some(w), fit_lags, conv)
     } else {
+        // the combined window's own lags, not the trajectories' windows' (each may have had
+        // none where the combination has a plateau); files without the count: as before
+        let window_lags = d
+            .convergence
+            .plateau_from
+            .and_then(|k| d.convergence.windows[k].lags)
+            .unwrap_or(fit_lags);
         assemble(
             d.status,
             d.value,
             d.stderr,
             enskog,
             d.window_te,
-            fit_lags,
+            window_lags,
             d.convergence,
         )
     };

@@ -113,6 +113,10 @@ pub struct LocalSlope {
     pub collisional: f64,
     #[serde(with = "nullable")]
     pub cross: f64,
+    /// The lags inside the window (of one recording's lag grid; combined, the fewest any
+    /// trajectory has there). `None` in files written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lags: Option<usize>,
 }
 
 impl LocalSlope {
@@ -252,6 +256,8 @@ pub(crate) enum Spread {
 /// `[total, kinetic, collisional, cross]` per window.
 pub(crate) struct SlopeTable {
     pub windows_te: Vec<[f64; 2]>,
+    /// The lags inside each window (`None` where unknown: combined files written before).
+    pub lags: Vec<Option<usize>>,
     pub center: Vec<[f64; 4]>,
     pub replicates: Vec<Vec<[f64; 4]>>,
     pub spread: Spread,
@@ -295,6 +301,7 @@ impl SlopeTable {
                 kinetic: self.center[k][1],
                 collisional: self.center[k][2],
                 cross: self.center[k][3],
+                lags: self.lags.get(k).copied().flatten(),
             })
             .collect()
     }
@@ -569,6 +576,7 @@ mod tests {
             })
             .collect();
         SlopeTable {
+            lags: vec![Some(10); windows.len()],
             windows_te: windows,
             center,
             replicates,
@@ -682,7 +690,10 @@ mod tests {
                 assert!(d.convergence.box_cutoff_reached, "tau {tau}");
                 assert_eq!(d.window_te, Some(t.windows_te[first]), "tau {tau}");
                 assert!(t.windows_te[first][0] >= cutoff * (1.0 - 1e-9), "tau {tau}");
-                assert!(first == 0 || t.windows_te[first - 1][0] < cutoff, "tau {tau}");
+                assert!(
+                    first == 0 || t.windows_te[first - 1][0] < cutoff,
+                    "tau {tau}"
+                );
                 assert!(
                     reach >= 8.0 * cutoff * (1.0 - 1e-9) && reach < 8.0 * PLATEAU_STEP * cutoff,
                     "tau {tau}: reach {reach}"
@@ -730,10 +741,17 @@ mod tests {
             kinetic: 1.0,
             collisional: f64::NAN,
             cross: 0.0,
+            lags: Some(12),
         };
         let j = serde_json::to_string(&s).unwrap();
         assert!(j.contains(r#""value":null"#), "{j}");
+        assert!(j.contains(r#""lags":12"#), "{j}");
         let back: LocalSlope = serde_json::from_str(&j).unwrap();
-        assert!(back.value.is_nan() && back.kinetic == 1.0);
+        assert!(back.value.is_nan() && back.kinetic == 1.0 && back.lags == Some(12));
+        // a window written before the lag count was recorded is read without it
+        let old = r#"{"window":[5.0,20.0],"value":1.0,"stderr":null,"kinetic":1.0,"collisional":0.0,"cross":0.0}"#;
+        let back: LocalSlope = serde_json::from_str(old).unwrap();
+        assert_eq!(back.lags, None);
+        assert!(!serde_json::to_string(&back).unwrap().contains("lags"));
     }
 }

@@ -518,8 +518,16 @@ fn slope_table(
             .map(|&w| fit_parts(p, ctx.abs(w), prefactor).0)
             .collect()
     };
+    let (center, lags) = windows_te
+        .iter()
+        .map(|&w| {
+            let (v, m) = fit_parts(full, ctx.abs(w), prefactor);
+            (v, Some(m))
+        })
+        .unzip();
     SlopeTable {
-        center: fits(full),
+        center,
+        lags,
         replicates: reps.iter().map(fits).collect(),
         windows_te,
         spread: Spread::Jackknife,

@@ -121,3 +121,80 @@ fn green_kubo_agrees_with_helfand_over_the_same_window() {
         );
     }
 }
+
+/// A combination can have a plateau where none of its trajectories had one (their noise
+/// averages out): its fit then rests on the lags of the combined window, counted on the lag
+/// grid, not on the trajectories' own windows (which, without a plateau, have none), and no
+/// "rests on 0 lags" note is printed. The two trajectories are one real analysis whose η record
+/// is replaced by two no-plateau records with opposite alternating local slopes (1 ± 0.25 from
+/// window to window), whose mean is flat at exactly 1.
+#[test]
+fn a_combined_plateau_counts_the_lags_of_its_own_window() {
+    let seed = 23;
+    let r = common::record(100, 0.3, Lattice::Square, seed, 5_000, 200_000);
+    let a = analyse(&r.snapshot, r.collisions, &AnalysisOptions::default())
+        .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+    let eta = Transport::ShearViscosity;
+    let real = a.coefficient(eta).clone();
+    let n_windows = real.convergence.windows.len();
+    assert!(n_windows >= 3, "seed {seed}: {n_windows} windows");
+    assert!(
+        real.convergence.windows.iter().all(|w| w.lags.is_some()),
+        "seed {seed}: every window records its lag count"
+    );
+    let trajectory = |sign: f64| {
+        let mut c = real.clone();
+        c.status = Status::NoPlateau;
+        c.value = f64::NAN;
+        c.stderr = None;
+        c.fit_window_te = [f64::NAN; 2];
+        c.fit_lags = 0;
+        c.convergence.plateau_from = None;
+        for (k, w) in c.convergence.windows.iter_mut().enumerate() {
+            let alternate = if k % 2 == 0 { 0.25 } else { -0.25 };
+            w.value = 1.0 + sign * alternate;
+        }
+        let mut b = a.clone();
+        b.coefficients = a
+            .coefficients
+            .iter()
+            .map(|(t, x)| (t, if t == eta { c.clone() } else { x.clone() }))
+            .collect();
+        b
+    };
+    let both = helfand_analysis::combine(&[trajectory(1.0), trajectory(-1.0)])
+        .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+    let c = both.coefficient(eta);
+    assert_eq!(
+        c.status,
+        Status::Plateau,
+        "seed {seed}: {:?}",
+        c.convergence.notes
+    );
+    assert_eq!(c.value, 1.0, "seed {seed}");
+    let k = c.convergence.plateau_from.unwrap();
+    let [from, to] = c.fit_window_te;
+    assert_eq!(c.convergence.windows[k].window_te, [from, to]);
+    // the lags of the curve inside the window, counted independently of the fit
+    let curve = both
+        .curves
+        .iter()
+        .find(|x| x.coefficient == eta && x.dt_te == both.dt_te && x.mode == both.mode)
+        .expect("the headline eta curve");
+    let inside = curve
+        .lag_te
+        .iter()
+        .filter(|&&l| l >= from * (1.0 - 1e-9) && l <= to * (1.0 + 1e-9))
+        .count();
+    assert_eq!(c.fit_lags, inside, "seed {seed}: window {from}:{to} t_E");
+    assert_eq!(c.convergence.windows[k].lags, Some(inside));
+    assert!(c.fit_lags >= helfand_analysis::MIN_FIT_LAGS, "seed {seed}");
+    assert!(
+        !both
+            .notes
+            .iter()
+            .any(|n| n.contains("lag(s) in the fit window")),
+        "seed {seed}: {:#?}",
+        both.notes
+    );
+}

@@ -767,10 +767,9 @@ mod tests {
             candidate_windows, first_eligible, PLATEAU_BOX_TIMES, PLATEAU_MIN_WINDOWS,
         };
         let eligible = |duration_te: f64, tau: f64| {
-            let b_max = (AUTO_FIT_RUN_FRACTION * duration_te).min(helfand_analysis::plateau_max_lag(
-                AnalysisOptions::default().max_lag_te,
-                tau,
-            ));
+            let b_max = (AUTO_FIT_RUN_FRACTION * duration_te).min(
+                helfand_analysis::plateau_max_lag(AnalysisOptions::default().max_lag_te, tau),
+            );
             let w = candidate_windows(b_max);
             w.len() - first_eligible(&w, PLATEAU_BOX_TIMES * tau)
         };
@@ -799,7 +798,10 @@ mod tests {
                     0.98 * t
                 );
                 // 24–34 τ_box of lags, and never below the rule's three windows from 5 t_E
-                assert!(t >= 400.0 && t <= (1.01 * 340.0 * tau).max(404.0) + 1.0, "{t}");
+                assert!(
+                    t >= 400.0 && t <= (1.01 * 340.0 * tau).max(404.0) + 1.0,
+                    "{t}"
+                );
                 taus.push(tau);
             }
         }
