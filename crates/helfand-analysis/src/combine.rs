@@ -525,11 +525,12 @@ impl Analysis {
             notes.push(format!(
                 "note: D's window starts at {a:.1} t_E, before its finite-box plateau ({pa:.1}:{pb:.1} t_E, \
                  from max({:.0} t_E, {:.0} box relaxation times of {:.1} t_E)): D is biased there; the \
-                 automatic window reaches the plateau in recordings of at least {:.0} t_E each",
+                 convergence rule reaches the box cut-off in recordings of at least {:.0} t_E each",
                 AUTO_FIT_FROM_DIFFUSION,
                 AUTO_FIT_DIFFUSION_BOX_TIMES,
                 self.box_relaxation_time_te,
-                pb / AUTO_FIT_RUN_FRACTION
+                crate::convergence::plateau_reach_te(self.box_relaxation_time_te)
+                    / AUTO_FIT_RUN_FRACTION
             ));
         }
         if let Some(h) = &self.diffusion_halves {

@@ -94,9 +94,10 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
         .iter()
         .find(|e| (e.dt_te - a.dt_te).abs() < 1e-12 && e.mode == KineticMode::Exact)
         .unwrap();
+    // compared as JSON: a value without a plateau is NaN (null), and NaN != NaN
     assert_eq!(
-        head.coefficients[Transport::ShearViscosity],
-        a.coefficients[Transport::ShearViscosity]
+        serde_json::to_value(&head.coefficients[Transport::ShearViscosity]).unwrap(),
+        serde_json::to_value(&a.coefficients[Transport::ShearViscosity]).unwrap()
     );
     let table = a.table();
     println!("{table}");
