@@ -131,7 +131,12 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
         assert!(json["shear_viscosity"].get(key).is_some(), "{key}");
     }
     let back: Analysis = serde_json::from_value(json.clone()).unwrap();
-    assert_eq!(back, a, "JSON round trip");
+    // compared as JSON: a no-plateau value is NaN (null), and NaN != NaN
+    assert_eq!(
+        serde_json::to_value(&back).unwrap(),
+        json,
+        "JSON round trip"
+    );
 
     // a curve whose coefficient the analysis lacks finds none (no fallback to another one), and
     // the CSV writer says so instead of scaling by a wrong Enskog value
@@ -150,8 +155,10 @@ fn parts_sum_to_totals_for_every_coefficient_grid_and_mode() {
         .find(|c| c.coefficient == Transport::ShearViscosity)
         .unwrap();
     assert_eq!(
-        partial.coefficient_of(shear),
-        Some(&a.coefficients[Transport::ShearViscosity])
+        partial
+            .coefficient_of(shear)
+            .map(|c| serde_json::to_value(c).unwrap()),
+        Some(serde_json::to_value(&a.coefficients[Transport::ShearViscosity]).unwrap())
     );
     let e = write_curves_csv(&partial, Vec::new()).unwrap_err();
     assert!(e.to_string().contains("heat_conductivity"), "{e}");
