@@ -79,6 +79,7 @@ pub enum Status {
 }
 
 impl Status {
+    /// The status as written in the JSON (`plateau`, `no_plateau`, …).
     pub fn name(self) -> &'static str {
         match self {
             Status::Plateau => "plateau",
@@ -102,15 +103,21 @@ impl Status {
 /// parts (`cross` = the 2⟨ΔG_K ΔG_C⟩ part), with the total's standard error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LocalSlope {
+    /// The window [A, B], t_E.
     #[serde(rename = "window")]
     pub window_te: [f64; 2],
+    /// The slope of the total (NaN, `null` in JSON, when the window gives none).
     #[serde(with = "nullable")]
     pub value: f64,
+    /// Its standard error (jackknife within a recording, over trajectories when combined).
     pub stderr: Option<f64>,
+    /// The kinetic–kinetic part.
     #[serde(with = "nullable")]
     pub kinetic: f64,
+    /// The collisional–collisional part.
     #[serde(with = "nullable")]
     pub collisional: f64,
+    /// The cross part 2⟨ΔG_K ΔG_C⟩.
     #[serde(with = "nullable")]
     pub cross: f64,
     /// The lags inside the window (of one recording's lag grid; combined, the fewest any
@@ -128,11 +135,15 @@ impl LocalSlope {
 /// The automatic choice, reported beside a user's window.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AutomaticChoice {
+    /// What the rule found.
     pub status: Status,
+    /// The window it would have fitted, t_E (`None` without a plateau).
     #[serde(rename = "fit_window")]
     pub fit_window_te: Option<[f64; 2]>,
+    /// The value it would have given (NaN without one).
     #[serde(with = "nullable")]
     pub value: f64,
+    /// Its standard error.
     pub stderr: Option<f64>,
 }
 
@@ -159,9 +170,10 @@ pub struct Convergence {
     pub lower_bound: Option<f64>,
     /// No plateau, falling slope: the coefficient is at most this (2σ).
     pub upper_bound: Option<f64>,
-    /// D only: MSD(τ)/MSD(τ/16) at the largest lag τ of the test, and the largest MSD (σ²).
+    /// D only: MSD(τ)/MSD(τ/16) at the largest lag τ of the solid test.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub msd_growth: Option<f64>,
+    /// D only: the largest MSD of the solid test, σ².
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub msd_bound: Option<f64>,
     /// With a user's window: what the rule would have chosen.

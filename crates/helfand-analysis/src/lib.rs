@@ -218,6 +218,8 @@
 //! * **Eqs. (8)–(10)** carry m² with G = Σ ẋ y; our moments include the mass (m = 1), so the
 //!   prefactor is 1/(2 V k_BT).
 
+#![deny(missing_docs)]
+
 mod combine;
 pub mod convergence;
 pub mod eos;

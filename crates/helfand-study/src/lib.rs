@@ -399,9 +399,18 @@ mod tests {
         use helfand_engine::{Clock, Interval, Measure};
         // the forms sweep.json has held since its first version (Grid::run_length)
         for (length, json) in [
-            (RunLength::CollisionsPerDisk(10.0), r#"{"collisions_per_disk":10.0}"#),
-            (RunLength::enskog_times(2400.0), r#"{"enskog_times":2400.0}"#),
-            (RunLength::Time(Interval::Absolute(3.5)), r#"{"absolute":3.5}"#),
+            (
+                RunLength::CollisionsPerDisk(10.0),
+                r#"{"collisions_per_disk":10.0}"#,
+            ),
+            (
+                RunLength::enskog_times(2400.0),
+                r#"{"enskog_times":2400.0}"#,
+            ),
+            (
+                RunLength::Time(Interval::Absolute(3.5)),
+                r#"{"absolute":3.5}"#,
+            ),
         ] {
             assert_eq!(serde_json::to_string(&length).unwrap(), json);
             assert_eq!(serde_json::from_str::<RunLength>(json).unwrap(), length);
