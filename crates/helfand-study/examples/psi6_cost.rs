@@ -11,8 +11,7 @@
 use helfand_analysis::orientational_order;
 use helfand_engine::{Lattice, Measure, RunPlan, Simulation, SystemConfig};
 use helfand_study::sweep::{
-    self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
-    PSI6_FRAMES_PER_HALF,
+    self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, PSI6_FRAMES_PER_HALF,
 };
 use std::sync::atomic::AtomicBool;
 
@@ -124,7 +123,7 @@ fn main() {
         nu: vec![0.5],
         trajectories: 1,
         seed: 1,
-        run_length: RunLength::Auto,
+        run_length: None,
         equilibrate: Equilibration::Auto,
         lattice: LatticeChoice::Auto,
         record: RecordChoice::None,
@@ -142,7 +141,7 @@ fn main() {
         let task_seconds = thread_cpu_seconds() - t0;
         println!(
             "quick-budget task N = 2401, nu = 0.5 ({} t_E, {} collisions): {task_seconds:.1} CPU s; the Psi6 frames {:.4} % of it; its halves {:?}",
-            task.measure_time_te.unwrap_or(f64::NAN),
+            task.measure.time_te(task.nu).unwrap_or(f64::NAN),
             result.total_collisions,
             100.0 * psi6_seconds / task_seconds,
             result.psi6_halves
@@ -153,7 +152,7 @@ fn main() {
         let task_seconds = task.estimated_collisions() / 3e6;
         println!(
             "quick-budget task N = 2401, nu = 0.5 ({} t_E, {:.3e} collisions): >= {task_seconds:.1} s at 3 M collisions/s; the Psi6 frames <= {:.4} % of it",
-            task.measure_time_te.unwrap_or(f64::NAN),
+            task.measure.time_te(task.nu).unwrap_or(f64::NAN),
             task.estimated_collisions(),
             100.0 * psi6_seconds / task_seconds
         );

@@ -6,9 +6,7 @@
 //! `cargo run --release -p helfand-study --example sweep_overhead [REPS]`
 
 use helfand_analysis::ReplayObserver;
-use helfand_study::sweep::{
-    self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
-};
+use helfand_study::sweep::{self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice};
 use std::sync::atomic::AtomicBool;
 
 /// CPU time of this thread (the examples run on Linux, where the clock exists).
@@ -31,7 +29,7 @@ fn main() {
         nu: vec![0.5],
         trajectories: 1,
         seed: 1,
-        run_length: RunLength::Auto,
+        run_length: None,
         equilibrate: Equilibration::Auto,
         lattice: LatticeChoice::Auto,
         record: RecordChoice::None,

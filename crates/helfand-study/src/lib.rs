@@ -88,6 +88,15 @@ impl RunLength {
         }
     }
 
+    /// This length's time in t_E at packing fraction `nu` (as given when given in t_E); `None`
+    /// for collisions per disk.
+    pub fn time_te(self, nu: f64) -> Option<f64> {
+        match self {
+            RunLength::CollisionsPerDisk(_) => None,
+            RunLength::Time(t) => Some(t.in_te(Clock::t_e_at(nu))),
+        }
+    }
+
     /// The simulated time this length is at packing fraction `nu`; `None` for collisions per
     /// disk.
     pub fn time_abs(self, nu: f64) -> Option<f64> {

@@ -8,7 +8,7 @@
 //! the five starting at 31, …, 71.
 
 use helfand_study::sweep::{
-    self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength, TaskResult,
+    self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, TaskResult,
 };
 use std::sync::atomic::AtomicBool;
 
@@ -20,7 +20,7 @@ fn grid(nu: f64, lattice: LatticeChoice, equilibrate: Equilibration) -> Grid {
         nu: vec![nu],
         trajectories: 4,
         seed: SEED,
-        run_length: RunLength::EnskogTimes(500.0),
+        run_length: Some(helfand_study::RunLength::enskog_times(500.0)),
         equilibrate,
         lattice,
         record: RecordChoice::None,

@@ -10,9 +10,10 @@ use clap::{Args, Subcommand};
 use helfand_study::sweep::dir::RunProgress;
 use helfand_study::sweep::slurm;
 use helfand_study::sweep::{
-    self, budget::Budget, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice,
-    RunLength, SweepDir, SweepError, SweepPlan, Task,
+    self, budget::Budget, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, SweepDir,
+    SweepError, SweepPlan, Task,
 };
+use helfand_study::RunLength;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -232,12 +233,12 @@ impl GridArgs {
             .as_deref()
             .context("--nu is required (a list 0.1,0.3 or a range A:B:STEP), or --budget")?;
         let run_length = match (self.time_te, self.collisions_per_disk.as_deref()) {
-            (Some(t), _) => RunLength::EnskogTimes(t),
-            (None, None | Some("auto")) => RunLength::Auto,
-            (None, Some(c)) => RunLength::CollisionsPerDisk(
+            (Some(t), _) => Some(RunLength::enskog_times(t)),
+            (None, None | Some("auto")) => None,
+            (None, Some(c)) => Some(RunLength::CollisionsPerDisk(
                 crate::args::positive(c)
                     .map_err(|e| anyhow::anyhow!("--collisions-per-disk: {e}"))?,
-            ),
+            )),
         };
         let equilibrate = match self.equilibrate.as_str() {
             "auto" => Equilibration::Auto,
@@ -476,8 +477,7 @@ pub fn measure_throughput() -> Result<f64> {
         seed: 1,
         lattice: helfand_engine::Lattice::Square,
         equilibrate_per_disk: 100.0,
-        measure_collisions_per_disk: Some(6000.0),
-        measure_time_te: None,
+        measure: RunLength::CollisionsPerDisk(6000.0),
         record: false,
     };
     let never = std::sync::atomic::AtomicBool::new(false);

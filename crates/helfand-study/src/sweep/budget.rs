@@ -15,8 +15,7 @@
 //!   2.3 M collisions/s (183 at the 1 M/s the job array's time limit assumes), meant for Slurm.
 
 use super::{
-    plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength, SweepError,
-    SweepPlan,
+    plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, SweepError, SweepPlan,
 };
 
 /// A named sweep.
@@ -84,7 +83,7 @@ fn grid(n: &[usize], nu: &[f64], trajectories: u32) -> Grid {
         nu: nu.to_vec(),
         trajectories,
         seed: 1,
-        run_length: RunLength::Auto,
+        run_length: None,
         equilibrate: Equilibration::Auto,
         lattice: LatticeChoice::Auto,
         record: RecordChoice::None,

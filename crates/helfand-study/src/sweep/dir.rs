@@ -328,22 +328,6 @@ impl SweepDir {
         if let Some((i, t)) = plan.tasks.iter().enumerate().find(|(i, t)| t.index != *i) {
             return Err(bad(format!("task {i} is malformed (index {})", t.index)));
         }
-        // exactly one measurement length: neither would run no measurement at all
-        if let Some(t) = plan
-            .tasks
-            .iter()
-            .find(|t| t.measure_collisions_per_disk.is_some() == t.measure_time_te.is_some())
-        {
-            return Err(bad(format!(
-                "task {} has {} measurement length (it needs collisions per disk or a time in t_E)",
-                t.index,
-                if t.measure_time_te.is_some() {
-                    "two, a"
-                } else {
-                    "no"
-                }
-            )));
-        }
         Ok(plan)
     }
 
@@ -718,9 +702,8 @@ impl SweepDir {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sweep::{
-        plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
-    };
+    use crate::sweep::{plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice};
+    use crate::RunLength;
 
     #[test]
     fn a_plan_task_without_a_measurement_length_is_refused() {
@@ -729,7 +712,7 @@ mod tests {
             nu: vec![0.3],
             trajectories: 1,
             seed: 1,
-            run_length: RunLength::CollisionsPerDisk(10.0),
+            run_length: Some(RunLength::CollisionsPerDisk(10.0)),
             equilibrate: Equilibration::CollisionsPerDisk(0.0),
             lattice: LatticeChoice::Square,
             record: RecordChoice::None,
@@ -740,10 +723,31 @@ mod tests {
         );
         dir.create(&p, false).unwrap();
         assert!(dir.plan().is_ok());
-        p.tasks[0].measure_collisions_per_disk = None;
+        // exactly one measurement length (the task's RunLength): neither would measure nothing
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.plan_path()).unwrap()).unwrap();
+        for (edit, message) in [
+            (serde_json::Value::Null, "has no measurement length"),
+            (serde_json::json!(5.0), "has two measurement lengths"),
+        ] {
+            let mut bad = json.clone();
+            let task = &mut bad["tasks"][0];
+            match edit {
+                serde_json::Value::Null => task["measure_collisions_per_disk"] = edit,
+                _ => task["measure_time_te"] = edit,
+            }
+            std::fs::write(dir.plan_path(), bad.to_string()).unwrap();
+            let e = dir.plan().unwrap_err().to_string();
+            assert!(e.contains(message) && !e.contains('\n'), "{e}");
+        }
+        // a good plan replaces it, and a time in t_E reads back as given
+        std::fs::write(dir.plan_path(), json.to_string()).unwrap();
+        p.tasks[0].measure = RunLength::enskog_times(5.0);
         dir.create(&p, true).unwrap();
-        let e = dir.plan().unwrap_err().to_string();
-        assert!(e.contains("task 0 has no measurement length"), "{e}");
+        assert_eq!(
+            dir.plan().unwrap().tasks[0].measure,
+            RunLength::enskog_times(5.0)
+        );
         std::fs::remove_dir_all(dir.path()).unwrap();
     }
 }

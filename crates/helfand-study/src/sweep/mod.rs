@@ -35,7 +35,7 @@ pub use order_drift::{
     PSI6_DRIFT_FLOOR, PSI6_DRIFT_STANDARD_ERRORS, PSI6_FRAMES_PER_HALF,
 };
 
-use crate::{RunError, RunSpec, DEFAULT_SAMPLE_DT_TE};
+use crate::{RunError, RunLength, RunSpec, DEFAULT_SAMPLE_DT_TE};
 use helfand_analysis::{
     box_relaxation_time, plateau_reach_te, AnalysisError, AnalysisOptions, Interval,
     AUTO_FIT_RUN_FRACTION,
@@ -76,6 +76,13 @@ pub enum SweepError {
         dt_te: f64,
         /// The Δt scan, t_E.
         dt_scan_te: Vec<f64>,
+    },
+    /// A grid's run length is an absolute time: a sweep's states have different t_E, so a run
+    /// length is per disk or in t_E.
+    #[error("a sweep's run length is in collisions per disk or in t_E, not an absolute time ({time_abs})")]
+    AbsoluteRunLength {
+        /// The time given.
+        time_abs: f64,
     },
     /// A grid has no N or no ν.
     #[error("the grid is empty (no disk number N or no packing fraction nu)")]
@@ -276,16 +283,87 @@ pub enum SweepError {
     },
 }
 
-/// How long each task measures.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RunLength {
-    /// [`auto_measure_te`] of each state.
-    Auto,
-    /// c collisions per disk.
-    CollisionsPerDisk(f64),
-    /// In Enskog mean free times t_E.
-    EnskogTimes(f64),
+/// A grid's run length in sweep.json: `"auto"` for `None` ([`auto_measure_te`] of each state),
+/// else the [`RunLength`]'s own form (`{"collisions_per_disk": c}`, `{"enskog_times": t}`), as
+/// the plan has always written it.
+mod auto_or_length {
+    use crate::RunLength;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// The JSON form of `Option<RunLength>`: the string "auto" or the length.
+    #[derive(Serialize, Deserialize)]
+    #[serde(rename_all = "snake_case")]
+    enum Form {
+        Auto,
+        #[serde(untagged)]
+        Length(RunLength),
+    }
+
+    pub fn serialize<S: Serializer>(length: &Option<RunLength>, s: S) -> Result<S::Ok, S::Error> {
+        match *length {
+            None => Form::Auto,
+            Some(l) => Form::Length(l),
+        }
+        .serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<RunLength>, D::Error> {
+        Ok(match Form::deserialize(d)? {
+            Form::Auto => None,
+            Form::Length(l) => Some(l),
+        })
+    }
+}
+
+/// A task's measurement length in sweep.json and tasks/task-I.json: the two fields a task has
+/// always had, `measure_collisions_per_disk` and `measure_time_te` (exactly one set), and
+/// `measure_time_abs` for an absolute time (absent otherwise, so no file written before it
+/// changes). Neither or two set is a parse error, never a run of 0 collisions.
+mod task_length {
+    use crate::RunLength;
+    use helfand_engine::Interval;
+    use serde::{de::Error, Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Form {
+        measure_collisions_per_disk: Option<f64>,
+        measure_time_te: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        measure_time_abs: Option<f64>,
+    }
+
+    pub fn serialize<S: Serializer>(length: &RunLength, s: S) -> Result<S::Ok, S::Error> {
+        let (c, te, abs) = match *length {
+            RunLength::CollisionsPerDisk(c) => (Some(c), None, None),
+            RunLength::Time(Interval::EnskogTimes(t)) => (None, Some(t), None),
+            RunLength::Time(Interval::Absolute(t)) => (None, None, Some(t)),
+        };
+        Form {
+            measure_collisions_per_disk: c,
+            measure_time_te: te,
+            measure_time_abs: abs,
+        }
+        .serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<RunLength, D::Error> {
+        let f = Form::deserialize(d)?;
+        match (
+            f.measure_collisions_per_disk,
+            f.measure_time_te,
+            f.measure_time_abs,
+        ) {
+            (Some(c), None, None) => Ok(RunLength::CollisionsPerDisk(c)),
+            (None, Some(t), None) => Ok(RunLength::enskog_times(t)),
+            (None, None, Some(t)) => Ok(RunLength::Time(Interval::Absolute(t))),
+            (None, None, None) => Err(D::Error::custom(
+                "a task has no measurement length (it needs collisions per disk or a time)",
+            )),
+            _ => Err(D::Error::custom(
+                "a task has two measurement lengths (it needs exactly one)",
+            )),
+        }
+    }
 }
 
 /// How long each task equilibrates.
@@ -333,8 +411,9 @@ pub struct Grid {
     pub trajectories: u32,
     /// Seeds `seed` … `seed + trajectories − 1`.
     pub seed: u64,
-    /// Measurement length of each task.
-    pub run_length: RunLength,
+    /// Measurement length of each task; `None`: [`auto_measure_te`] of each state (`"auto"`).
+    #[serde(with = "auto_or_length")]
+    pub run_length: Option<RunLength>,
     /// Equilibration of each task.
     pub equilibrate: Equilibration,
     /// Start lattice of each state.
@@ -400,10 +479,10 @@ pub struct Task {
     pub lattice: Lattice,
     /// Equilibration, collisions per disk.
     pub equilibrate_per_disk: f64,
-    /// Exactly one of the two is set.
-    pub measure_collisions_per_disk: Option<f64>,
-    /// Measurement length in t_E (with `measure_collisions_per_disk` unset).
-    pub measure_time_te: Option<f64>,
+    /// Measurement length (in the JSON as `measure_collisions_per_disk` or `measure_time_te`,
+    /// the other `null`).
+    #[serde(flatten, with = "task_length")]
+    pub measure: RunLength,
     /// Keep an MCAP recording of this task.
     pub record: bool,
 }
@@ -422,16 +501,10 @@ impl Task {
 
     /// The run of the task: equilibration, measurement, a sample every t_E (unrecorded).
     pub fn spec(&self) -> RunSpec {
-        let measure = match (self.measure_collisions_per_disk, self.measure_time_te) {
-            (Some(c), _) => crate::RunLength::CollisionsPerDisk(c),
-            (None, Some(t)) => crate::RunLength::enskog_times(t),
-            // refused when a plan is read (SweepDir::plan); a Task built by hand measures nothing
-            (None, None) => crate::RunLength::CollisionsPerDisk(0.0),
-        };
         RunSpec::new(
             self.config(),
             self.equilibrate_per_disk,
-            measure,
+            self.measure,
             Some(Interval::EnskogTimes(DEFAULT_SAMPLE_DT_TE)),
         )
     }
@@ -439,11 +512,11 @@ impl Task {
     /// Collisions of both phases (a time is converted at one collision per disk per t_E, the
     /// Enskog rate).
     pub fn estimated_collisions(&self) -> f64 {
-        let per_disk = self.equilibrate_per_disk
-            + self
-                .measure_collisions_per_disk
-                .or(self.measure_time_te)
-                .unwrap_or(0.0);
+        let measure_per_disk = match self.measure {
+            RunLength::CollisionsPerDisk(c) => c,
+            time => time.time_te(self.nu).expect("a time"),
+        };
+        let per_disk = self.equilibrate_per_disk + measure_per_disk;
         per_disk * self.n as f64 / 2.0
     }
 
@@ -508,9 +581,11 @@ impl SweepPlan {
                 g.seed
             );
             plan += &match g.run_length {
-                RunLength::Auto => " --collisions-per-disk auto".to_string(),
-                RunLength::CollisionsPerDisk(c) => format!(" --collisions-per-disk {c}"),
-                RunLength::EnskogTimes(t) => format!(" --time {t}"),
+                None => " --collisions-per-disk auto".to_string(),
+                Some(RunLength::CollisionsPerDisk(c)) => format!(" --collisions-per-disk {c}"),
+                Some(RunLength::Time(Interval::EnskogTimes(t))) => format!(" --time {t}"),
+                // refused by `plan` (SweepError::AbsoluteRunLength)
+                Some(RunLength::Time(Interval::Absolute(t))) => format!(" --time-abs {t}"),
             };
             plan += &match g.equilibrate {
                 Equilibration::Auto => " --equilibrate auto".to_string(),
@@ -604,6 +679,9 @@ fn plan_grid(grid: &Grid, tasks: &mut Vec<Task>) -> Result<(), SweepError> {
     if grid.trajectories == 0 {
         return Err(SweepError::NoTrajectories);
     }
+    if let Some(RunLength::Time(Interval::Absolute(time_abs))) = grid.run_length {
+        return Err(SweepError::AbsoluteRunLength { time_abs });
+    }
     if grid
         .seed
         .checked_add(grid.trajectories as u64 - 1)
@@ -636,11 +714,9 @@ fn plan_grid(grid: &Grid, tasks: &mut Vec<Task>) -> Result<(), SweepError> {
                     lattice,
                     source,
                 })?;
-            let (measure_collisions_per_disk, measure_time_te) = match grid.run_length {
-                RunLength::Auto => (None, Some(auto_measure_te(nu, box_size))),
-                RunLength::CollisionsPerDisk(c) => (Some(c), None),
-                RunLength::EnskogTimes(t) => (None, Some(t)),
-            };
+            let measure = grid
+                .run_length
+                .unwrap_or_else(|| RunLength::enskog_times(auto_measure_te(nu, box_size)));
             let equilibrate_per_disk = match grid.equilibrate {
                 Equilibration::Auto => auto_equilibrate_per_disk(nu, box_size),
                 Equilibration::CollisionsPerDisk(c) => c,
@@ -653,8 +729,7 @@ fn plan_grid(grid: &Grid, tasks: &mut Vec<Task>) -> Result<(), SweepError> {
                     seed: grid.seed + k,
                     lattice,
                     equilibrate_per_disk,
-                    measure_collisions_per_disk,
-                    measure_time_te,
+                    measure,
                     record: match grid.record {
                         RecordChoice::None => false,
                         RecordChoice::First => k == 0,
@@ -721,7 +796,7 @@ mod tests {
             nu: vec![0.3, 0.78],
             trajectories: 2,
             seed: 5,
-            run_length: RunLength::Auto,
+            run_length: None,
             equilibrate: Equilibration::Auto,
             lattice: LatticeChoice::Auto,
             record: RecordChoice::First,
@@ -744,6 +819,41 @@ mod tests {
         assert!(p.tasks.iter().all(|t| t.index < 8));
         assert!(square_reach(64) > 0.785 && square_reach(60) < 0.785);
         assert_eq!(auto_lattice(60, 0.77), Lattice::Triangular);
+    }
+
+    /// The run length is one RunLength now; sweep.json keeps the bytes it had: a grid's
+    /// `"run_length": "auto"` or `{"collisions_per_disk": c}`, a task's two fields.
+    #[test]
+    fn plans_keep_their_json_with_one_run_length_type() {
+        let mut g = grid();
+        g.nu = vec![0.3];
+        g.n = vec![64];
+        g.trajectories = 1;
+        let auto = plan(&[g.clone()], &PlanAnalysis::default(), vec![]).unwrap();
+        let json = serde_json::to_string(&auto).unwrap();
+        assert!(json.contains(r#""run_length":"auto""#), "{json}");
+        let te = auto_measure_te(0.3, auto.tasks[0].config().box_size().unwrap());
+        assert!(
+            json.contains(&format!(
+                r#""equilibrate_per_disk":100.0,"measure_collisions_per_disk":null,"measure_time_te":{te:?},"record":true"#
+            )),
+            "{json}"
+        );
+        assert_eq!(serde_json::from_str::<SweepPlan>(&json).unwrap(), auto);
+        g.run_length = Some(RunLength::CollisionsPerDisk(400.0));
+        let per_disk = plan(&[g.clone()], &PlanAnalysis::default(), vec![]).unwrap();
+        let json = serde_json::to_string(&per_disk).unwrap();
+        assert!(
+            json.contains(r#""run_length":{"collisions_per_disk":400.0}"#)
+                && json.contains(r#""measure_collisions_per_disk":400.0,"measure_time_te":null,"#),
+            "{json}"
+        );
+        assert_eq!(serde_json::from_str::<SweepPlan>(&json).unwrap(), per_disk);
+        assert_eq!(per_disk.tasks[0].estimated_collisions(), 500.0 * 64.0 / 2.0);
+        // no absolute run length: a sweep's states have different t_E
+        g.run_length = Some(RunLength::Time(Interval::Absolute(50.0)));
+        let e = plan(&[g], &PlanAnalysis::default(), vec![]).unwrap_err();
+        assert!(matches!(e, SweepError::AbsoluteRunLength { .. }), "{e}");
     }
 
     #[test]
