@@ -128,6 +128,7 @@ fn main() {
         equilibrate: Equilibration::Auto,
         lattice: LatticeChoice::Auto,
         record: RecordChoice::None,
+        start: helfand_study::sweep::StartChoice::Lattice,
     };
     let analysis = PlanAnalysis::default();
     let plan = sweep::plan(&[grid], &analysis, vec![]).expect("a valid grid");
@@ -136,7 +137,7 @@ fn main() {
     if run_task {
         let never = AtomicBool::new(false);
         let t0 = thread_cpu_seconds();
-        let result = sweep::run_task(task, &analysis, None, &never)
+        let result = sweep::run_task(task, &analysis, None, None, &never)
             .expect("the task")
             .expect("not stopped");
         let task_seconds = thread_cpu_seconds() - t0;

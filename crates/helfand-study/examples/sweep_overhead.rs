@@ -35,6 +35,7 @@ fn main() {
         equilibrate: Equilibration::Auto,
         lattice: LatticeChoice::Auto,
         record: RecordChoice::None,
+        start: helfand_study::sweep::StartChoice::Lattice,
     };
     let analysis = PlanAnalysis::default();
     let plan = sweep::plan(&[grid], &analysis, vec![]).expect("a valid grid");
@@ -46,7 +47,7 @@ fn main() {
     for rep in 0..2 * reps {
         if rep % 2 == 1 {
             let t0 = thread_cpu_seconds();
-            let result = sweep::run_task(task, &analysis, None, &never)
+            let result = sweep::run_task(task, &analysis, None, None, &never)
                 .expect("the task")
                 .expect("not stopped");
             let t1 = thread_cpu_seconds();

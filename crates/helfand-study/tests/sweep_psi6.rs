@@ -24,6 +24,7 @@ fn grid(nu: f64, lattice: LatticeChoice, equilibrate: Equilibration) -> Grid {
         equilibrate,
         lattice,
         record: RecordChoice::None,
+        start: helfand_study::sweep::StartChoice::Lattice,
     }
 }
 
@@ -45,7 +46,7 @@ fn a_melting_crystal_is_flagged_and_a_fluid_is_not() {
         .tasks
         .iter()
         .map(|t| {
-            sweep::run_task(t, &analysis, None, &never)
+            sweep::run_task(t, &analysis, None, None, &never)
                 .expect("the task runs")
                 .expect("not stopped")
         })

@@ -10,8 +10,8 @@ use clap::{Args, Subcommand};
 use helfand_study::sweep::dir::RunProgress;
 use helfand_study::sweep::slurm;
 use helfand_study::sweep::{
-    self, budget::Budget, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice,
-    RunLength, SweepDir, SweepError, SweepPlan, Task,
+    self, budget::Budget, dir::StartReady, Equilibration, Grid, LatticeChoice, PlanAnalysis,
+    RecordChoice, RunLength, StartChoice, StartJob, SweepDir, SweepError, SweepPlan, Task,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
@@ -55,7 +55,8 @@ pub enum SweepAction {
     /// job arrays, within the cluster's MaxArraySize and job limit).
     Plan(Box<PlanArgs>),
     /// Run one task of DIR (--task I, or $SLURM_ARRAY_TASK_ID), a range (--tasks A..B), a batch
-    /// (--batch K, what a job array element runs) or every unfinished one (--all).
+    /// (--batch K, what a job array element runs) or every unfinished one (--all); a branched
+    /// state's start is made first where missing (or alone: --start-job S).
     Run(RunArgs),
     /// How far DIR is: tasks done, running, failed, not started, and the time left at the
     /// finished tasks' rate.
@@ -82,8 +83,12 @@ pub struct PlanArgs {
 pub struct RunArgs {
     pub dir: PathBuf,
     /// The task index (default: $SLURM_ARRAY_TASK_ID).
-    #[arg(long, conflicts_with_all = ["all", "tasks", "batch"])]
+    #[arg(long, conflicts_with_all = ["all", "tasks", "batch", "start_job"])]
     pub task: Option<usize>,
+    /// Make start S of a plan with branched states (DIR/starts/start-S.json), nothing else; with
+    /// no S, $SLURM_ARRAY_TASK_ID (what an element of DIR/submit.sh's start array runs).
+    #[arg(long, value_name = "S", num_args = 0..=1, default_missing_value = "slurm", conflicts_with_all = ["all", "tasks", "batch"])]
+    pub start_job: Option<String>,
     /// The unfinished tasks with an index from A to B (B not included), in parallel.
     #[arg(long, value_name = "A..B", value_parser = task_range, conflicts_with_all = ["all", "batch"])]
     pub tasks: Option<std::ops::Range<usize>>,
@@ -167,7 +172,7 @@ pub struct SlurmArgs {
 #[derive(Args, Debug, Clone)]
 pub struct GridArgs {
     /// A named grid instead of the flags below: quick or paper (see `helfand reproduce`).
-    #[arg(long, conflicts_with_all = ["n", "nu", "trajectories", "seed", "collisions_per_disk", "time_te", "equilibrate", "lattice", "dt_te", "dt_scan_te"])]
+    #[arg(long, conflicts_with_all = ["n", "nu", "trajectories", "seed", "collisions_per_disk", "time_te", "equilibrate", "lattice", "start", "dt_te", "dt_scan_te"])]
     pub budget: Option<Budget>,
     /// Disk numbers: a comma list, e.g. 169,625.
     #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
@@ -209,6 +214,12 @@ pub struct GridArgs {
     /// triangular.
     #[arg(long, default_value = "auto")]
     pub lattice: String,
+    /// How a state's trajectories start: lattice (each melts its own lattice start), branch (the
+    /// state's lattice equilibrated once by a start job, DIR/starts/; each trajectory branches
+    /// from it with its own Maxwell velocities and decorrelates for a fixed span before it
+    /// measures), or auto: branch at nu >= 0.6, lattice below.
+    #[arg(long, value_name = "HOW", default_value = "auto")]
+    pub start: String,
     /// Keep MCAP recordings in DIR/recordings/: none, first (the first seed of each state) or
     /// all. The analysis never needs them.
     #[arg(long, value_name = "WHICH", default_value = "none")]
@@ -253,7 +264,16 @@ impl GridArgs {
                 bail!("--lattice: unknown lattice '{other}' (expected auto, square or triangular)")
             }
         };
+        let start = match self.start.as_str() {
+            "auto" => StartChoice::Auto,
+            "lattice" => StartChoice::Lattice,
+            "branch" => StartChoice::Branch,
+            other => {
+                bail!("--start: unknown start '{other}' (expected auto, lattice or branch)")
+            }
+        };
         Ok(Grid {
+            start,
             n: crate::grid::parse_n_list(n).map_err(anyhow::Error::msg)?,
             nu: crate::grid::parse_nu_list(nu).map_err(anyhow::Error::msg)?,
             trajectories: self.trajectories,
@@ -479,11 +499,12 @@ pub fn measure_throughput() -> Result<f64> {
         measure_collisions_per_disk: Some(6000.0),
         measure_time_te: None,
         record: false,
+        start: None,
     };
     let never = std::sync::atomic::AtomicBool::new(false);
     let wall = std::time::Instant::now();
     let t0 = crate::shared::cpu_seconds(wall);
-    let r = sweep::run_task(&task, &PlanAnalysis::default(), None, &never)
+    let r = sweep::run_task(&task, &PlanAnalysis::default(), None, None, &never)
         .map_err(crate::args::sweep_error)?
         .expect("a run without a stop flag finishes");
     let seconds = (crate::shared::cpu_seconds(wall) - t0).max(1e-6);
@@ -539,6 +560,9 @@ fn run_command(a: RunArgs) -> Result<ExitCode> {
             ExitCode::SUCCESS
         });
     }
+    if let Some(s) = &a.start_job {
+        return make_start_command(&dir, &plan, s);
+    }
     let index = match a.task {
         Some(i) => i,
         None => match std::env::var("SLURM_ARRAY_TASK_ID") {
@@ -572,6 +596,24 @@ fn run_command(a: RunArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     };
     let stop = crate::shared::stop_flag()?;
+    // a branch's start first, made here under its claim if it is missing
+    if let Some(s) = &task.start {
+        let job = s.job();
+        match dir.ensure_start(job, &stop).map_err(crate::args::sweep_error)? {
+            StartReady::Ready(_) => {}
+            StartReady::Elsewhere => bail!(
+                "task {index} branches from start {} (N = {}, nu = {}), which another `sweep run` is making ({}); run task {index} again when it is done",
+                job.index,
+                job.n,
+                job.nu,
+                dir.start_running_path(job).display()
+            ),
+            StartReady::Interrupted => {
+                eprintln!("interrupted: start {} of task {index} was not made and left no file", job.index);
+                return Ok(ExitCode::from(130));
+            }
+        }
+    }
     match dir
         .run_task(&plan, task, &stop)
         .map_err(crate::args::sweep_error)?
@@ -590,6 +632,63 @@ fn run_command(a: RunArgs) -> Result<ExitCode> {
     }
 }
 
+/// `sweep run DIR --start-job [S]`: makes start S (or $SLURM_ARRAY_TASK_ID's) unless it is there.
+fn make_start_command(dir: &SweepDir, plan: &SweepPlan, s: &str) -> Result<ExitCode> {
+    let index: usize = if s == "slurm" {
+        let v = std::env::var("SLURM_ARRAY_TASK_ID").map_err(|_| {
+            anyhow::anyhow!(
+                "which start? give --start-job S (0..{}) or run inside a Slurm job array (SLURM_ARRAY_TASK_ID)",
+                plan.starts.len().saturating_sub(1)
+            )
+        })?;
+        v.trim()
+            .parse()
+            .with_context(|| format!("SLURM_ARRAY_TASK_ID is '{v}', not a start index"))?
+    } else {
+        s.parse()
+            .map_err(|_| anyhow::anyhow!("--start-job: '{s}' is not a start index"))?
+    };
+    let job: &StartJob = dir
+        .start_job(plan, index)
+        .map_err(crate::args::sweep_error)?;
+    if dir.start(job).map_err(crate::args::sweep_error)?.is_some() {
+        eprintln!(
+            "start {index} is already made: {}",
+            dir.start_path(job).display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    if let Ok(bytes) = job.spec().estimated_memory_bytes() {
+        helfand_study::check_memory(bytes, helfand_study::available_memory_bytes())
+            .map_err(crate::args::memory_hint)?;
+    }
+    let stop = crate::shared::stop_flag()?;
+    match dir
+        .ensure_start(job, &stop)
+        .map_err(crate::args::sweep_error)?
+    {
+        StartReady::Ready(r) => {
+            eprintln!(
+                "start {index} (N = {}, nu = {}): {} collisions in {:.1} s, {}",
+                job.n,
+                job.nu,
+                r.total_collisions,
+                r.wall_seconds,
+                dir.start_path(job).display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        StartReady::Elsewhere => bail!(
+            "start {index} is being made by another `sweep run`: {}",
+            dir.start_running_path(job).display()
+        ),
+        StartReady::Interrupted => {
+            eprintln!("interrupted: start {index} was not made and left no file");
+            Ok(ExitCode::from(130))
+        }
+    }
+}
+
 /// The progress bar of [`run_unfinished`].
 struct Bar {
     dir: PathBuf,
@@ -600,6 +699,14 @@ struct Bar {
 }
 
 impl RunProgress for Bar {
+    fn starts(&self, todo: &[&StartJob]) {
+        eprintln!(
+            "{}: making {} equilibrated starts of branched states first (DIR/starts/)",
+            self.dir.display(),
+            todo.len()
+        );
+    }
+
     fn start(&self, done: usize, todo: &[&Task]) {
         if done > 0 {
             eprintln!(
@@ -672,7 +779,7 @@ fn run_unfinished(
     }
     if ran.elsewhere > 0 {
         eprintln!(
-            "{} tasks were left to another `sweep run` of {} that had claimed or finished them",
+            "{} tasks were left to another `sweep run` of {} that had claimed or finished them (or was making their start)",
             ran.elsewhere,
             dir.display()
         );
@@ -872,6 +979,25 @@ fn status(dir: &Path) -> Result<ExitCode> {
         );
     }
     println!("not started {not_started}");
+    if st.starts > 0 {
+        let started: Vec<usize> = st.starts_started.iter().map(|(i, _)| *i).collect();
+        let failed: Vec<usize> = st.starts_failed.iter().map(|(i, _)| *i).collect();
+        println!(
+            "starts      {} of {} made; {} being made {}; {} failed {}",
+            st.starts_made,
+            st.starts,
+            started.len(),
+            list(&started),
+            failed.len(),
+            list(&failed)
+        );
+        for (i, m) in st.starts_failed.iter().take(5) {
+            println!(
+                "  start {i}: {}",
+                m.error.as_deref().unwrap_or("(no message)")
+            );
+        }
+    }
     match st.task_seconds_left() {
         Some(left) if st.done < st.tasks => {
             let at_once = running.len().max(1);

@@ -13,8 +13,8 @@
 //!   2.3 M collisions/s (80 at the 1 M/s the job array's time limit assumes), meant for Slurm.
 
 use super::{
-    plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength, SweepError,
-    SweepPlan,
+    plan, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength, StartChoice,
+    SweepError, SweepPlan,
 };
 
 /// A named sweep.
@@ -86,6 +86,7 @@ fn grid(n: &[usize], nu: &[f64], trajectories: u32) -> Grid {
         equilibrate: Equilibration::Auto,
         lattice: LatticeChoice::Auto,
         record: RecordChoice::None,
+        start: StartChoice::Auto,
     }
 }
 

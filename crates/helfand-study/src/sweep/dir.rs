@@ -6,12 +6,15 @@
 //!   temporary name and renamed, so a file there is always complete;
 //! * `DIR/summary.json`, `DIR/summary.csv`, `DIR/states/n{N}-nu{NU}.json`: written by
 //!   [`SweepDir::collect`] (and replaced by the next collect: they are derived from the tasks);
+//! * `DIR/starts/start-S.json`: the equilibrated start of a branched state ([`StartResult`],
+//!   made before its tasks, claimed by `start-S.running` as a task is by `task-I.running`);
 //! * `DIR/recordings/`: MCAP recordings when the plan asks; `DIR/slurm/`: the job arrays' logs.
 
 use super::slurm::{Batches, BATCHES_FORMAT};
 use super::{
-    csv_header, csv_row, run_task, state_file_name, summarize, Summary, SweepError, SweepPlan,
-    Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT, TASK_FORMAT,
+    csv_header, csv_row, fingerprint, run_start, run_task, state_file_name, summarize, StartJob,
+    StartResult, Summary, SweepError, SweepPlan, Task, TaskResult, FORMAT_VERSION, PLAN_FORMAT,
+    PLAN_VERSION_BRANCHED, START_FORMAT, START_VERSION, TASK_FORMAT,
 };
 use crate::files::write_replacing;
 use helfand_analysis::Analysis;
@@ -31,6 +34,10 @@ pub struct SweepDir {
 
 /// What [`SweepDir::run_unfinished`] reports as it goes (the command line's progress bar).
 pub trait RunProgress: Sync {
+    /// `todo` start jobs (largest first) are about to be made, before any task.
+    fn starts(&self, _todo: &[&StartJob]) {}
+    /// `job` is made and its file written.
+    fn start_made(&self, _job: &StartJob) {}
     /// `todo` (largest first) are about to run; `done` tasks of the selection were finished before.
     fn start(&self, _done: usize, _todo: &[&Task]) {}
     /// `task` finished and its result is written.
@@ -48,15 +55,19 @@ pub struct RunSummary {
     pub todo: usize,
     /// Tasks this run finished.
     pub ran: usize,
-    /// Tasks left to another process that had claimed or finished them ([`SweepDir::claim`]).
+    /// Tasks left to another process that had claimed or finished them ([`SweepDir::claim`]),
+    /// or whose start another process was making.
     pub elsewhere: usize,
+    /// Start jobs this run made.
+    pub starts_made: usize,
     /// A stop was asked for before every task finished.
     pub interrupted: bool,
     /// Wall time of this run, s.
     pub wall_seconds: f64,
 }
 
-/// A task claimed by this process ([`SweepDir::claim`]); the lock file goes when it is dropped.
+/// A task or start claimed by this process ([`SweepDir::claim`]); the lock file goes when it is
+/// dropped.
 #[derive(Debug)]
 pub struct TaskLock(PathBuf);
 
@@ -64,6 +75,26 @@ impl Drop for TaskLock {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.0);
     }
+}
+
+/// A start asked for by [`SweepDir::ensure_start`].
+#[derive(Debug)]
+pub enum StartReady {
+    /// Its file was there, or has just been made.
+    Ready(Box<StartResult>),
+    /// Another living process holds its claim and is making it.
+    Elsewhere,
+    /// The stop flag was set while it was being made (nothing written).
+    Interrupted,
+}
+
+/// What [`SweepDir::make_starts`] did.
+#[derive(Debug, Default)]
+struct StartsMade {
+    made: usize,
+    elsewhere: Vec<usize>,
+    interrupted: bool,
+    error: Option<SweepError>,
 }
 
 /// What [`SweepDir::collect`] did.
@@ -135,8 +166,16 @@ pub struct Status {
     pub done_collisions: f64,
     /// Task-seconds of the finished tasks.
     pub done_task_seconds: f64,
-    /// Estimated collisions of the unfinished tasks ([`Task::estimated_collisions`]).
+    /// Estimated collisions of the unfinished tasks ([`Task::estimated_collisions`]) and starts.
     pub left_collisions: f64,
+    /// Start jobs in the plan.
+    pub starts: usize,
+    /// Start jobs with a (current) start file.
+    pub starts_made: usize,
+    /// Start jobs being made (their marker).
+    pub starts_started: Vec<(usize, Marker)>,
+    /// Start jobs that failed (the marker with the error).
+    pub starts_failed: Vec<(usize, Marker)>,
 }
 
 impl Status {
@@ -197,6 +236,28 @@ impl SweepDir {
     /// `DIR/tasks/task-I.failed`: why the task failed ([`Marker`] with its error).
     pub fn failed_path(&self, task: &Task) -> PathBuf {
         self.tasks_dir().join(format!("task-{}.failed", task.index))
+    }
+
+    /// `DIR/starts/`.
+    pub fn starts_dir(&self) -> PathBuf {
+        self.path.join("starts")
+    }
+
+    /// `DIR/starts/start-S.json`.
+    pub fn start_path(&self, job: &StartJob) -> PathBuf {
+        self.starts_dir().join(job.file_name())
+    }
+
+    /// `DIR/starts/start-S.running`: who makes the start, and its claim.
+    pub fn start_running_path(&self, job: &StartJob) -> PathBuf {
+        self.starts_dir()
+            .join(format!("start-{}.running", job.index))
+    }
+
+    /// `DIR/starts/start-S.failed`: why making the start failed.
+    pub fn start_failed_path(&self, job: &StartJob) -> PathBuf {
+        self.starts_dir()
+            .join(format!("start-{}.failed", job.index))
     }
 
     /// `DIR/batches.json`: the plan's batches for Slurm ([`Batches`]).
@@ -319,10 +380,32 @@ impl SweepDir {
         };
         let plan: SweepPlan =
             serde_json::from_str(&text).map_err(|e| bad(format!("not a sweep plan: {e}")))?;
-        if plan.format != PLAN_FORMAT || plan.version != FORMAT_VERSION {
+        // version 1: lattice starts only; 2: with start jobs (branched states)
+        let version_ok = match plan.version {
+            FORMAT_VERSION => plan.starts.is_empty(),
+            PLAN_VERSION_BRANCHED => true,
+            _ => false,
+        };
+        if plan.format != PLAN_FORMAT || !version_ok {
             return Err(bad(format!(
-                "is {} version {}, not {PLAN_FORMAT} version {FORMAT_VERSION}",
-                plan.format, plan.version
+                "is {} version {}{}, not {PLAN_FORMAT} version {FORMAT_VERSION} or {PLAN_VERSION_BRANCHED}",
+                plan.format,
+                plan.version,
+                if plan.version == FORMAT_VERSION { " with start jobs" } else { "" }
+            )));
+        }
+        if let Some((i, j)) = plan.starts.iter().enumerate().find(|(i, j)| j.index != *i) {
+            return Err(bad(format!("start {i} is malformed (index {})", j.index)));
+        }
+        if let Some(t) = plan.tasks.iter().find(|t| {
+            t.start
+                .as_ref()
+                .is_some_and(|s| plan.starts.get(s.job().index) != Some(s.job()))
+        }) {
+            return Err(bad(format!(
+                "task {} branches from a start that is not the plan's start {}",
+                t.index,
+                t.start.as_ref().map_or(0, |s| s.job().index)
             )));
         }
         if let Some((i, t)) = plan.tasks.iter().enumerate().find(|(i, t)| t.index != *i) {
@@ -354,6 +437,161 @@ impl SweepDir {
             path: self.plan_path(),
             tasks: plan.tasks.len(),
         })
+    }
+
+    /// The start job `index` of `plan`.
+    pub fn start_job<'p>(
+        &self,
+        plan: &'p SweepPlan,
+        index: usize,
+    ) -> Result<&'p StartJob, SweepError> {
+        plan.starts
+            .get(index)
+            .ok_or_else(|| SweepError::NoSuchStart {
+                index,
+                path: self.plan_path(),
+                starts: plan.starts.len(),
+            })
+    }
+
+    /// The made start of `job`, if DIR/starts holds one for exactly this job (one of another job,
+    /// from an earlier plan replaced with force, is not made). A file that does not parse, is of
+    /// another format or version, or whose configuration does not match its fingerprint is an
+    /// error naming it.
+    pub fn start(&self, job: &StartJob) -> Result<Option<StartResult>, SweepError> {
+        let path = self.start_path(job);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => {
+                return Err(SweepError::Io {
+                    action: "read",
+                    path,
+                    source,
+                })
+            }
+        };
+        let bad = |message: String| SweepError::BadStart {
+            path: path.clone(),
+            start: job.index,
+            message,
+        };
+        // the header first, so a future version is named as such rather than as a parse error
+        #[derive(serde::Deserialize)]
+        struct Header {
+            format: String,
+            version: u32,
+            #[serde(default)]
+            helfand_version: String,
+        }
+        let header: Header =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not a sweep start: {e}")))?;
+        if header.format != START_FORMAT || header.version != START_VERSION {
+            return Err(bad(format!(
+                "it is {} version {} (written by helfand {}); this helfand reads {START_FORMAT} version {START_VERSION}",
+                header.format, header.version, header.helfand_version
+            )));
+        }
+        let start: StartResult =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not a sweep start: {e}")))?;
+        if start.job != *job {
+            return Ok(None);
+        }
+        let c = &start.configuration;
+        if c.positions.len() != job.n || c.images.len() != job.n || c.velocities.len() != job.n {
+            return Err(bad(format!(
+                "it holds {} positions, {} images and {} velocities for N = {}",
+                c.positions.len(),
+                c.images.len(),
+                c.velocities.len(),
+                job.n
+            )));
+        }
+        if fingerprint(c) != start.fingerprint {
+            return Err(bad(
+                "its configuration does not match its fingerprint (edited or damaged)".into(),
+            ));
+        }
+        Ok(Some(start))
+    }
+
+    /// Makes `job`'s start and writes it atomically (a stale file of another job is replaced);
+    /// `Ok(None)` if `stop` was set before it was made. The caller holds its claim
+    /// ([`Self::claim_start`]).
+    pub fn make_start(
+        &self,
+        job: &StartJob,
+        stop: &AtomicBool,
+    ) -> Result<Option<StartResult>, SweepError> {
+        Self::create_dir(&self.starts_dir())?;
+        let marker = Marker::here();
+        let _ = std::fs::remove_file(self.start_failed_path(job));
+        let made = match run_start(job, stop) {
+            Ok(Some(m)) => m,
+            Ok(None) => return Ok(None),
+            Err(e) => {
+                let failed = Marker {
+                    error: Some(e.to_string()),
+                    ..marker
+                };
+                let _ = Self::write_text(
+                    &self.start_failed_path(job),
+                    &serde_json::to_string(&failed).expect("a marker serializes"),
+                );
+                return Err(e);
+            }
+        };
+        let text = serde_json::to_string(&made).expect("a start serializes");
+        Self::write_text(&self.start_path(job), &text)?;
+        Ok(Some(made))
+    }
+
+    /// The start of `job`, made here if it is missing: [`Ready`](StartReady::Ready) with it,
+    /// [`Elsewhere`](StartReady::Elsewhere) when another living process holds its claim, or
+    /// [`Interrupted`](StartReady::Interrupted).
+    pub fn ensure_start(
+        &self,
+        job: &StartJob,
+        stop: &AtomicBool,
+    ) -> Result<StartReady, SweepError> {
+        if let Some(s) = self.start(job)? {
+            return Ok(StartReady::Ready(Box::new(s)));
+        }
+        let Some(lock) = self.claim_start(job)? else {
+            return Ok(StartReady::Elsewhere);
+        };
+        // made by another process between the look and the claim
+        if let Some(s) = self.start(job)? {
+            return Ok(StartReady::Ready(Box::new(s)));
+        }
+        let made = self.make_start(job, stop)?;
+        drop(lock);
+        Ok(match made {
+            Some(s) => StartReady::Ready(Box::new(s)),
+            None => StartReady::Interrupted,
+        })
+    }
+
+    /// The start jobs of `tasks` without a start file, each once, in plan order.
+    pub fn missing_starts<'p>(
+        &self,
+        plan: &'p SweepPlan,
+        tasks: &[&Task],
+    ) -> Result<Vec<&'p StartJob>, SweepError> {
+        let mut wanted: Vec<usize> = tasks
+            .iter()
+            .filter_map(|t| t.start.as_ref().map(|s| s.job().index))
+            .collect();
+        wanted.sort_unstable();
+        wanted.dedup();
+        let mut missing = Vec::new();
+        for i in wanted {
+            let job = self.start_job(plan, i)?;
+            if self.start(job)?.is_none() {
+                missing.push(job);
+            }
+        }
+        Ok(missing)
     }
 
     /// The finished result of `task`, if DIR/tasks holds one for exactly this task. A result of a
@@ -398,8 +636,18 @@ impl SweepDir {
     /// (killed: its /proc entry is missing) is stale and taken over; one of another host cannot
     /// be checked from here and counts as held (`sweep status` lists it with its host and job).
     pub fn claim(&self, task: &Task) -> Result<Option<TaskLock>, SweepError> {
-        let path = self.running_path(task);
         Self::create_dir(&self.tasks_dir())?;
+        Self::claim_path(self.running_path(task))
+    }
+
+    /// Claims the start `job` for this process (`starts/start-S.running`), as [`Self::claim`]
+    /// does a task.
+    pub fn claim_start(&self, job: &StartJob) -> Result<Option<TaskLock>, SweepError> {
+        Self::create_dir(&self.starts_dir())?;
+        Self::claim_path(self.start_running_path(job))
+    }
+
+    fn claim_path(path: PathBuf) -> Result<Option<TaskLock>, SweepError> {
         let marker = serde_json::to_string(&Marker::here()).expect("a marker serializes");
         for _ in 0..2 {
             match std::fs::File::options()
@@ -458,9 +706,22 @@ impl SweepDir {
         } else {
             None
         };
+        // a branch needs its start's file (the runners make it first: [`Self::ensure_start`])
+        let start = match &task.start {
+            Some(s) => {
+                let job = s.job();
+                let start = self.start(job)?.ok_or_else(|| SweepError::StartMissing {
+                    task: task.index,
+                    start: job.index,
+                    path: self.start_path(job),
+                })?;
+                Some(start)
+            }
+            None => None,
+        };
         let marker = Marker::here();
         let _ = std::fs::remove_file(self.failed_path(task));
-        let result = match run_task(task, &plan.analysis, recording, stop) {
+        let result = match run_task(task, &plan.analysis, recording, start.as_ref(), stop) {
             Ok(r) => r,
             Err(e) => {
                 let failed = Marker {
@@ -530,11 +791,44 @@ impl SweepDir {
             todo: todo.len(),
             ran: 0,
             elsewhere: 0,
+            starts_made: 0,
             interrupted: false,
             wall_seconds: 0.0,
         };
+        let started = Instant::now();
+        // the starts the unfinished tasks branch from, first (in parallel, as tasks are)
+        let mut missing = self.missing_starts(plan, &todo)?;
+        if !missing.is_empty() {
+            missing.sort_by(|a, b| {
+                b.estimated_collisions()
+                    .total_cmp(&a.estimated_collisions())
+            });
+            progress.starts(&missing);
+            let made = self.make_starts(&missing, jobs, stop, progress);
+            summary.starts_made = made.made;
+            if let Some(e) = made.error {
+                return Err(SweepError::Stopped {
+                    ran: 0,
+                    source: Box::new(e),
+                });
+            }
+            if made.interrupted {
+                summary.interrupted = true;
+                summary.wall_seconds = started.elapsed().as_secs_f64();
+                return Ok(summary);
+            }
+            // tasks whose start another process is making are left to it
+            let before = todo.len();
+            todo.retain(|t| {
+                t.start
+                    .as_ref()
+                    .is_none_or(|s| !made.elsewhere.contains(&s.job().index))
+            });
+            summary.elsewhere = before - todo.len();
+        }
         progress.start(already_done, &todo);
         if todo.is_empty() {
+            summary.wall_seconds = started.elapsed().as_secs_f64();
             return Ok(summary);
         }
         todo.sort_by(|a, b| {
@@ -549,7 +843,6 @@ impl SweepDir {
             )
             .map_err(|source| SweepError::Memory { jobs, source })?;
         }
-        let started = Instant::now();
         // one worker per job, each taking the next task of the list (largest first) when it is
         // free: a parallel iterator would split the list in halves and start one worker mid-list
         let next = AtomicUsize::new(0);
@@ -611,9 +904,48 @@ impl SweepDir {
                 source: Box::new(e),
             });
         }
-        summary.elsewhere = elsewhere.into_inner();
+        summary.elsewhere += elsewhere.into_inner();
         summary.interrupted = summary.ran + summary.elsewhere < summary.todo;
         Ok(summary)
+    }
+
+    /// Makes the start `jobs`, `parallel` at once, each under its claim; a start another process
+    /// claimed is left to it (listed in `elsewhere`).
+    fn make_starts(
+        &self,
+        todo: &[&StartJob],
+        parallel: usize,
+        stop: &AtomicBool,
+        progress: &dyn RunProgress,
+    ) -> StartsMade {
+        let next = AtomicUsize::new(0);
+        let out = Mutex::new(StartsMade::default());
+        std::thread::scope(|scope| {
+            for _ in 0..parallel.clamp(1, todo.len().max(1)) {
+                scope.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&job) = todo.get(i) else { break };
+                    if stop.load(Ordering::Relaxed) {
+                        out.lock().expect("starts lock").interrupted = true;
+                        break;
+                    }
+                    let r = self.ensure_start(job, stop);
+                    let mut out = out.lock().expect("starts lock");
+                    match r {
+                        Ok(StartReady::Ready(_)) => {
+                            out.made += 1;
+                            progress.start_made(job);
+                        }
+                        Ok(StartReady::Elsewhere) => out.elsewhere.push(job.index),
+                        Ok(StartReady::Interrupted) => out.interrupted = true,
+                        Err(e) => {
+                            out.error.get_or_insert(e);
+                        }
+                    }
+                });
+            }
+        });
+        out.into_inner().expect("starts lock")
     }
 
     /// Reads every finished task of `plan`, writes summary.json, summary.csv and states/ (the
@@ -690,6 +1022,10 @@ impl SweepDir {
             done_collisions: 0.0,
             done_task_seconds: 0.0,
             left_collisions: 0.0,
+            starts: plan.starts.len(),
+            starts_made: 0,
+            starts_started: Vec::new(),
+            starts_failed: Vec::new(),
         };
         let marker = |path: &Path| -> Option<Marker> {
             serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
@@ -708,6 +1044,19 @@ impl SweepDir {
                     } else if let Some(m) = marker(&self.failed_path(task)) {
                         status.failed.push((task.index, m));
                     }
+                }
+            }
+        }
+        for job in &plan.starts {
+            // a damaged start file counts as not made (running a task names it)
+            if matches!(self.start(job), Ok(Some(_))) {
+                status.starts_made += 1;
+            } else {
+                status.left_collisions += job.estimated_collisions();
+                if let Some(m) = marker(&self.start_running_path(job)) {
+                    status.starts_started.push((job.index, m));
+                } else if let Some(m) = marker(&self.start_failed_path(job)) {
+                    status.starts_failed.push((job.index, m));
                 }
             }
         }
@@ -733,6 +1082,7 @@ mod tests {
             equilibrate: Equilibration::CollisionsPerDisk(0.0),
             lattice: LatticeChoice::Square,
             record: RecordChoice::None,
+            start: crate::sweep::StartChoice::Lattice,
         };
         let mut p = plan(&[grid], &PlanAnalysis::default(), vec![]).unwrap();
         let dir = SweepDir::new(

@@ -17,13 +17,18 @@ pub mod dir;
 mod drift;
 mod order_drift;
 pub mod slurm;
+pub mod start;
 mod summary;
 mod task;
 
 pub use dir::{SweepDir, TaskLock};
+pub use start::{
+    fingerprint, run_start, start_check_te, StartChoice, StartJob, StartRecord, StartResult,
+    TaskStart, BRANCH_DECORRELATE_PER_DISK, BRANCH_FROM_NU, START_FORMAT, START_VERSION,
+};
 pub use summary::{
-    csv_header, csv_row, state_file_name, strain_of, summarize, StateSummary, Strain, Summary,
-    STRAIN_SE,
+    csv_header, csv_row, state_file_name, strain_of, summarize, StateStart, StateSummary, Strain,
+    Summary, STRAIN_SE,
 };
 pub use task::{run_task, TaskResult};
 
@@ -48,8 +53,11 @@ pub const PLAN_FORMAT: &str = "helfand-sweep-plan";
 pub const TASK_FORMAT: &str = "helfand-sweep-task";
 /// `format` of summary.json.
 pub const SUMMARY_FORMAT: &str = "helfand-sweep-summary";
-/// Version of all three formats.
+/// Version of all three formats (a plan without start jobs included).
 pub const FORMAT_VERSION: u32 = 1;
+/// Version of a plan with start jobs (branched states): a helfand that reads only version 1
+/// refuses it instead of running its branched tasks as lattice starts.
+pub const PLAN_VERSION_BRANCHED: u32 = 2;
 /// The helfand version that wrote a file.
 pub const HELFAND_VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -263,6 +271,62 @@ pub enum SweepError {
         #[source]
         source: crate::MemoryError,
     },
+    /// A start job's run failed.
+    #[error("start {start} (N = {n}, nu = {nu}): {source}")]
+    Start {
+        /// The start's index.
+        start: usize,
+        /// Disks.
+        n: usize,
+        /// Packing fraction.
+        nu: f64,
+        /// Why.
+        #[source]
+        source: RunError,
+    },
+    /// A branched task's start file is missing (or made for another start job).
+    #[error("task {task} branches from start {start}, whose file {} is missing; make it with `helfand sweep run DIR --start-job {start}` (or `--all`)", path.display())]
+    StartMissing {
+        /// The task index.
+        task: usize,
+        /// The start's index.
+        start: usize,
+        /// The start file.
+        path: PathBuf,
+    },
+    /// A start file that does not parse, is of another version, or whose configuration does not
+    /// match its fingerprint (starts are renamed into place whole, so it was edited or damaged).
+    #[error("{} is not a usable start: {message}; delete it to remake start {start}", path.display())]
+    BadStart {
+        /// The start file.
+        path: PathBuf,
+        /// The start's index.
+        start: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A start index outside the plan.
+    #[error("start {index} is not in {} ({starts} starts{})", path.display(), if *starts == 0 { String::new() } else { format!(": 0..{}", starts - 1) })]
+    NoSuchStart {
+        /// The index asked for.
+        index: usize,
+        /// The plan's path.
+        path: PathBuf,
+        /// Starts in the plan.
+        starts: usize,
+    },
+    /// Another process is making a start this run needs.
+    #[error("start {start} (N = {n}, nu = {nu}) is being made by another `sweep run` ({}); run again when it is done", path.display())]
+    StartElsewhere {
+        /// The start's index.
+        start: usize,
+        /// Disks.
+        n: usize,
+        /// Packing fraction.
+        nu: f64,
+        /// Its claim.
+        path: PathBuf,
+    },
     /// Running stopped at an error; the tasks finished before it are kept.
     #[error("{ran} tasks finished and were kept: {source}")]
     Stopped {
@@ -339,6 +403,10 @@ pub struct Grid {
     pub lattice: LatticeChoice,
     /// Which tasks are recorded.
     pub record: RecordChoice,
+    /// How its states start: a lattice per task, or branches of one equilibrated start
+    /// ([`start`]); a plan written before branching has lattice starts.
+    #[serde(default = "start::lattice_start")]
+    pub start: StartChoice,
 }
 
 /// Analysis options of every task (the rest are [`AnalysisOptions::default`]).
@@ -404,6 +472,11 @@ pub struct Task {
     pub measure_time_te: Option<f64>,
     /// Keep an MCAP recording of this task.
     pub record: bool,
+    /// `None`: the task melts its own lattice (`lattice`, `seed`) for `equilibrate_per_disk`
+    /// collisions per disk. A branch: it starts from its state's start job instead, and
+    /// `equilibrate_per_disk` is the decorrelation span after the fresh velocities.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<TaskStart>,
 }
 
 impl Task {
@@ -477,6 +550,10 @@ pub struct SweepPlan {
     pub analysis: PlanAnalysis,
     /// The tasks, in (N, ν, seed) order.
     pub tasks: Vec<Task>,
+    /// The start jobs of the branched states, in state order (none: every task melts its own
+    /// lattice, and the plan is version 1 as before branching).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub starts: Vec<StartJob>,
 }
 
 impl SweepPlan {
@@ -486,6 +563,7 @@ impl SweepPlan {
             && self.budget == other.budget
             && self.analysis == other.analysis
             && self.tasks == other.tasks
+            && self.starts == other.starts
     }
 
     /// The command lines that make this sweep's summary, with DIR for its directory: written
@@ -524,6 +602,7 @@ impl SweepPlan {
                 RecordChoice::First => " --record first",
                 RecordChoice::All => " --record all",
             };
+            plan += &format!(" --start {}", g.start.name());
             plan += &format!(
                 " --dt {} --dt-scan {}",
                 self.analysis.dt_te,
@@ -536,6 +615,12 @@ impl SweepPlan {
                 )
             );
             plans.push(plan);
+        }
+        if !self.starts.is_empty() {
+            plans.push(format!(
+                "helfand sweep run DIR --start-job S   (S = 0..{}, each once, before the tasks)",
+                self.starts.len() - 1
+            ));
         }
         plans.extend([
             format!(
@@ -567,8 +652,9 @@ pub fn plan(
         });
     }
     let mut tasks = Vec::new();
+    let mut starts = Vec::new();
     for grid in grids {
-        plan_grid(grid, &mut tasks)?;
+        plan_grid(grid, &mut tasks, &mut starts)?;
     }
     if tasks.is_empty() {
         return Err(SweepError::EmptyGrid);
@@ -585,17 +671,26 @@ pub fn plan(
     }
     Ok(SweepPlan {
         format: PLAN_FORMAT.into(),
-        version: FORMAT_VERSION,
+        version: if starts.is_empty() {
+            FORMAT_VERSION
+        } else {
+            PLAN_VERSION_BRANCHED
+        },
         helfand_version: HELFAND_VERSION.into(),
         command_line,
         budget: None,
         grids: grids.to_vec(),
         analysis: analysis.clone(),
         tasks,
+        starts,
     })
 }
 
-fn plan_grid(grid: &Grid, tasks: &mut Vec<Task>) -> Result<(), SweepError> {
+fn plan_grid(
+    grid: &Grid,
+    tasks: &mut Vec<Task>,
+    starts: &mut Vec<StartJob>,
+) -> Result<(), SweepError> {
     if grid.n.is_empty() || grid.nu.is_empty() {
         return Err(SweepError::EmptyGrid);
     }
@@ -643,6 +738,23 @@ fn plan_grid(grid: &Grid, tasks: &mut Vec<Task>) -> Result<(), SweepError> {
                 Equilibration::Auto => auto_equilibrate_per_disk(nu, box_size),
                 Equilibration::CollisionsPerDisk(c) => c,
             };
+            // a branched state: its lattice equilibrated once by the start job, each task a branch
+            // that decorrelates for BRANCH_DECORRELATE_PER_DISK before it measures
+            let (start, task_equilibrate_per_disk) = if grid.start.branches(nu) {
+                let job = StartJob {
+                    index: starts.len(),
+                    n,
+                    nu,
+                    lattice,
+                    seed: grid.seed,
+                    equilibrate_per_disk,
+                    check_te: start_check_te(equilibrate_per_disk),
+                };
+                starts.push(job.clone());
+                (Some(TaskStart::Branch { job }), BRANCH_DECORRELATE_PER_DISK)
+            } else {
+                (None, equilibrate_per_disk)
+            };
             for k in 0..grid.trajectories as u64 {
                 tasks.push(Task {
                     index: tasks.len(),
@@ -650,7 +762,7 @@ fn plan_grid(grid: &Grid, tasks: &mut Vec<Task>) -> Result<(), SweepError> {
                     nu,
                     seed: grid.seed + k,
                     lattice,
-                    equilibrate_per_disk,
+                    equilibrate_per_disk: task_equilibrate_per_disk,
                     measure_collisions_per_disk,
                     measure_time_te,
                     record: match grid.record {
@@ -658,6 +770,7 @@ fn plan_grid(grid: &Grid, tasks: &mut Vec<Task>) -> Result<(), SweepError> {
                         RecordChoice::First => k == 0,
                         RecordChoice::All => true,
                     },
+                    start: start.clone(),
                 });
             }
         }
@@ -724,6 +837,7 @@ mod tests {
             equilibrate: Equilibration::Auto,
             lattice: LatticeChoice::Auto,
             record: RecordChoice::First,
+            start: StartChoice::Lattice,
         }
     }
 
@@ -743,6 +857,84 @@ mod tests {
         assert!(p.tasks.iter().all(|t| t.index < 8));
         assert!(square_reach(64) > 0.785 && square_reach(60) < 0.785);
         assert_eq!(auto_lattice(60, 0.77), Lattice::Triangular);
+    }
+
+    #[test]
+    fn dense_states_branch_from_one_start_and_a_lattice_plan_is_written_as_before() {
+        let mut g = grid();
+        g.nu = vec![0.3, 0.65];
+        g.start = StartChoice::Auto;
+        let p = plan(&[g.clone()], &PlanAnalysis::default(), vec![]).unwrap();
+        assert_eq!(p.version, PLAN_VERSION_BRANCHED);
+        // one start per dense state (N = 64 and 100 at ν = 0.65), none below BRANCH_FROM_NU
+        assert_eq!(p.starts.len(), 2);
+        for t in &p.tasks {
+            match &t.start {
+                Some(TaskStart::Branch { job }) => {
+                    assert!(t.nu >= BRANCH_FROM_NU);
+                    assert_eq!((job.n, job.nu), (t.n, t.nu));
+                    assert_eq!(p.starts[job.index], *job);
+                    // the start equilibrates as a lattice task did; the task only decorrelates
+                    let b = job.config().box_size().unwrap();
+                    assert_eq!(job.equilibrate_per_disk, auto_equilibrate_per_disk(t.nu, b));
+                    assert_eq!(t.equilibrate_per_disk, BRANCH_DECORRELATE_PER_DISK);
+                    assert!(job.check_te >= start::START_CHECK_MIN_TE);
+                }
+                None => assert!(t.nu < BRANCH_FROM_NU, "{}", t.nu),
+            }
+        }
+        // the same grid with lattice starts: version 1, and its JSON has no start anywhere
+        g.start = StartChoice::Lattice;
+        let l = plan(&[g.clone()], &PlanAnalysis::default(), vec![]).unwrap();
+        assert_eq!(l.version, FORMAT_VERSION);
+        assert!(l.starts.is_empty() && l.tasks.iter().all(|t| t.start.is_none()));
+        let json = serde_json::to_value(&l.tasks).unwrap();
+        assert!(!json.to_string().contains("\"start\""), "{json}");
+        // below the threshold auto is the lattice start, task for task
+        g.nu = vec![0.3];
+        let lattice = plan(&[g.clone()], &PlanAnalysis::default(), vec![]).unwrap();
+        g.start = StartChoice::Auto;
+        let auto = plan(&[g], &PlanAnalysis::default(), vec![]).unwrap();
+        assert_eq!(lattice.tasks, auto.tasks);
+        assert_eq!(auto.version, FORMAT_VERSION);
+        // a plan of the task list before branching (no start fields) reads as lattice starts
+        let mut old = serde_json::to_value(&lattice).unwrap();
+        for g in old["grids"].as_array_mut().unwrap() {
+            g.as_object_mut().unwrap().remove("start");
+        }
+        let old: SweepPlan = serde_json::from_value(old).unwrap();
+        assert_eq!(old.grids[0].start, StartChoice::Lattice);
+        assert_eq!(old.tasks, lattice.tasks);
+    }
+
+    #[test]
+    fn the_quick_budget_branches_its_dense_states() {
+        let p = budget::budget_plan(budget::Budget::Quick, vec![]).unwrap();
+        let dense: Vec<(usize, f64)> = p
+            .tasks
+            .iter()
+            .filter(|t| t.nu >= BRANCH_FROM_NU)
+            .map(|t| (t.n, t.nu))
+            .collect();
+        assert!(!dense.is_empty());
+        let mut states = dense.clone();
+        states.dedup();
+        // one start per dense state, every dense task a branch of its state's start
+        assert_eq!(p.starts.len(), states.len());
+        for t in &p.tasks {
+            let branched = t.start.is_some();
+            assert_eq!(
+                branched,
+                t.nu >= BRANCH_FROM_NU,
+                "N = {}, nu = {}",
+                t.n,
+                t.nu
+            );
+            if let Some(s) = &t.start {
+                assert_eq!((s.job().n, s.job().nu), (t.n, t.nu));
+            }
+        }
+        assert!(p.commands()[0].contains("--budget quick"));
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! The summary of a sweep's finished tasks (DIR/summary.json, summary.csv, states/): made by
 //! [`summarize`], read back by [`Summary::read`] (the fits, figures and report read only this).
 
+use super::start::drift_of_one;
 use super::{
     drift_of, square_reach, Drift, Psi6Halves, SweepError, SweepPlan, Task, TaskResult, ZHalves,
     FORMAT_VERSION, HELFAND_VERSION, SUMMARY_FORMAT,
@@ -39,6 +40,34 @@ pub struct StateSummary {
     /// before the check, or with one trajectory).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strain: Option<Strain>,
+    /// How the state was started (`None` in a summary written before branching, whose states all
+    /// melted a lattice per trajectory).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<StateStart>,
+}
+
+/// How a state's trajectories started (summary.json's `start`, tagged by `kind`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StateStart {
+    /// Each trajectory melted its own lattice start (`lattice` of the state).
+    Lattice {
+        /// Its equilibration, collisions per disk.
+        equilibrate_per_disk: f64,
+    },
+    /// The trajectories branch from one equilibrated start ([`super::start`]).
+    Branch {
+        /// The start's equilibration of its lattice, collisions per disk.
+        start_equilibrate_per_disk: f64,
+        /// The start's check phase, t_E.
+        start_check_te: f64,
+        /// The Z and Ψ₆ drift between the halves of the start's check phase (one trajectory).
+        start_drift: Option<Drift>,
+        /// The configuration's fingerprint (every trajectory's, or the note says otherwise).
+        start_fingerprint: u64,
+        /// Each branch's decorrelation span after its fresh velocities, collisions per disk.
+        branch_per_disk: f64,
+    },
 }
 
 /// An isotropic fluid has P_xx = P_yy and P_xy = 0; a start that froze into a strained crystal
@@ -291,6 +320,56 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
             st.normal_difference, st.normal_difference_stderr, st.shear, st.shear_stderr
         ));
     }
+    let start = match &first.start {
+        None => StateStart::Lattice {
+            equilibrate_per_disk: first.equilibrate_per_disk,
+        },
+        Some(s) => {
+            let job = s.job();
+            let records: Vec<_> = done.iter().filter_map(|r| r.start.as_ref()).collect();
+            let mut prints: Vec<u64> = records.iter().map(|r| r.fingerprint).collect();
+            prints.sort_unstable();
+            prints.dedup();
+            let record = records.first();
+            let start_drift = record
+                .and_then(|r| r.z_halves.map(|z| (z, r.psi6_halves)))
+                .and_then(|(z, p)| drift_of_one(z, p, first.n));
+            notes.push(format!(
+                "note: branched: the {} trajectories start from one equilibrated start (the {} lattice, {} collisions per disk, then a {} t_E check), each with its own Maxwell velocities and {} collisions per disk before it measures; they share the start's structure beyond what that span decorrelates (VALIDATION.md, \"Branched dense states\")",
+                done.len(),
+                job.lattice.name(),
+                job.equilibrate_per_disk,
+                job.check_te,
+                first.equilibrate_per_disk
+            ));
+            if let Some(d) = &start_drift {
+                if d.z_drifts || d.psi6_drifts {
+                    notes.push(format!(
+                        "note: the start drifted in its check phase (Z {:.5} then {:.5}{}): its equilibration was not enough; equilibrate longer (--equilibrate)",
+                        d.z_first_half,
+                        d.z_second_half,
+                        match (d.psi6_first_half, d.psi6_second_half) {
+                            (Some(a), Some(b)) => format!(", Ψ₆ {a:.4} then {b:.4}"),
+                            _ => String::new(),
+                        }
+                    ));
+                }
+            }
+            if prints.len() > 1 || records.len() < done.len() {
+                notes.push(format!(
+                    "note: the trajectories branched from {} different start configurations (a start remade by another helfand build?); they are not branches of one start",
+                    prints.len().max(1) + usize::from(records.len() < done.len())
+                ));
+            }
+            StateStart::Branch {
+                start_equilibrate_per_disk: job.equilibrate_per_disk,
+                start_check_te: job.check_te,
+                start_drift,
+                start_fingerprint: record.map_or(0, |r| r.fingerprint),
+                branch_per_disk: first.equilibrate_per_disk,
+            }
+        }
+    };
     if first.lattice == Lattice::Triangular {
         notes.push(format!(
             "note: started from a triangular crystal in its commensurate box (nu {} is at or above the square lattice's reach {:.6} for N = {}, or --lattice triangular)",
@@ -315,6 +394,7 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
         drift,
         notes,
         strain,
+        start: Some(start),
     })
 }
 

@@ -1,10 +1,10 @@
 //! One task run and its result (DIR/tasks/task-I.json).
 
 use super::{
-    PlanAnalysis, Psi6Halves, Psi6HalvesObserver, SweepError, Task, ZHalves, ZHalvesObserver,
-    FORMAT_VERSION, HELFAND_VERSION, TASK_FORMAT,
+    PlanAnalysis, Psi6Halves, Psi6HalvesObserver, StartRecord, StartResult, SweepError, Task,
+    ZHalves, ZHalvesObserver, FORMAT_VERSION, HELFAND_VERSION, TASK_FORMAT,
 };
-use crate::run_one;
+use crate::{run_one, RunStart};
 use helfand_analysis::{Analysis, ReplayObserver};
 use helfand_engine::StopOnFlag;
 use helfand_record::RecordOptions;
@@ -31,7 +31,10 @@ pub struct TaskResult {
     /// before the Ψ₆ check, which still collect (their state gets no Ψ₆ check).
     #[serde(default)]
     pub psi6_halves: Option<Psi6Halves>,
-    /// Collisions of both phases.
+    /// The start a branched task branched from (`None`: a lattice start).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<StartRecord>,
+    /// Collisions of both phases (a branch's own: not its start's).
     pub total_collisions: u64,
     /// Wall time of the run (engine + analysis); not carried into the summary, which must not
     /// depend on the machine.
@@ -40,14 +43,32 @@ pub struct TaskResult {
 
 /// Runs one task: the engine feeds the analysis and the Z- and Ψ₆-halves checks directly; a
 /// recording is kept at `recording` if given (an existing file there, left by an unfinished
-/// earlier attempt of the task, is replaced). `Ok(None)` when `stop` was set before the task finished.
+/// earlier attempt of the task, is replaced). A branched task (`task.start`) needs the start it
+/// branches from (its job must be the task's). `Ok(None)` when `stop` was set before the task
+/// finished.
 pub fn run_task(
     task: &Task,
     analysis: &PlanAnalysis,
     recording: Option<PathBuf>,
+    start: Option<&StartResult>,
     stop: &AtomicBool,
 ) -> Result<Option<TaskResult>, SweepError> {
     let mut spec = task.spec();
+    let start = match (&task.start, start) {
+        (None, _) => None,
+        (Some(s), Some(made)) if made.job == *s.job() => {
+            let snapshot = made.configuration.snapshot();
+            spec = spec.starting_from(RunStart::Branch(Box::new(snapshot)));
+            Some(made)
+        }
+        (Some(s), _) => {
+            return Err(SweepError::StartMissing {
+                task: task.index,
+                start: s.job().index,
+                path: PathBuf::from(s.job().file_name()),
+            })
+        }
+    };
     if let Some(path) = recording {
         let mut options = RecordOptions::default();
         options.sink.overwrite = true;
@@ -89,7 +110,9 @@ pub fn run_task(
         analysis,
         z_halves: halves.result(),
         psi6_halves: psi6.result(),
-        total_collisions: report.total_collisions,
+        start: start.map(StartResult::record),
+        // a branch's engine counts on from its start's collisions
+        total_collisions: report.total_collisions - start.map_or(0, |s| s.configuration.collisions),
         wall_seconds: report.wall_seconds,
     }))
 }
