@@ -333,8 +333,17 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
             let plan = a.grid.plan()?;
             write_plan(&a.dir, &plan, a.force)?;
             let (sub, rate) = write_submission(&a.dir, &plan, &a.slurm)?;
+            let starts = if plan.starts.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " after {} starts of branched states in {} array(s) they wait for",
+                    plan.starts.len(),
+                    sub.start_arrays.len()
+                )
+            };
             println!(
-                "planned {} tasks in {}; run them with `helfand sweep run {} --all`, or on Slurm with `{}` ({} batches in {} job arrays)",
+                "planned {} tasks in {}; run them with `helfand sweep run {} --all`, or on Slurm with `{}` ({} batches in {} job arrays{starts})",
                 plan.tasks.len(),
                 a.dir.display(),
                 a.dir.display(),
@@ -468,6 +477,12 @@ fn write_submission(
     write_replacing(&sweep_dir.sbatch_path(), true, |out| {
         Ok(out.write_all(job_script.as_bytes())?)
     })?;
+    if !plan.starts.is_empty() {
+        let start_script = sub.start_job_script(&binary, &abs_dir, &job);
+        write_replacing(&sweep_dir.starts_sbatch_path(), true, |out| {
+            Ok(out.write_all(start_script.as_bytes())?)
+        })?;
+    }
     let submit = sub.submit_script(&abs_dir, &limits);
     let submit_path = sweep_dir.submit_path();
     write_replacing(&submit_path, true, |out| {
@@ -895,7 +910,16 @@ fn print_table(summary: &sweep::Summary) {
 /// [`ASSUMED_COLLISIONS_PER_SECOND`]); returns the CPU hours.
 pub fn print_estimate(plan: &SweepPlan, rate: Option<f64>) -> f64 {
     let rate = rate.unwrap_or(ASSUMED_COLLISIONS_PER_SECOND);
-    let collisions: f64 = plan.tasks.iter().map(Task::estimated_collisions).sum();
+    let collisions: f64 = plan
+        .tasks
+        .iter()
+        .map(Task::estimated_collisions)
+        .sum::<f64>()
+        + plan
+            .starts
+            .iter()
+            .map(StartJob::estimated_collisions)
+            .sum::<f64>();
     let cpu_hours = collisions / rate / 3600.0;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     eprintln!(

@@ -211,6 +211,11 @@ impl SweepDir {
         self.path.join("sweep.sbatch")
     }
 
+    /// `DIR/starts.sbatch`: the Slurm job that makes the starts (plans with branched states).
+    pub fn starts_sbatch_path(&self) -> PathBuf {
+        self.path.join("starts.sbatch")
+    }
+
     /// `DIR/slurm/`, the job arrays' logs.
     pub fn slurm_dir(&self) -> PathBuf {
         self.path.join("slurm")

@@ -9,8 +9,13 @@
 //! contiguous range of task indices run one after the other by one array element
 //! (`helfand sweep run DIR --batch K`); a finished task is never rerun, so resubmitting finishes
 //! what is missing.
+//!
+//! A plan with branched states (start jobs, [`super::start`]) gets one more job script,
+//! DIR/starts.sbatch (element I makes start I: `helfand sweep run DIR --start-job I`), submitted
+//! first as its own array(s); every task array then waits for it (`--dependency=afterok:<job>`),
+//! so no task runs before its start is made, and none runs at all if a start failed.
 
-use super::{SweepPlan, Task};
+use super::{StartJob, SweepPlan, Task};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 use std::ops::Range;
@@ -92,11 +97,42 @@ pub struct Submission {
     pub batch_seconds: Vec<f64>,
     /// Why the batches are longer than the target, if they are (the job limit).
     pub note: Option<String>,
+    /// The start jobs' arrays (element I of an array makes start `offset + I`); empty for a plan
+    /// without branched states.
+    pub start_arrays: Vec<Array>,
+    /// Estimated seconds of each start job at the rate.
+    pub start_seconds: Vec<f64>,
 }
 
 /// The estimated seconds of `task` at `rate` collisions per second.
 pub fn task_seconds(task: &Task, rate: f64) -> f64 {
     task.estimated_collisions() / rate
+}
+
+/// The estimated seconds of start `job` at `rate` collisions per second.
+pub fn start_seconds(job: &StartJob, rate: f64) -> f64 {
+    job.estimated_collisions() / rate
+}
+
+/// Arrays of at most `per_array` elements over `seconds` (one per element), each with
+/// [`TIME_MARGIN`] × its longest element as time limit (at least [`MIN_TIME_LIMIT_SECONDS`]).
+fn arrays_of(seconds: &[f64], per_array: usize) -> Vec<Array> {
+    let per_array = per_array.max(1);
+    (0..seconds.len())
+        .step_by(per_array)
+        .map(|offset| {
+            let count = per_array.min(seconds.len() - offset);
+            let longest = seconds[offset..offset + count]
+                .iter()
+                .fold(0.0, |a: f64, &b| a.max(b));
+            Array {
+                offset,
+                count,
+                time_limit_seconds: (TIME_MARGIN * longest).max(MIN_TIME_LIMIT_SECONDS).ceil()
+                    as u64,
+            }
+        })
+        .collect()
 }
 
 /// Packs `seconds` (one per task, in index order) into contiguous batches of about `target`
@@ -163,22 +199,9 @@ pub fn submission(plan: &SweepPlan, limits: &Limits) -> Submission {
         .iter()
         .map(|&[a, b]| seconds[a..b].iter().sum())
         .collect();
-    let per_array = limits.max_array_size.max(1);
-    let arrays = (0..ranges.len())
-        .step_by(per_array)
-        .map(|offset| {
-            let count = per_array.min(ranges.len() - offset);
-            let longest = batch_seconds[offset..offset + count]
-                .iter()
-                .fold(0.0, |a: f64, &b| a.max(b));
-            Array {
-                offset,
-                count,
-                time_limit_seconds: (TIME_MARGIN * longest).max(MIN_TIME_LIMIT_SECONDS).ceil()
-                    as u64,
-            }
-        })
-        .collect();
+    let arrays = arrays_of(&batch_seconds, limits.max_array_size);
+    let start_seconds: Vec<f64> = plan.starts.iter().map(|j| start_seconds(j, rate)).collect();
+    let start_arrays = arrays_of(&start_seconds, limits.max_array_size);
     Submission {
         batches: Batches {
             format: BATCHES_FORMAT.into(),
@@ -189,6 +212,8 @@ pub fn submission(plan: &SweepPlan, limits: &Limits) -> Submission {
         arrays,
         batch_seconds,
         note,
+        start_arrays,
+        start_seconds,
     }
 }
 
@@ -259,6 +284,46 @@ impl Submission {
         s
     }
 
+    /// DIR/starts.sbatch (only for a plan with start jobs): element I makes start `$1 + I`.
+    pub fn start_job_script(&self, binary: &Path, dir: &Path, job: &JobOptions) -> String {
+        let first = self.start_arrays.first().copied().unwrap_or(Array {
+            offset: 0,
+            count: 0,
+            time_limit_seconds: MIN_TIME_LIMIT_SECONDS as u64,
+        });
+        let mut s = String::from("#!/bin/bash\n");
+        let _ = writeln!(
+            s,
+            "# helfand sweep start job: array element I makes start ${{1:-0}} + I of {} ({} starts of\n\
+             # branched states, DIR/starts/), which the task arrays wait for (afterok). Submitted by DIR/submit.sh.",
+            dir.display(),
+            self.start_seconds.len()
+        );
+        s += "#SBATCH --job-name=helfand-start\n";
+        let _ = writeln!(s, "#SBATCH --array=0-{}", first.count.saturating_sub(1));
+        s += "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=1\n";
+        let _ = writeln!(s, "#SBATCH --mem={}M", job.mem_mib);
+        let _ = writeln!(s, "#SBATCH --time={}", slurm_time(first.time_limit_seconds));
+        let _ = writeln!(
+            s,
+            "#SBATCH --output={}/slurm/start_%A_%a.out",
+            dir.display()
+        );
+        if let Some(p) = &job.partition {
+            let _ = writeln!(s, "#SBATCH --partition={p}");
+        }
+        if let Some(a) = &job.account {
+            let _ = writeln!(s, "#SBATCH --account={a}");
+        }
+        let _ = writeln!(
+            s,
+            "exec {} sweep run {} --start-job \"$(( ${{1:-0}} + SLURM_ARRAY_TASK_ID ))\"",
+            shell_quote(&binary.display().to_string()),
+            shell_quote(&dir.display().to_string())
+        );
+        s
+    }
+
     /// DIR/submit.sh: one `sbatch` per array (indices 0 … count − 1, each within MaxArraySize),
     /// all queued at once (their elements together within the job limit), each with its time
     /// limit. Extra arguments are passed to every `sbatch` (e.g. `--wait`).
@@ -285,11 +350,41 @@ impl Submission {
         }
         s += "set -euo pipefail\n";
         let script = shell_quote(&dir.join("sweep.sbatch").display().to_string());
+        // the starts first, each array's job id kept: the task arrays wait for all of them
+        let mut dependency = String::new();
+        if !self.start_arrays.is_empty() {
+            let starts = shell_quote(&dir.join("starts.sbatch").display().to_string());
+            let _ = writeln!(
+                s,
+                "# the {} starts of the branched states first; every task array waits for them (afterok).\n\
+                 # With --wait this returns when they are done (and stops here if one failed).",
+                self.start_seconds.len()
+            );
+            // sbatch --quiet would suppress the job id that --parsable prints: not passed here
+            s += "args=()\nfor a in \"$@\"; do case \"$a\" in --quiet|-Q) ;; *) args+=(\"$a\") ;; esac; done\n";
+            let mut ids = Vec::new();
+            for (k, a) in self.start_arrays.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "start{k}=$(sbatch ${{args[@]+\"${{args[@]}}\"}} --parsable --array=0-{} --time={} {starts} {})\nstart{k}=${{start{k}%%;*}}",
+                    a.count - 1,
+                    slurm_time(a.time_limit_seconds),
+                    a.offset
+                );
+                ids.push(format!("${{start{k}}}"));
+            }
+            // a failed start cancels the task arrays (their dependency can never be satisfied)
+            // instead of leaving them pending for ever
+            dependency = format!(
+                " --dependency=afterok:{} --kill-on-invalid-dep=yes",
+                ids.join(":")
+            );
+        }
         // `wait` for every sbatch (with --wait they run at once, not one after the other)
         for a in &self.arrays {
             let _ = writeln!(
                 s,
-                "sbatch \"$@\" --array=0-{} --time={} {script} {} &",
+                "sbatch \"$@\"{dependency} --array=0-{} --time={} {script} {} &",
                 a.count - 1,
                 slurm_time(a.time_limit_seconds),
                 a.offset
@@ -352,6 +447,68 @@ mod tests {
                 assert!(last <= 1000, "rate {rate}: {line}");
             }
         }
+    }
+
+    #[test]
+    fn branched_states_submit_their_starts_first_and_the_task_arrays_wait_for_them() {
+        let plan = budget_plan(Budget::Quick, vec![]).unwrap();
+        assert!(!plan.starts.is_empty());
+        let limits = Limits {
+            max_array_size: 5,
+            max_submit_jobs: DEFAULT_MAX_SUBMIT_JOBS,
+            target_seconds: DEFAULT_TARGET_SECONDS,
+            rate: 1e6,
+            tasks_per_batch: None,
+        };
+        let sub = submission(&plan, &limits);
+        // every start in an array of at most MaxArraySize elements
+        let covered: usize = sub.start_arrays.iter().map(|a| a.count).sum();
+        assert_eq!(covered, plan.starts.len());
+        assert!(sub.start_arrays.iter().all(|a| a.count <= 5));
+        let script = sub.submit_script(Path::new("/d"), &limits);
+        let lines: Vec<&str> = script.lines().collect();
+        let starts: Vec<usize> = (0..lines.len())
+            .filter(|&i| lines[i].contains("starts.sbatch"))
+            .collect();
+        assert_eq!(starts.len(), sub.start_arrays.len(), "{script}");
+        let tasks: Vec<&str> = lines
+            .iter()
+            .copied()
+            .filter(|l| l.starts_with("sbatch") && l.contains("sweep.sbatch"))
+            .collect();
+        assert_eq!(tasks.len(), sub.arrays.len());
+        let ids: Vec<String> = (0..sub.start_arrays.len())
+            .map(|k| format!("${{start{k}}}"))
+            .collect();
+        let dependency = format!("--dependency=afterok:{}", ids.join(":"));
+        for l in &tasks {
+            assert!(l.contains(&dependency), "{l}");
+        }
+        // the starts are submitted before any task array
+        let first_task = lines
+            .iter()
+            .position(|l| l.contains("sweep.sbatch'"))
+            .unwrap();
+        assert!(starts.iter().all(|&i| i < first_task), "{script}");
+        assert!(lines[starts[0]].contains("--parsable"));
+        let job = sub.start_job_script(
+            Path::new("/bin/helfand"),
+            Path::new("/d"),
+            &JobOptions::default(),
+        );
+        assert!(
+            job.contains("--start-job \"$(( ${1:-0} + SLURM_ARRAY_TASK_ID ))\""),
+            "{job}"
+        );
+        assert!(job.contains("#SBATCH --array=0-4\n"), "{job}");
+
+        // a plan without branched states: no start array, no dependency (as before branching)
+        let mut lattice = plan.clone();
+        lattice.starts.clear();
+        let sub = submission(&lattice, &limits);
+        assert!(sub.start_arrays.is_empty());
+        let script = sub.submit_script(Path::new("/d"), &limits);
+        assert!(!script.contains("starts.sbatch") && !script.contains("--dependency"));
     }
 
     #[test]

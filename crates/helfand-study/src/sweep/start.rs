@@ -37,10 +37,17 @@ pub const START_VERSION: u32 = 1;
 pub const BRANCH_FROM_NU: f64 = 0.6;
 
 /// Collisions per disk a branch runs after its fresh velocities before it measures. The
-/// velocities of a branch are independent of its siblings' at once; its positions move apart
-/// over this span (VALIDATION.md, "Branched dense states": the measured decorrelation of Z and
-/// of the configurations between branches against the span).
-pub const BRANCH_DECORRELATE_PER_DISK: f64 = 200.0;
+/// velocities of a branch are independent of its siblings' at once; its displacements become
+/// independent over this span: measured at N = 400 (VALIDATION.md, "Branched dense states"), two
+/// branches' mean-square distance reaches 0.9 of twice one branch's mean-square displacement
+/// after ~30 collisions per disk at ν = 0.68 and ~500 at ν = 0.72. Their local structure (the ψ₆
+/// field) stays shared at ν = 0.72 however long (as it does between lattice starts).
+pub const BRANCH_DECORRELATE_PER_DISK: f64 = 500.0;
+
+/// From this ν on, the summary notes that a branched state's trajectories share their start's
+/// local structure (measured at ν = 0.72; the fluid at 0.68 loses it within ~30 collisions per
+/// disk).
+pub const SHARED_STRUCTURE_FROM_NU: f64 = 0.7;
 
 /// The start job's check phase, after its equilibration: at least this many t_E (64 t_E per
 /// half, so each half's Z has a blocking error, ≥ 32 blocks of one t_E)…

@@ -342,6 +342,12 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
                 job.check_te,
                 first.equilibrate_per_disk
             ));
+            if first.nu >= super::start::SHARED_STRUCTURE_FROM_NU {
+                notes.push(format!(
+                    "note: at nu = {} the branches keep their start's local structure (measured at nu = 0.72, N = 400: the overlap of two branches' ψ₆ fields stays 0.75–0.85 over 5000 collisions per disk, against 0.38 between two lattice starts): the spread over trajectories samples the dynamics of one configuration, not different structures",
+                    first.nu
+                ));
+            }
             if let Some(d) = &start_drift {
                 if d.z_drifts || d.psi6_drifts {
                     notes.push(format!(
