@@ -2,16 +2,17 @@
 //! one place.
 //!
 //! * `quick` (about 30 minutes of wall time on an idle 2-core machine: `helfand sweep plan
-//!   --budget quick` prints 1026 tasks, 8.294 · 10⁹ collisions, 1.00 CPU hours at the 2.3 M
+//!   --budget quick` prints 1026 tasks and 18 starts, 8.094 · 10⁹ collisions, 0.98 CPU hours at the 2.3 M
 //!   collisions per CPU-second measured for sweep tasks, BENCHMARKS.md): N = 169 and
 //!   625 over 0.05 ≤ ν ≤ 0.74 with [`QUICK_TRAJECTORIES`] trajectories each, N = 1024 over the
 //!   same ν with [`QUICK_1024_TRAJECTORIES`], and ν = 0.5 at N = 400 and 2401 with
 //!   [`QUICK_DN_TRAJECTORIES`] for D(N) (paper Fig. 4: N = 169, 400, 625, 1024, 2401). Every run is
 //!   `auto` long (the convergence rule reaches its box cut-off, [`auto_measure_te`](super::auto_measure_te)),
 //!   so each trajectory is measured as in the paper budget; there are fewer of them, and no
-//!   N = 2401 density sweep and no N = 10⁴.
+//!   N = 2401 density sweep and no N = 10⁴. The states at ν ≥ 0.6 branch from one equilibrated
+//!   start each (`start: auto`, [`super::start`]).
 //! * `paper`: the paper's N = 169, 625, 1024, 2401 over the same ν with 300 trajectories each,
-//!   and N = 10⁴ at ν = 0.5 with 30 (its Fig. 4): 6.6 · 10¹¹ collisions, about 80 CPU hours at
+//!   and N = 10⁴ at ν = 0.5 with 30 (its Fig. 4): 6.5 · 10¹¹ collisions, about 78 CPU hours at
 //!   2.3 M collisions/s (183 at the 1 M/s the job array's time limit assumes), meant for Slurm.
 
 use super::{
