@@ -405,6 +405,12 @@ impl VirialPressure {
         self.virial
     }
 
+    /// Σ (W_xx + W_yy) over the collisions so far, summed as the blocks and
+    /// [`Self::z_virial_of_collisions`] sum it (differences of it give the Z of any stretch).
+    pub fn virial_trace(&self) -> f64 {
+        self.virial_trace
+    }
+
     /// Z from `start` to `end` by the virial theorem with the kinetic part taken as exactly 1
     /// (elastic collisions keep k_BT): Z = 1 + Σ r_ij·δv_i / (2 t N k_BT), k_BT the start's, the
     /// formula of the blocks. [`Self::summary`]'s `z_virial` integrates the kinetic tensor

@@ -12,7 +12,7 @@ use helfand_analysis::orientational_order;
 use helfand_engine::{Lattice, Measure, RunPlan, Simulation, SystemConfig};
 use helfand_study::sweep::{
     self, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
-    PSI6_FRAMES_PER_HALF,
+    STATIONARITY_BLOCKS,
 };
 use std::sync::atomic::AtomicBool;
 
@@ -51,7 +51,8 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let reps: usize = args.iter().find_map(|s| s.parse().ok()).unwrap_or(200);
     let run_task = args.iter().any(|a| a == "--task");
-    let frames = 2 * PSI6_FRAMES_PER_HALF;
+    // one frame per block, the halves' 8 among them (sweep::Psi6HalvesObserver)
+    let frames = STATIONARITY_BLOCKS;
     let (fluid, fluid_psi6) = frame_seconds(2401, 0.5, Lattice::Square, reps);
     // 2401 = 7⁴ makes no triangular crystal; 2400 does
     let (ordered, ordered_psi6) = frame_seconds(2400, 0.72, Lattice::Triangular, reps);

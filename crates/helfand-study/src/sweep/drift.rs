@@ -1,12 +1,15 @@
 //! Z over the two halves of a measurement phase: the smallest check that a state was still
 //! relaxing when it was measured (a dense state started from a lattice compresses or melts for a
-//! long time, and its pressure drifts while it does).
+//! long time, and its pressure drifts while it does). The same observer records Z over
+//! [`STATIONARITY_BLOCKS`] equal blocks of the measurement for the trend test
+//! ([`super::stationarity`]); the halves are its blocks' two halves.
 
 use helfand_engine::moments::{PairVelocities, VirialPressure};
 use helfand_engine::{Clock, Collision, Control, Measure, Observer, ObserverResult, Phase, State};
 use serde::{Deserialize, Serialize};
 
 use super::order_drift::{psi6_difference, psi6_drift_floor, psi6_drifts, Psi6Halves};
+use super::stationarity::STATIONARITY_BLOCKS;
 
 /// Z of one half of the measurement phase.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -26,23 +29,34 @@ pub struct ZHalves {
     pub second: HalfZ,
 }
 
-/// An engine observer measuring [`ZHalves`]: one [`VirialPressure`] per half (split at half the
+/// An engine observer measuring [`ZHalves`] and the Z of [`STATIONARITY_BLOCKS`] equal blocks
+/// of the measurement ([`Self::blocks`]): one [`VirialPressure`] per half (split at half the
 /// planned time, or half the planned collisions), each with k_BT of the phase's start (collisions
 /// are elastic) and blocks of one t_E; a half's Z is its
-/// [`VirialPressure::z_virial_of_collisions`], its error the blocks'.
+/// [`VirialPressure::z_virial_of_collisions`], its error the blocks'. The B blocks end at k/B of
+/// the planned time (or collisions), k = 1 … B, the halves' split among them; at each end the
+/// halves' running virial sum is read ([`VirialPressure::virial_trace`]), so a block's Z is the
+/// halves' formula over its stretch and nothing is added per collision (the check for the next
+/// block end replaces the check for the split).
 #[derive(Debug, Clone)]
 pub struct ZHalvesObserver {
     measure: Measure,
     active: bool,
+    n: usize,
     temperature: f64,
     block_time: f64,
-    split_time: f64,
-    split_collisions: u64,
+    /// The next block end (index, planned time, planned collisions; `B`, ∞, `u64::MAX` after
+    /// the last).
+    next_end: usize,
+    next_end_time: f64,
+    next_end_collisions: u64,
     collisions: u64,
     /// The halves measured so far: the first, then the second from the split on.
     halves: Vec<VirialPressure>,
     /// Where each half ended.
     ends: [f64; 2],
+    /// (time, Σ virial trace of both halves) at the start and at each block end reached.
+    marks: Vec<(f64, f64)>,
 }
 
 impl ZHalvesObserver {
@@ -51,13 +65,74 @@ impl ZHalvesObserver {
         ZHalvesObserver {
             measure,
             active: false,
+            n: 0,
             temperature: 0.0,
             block_time: f64::INFINITY,
-            split_time: f64::INFINITY,
-            split_collisions: u64::MAX,
+            next_end: STATIONARITY_BLOCKS,
+            next_end_time: f64::INFINITY,
+            next_end_collisions: u64::MAX,
             collisions: 0,
             halves: Vec::new(),
             ends: [f64::NAN; 2],
+            marks: Vec::new(),
+        }
+    }
+
+    /// Z (virial route, k_BT of the start) of each of the [`STATIONARITY_BLOCKS`] equal blocks of
+    /// the measurement, after the run; `None` if it never measured, stopped before its planned
+    /// end, or a block has no duration (a plan of fewer collisions than blocks).
+    pub fn blocks(&self) -> Option<Vec<f64>> {
+        if self.marks.len() != STATIONARITY_BLOCKS + 1 {
+            return None;
+        }
+        let scale = 2.0 * self.n as f64 * self.temperature;
+        self.marks
+            .windows(2)
+            .map(|w| {
+                let duration = w[1].0 - w[0].0;
+                (duration > 0.0).then(|| 1.0 + (w[1].1 - w[0].1) / (duration * scale))
+            })
+            .collect()
+    }
+
+    /// Σ virial trace of the halves so far.
+    fn virial_trace(&self) -> f64 {
+        self.halves.iter().map(VirialPressure::virial_trace).sum()
+    }
+
+    /// Sets the planned end of block `k` (0-based) as the next one to wait for.
+    fn plan_end(&mut self, k: usize) {
+        self.next_end = k;
+        (self.next_end_time, self.next_end_collisions) = if k >= STATIONARITY_BLOCKS {
+            (f64::INFINITY, u64::MAX)
+        } else {
+            let fraction = (k + 1) as f64 / STATIONARITY_BLOCKS as f64;
+            match self.measure {
+                Measure::Time(t) => (self.marks[0].0 + t * fraction, u64::MAX),
+                Measure::Collisions(c) => (
+                    f64::INFINITY,
+                    c.saturating_mul(k as u64 + 1) / STATIONARITY_BLOCKS as u64,
+                ),
+            }
+        };
+    }
+
+    /// Collision `c` is at or past the next planned block end: ends every block it passed (at
+    /// its planned time, or at `c` for a plan of collisions), the first half at the middle one.
+    #[cold]
+    #[inline(never)]
+    fn end_blocks(&mut self, c: &Collision, state: &State) {
+        while c.time >= self.next_end_time || self.collisions >= self.next_end_collisions {
+            let at = if c.time >= self.next_end_time {
+                self.next_end_time
+            } else {
+                c.time
+            };
+            if self.next_end + 1 == STATIONARITY_BLOCKS / 2 {
+                self.split(at, c, state);
+            }
+            self.marks.push((at, self.virial_trace()));
+            self.plan_end(self.next_end + 1);
         }
     }
 
@@ -110,6 +185,7 @@ impl Observer for ZHalvesObserver {
         if phase == Phase::Measurement {
             let t0 = state.time();
             self.active = true;
+            self.n = state.n();
             self.temperature = state.kinetic_energy() / state.n() as f64;
             self.block_time = Clock::t_e_at(state.packing_fraction());
             self.halves = vec![VirialPressure::new(
@@ -118,10 +194,8 @@ impl Observer for ZHalvesObserver {
                 self.temperature,
                 Some(self.block_time),
             )];
-            match self.measure {
-                Measure::Time(t) => self.split_time = t0 + 0.5 * t,
-                Measure::Collisions(c) => self.split_collisions = c / 2,
-            }
+            self.marks = vec![(t0, 0.0)];
+            self.plan_end(0);
         }
         Ok(Control::Continue)
     }
@@ -129,15 +203,8 @@ impl Observer for ZHalvesObserver {
     #[inline]
     fn collision(&mut self, c: &Collision, state: &State) -> ObserverResult {
         if self.active {
-            if self.halves.len() == 1
-                && (c.time >= self.split_time || self.collisions == self.split_collisions)
-            {
-                let at = if c.time >= self.split_time {
-                    self.split_time
-                } else {
-                    c.time
-                };
-                self.split(at, c, state);
+            if c.time >= self.next_end_time || self.collisions >= self.next_end_collisions {
+                self.end_blocks(c, state);
             }
             let v = PairVelocities::from_after(
                 c,
@@ -157,6 +224,10 @@ impl Observer for ZHalvesObserver {
         if self.active {
             // a run stopped before its middle has one half only
             self.ends[self.halves.len() - 1] = state.time();
+            // the last block ends with the run (at its planned end unless it stopped early)
+            if self.next_end + 1 == STATIONARITY_BLOCKS {
+                self.marks.push((state.time(), self.virial_trace()));
+            }
             self.active = false;
         }
         Ok(())
@@ -287,6 +358,122 @@ pub fn drift_of(halves: &[ZHalves], psi6_halves: &[Psi6Halves], n: usize) -> Opt
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sweep::{Psi6HalvesObserver, PSI6_FRAMES_PER_HALF};
+    use crate::{run_one, RunSpec, Span};
+    use helfand_engine::{Lattice, SystemConfig};
+
+    /// The blocks of a run, for a plan of time and of collisions: B of them, each half's Z the
+    /// duration-weighted mean of its B/2 blocks (the same virial sum, split finer), blocks that
+    /// scatter about the mean; the Ψ₆ halves' frames are blocks 3j + 1 of the Ψ₆ blocks.
+    #[test]
+    fn the_blocks_split_the_halves_finer() {
+        const SEED: u64 = 3;
+        let config = SystemConfig {
+            n: 100,
+            nu: 0.5,
+            lattice: Lattice::Square,
+            seed: SEED,
+            cells: None,
+        };
+        for measure in [Span::EnskogTimes(96.0), Span::CollisionsPerDisk(96.0)] {
+            let spec = RunSpec::new(config.clone(), 50.0, measure, Span::EnskogTimes(1.0));
+            let mut z = ZHalvesObserver::new(spec.plan.measure);
+            let mut psi6 = Psi6HalvesObserver::new(spec.plan.measure);
+            let report = run_one(&spec, &mut (&mut z, &mut psi6)).unwrap();
+            let context = format!("seed {SEED}, {measure:?}");
+            let halves = z.result().expect("both halves");
+            let blocks = z.blocks().expect("every block");
+            assert_eq!(blocks.len(), STATIONARITY_BLOCKS, "{context}");
+            // the block durations, from the marks, sum to each half's
+            let durations: Vec<f64> = z.marks.windows(2).map(|w| w[1].0 - w[0].0).collect();
+            let b = STATIONARITY_BLOCKS / 2;
+            let weighted = |range: std::ops::Range<usize>| {
+                let t: f64 = durations[range.clone()].iter().sum();
+                let zt: f64 = range.map(|k| blocks[k] * durations[k]).sum();
+                zt / t
+            };
+            let (first, second) = (weighted(0..b), weighted(b..2 * b));
+            assert!(
+                (first - halves.first.z).abs() < 1e-12 && (second - halves.second.z).abs() < 1e-12,
+                "{context}: blocks {first} {second}, halves {halves:?}"
+            );
+            assert_eq!(
+                z.marks[b].0, z.ends[0],
+                "{context}: the split is a block end"
+            );
+            let total: f64 = durations.iter().sum();
+            assert!(
+                (z.marks[0].0 + total - report.outcome.end_time).abs()
+                    < 1e-9 * report.outcome.end_time,
+                "{context}"
+            );
+            if let Span::EnskogTimes(_) = measure {
+                // equal blocks of the planned time
+                let d0 = durations[0];
+                assert!(
+                    durations.iter().all(|d| (d - d0).abs() < 1e-9 * d0),
+                    "{context}: {durations:?}"
+                );
+            }
+            // blocks of 4 t_E at N = 100, ν = 0.5 (Henderson's Z = 4.125) scatter by ~5 %, not
+            // zero, not 25 %
+            let mean = blocks.iter().sum::<f64>() / blocks.len() as f64;
+            let spread = blocks.iter().map(|x| (x - mean).abs()).fold(0.0, f64::max);
+            assert!(
+                mean > 3.9 && mean < 4.4 && spread > 0.0 && spread < 1.0,
+                "{context}: {blocks:?}"
+            );
+            let p = psi6.blocks().expect("a frame in every block");
+            let h = psi6.result().expect("both halves");
+            assert_eq!(p.len(), STATIONARITY_BLOCKS, "{context}");
+            let of = |js: std::ops::Range<usize>| {
+                js.map(|j| p[3 * j + 1]).sum::<f64>() / PSI6_FRAMES_PER_HALF as f64
+            };
+            let f = PSI6_FRAMES_PER_HALF;
+            assert!(
+                (of(0..f) - h.first.psi6).abs() < 1e-15
+                    && (of(f..2 * f) - h.second.psi6).abs() < 1e-15,
+                "{context}: {p:?} {h:?}"
+            );
+            assert!(p.iter().all(|x| *x >= 0.0 && *x < 0.5), "{context}: {p:?}");
+        }
+    }
+
+    /// Too few collisions for the blocks, or samples too sparse for a frame in each: no blocks
+    /// (the halves as before).
+    #[test]
+    fn a_run_too_short_for_its_blocks_has_none() {
+        let config = SystemConfig {
+            n: 64,
+            nu: 0.3,
+            lattice: Lattice::Square,
+            seed: 1,
+            cells: None,
+        };
+        let spec = RunSpec::new(config, 0.0, Span::EnskogTimes(10.0), Span::EnskogTimes(1.0));
+        let mut z = ZHalvesObserver::new(spec.plan.measure);
+        let mut psi6 = Psi6HalvesObserver::new(spec.plan.measure);
+        run_one(&spec, &mut (&mut z, &mut psi6)).unwrap();
+        // 24 blocks of 10 t_E each have collisions: Z blocks exist
+        assert_eq!(z.blocks().map(|b| b.len()), Some(STATIONARITY_BLOCKS));
+        // samples every t_E cannot put a frame into blocks of 0.42 t_E
+        assert!(psi6.blocks().is_none());
+        assert!(psi6.result().is_some());
+        assert!(ZHalvesObserver::new(Measure::Collisions(10))
+            .blocks()
+            .is_none());
+        let mut few = ZHalvesObserver::new(Measure::Collisions(10));
+        let spec = RunSpec {
+            plan: helfand_engine::RunPlan {
+                measure: Measure::Collisions(10),
+                ..spec.plan
+            },
+            ..spec
+        };
+        run_one(&spec, &mut few).unwrap();
+        // 10 collisions for 24 blocks: most blocks last no time
+        assert!(few.blocks().is_none());
+    }
 
     fn halves(a: f64, b: f64) -> ZHalves {
         ZHalves {

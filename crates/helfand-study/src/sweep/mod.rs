@@ -17,6 +17,7 @@ pub mod dir;
 mod drift;
 mod order_drift;
 pub mod slurm;
+mod stationarity;
 mod summary;
 mod task;
 
@@ -32,6 +33,7 @@ pub use order_drift::{
     psi6_difference, psi6_drift_floor, psi6_drifts, HalfPsi6, Psi6Halves, Psi6HalvesObserver,
     PSI6_DRIFT_FLOOR, PSI6_DRIFT_STANDARD_ERRORS, PSI6_FRAMES_PER_HALF,
 };
+pub use stationarity::STATIONARITY_BLOCKS;
 
 use crate::{RunError, RunSpec, Span, DEFAULT_SAMPLE_DT_TE};
 use helfand_analysis::{

@@ -15,13 +15,23 @@
 //! Each frame's global Ψ₆ = |⟨ψ₆⟩| comes from [`helfand_analysis::orientational_order`] (the
 //! `helfand structure` code: Voronoi neighbours of the periodic configuration).
 //!
+//! **Blocks.** For the trend test ([`super::stationarity`]) the observer also takes one frame in
+//! each of the [`STATIONARITY_BLOCKS`] equal blocks of the measurement (the Z blocks'), at the
+//! first sample at or past the block's middle, (k + ½)/B, if that sample still lies in the block
+//! (it does when samples are at most half a block apart: a sweep's runs of ≥ 2B t_E). With B = 24
+//! the halves' planned points (j + ½)/8 are the middles of blocks 3j + 1, so the halves' frames
+//! are eight of the blocks' (one triangulation serves both): 24 frames per run instead of 8.
+//!
 //! **Cost** (`cargo run --release --example psi6_cost`, thread CPU time): one frame is one
 //! Delaunay triangulation of the disks and their images in a 4-spacing margin, 0.22, 0.56, 1.0,
 //! 1.4 and 3.2 ms at N = 169, 400, 625, 1024 and 2401; 8 frames are 25 ms of the 23 CPU s of the
 //! quick budget's N = 2401 task (0.11 %), 0.4 % of the whole quick budget, and at most 9 % of
-//! its shortest task (N = 169, ν = 0.05, ~19 ms).
+//! its shortest task (N = 169, ν = 0.05, ~19 ms). The 24 frames of the blocks (the halves' 8
+//! among them) cost three times that: 77 ms of the N = 2401 task (0.33 %), 1.2 % of the quick
+//! budget. None of it is per collision.
 
 use super::drift::{difference_of_halves, HalfPair};
+use super::stationarity::STATIONARITY_BLOCKS;
 use helfand_analysis::orientational_order;
 use helfand_engine::{Collision, Control, Measure, Observer, ObserverResult, Phase, State};
 use serde::{Deserialize, Serialize};
@@ -76,8 +86,9 @@ pub struct Psi6Halves {
     pub second: HalfPsi6,
 }
 
-/// An engine observer measuring [`Psi6Halves`] (module docs: which frames, what it costs).
-/// Only its `sample` calls do anything.
+/// An engine observer measuring [`Psi6Halves`] and the Ψ₆ of the [`STATIONARITY_BLOCKS`]
+/// blocks ([`Self::blocks`]; module docs: which frames, what they cost). Only its `sample` calls
+/// do anything.
 #[derive(Debug, Clone)]
 pub struct Psi6HalvesObserver {
     measure: Measure,
@@ -87,6 +98,9 @@ pub struct Psi6HalvesObserver {
     /// Index of the next planned frame, 0 … 2F.
     next_frame: usize,
     frames: [Vec<f64>; 2],
+    /// Index of the next block whose middle is still ahead, 0 … B.
+    next_block: usize,
+    block_frames: Vec<Option<f64>>,
 }
 
 impl Psi6HalvesObserver {
@@ -99,7 +113,23 @@ impl Psi6HalvesObserver {
             start_collisions: 0,
             next_frame: 2 * PSI6_FRAMES_PER_HALF,
             frames: Default::default(),
+            next_block: STATIONARITY_BLOCKS,
+            block_frames: Vec::new(),
         }
+    }
+
+    /// Global Ψ₆ of one frame in each of the [`STATIONARITY_BLOCKS`] blocks, after the run;
+    /// `None` if it never measured or a block has no frame (samples sparser than half a block).
+    pub fn blocks(&self) -> Option<Vec<f64>> {
+        if self.block_frames.len() != STATIONARITY_BLOCKS {
+            return None;
+        }
+        self.block_frames.iter().copied().collect()
+    }
+
+    /// The middle of block k, (k + ½)/B of the measurement.
+    fn block_middle(k: usize) -> f64 {
+        (k as f64 + 0.5) / STATIONARITY_BLOCKS as f64
     }
 
     /// Both halves, after the run (`None` if it never measured or a half has no frame).
@@ -134,6 +164,8 @@ impl Observer for Psi6HalvesObserver {
             self.start_collisions = state.collisions();
             self.next_frame = 0;
             self.frames = Default::default();
+            self.next_block = 0;
+            self.block_frames = vec![None; STATIONARITY_BLOCKS];
         }
         Ok(Control::Continue)
     }
@@ -144,17 +176,21 @@ impl Observer for Psi6HalvesObserver {
     }
 
     fn sample(&mut self, state: &State) -> ObserverResult {
-        if !self.active || self.next_frame >= 2 * PSI6_FRAMES_PER_HALF {
+        if !self.active {
             return Ok(Control::Continue);
         }
         let progress = self.progress(state);
-        // a zero-length plan (0/0) has no halves
-        if !progress.is_finite() || progress < Self::planned(self.next_frame) {
+        // a zero-length plan (0/0) has no halves and no blocks
+        if !progress.is_finite() {
             return Ok(Control::Continue);
         }
-        // the half by where the frame is (as the Z halves split), not by which planned point it
-        // serves: they differ only when samples are sparse against the run
-        let half = usize::from(progress >= 0.5);
+        let half_due = self.next_frame < 2 * PSI6_FRAMES_PER_HALF
+            && progress >= Self::planned(self.next_frame);
+        let block_due = self.next_block < STATIONARITY_BLOCKS
+            && progress >= Self::block_middle(self.next_block);
+        if !(half_due || block_due) {
+            return Ok(Control::Continue);
+        }
         let snapshot = state.snapshot();
         let order = orientational_order(&snapshot.positions, snapshot.box_size).map_err(|e| {
             format!(
@@ -162,12 +198,31 @@ impl Observer for Psi6HalvesObserver {
                 snapshot.time
             )
         })?;
-        self.frames[half].push(order.global_psi6);
-        // every planned point this sample has passed is served by this one frame
-        while self.next_frame < 2 * PSI6_FRAMES_PER_HALF
-            && progress >= Self::planned(self.next_frame)
-        {
-            self.next_frame += 1;
+        let psi6 = order.global_psi6;
+        if half_due {
+            // the half by where the frame is (as the Z halves split), not by which planned point
+            // it serves: they differ only when samples are sparse against the run
+            let half = usize::from(progress >= 0.5);
+            self.frames[half].push(psi6);
+            // every planned point this sample has passed is served by this one frame
+            while self.next_frame < 2 * PSI6_FRAMES_PER_HALF
+                && progress >= Self::planned(self.next_frame)
+            {
+                self.next_frame += 1;
+            }
+        }
+        if block_due {
+            // the frame belongs to the block it lies in, if that block's middle is passed (a
+            // block whose middle and end one sample both passed gets no frame)
+            let k = ((progress * STATIONARITY_BLOCKS as f64) as usize).min(STATIONARITY_BLOCKS - 1);
+            if progress >= Self::block_middle(k) && self.block_frames[k].is_none() {
+                self.block_frames[k] = Some(psi6);
+            }
+            while self.next_block < STATIONARITY_BLOCKS
+                && progress >= Self::block_middle(self.next_block)
+            {
+                self.next_block += 1;
+            }
         }
         Ok(Control::Continue)
     }

@@ -31,6 +31,14 @@ pub struct TaskResult {
     /// before the Ψ₆ check, which still collect (their state gets no Ψ₆ check).
     #[serde(default)]
     pub psi6_halves: Option<Psi6Halves>,
+    /// Z (virial route) of each of the [`super::STATIONARITY_BLOCKS`] equal blocks of the
+    /// measurement phase ([`ZHalvesObserver::blocks`]); `None` in task files written before.
+    #[serde(default)]
+    pub z_blocks: Option<Vec<f64>>,
+    /// Global Ψ₆ of one frame in each block ([`Psi6HalvesObserver::blocks`]); `None` in task
+    /// files written before, or when a block had no sample time.
+    #[serde(default)]
+    pub psi6_blocks: Option<Vec<f64>>,
     /// Collisions of both phases.
     pub total_collisions: u64,
     /// Wall time of the run (engine + analysis); not carried into the summary, which must not
@@ -89,6 +97,8 @@ pub fn run_task(
         analysis,
         z_halves: halves.result(),
         psi6_halves: psi6.result(),
+        z_blocks: halves.blocks(),
+        psi6_blocks: psi6.blocks(),
         total_collisions: report.total_collisions,
         wall_seconds: report.wall_seconds,
     }))
