@@ -1,6 +1,7 @@
 //! The Ψ₆ drift check of a real sweep: a triangular crystal at ν = 0.69 measured right after a
-//! token equilibration melts during the measurement and is flagged; a ν = 0.5 fluid is not; task
-//! files written before the check still collect.
+//! token equilibration melts during the measurement and is flagged, by the halves and by the
+//! trend test over the blocks; a ν = 0.5 fluid is not; task files written before the check (or
+//! before the blocks) still collect.
 //!
 //! Measured (VALIDATION.md, "Ψ₆ drift check"; 4 trajectories per seed set, N = 1024, 500 t_E):
 //! the crystal's ΔΨ₆ was −0.15 … −0.24 at 5.5–9.9 standard errors (floor 0.05) for all eight
@@ -78,6 +79,29 @@ fn a_melting_crystal_is_flagged_and_a_fluid_is_not() {
     assert!(c.psi6_first_half.unwrap() > 0.3, "{context}");
     assert!(d < -2.0 * c.psi6_drift_floor.unwrap(), "{context}");
     assert!(c.psi6_drifts, "{context}");
+    // the trend test over the 24 blocks sees the melting too (Ψ₆ falls through the run), and
+    // leaves the fluid alone
+    let (ct, ft) = (
+        c.psi6_trend.as_ref().unwrap(),
+        f.psi6_trend.as_ref().unwrap(),
+    );
+    assert!(ct.drifts && ct.change_over_run < 0.0, "{context}");
+    assert!(
+        !ft.drifts && !f.z_trend.as_ref().unwrap().drifts,
+        "{context}"
+    );
+    assert!(
+        crystal
+            .notes
+            .iter()
+            .any(|n| n.starts_with("note: Ψ₆ trends through the measurement")),
+        "{context}: {:?}",
+        crystal.notes
+    );
+    assert!(
+        !fluid.notes.iter().any(|n| n.contains("trend")),
+        "{context}"
+    );
     assert!(
         crystal
             .notes
@@ -94,6 +118,13 @@ fn a_melting_crystal_is_flagged_and_a_fluid_is_not() {
     let at = |name: &str| columns.iter().position(|c| *c == name).unwrap();
     let fields: Vec<&str> = row.split(',').collect();
     assert_eq!(fields[at("psi6_drifts")], "true", "{row}");
+    assert_eq!(fields[at("psi6_trend_drifts")], "true", "{row}");
+    assert_eq!(
+        fields[at("z_mser_truncation_blocks")]
+            .parse::<usize>()
+            .unwrap(),
+        c.z_trend.as_ref().unwrap().mser_truncation_blocks
+    );
     assert_eq!(
         fields[at("psi6_first_half")].parse::<f64>().unwrap(),
         c.psi6_first_half.unwrap()
@@ -111,7 +142,10 @@ fn a_melting_crystal_is_flagged_and_a_fluid_is_not() {
         .iter()
         .map(|r| {
             let mut v = serde_json::to_value(r).unwrap();
-            v.as_object_mut().unwrap().remove("psi6_halves");
+            let object = v.as_object_mut().unwrap();
+            object.remove("psi6_halves");
+            object.remove("z_blocks");
+            object.remove("psi6_blocks");
             serde_json::from_value(v).expect("an old task file reads")
         })
         .collect();
@@ -119,6 +153,11 @@ fn a_melting_crystal_is_flagged_and_a_fluid_is_not() {
     let old_summary = sweep::summarize(&plan, &old).unwrap();
     let o = old_summary.states[1].drift.as_ref().unwrap();
     assert!(o.psi6_first_half.is_none() && !o.psi6_drifts, "{o:?}");
+    assert!(o.z_trend.is_none() && o.psi6_trend.is_none(), "{o:?}");
+    assert!(old_summary.states[1]
+        .notes
+        .iter()
+        .any(|n| n.starts_with("note: no Z trend test")));
     assert_eq!((o.z_first_half, o.z_drifts), (c.z_first_half, c.z_drifts));
     assert!(old_summary.states[1]
         .notes
@@ -126,4 +165,5 @@ fn a_melting_crystal_is_flagged_and_a_fluid_is_not() {
         .any(|n| n.starts_with("note: no Ψ₆ drift check")));
     let old_row = sweep::csv_row(&old_summary.states[1]);
     assert_eq!(old_row.split(',').nth(at("psi6_drifts")), Some(""));
+    assert_eq!(old_row.split(',').nth(at("z_trend_drifts")), Some(""));
 }

@@ -774,9 +774,9 @@ fn print_table(summary: &sweep::Summary) {
                 None => format!("{:.4}", p.z),
             },
             match &s.drift {
-                Some(d) if d.z_drifts && d.psi6_drifts => "Z, Psi6 drift",
-                Some(d) if d.z_drifts => "Z drifts",
-                Some(d) if d.psi6_drifts => "Psi6 drifts",
+                Some(d) if d.z_unsteady() && d.psi6_unsteady() => "Z, Psi6 drift",
+                Some(d) if d.z_unsteady() => "Z drifts",
+                Some(d) if d.psi6_unsteady() => "Psi6 drifts",
                 Some(_) => "-",
                 None => "?",
             }

@@ -9,7 +9,7 @@ use helfand_engine::{Clock, Collision, Control, Measure, Observer, ObserverResul
 use serde::{Deserialize, Serialize};
 
 use super::order_drift::{psi6_difference, psi6_drift_floor, psi6_drifts, Psi6Halves};
-use super::stationarity::STATIONARITY_BLOCKS;
+use super::stationarity::{Trend, STATIONARITY_BLOCKS};
 
 /// Z of one half of the measurement phase.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -273,6 +273,27 @@ pub struct Drift {
     /// |ΔΨ₆| > `psi6_drift_floor` ([`super::psi6_drifts`]).
     #[serde(default)]
     pub psi6_drifts: bool,
+    /// The trend test (MSER and a linear trend) of Z over the blocks of the trajectories
+    /// ([`super::stationarity`]); `None` when a trajectory has no Z blocks (a task file written
+    /// before them) and in summaries written before.
+    #[serde(default)]
+    pub z_trend: Option<Trend>,
+    /// The trend test of the global Ψ₆ over the blocks (`None` as for Z, or when a block had no
+    /// frame).
+    #[serde(default)]
+    pub psi6_trend: Option<Trend>,
+}
+
+impl Drift {
+    /// Z is flagged by the halves or by the trend test.
+    pub fn z_unsteady(&self) -> bool {
+        self.z_drifts || self.z_trend.as_ref().is_some_and(|t| t.drifts)
+    }
+
+    /// Ψ₆ is flagged by the halves or by the trend test.
+    pub fn psi6_unsteady(&self) -> bool {
+        self.psi6_drifts || self.psi6_trend.as_ref().is_some_and(|t| t.drifts)
+    }
 }
 
 /// From this many trajectories on, their spread also enters the drift's standard error.
@@ -352,6 +373,8 @@ pub fn drift_of(halves: &[ZHalves], psi6_halves: &[Psi6Halves], n: usize) -> Opt
         psi6_difference_stderr: psi6.and_then(|p| p.3),
         psi6_drift_floor: psi6.map(|_| psi6_drift_floor(n)),
         psi6_drifts: psi6.is_some_and(|p| psi6_drifts(p.2, p.3, n)),
+        z_trend: None,
+        psi6_trend: None,
     })
 }
 

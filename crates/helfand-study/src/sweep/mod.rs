@@ -33,7 +33,10 @@ pub use order_drift::{
     psi6_difference, psi6_drift_floor, psi6_drifts, HalfPsi6, Psi6Halves, Psi6HalvesObserver,
     PSI6_DRIFT_FLOOR, PSI6_DRIFT_STANDARD_ERRORS, PSI6_FRAMES_PER_HALF,
 };
-pub use stationarity::STATIONARITY_BLOCKS;
+pub use stationarity::{
+    mser_truncation, trend_of, Trend, MIN_TREND_BLOCKS, MSER_MAX_TRUNCATION_FRACTION,
+    STATIONARITY_BLOCKS, TREND_STANDARD_ERRORS,
+};
 
 use crate::{RunError, RunSpec, Span, DEFAULT_SAMPLE_DT_TE};
 use helfand_analysis::{

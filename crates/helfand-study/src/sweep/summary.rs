@@ -2,8 +2,8 @@
 //! [`summarize`], read back by [`Summary::read`] (the fits, figures and report read only this).
 
 use super::{
-    drift_of, square_reach, Drift, Psi6Halves, SweepError, SweepPlan, Task, TaskResult, ZHalves,
-    FORMAT_VERSION, HELFAND_VERSION, SUMMARY_FORMAT,
+    drift_of, square_reach, trend_of, Drift, Psi6Halves, SweepError, SweepPlan, Task, TaskResult,
+    Trend, ZHalves, FORMAT_VERSION, HELFAND_VERSION, SUMMARY_FORMAT, TREND_STANDARD_ERRORS,
 };
 use helfand_analysis::{combine, Analysis, Transport};
 use helfand_engine::Lattice;
@@ -242,11 +242,19 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
     } else {
         Vec::new()
     };
-    let drift = if halves.len() == done.len() {
+    let mut drift = if halves.len() == done.len() {
         drift_of(&halves, &psi6_halves, first.n)
     } else {
         None
     };
+    if let Some(d) = &mut drift {
+        // as the Ψ₆ halves: only when every trajectory has its blocks
+        let all = |blocks: Vec<Vec<f64>>| (blocks.len() == done.len()).then_some(blocks);
+        d.z_trend = all(done.iter().filter_map(|r| r.z_blocks.clone()).collect())
+            .and_then(|b| trend_of(&b));
+        d.psi6_trend = all(done.iter().filter_map(|r| r.psi6_blocks.clone()).collect())
+            .and_then(|b| trend_of(&b));
+    }
     let mut notes = analysis.diffusion_window_notes();
     if let Some(d) = &drift {
         if d.z_difference_stderr.is_none() {
@@ -280,6 +288,15 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
                 "note: no Ψ₆ drift check (a trajectory has no Ψ₆ halves: a task result written before the check, or a half without a sample time)"
                     .into(),
             ),
+        }
+        for (name, trend, digits) in [("Z", &d.z_trend, 5), ("Ψ₆", &d.psi6_trend, 4)] {
+            match trend {
+                Some(t) if t.drifts => notes.push(trend_note(name, t, digits)),
+                Some(_) => {}
+                None => notes.push(format!(
+                    "note: no {name} trend test (a trajectory has no {name} blocks: a task result written before the blocks, or a run too short for them)"
+                )),
+            }
         }
     } else {
         notes.push("note: no Z drift check (a trajectory has no complete halves)".into());
@@ -316,6 +333,33 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
         notes,
         strain,
     })
+}
+
+/// The note of a state whose `name` (Z, Ψ₆) the trend test flags, numbers to `digits` decimals.
+fn trend_note(name: &str, t: &Trend, digits: usize) -> String {
+    let pm = |x: f64, e: Option<f64>| match e {
+        Some(e) => format!("{x:.digits$} ± {e:.digits$}"),
+        None => format!("{x:.digits$}"),
+    };
+    let mut found = Vec::new();
+    if t.mser_drifts {
+        found.push(format!(
+            "MSER truncates its first {} of {} blocks, which moves the mean by {}",
+            t.mser_truncation_blocks,
+            t.blocks,
+            pm(t.mser_shift, t.mser_shift_stderr)
+        ));
+    }
+    if t.slope_drifts {
+        found.push(format!(
+            "a linear trend changes it by {} over the run",
+            pm(t.change_over_run, t.change_over_run_stderr)
+        ));
+    }
+    format!(
+        "note: {name} trends through the measurement ({}; trajectory-averaged blocks, {TREND_STANDARD_ERRORS} standard errors): the state was still relaxing and its value is biased by its start; equilibrate longer (--equilibrate) or start from the other lattice (--lattice)",
+        found.join("; ")
+    )
 }
 
 /// summary.csv's header: one row per state (documented in README.md).
@@ -365,6 +409,18 @@ pub fn csv_header() -> String {
         "psi6_second_half",
         "psi6_difference_stderr",
         "psi6_drifts",
+        "z_mser_truncation_blocks",
+        "z_mser_shift",
+        "z_mser_shift_stderr",
+        "z_change_over_run",
+        "z_change_over_run_stderr",
+        "z_trend_drifts",
+        "psi6_mser_truncation_blocks",
+        "psi6_mser_shift",
+        "psi6_mser_shift_stderr",
+        "psi6_change_over_run",
+        "psi6_change_over_run_stderr",
+        "psi6_trend_drifts",
         "notes",
     ] {
         cols.push(c.into());
@@ -433,6 +489,24 @@ pub fn csv_row(s: &StateSummary) -> String {
                 .unwrap_or_default(),
         ]),
         None => cols.extend(std::iter::repeat_n(String::new(), 8)),
+    }
+    for trend in s
+        .drift
+        .as_ref()
+        .map(|d| [&d.z_trend, &d.psi6_trend])
+        .unwrap_or([&None, &None])
+    {
+        match trend {
+            Some(t) => cols.extend([
+                t.mser_truncation_blocks.to_string(),
+                t.mser_shift.to_string(),
+                opt(t.mser_shift_stderr),
+                t.change_over_run.to_string(),
+                opt(t.change_over_run_stderr),
+                t.drifts.to_string(),
+            ]),
+            None => cols.extend(std::iter::repeat_n(String::new(), 6)),
+        }
     }
     // one field: quoted, inner quotes doubled, notes joined by " | "
     let notes = s
