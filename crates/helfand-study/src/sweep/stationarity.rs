@@ -10,7 +10,7 @@
 //! * **MSER** (White 1997, *Simulation* 69, 323): the truncation d* (in blocks) minimising the
 //!   marginal standard error of the remaining mean, MSER(d) = Σ_{b ≥ d} (x̄_b − x̄_{d…})² / (B − d)²,
 //!   searched over 0 ≤ d ≤ B/2 ([`MSER_MAX_TRUNCATION_FRACTION`]). MSER's d* alone is noisy: on
-//!   stationary series it lands beyond B/4 in 9–32 % of them (synthetic AR(1), VALIDATION.md,
+//!   stationary series it lands beyond B/4 in 9–20 % of them (synthetic AR(1), VALIDATION.md,
 //!   "Stationarity: MSER and trend"), so a state is flagged when d* ≥ 1 block (a warm-up was
 //!   found: d* beyond 0 of the series) **and** the truncated blocks differ from the rest by more
 //!   than [`TREND_STANDARD_ERRORS`] standard errors: the mean of blocks 0 … d* − 1 minus the mean
@@ -336,19 +336,23 @@ pub(crate) mod synthetic {
     }
 
     /// Fractions of `count` seeded states (seeds `seed` …) flagged by: the halves, MSER, the
-    /// slope, the trend test (MSER or slope), either check (halves or trend).
-    pub fn rates(spec: &Spec, count: usize, seed: u64) -> [f64; 5] {
-        let mut flagged = [0usize; 5];
+    /// slope, the trend test (MSER or slope), either check (halves or trend); and the fraction
+    /// whose MSER truncation alone is past B/4 (what a rule on d* only would flag).
+    pub fn rates(spec: &Spec, count: usize, seed: u64) -> [f64; 6] {
+        let mut flagged = [0usize; 6];
         let mut rng = ChaCha20Rng::seed_from_u64(seed);
         for _ in 0..count {
             let s = series(spec, &mut rng);
             let t = super::trend_of(&s).expect("a trend");
             let h = halves_flag(&s);
-            for (f, on) in
-                flagged
-                    .iter_mut()
-                    .zip([h, t.mser_drifts, t.slope_drifts, t.drifts, h || t.drifts])
-            {
+            for (f, on) in flagged.iter_mut().zip([
+                h,
+                t.mser_drifts,
+                t.slope_drifts,
+                t.drifts,
+                h || t.drifts,
+                4 * t.mser_truncation_blocks > t.blocks,
+            ]) {
                 *f += usize::from(on);
             }
         }
@@ -405,14 +409,14 @@ mod tests {
     fn stationarity_table() {
         const SEED: u64 = 1997;
         const STATES: usize = 2000;
-        let header = "| K | φ | bias (σ of the mean) | τ / run | halves | MSER | slope | trend (MSER or slope) | halves or trend |\n|---|---|---|---|---|---|---|---|---|";
+        let header = "| K | φ | bias (σ of the mean) | τ / run | halves | MSER | slope | trend (MSER or slope) | halves or trend | d* > B/4 alone |\n|---|---|---|---|---|---|---|---|---|---|";
         println!("{header}");
         let mut row = 0u64;
         let mut run = |spec: Spec| {
             row += 1;
             let r = rates(&spec, STATES, SEED + 1000 * row);
             println!(
-                "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+                "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
                 spec.trajectories,
                 spec.phi,
                 spec.bias_se,
@@ -425,7 +429,8 @@ mod tests {
                 r[1],
                 r[2],
                 r[3],
-                r[4]
+                r[4],
+                r[5]
             );
             r
         };
@@ -474,7 +479,7 @@ mod tests {
             bias_se: 2.6,
             tau_run: 0.1,
         };
-        let [halves, _, _, trend, _] = rates(&case, 400, SEED);
+        let [halves, _, _, trend, _, _] = rates(&case, 400, SEED);
         assert!(
             trend > 0.8 && halves < 0.6 && trend > halves + 0.3,
             "seed {SEED}: flagged by the trend test {trend}, by the halves {halves}"
@@ -483,7 +488,7 @@ mod tests {
             bias_se: 0.0,
             ..case
         };
-        let [halves, _, _, trend, either] = rates(&stationary, 400, SEED + 1);
+        let [halves, _, _, trend, either, _] = rates(&stationary, 400, SEED + 1);
         assert!(
             trend < 0.05 && halves < 0.03 && either < 0.06,
             "seed {}: stationary series flagged by the trend test {trend}, the halves {halves}",

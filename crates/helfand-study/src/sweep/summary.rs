@@ -3,7 +3,8 @@
 
 use super::{
     drift_of, square_reach, trend_of, Drift, Psi6Halves, SweepError, SweepPlan, Task, TaskResult,
-    Trend, ZHalves, FORMAT_VERSION, HELFAND_VERSION, SUMMARY_FORMAT, TREND_STANDARD_ERRORS,
+    Trend, ZHalves, FORMAT_VERSION, HELFAND_VERSION, MSER_MAX_TRUNCATION_FRACTION, SUMMARY_FORMAT,
+    TREND_STANDARD_ERRORS,
 };
 use helfand_analysis::{combine, Analysis, Transport};
 use helfand_engine::Lattice;
@@ -343,10 +344,17 @@ fn trend_note(name: &str, t: &Trend, digits: usize) -> String {
     };
     let mut found = Vec::new();
     if t.mser_drifts {
+        // White's rule: a truncation at the search's end (half the run) says the run is too short
+        let longest = (MSER_MAX_TRUNCATION_FRACTION * t.blocks as f64).floor() as usize;
         found.push(format!(
-            "MSER truncates its first {} of {} blocks, which moves the mean by {}",
+            "MSER truncates its first {} of {} blocks{}, which moves the mean by {}",
             t.mser_truncation_blocks,
             t.blocks,
+            if t.mser_truncation_blocks >= longest {
+                " (the longest truncation searched: the relaxation lasts half the run or more)"
+            } else {
+                ""
+            },
             pm(t.mser_shift, t.mser_shift_stderr)
         ));
     }
