@@ -27,8 +27,9 @@
 //! 1.4 and 3.2 ms at N = 169, 400, 625, 1024 and 2401; 8 frames are 25 ms of the 23 CPU s of the
 //! quick budget's N = 2401 task (0.11 %), 0.4 % of the whole quick budget, and at most 9 % of
 //! its shortest task (N = 169, ν = 0.05, ~19 ms). The 24 frames of the blocks (the halves' 8
-//! among them) cost three times that: 77 ms of the N = 2401 task (0.33 %), 1.2 % of the quick
-//! budget. None of it is per collision.
+//! among them) cost three times the frames: 0.40 % of the quick budget at its longer auto runs
+//! since d9a19a6, ≤ 0.16 % of the N = 2401 task, 15 % of the shortest (BENCHMARKS.md). None of
+//! it is per collision.
 
 use super::drift::{difference_of_halves, HalfPair};
 use super::stationarity::STATIONARITY_BLOCKS;
