@@ -541,11 +541,231 @@ fn hue_degrees([r, g, b]: [u8; 3]) -> f64 {
     (h * 60.0).rem_euclid(360.0)
 }
 
+/// Chromium's DevTools protocol over `--remote-debugging-pipe`: Chromium reads commands on its
+/// fd 3 and writes replies and events on its fd 4, each one JSON message ended by a NUL byte. A
+/// pipe, not a port: nothing else on the machine can talk to this browser, and no crate is needed.
+struct DevTools {
+    child: std::process::Child,
+    commands: std::fs::File,
+    replies: std::io::BufReader<std::fs::File>,
+    next_id: u64,
+}
+
+impl DevTools {
+    /// Headless Chromium (software GL through SwiftShader) on `url`, killed by `timeout` after
+    /// `limit_s` seconds whatever happens (a hung browser closes the pipe, so no read blocks on).
+    fn launch(url: &str, profile: &Path, limit_s: u32) -> DevTools {
+        use std::os::fd::FromRawFd;
+        let pipe = || {
+            let mut fds = [0; 2];
+            // SAFETY: pipe2 writes two fresh descriptors into `fds`
+            assert_eq!(unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) }, 0);
+            fds
+        };
+        let (to_chromium, from_chromium) = (pipe(), pipe());
+        let (their_in, their_out) = (to_chromium[0], from_chromium[1]);
+        let mut command = Command::new("timeout");
+        command
+            .arg(limit_s.to_string())
+            .arg("chromium")
+            .args([
+                "--headless=new",
+                "--no-sandbox",
+                "--use-angle=swiftshader",
+                "--enable-unsafe-swiftshader",
+                "--window-size=1600,1000",
+                "--remote-debugging-pipe",
+                // nothing but the loopback server: no update checks or other background traffic
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--no-first-run",
+            ])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .arg(url)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null());
+        // SAFETY: only async-signal-safe calls (fcntl, dup2) between fork and exec. The pipe ends
+        // are first copied above 10 so that neither can be 3 or 4 already; dup2 onto 3 and 4
+        // clears close-on-exec there, every other copy closes at exec.
+        unsafe {
+            command.pre_exec(move || {
+                let a = libc::fcntl(their_in, libc::F_DUPFD_CLOEXEC, 10);
+                let b = libc::fcntl(their_out, libc::F_DUPFD_CLOEXEC, 10);
+                if a < 0 || b < 0 || libc::dup2(a, 3) < 0 || libc::dup2(b, 4) < 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        let child = command.spawn().expect("chromium starts");
+        // SAFETY: each descriptor is ours, open, and owned by exactly one File from here on
+        let (commands, replies) = unsafe {
+            drop(std::fs::File::from_raw_fd(their_in));
+            drop(std::fs::File::from_raw_fd(their_out));
+            (
+                std::fs::File::from_raw_fd(to_chromium[1]),
+                std::fs::File::from_raw_fd(from_chromium[0]),
+            )
+        };
+        DevTools {
+            child,
+            commands,
+            replies: std::io::BufReader::new(replies),
+            next_id: 0,
+        }
+    }
+
+    /// Sends one command and returns its `result`, skipping the events in between.
+    fn call(
+        &mut self,
+        method: &str,
+        params: serde_json::Value,
+        session: Option<&str>,
+    ) -> serde_json::Value {
+        use std::io::{BufRead, Write};
+        self.next_id += 1;
+        let mut message =
+            serde_json::json!({"id": self.next_id, "method": method, "params": params});
+        if let Some(s) = session {
+            message["sessionId"] = s.into();
+        }
+        let mut bytes = serde_json::to_vec(&message).unwrap();
+        bytes.push(0);
+        self.commands
+            .write_all(&bytes)
+            .unwrap_or_else(|e| panic!("chromium closed its command pipe before {method}: {e}"));
+        loop {
+            let mut reply = Vec::new();
+            let read = self.replies.read_until(0, &mut reply).unwrap();
+            assert!(
+                read > 0,
+                "chromium exited (or timed out) before answering {method}"
+            );
+            reply.pop();
+            let reply: serde_json::Value = serde_json::from_slice(&reply).unwrap();
+            if reply["id"] == self.next_id {
+                assert!(reply["error"].is_null(), "{method}: {}", reply["error"]);
+                return reply["result"].clone();
+            }
+        }
+    }
+}
+
+impl Drop for DevTools {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Standard base64 (the DevTools protocol's encoding of binary data) to bytes.
+fn base64_decode(text: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("not base64: {c}"),
+    };
+    let digits: Vec<u8> = text.bytes().filter(|&c| c != b'=').map(value).collect();
+    digits
+        .chunks(4)
+        .flat_map(|q| {
+            let v = q
+                .iter()
+                .enumerate()
+                .fold(0u32, |acc, (i, &d)| acc | (u32::from(d) << (18 - 6 * i)));
+            let bytes = v.to_be_bytes();
+            bytes[1..q.len()].to_vec()
+        })
+        .collect()
+}
+
+/// Opens `url` in headless Chromium and captures the page every 2 s (real time: the viewer's
+/// wasm compiles off the main thread, which Chromium's `--virtual-time-budget` does not wait
+/// for, so a one-shot `--screenshot` catches only "Loading Application Bundle…") until two
+/// captures in a row are identical and show strongly coloured pixels (the loading screen is grey
+/// on black), at most 240 s. Writes the last capture (1600 × 1000 px) to `png`; returns the
+/// number of captures and the seconds taken.
+fn capture_when_drawn(url: &str, profile: &Path, png: &Path) -> (usize, f64) {
+    let start = std::time::Instant::now();
+    let mut browser = DevTools::launch(url, profile, 300);
+    let targets = browser.call("Target.getTargets", serde_json::json!({}), None);
+    let page = targets["targetInfos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["type"] == "page")
+        .expect("chromium opened a page")["targetId"]
+        .clone();
+    let attached = browser.call(
+        "Target.attachToTarget",
+        serde_json::json!({"targetId": page, "flatten": true}),
+        None,
+    );
+    let session = attached["sessionId"].as_str().unwrap().to_string();
+    browser.call(
+        "Emulation.setDeviceMetricsOverride",
+        serde_json::json!({"width": 1600, "height": 1000, "deviceScaleFactor": 1, "mobile": false}),
+        Some(&session),
+    );
+    let (mut last, mut polls) = (Vec::new(), 0);
+    while start.elapsed().as_secs() < 240 {
+        std::thread::sleep(std::time::Duration::from_secs(2));
+        let shot = browser.call(
+            "Page.captureScreenshot",
+            serde_json::json!({"format": "png"}),
+            Some(&session),
+        );
+        let bytes = base64_decode(shot["data"].as_str().unwrap());
+        polls += 1;
+        let (drawn, stable) = (has_strong_colour(&bytes), bytes == last);
+        last = bytes;
+        if drawn && stable {
+            break;
+        }
+    }
+    std::fs::write(png, &last).unwrap();
+    (polls, start.elapsed().as_secs_f64())
+}
+
+/// RGB pixels of a PNG: (width, height, row-major RGB bytes).
+fn decode_rgb(bytes: &[u8]) -> (usize, usize, Vec<u8>) {
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = match info.color_type {
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        other => panic!("unexpected PNG colour type {other:?}"),
+    };
+    let rgb = buf[..info.buffer_size()]
+        .chunks(channels)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    (info.width as usize, info.height as usize, rgb)
+}
+
+/// A strongly coloured pixel: max − min channel > 60 (the viewer's UI is grey).
+fn strong([r, g, b]: [u8; 3]) -> bool {
+    r.max(g).max(b) - r.min(g).min(b) > 60
+}
+
+/// Whether 0.1 % of a capture's pixels are strongly coloured (none are on the loading screen).
+fn has_strong_colour(png_bytes: &[u8]) -> bool {
+    let (w, h, rgb) = decode_rgb(png_bytes);
+    let n = rgb.chunks(3).filter(|p| strong([p[0], p[1], p[2]])).count();
+    n * 1000 > w * h
+}
+
 /// The web viewer seen in headless Chromium (the recipe of engineering-notes "Rerun", loopback
 /// only): a half-crystal half-gas view written through `Scene`, served by `rerun --serve-web`,
-/// screenshot 1600×1000 px. The 2D view must be drawn (strongly coloured pixels, where the
-/// loading screen has none), the crystal half red (ψ₆'s colour for arg 0, |ψ₆| = 1) and the gas
-/// half not. Slow (~30 s) and needs `chromium` and `rerun` on PATH: `#[ignore]`d, run by name:
+/// captured at 1600×1000 px once drawn ([`capture_when_drawn`]). The 2D view must be drawn
+/// (strongly coloured pixels, where the loading screen has none), the crystal half red (ψ₆'s
+/// colour for arg 0, |ψ₆| = 1) and the gas half not. Slow (30–90 s) and needs `chromium` and `rerun` on PATH: `#[ignore]`d, run by name:
 /// `cargo test --release --features viz -p helfand --test view_cli viewer_screenshot_shows_disks
 /// -- --ignored --nocapture`. The PNG stays in the test's scratch folder (its path is printed).
 #[test]
@@ -599,32 +819,10 @@ fn viewer_screenshot_shows_disks() {
     });
     let png = dir.join("viewer.png");
     let profile = dir.join("chromium-profile");
-    let shot = listening.then(|| {
-        Command::new("timeout")
-            .arg("180")
-            .arg("chromium")
-            .args([
-                "--headless=new",
-                "--no-sandbox",
-                "--use-angle=swiftshader",
-                "--enable-unsafe-swiftshader",
-                "--window-size=1600,1000",
-                "--virtual-time-budget=20000",
-                // nothing but the loopback server: no update checks or other background traffic
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--no-first-run",
-            ])
-            .arg(format!("--user-data-dir={}", profile.display()))
-            .arg(format!("--screenshot={}", png.display()))
-            .arg(format!(
-                "http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
-            ))
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .unwrap()
-    });
+    let url = format!(
+        "http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
+    );
+    let shot = listening.then(|| capture_when_drawn(&url, &profile, &png));
     // SAFETY: kill(2) on the process group of the server this test started
     unsafe {
         libc::kill(group, libc::SIGINT);
@@ -640,24 +838,17 @@ fn viewer_screenshot_shows_disks() {
         let _ = server.wait();
     }
     assert!(listening, "rerun --serve-web never listened");
-    assert!(shot.unwrap().success(), "chromium failed or timed out");
-    eprintln!("screenshot: {}", png.display());
+    let (polls, seconds) = shot.unwrap();
+    eprintln!(
+        "screenshot: {} (after {polls} captures, {seconds:.0} s)",
+        png.display()
+    );
 
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    let channels = match info.color_type {
-        png::ColorType::Rgb => 3,
-        png::ColorType::Rgba => 4,
-        other => panic!("unexpected PNG colour type {other:?}"),
-    };
-    let (w, h) = (info.width as usize, info.height as usize);
+    let (w, h, rgb) = decode_rgb(&std::fs::read(&png).unwrap());
     let pixel = |x: usize, y: usize| {
-        let k = (y * w + x) * channels;
-        [buf[k], buf[k + 1], buf[k + 2]]
+        let k = (y * w + x) * 3;
+        [rgb[k], rgb[k + 1], rgb[k + 2]]
     };
-    let strong = |c: [u8; 3]| c.iter().max().unwrap() - c.iter().min().unwrap() > 60;
     // the default blueprint puts the 2D view at about 13–58 % of the width, 5–78 % of the
     // height (engineering-notes): the disks are the strongly coloured pixels there (the UI is
     // grey); their bounding box is the drawn box, its halves the crystal and the gas
