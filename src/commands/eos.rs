@@ -158,61 +158,17 @@ pub enum EosCommand {
     /// Z, the loop and its equal-area construction, the references, and the ordering of the
     /// final configurations (η₆ / ξ₆, local densities) of a folder made by `eos run`.
     Report(EosReportArgs),
+    /// The final configuration of one state as a one-frame Rerun view (.rrd), coloured by ψ₆ or
+    /// local packing; needs a build with `--features viz`.
+    View(crate::commands::eos_view::EosViewArgs),
 }
 
 pub fn dispatch(args: EosArgs) -> Result<ExitCode> {
     match args.command {
         EosCommand::Run(a) => run(a),
         EosCommand::Report(a) => report(a),
+        EosCommand::View(a) => crate::commands::eos_view::run(a),
     }
-}
-
-/// The references of docs/hard-disk-eos-references.csv (compiled in, so every number printed
-/// beside ours is traceable to that file and its citation).
-pub static REFERENCES_CSV: &str = include_str!("../../docs/hard-disk-eos-references.csv");
-
-/// One reference row.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct Reference {
-    pub source: String,
-    pub method: String,
-    pub n: usize,
-    pub aspect: String,
-    pub nu: f64,
-    pub pressure: f64,
-    pub stderr: f64,
-}
-
-pub fn references() -> Vec<Reference> {
-    REFERENCES_CSV
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with("source,") && !l.trim().is_empty())
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            Reference {
-                source: f[0].into(),
-                method: f[1].into(),
-                n: f[2].parse().expect("reference n"),
-                aspect: f[3].into(),
-                nu: f[4].parse().expect("reference nu"),
-                pressure: f[5].parse().expect("reference pressure"),
-                stderr: f[6].parse().expect("reference stderr"),
-            }
-        })
-        .collect()
-}
-
-/// The reference for a state of N disks at ν: the same N (and our box's aspect 1 : √3/2 when
-/// there is a choice) if tabulated, else the largest N of the EDMD data, else the N = 870 ECMC
-/// fluid below the transition (where the fluid's N dependence is small).
-pub fn reference_for(refs: &[Reference], n: usize, nu: f64) -> Option<&Reference> {
-    let at: Vec<&Reference> = refs.iter().filter(|r| (r.nu - nu).abs() < 1e-9).collect();
-    at.iter()
-        .find(|r| r.n == n && r.aspect.contains("sqrt(3)/2") && !r.aspect.contains("30"))
-        .or_else(|| at.iter().find(|r| r.n == n))
-        .or_else(|| at.iter().find(|r| r.method == "EDMD"))
-        .or_else(|| at.first())
-        .copied()
 }
 
 #[derive(Args, Debug)]
@@ -234,36 +190,6 @@ pub struct EosReportArgs {
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub json: bool,
-}
-
-/// What the report computes of one final configuration.
-#[derive(Debug, serde::Serialize)]
-struct OrderingOf {
-    nu: f64,
-    psi6: f64,
-    orientational: Option<helfand_analysis::ordering::DecayFits>,
-    positional: Option<helfand_analysis::ordering::DecayFits>,
-    sub_boxes: Vec<helfand_analysis::ordering::SubBoxDensities>,
-    voronoi_packing_mean: f64,
-    voronoi_packing_std: f64,
-}
-
-fn ordering_of(c: &helfand_study::eos::EosConfiguration) -> Result<OrderingOf> {
-    use helfand_analysis::ordering::*;
-    let order = helfand_analysis::orientational_order(&c.positions, c.box_size)?;
-    let pc = helfand_analysis::pair_correlation(&c.positions, c.box_size, &order.psi6, 0.02)?;
-    let spacing = lattice_spacing(c.n, c.box_size);
-    let local = local_packing(&voronoi_areas(&c.positions, c.box_size)?);
-    let (m, sd) = helfand_study::eos::mean_and_error(&local);
-    Ok(OrderingOf {
-        nu: c.nu,
-        psi6: order.global_psi6,
-        orientational: orientational_decay(&pc, spacing),
-        positional: positional_decay(&pc, spacing),
-        sub_boxes: sub_box_densities(&c.positions, c.box_size, &[4, 8, 16], 60)?,
-        voronoi_packing_mean: m,
-        voronoi_packing_std: sd * (local.len() as f64).sqrt(),
-    })
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
@@ -299,7 +225,7 @@ fn fit_text(f: &Option<helfand_analysis::ordering::DecayFits>, power: &str, exp:
 
 pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     use helfand_analysis::eos::{analyse_loop, EosPoint};
-    use helfand_study::eos::{EosConfiguration, EosState};
+    use helfand_study::eos::{ordering_of, reference_for, references, EosConfiguration, EosState};
     let dir = &args.dir;
     let mut states: Vec<EosState> = Vec::new();
     let listing = std::fs::read_dir(dir.join("states"))
@@ -411,10 +337,12 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
             row["relative_to_reference"]
                 .as_f64()
                 .map_or("-".into(), |x| format!("{:+.2}%", 100.0 * x)),
-            r.map_or(String::new(), |r| format!(
-                "{} {} N={}",
-                r.source, r.method, r.n
-            )),
+            r.map_or(String::new(), |r| if r.n == 0 {
+                // a fitted formula (the solid branch's ahy1968), not a system of one size
+                format!("{} {} (fit, ± {:.4})", r.source, r.method, r.stderr)
+            } else {
+                format!("{} {} N={}", r.source, r.method, r.n)
+            }),
         );
     }
     println!("(stat: Z/P = first and second half of the blocks agree within 3 sigma in Z / Psi6; z!/p! = they do not)");
@@ -459,187 +387,19 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The report's figures ([`helfand_study::reproduction::figures::eos`]) as SVG and PNG in `dir`.
 fn write_eos_figures(
     dir: &Path,
     n: usize,
     states: &[helfand_study::eos::EosState],
-    refs: &[Reference],
+    refs: &[helfand_study::eos::Reference],
     loop_analysis: Option<&helfand_analysis::eos::LoopAnalysis>,
-    orderings: &[OrderingOf],
+    orderings: &[helfand_study::eos::Ordering],
     force: bool,
 ) -> Result<()> {
-    use helfand_study::reproduction::plots::{
-        render_png, render_svg, Chart, Series, Style, PALETTE,
-    };
-    use plotters::style::RGBColor;
-    // the first six of the reproduction's colours (the figures cycle through six)
-    let colours = &PALETTE[..6];
-    let pts = |label: String, c: RGBColor, d: Vec<(f64, f64, f64)>| Series {
-        label,
-        colour: c,
-        data: d.iter().map(|p| (p.0, p.1)).collect(),
-        style: Style::Points {
-            errors: d.iter().map(|p| Some(p.2)).collect(),
-            hollow: false,
-        },
-    };
-    let mut series = vec![pts(
-        format!("helfand EDMD, N = {n}"),
-        colours[0],
-        states
-            .iter()
-            .map(|s| (s.nu, s.pressure, s.pressure_stderr))
-            .collect(),
-    )];
-    let groups: [(&str, &str, usize, &str); 3] = [
-        (
-            "engel2013",
-            "EDMD",
-            65536,
-            "Engel et al. 2013 EDMD, N = 256^2",
-        ),
-        (
-            "engel2013",
-            "MPMC",
-            1048576,
-            "Engel et al. 2013 MPMC, N = 1024^2",
-        ),
-        (
-            "li2022",
-            "MPMC",
-            16384,
-            "Li et al. 2022 MPMC, N = 128^2 (1 : sqrt(3)/2)",
-        ),
-    ];
-    for (k, (src, method, rn, label)) in groups.iter().enumerate() {
-        let d: Vec<(f64, f64)> = refs
-            .iter()
-            .filter(|r| {
-                r.source == *src
-                    && r.method == *method
-                    && r.n == *rn
-                    && (r.n != 16384 || r.aspect.contains("sqrt(3)/2"))
-            })
-            .map(|r| (r.nu, r.pressure))
-            .collect();
-        series.push(Series {
-            label: label.to_string(),
-            colour: colours[k + 1],
-            data: d,
-            style: if k == 0 { Style::Dashed } else { Style::Line },
-        });
-    }
-    if let Some(a) = loop_analysis {
-        let c = a.coefficients;
-        let (lo, hi) = (
-            states.first().map_or(0.68, |s| s.nu),
-            states.last().map_or(0.74, |s| s.nu),
-        );
-        let fit_from = states
-            .iter()
-            .map(|s| s.nu)
-            .filter(|&x| x >= 0.69 - 1e-12)
-            .fold(f64::INFINITY, f64::min)
-            .max(lo);
-        let fit_to = states
-            .iter()
-            .map(|s| s.nu)
-            .filter(|&x| x <= 0.73 + 1e-12)
-            .fold(f64::NEG_INFINITY, f64::max)
-            .min(hi);
-        let curve: Vec<(f64, f64)> = (0..=100)
-            .map(|i| {
-                let nu = fit_from + (fit_to - fit_from) * i as f64 / 100.0;
-                let v = helfand_analysis::eos::area_per_disk(nu);
-                (nu, c[0] + v * (c[1] + v * (c[2] + v * c[3])))
-            })
-            .collect();
-        series.push(Series {
-            label: "cubic fit in v".into(),
-            colour: colours[4],
-            data: curve,
-            style: Style::Dashed,
-        });
-        if let Some(e) = &a.central {
-            series.push(Series {
-                label: format!("equal area βP*σ^2 = {:.3}", e.pressure),
-                colour: colours[5],
-                data: vec![(e.nu_liquid, e.pressure), (e.nu_hexatic, e.pressure)],
-                style: Style::Line,
-            });
-        }
-    }
-    let eos = Chart {
-        file_stem: "eos".into(),
-        title: format!("Hard-disk equation of state through melting, N = {n}"),
-        x_label: "packing fraction ν".into(),
-        y_label: "βPσ^2".into(),
-        x_log: false,
-        y_log: false,
-        x_ticks: None,
-        series,
-        description: "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv".into(),
-    };
-    let mut g6_series = Vec::new();
-    for (k, o) in orderings.iter().enumerate() {
-        if let Some(f) = &o.orientational {
-            g6_series.push(Series {
-                label: format!("ν = {:.3}", o.nu),
-                colour: colours[k % colours.len()],
-                data: f.r.iter().zip(&f.y).map(|(a, b)| (*a, *b)).collect(),
-                style: Style::Points {
-                    errors: vec![None; f.r.len()],
-                    hollow: false,
-                },
-            });
-        }
-    }
-    let g6 = Chart {
-        file_stem: "g6".into(),
-        title: format!("Envelope of g₆(r), N = {n} (power law: hexatic, exponential: liquid)"),
-        x_label: "r / σ".into(),
-        y_label: "g₆(r)".into(),
-        x_log: true,
-        y_log: true,
-        x_ticks: None,
-        series: g6_series,
-        description: "g6 envelopes of the final configurations".into(),
-    };
-    let mut density_series = Vec::new();
-    for (k, o) in orderings.iter().enumerate() {
-        if let Some(d) = o.sub_boxes.iter().find(|d| d.divisions == 8) {
-            let total: u64 = d.histogram.iter().sum();
-            density_series.push(Series {
-                label: format!("ν = {:.3}", o.nu),
-                colour: colours[k % colours.len()],
-                data: d
-                    .histogram
-                    .iter()
-                    .enumerate()
-                    .filter(|(b, _)| (*b as f64 + 0.5) * d.bin_width > 0.6)
-                    .map(|(b, &c)| {
-                        (
-                            (b as f64 + 0.5) * d.bin_width,
-                            c as f64 / total as f64 / d.bin_width,
-                        )
-                    })
-                    .collect(),
-                style: Style::Line,
-            });
-        }
-    }
-    let densities = Chart {
-        file_stem: "sub_box_densities".into(),
-        title: format!("Packing fraction in 8 × 8 sub-boxes, N = {n}"),
-        x_label: "local ν".into(),
-        y_label: "probability density".into(),
-        x_log: false,
-        y_log: false,
-        x_ticks: None,
-        series: density_series,
-        description: "sub-box packing distributions of the final configurations".into(),
-    };
-    for chart in [eos, g6, densities] {
+    use helfand_study::reproduction::figures::eos::eos_charts;
+    use helfand_study::reproduction::plots::{render_png, render_svg};
+    for chart in eos_charts(n, states, refs, loop_analysis, orderings) {
         let svg = render_svg(&chart)?;
         write_replacing::<anyhow::Error>(
             &dir.join(format!("{}.svg", chart.file_stem)),

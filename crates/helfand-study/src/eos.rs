@@ -127,6 +127,87 @@ pub struct EosConfiguration {
     pub positions: Vec<[f64; 2]>,
 }
 
+/// The references of docs/hard-disk-eos-references.csv (compiled in, so every number printed
+/// beside ours is traceable to that file and its citation).
+pub static REFERENCES_CSV: &str = include_str!("../../../docs/hard-disk-eos-references.csv");
+
+/// One reference row.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reference {
+    pub source: String,
+    pub method: String,
+    pub n: usize,
+    pub aspect: String,
+    pub nu: f64,
+    pub pressure: f64,
+    pub stderr: f64,
+}
+
+pub fn references() -> Vec<Reference> {
+    REFERENCES_CSV
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("source,") && !l.trim().is_empty())
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Reference {
+                source: f[0].into(),
+                method: f[1].into(),
+                n: f[2].parse().expect("reference n"),
+                aspect: f[3].into(),
+                nu: f[4].parse().expect("reference nu"),
+                pressure: f[5].parse().expect("reference pressure"),
+                stderr: f[6].parse().expect("reference stderr"),
+            }
+        })
+        .collect()
+}
+
+/// The reference for a state of N disks at ν: the same N (and our box's aspect 1 : √3/2 when
+/// there is a choice) if tabulated, else the largest N of the EDMD data, else the N = 870 ECMC
+/// fluid below the transition (where the fluid's N dependence is small), else (ν ≥ 0.725, the
+/// solid, where nothing is tabulated) Alder, Hoover & Young's high-density fit (n = 0 in the file).
+pub fn reference_for(refs: &[Reference], n: usize, nu: f64) -> Option<&Reference> {
+    let at: Vec<&Reference> = refs.iter().filter(|r| (r.nu - nu).abs() < 1e-9).collect();
+    at.iter()
+        .find(|r| r.n == n && r.aspect.contains("sqrt(3)/2") && !r.aspect.contains("30"))
+        .or_else(|| at.iter().find(|r| r.n == n))
+        .or_else(|| at.iter().find(|r| r.method == "EDMD"))
+        .or_else(|| at.first())
+        .copied()
+}
+
+/// The ordering of one final configuration (`eos report`): Ψ₆, the g₆ and g(r)-peak envelope
+/// fits (η₆ or ξ₆), the sub-box and Voronoi local packing.
+#[derive(Debug, Clone, Serialize)]
+pub struct Ordering {
+    pub nu: f64,
+    pub psi6: f64,
+    pub orientational: Option<helfand_analysis::ordering::DecayFits>,
+    pub positional: Option<helfand_analysis::ordering::DecayFits>,
+    pub sub_boxes: Vec<helfand_analysis::ordering::SubBoxDensities>,
+    pub voronoi_packing_mean: f64,
+    pub voronoi_packing_std: f64,
+}
+
+/// [`Ordering`] of a configuration.
+pub fn ordering_of(c: &EosConfiguration) -> Result<Ordering, helfand_analysis::StructureError> {
+    use helfand_analysis::ordering::*;
+    let order = helfand_analysis::orientational_order(&c.positions, c.box_size)?;
+    let pc = helfand_analysis::pair_correlation(&c.positions, c.box_size, &order.psi6, 0.02)?;
+    let spacing = lattice_spacing(c.n, c.box_size);
+    let local = local_packing(&voronoi_areas(&c.positions, c.box_size)?);
+    let (m, sd) = mean_and_error(&local);
+    Ok(Ordering {
+        nu: c.nu,
+        psi6: order.global_psi6,
+        orientational: orientational_decay(&pc, spacing),
+        positional: positional_decay(&pc, spacing),
+        sub_boxes: sub_box_densities(&c.positions, c.box_size, &[4, 8, 16], 60)?,
+        voronoi_packing_mean: m,
+        voronoi_packing_std: sd * (local.len() as f64).sqrt(),
+    })
+}
+
 /// Why a state failed.
 #[derive(Debug, thiserror::Error)]
 pub enum EosError {

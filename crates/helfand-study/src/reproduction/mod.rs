@@ -2,6 +2,7 @@
 //! ([`plots`]) and REPRODUCTION.md ([`write_reproduction`]). Reads only `DIR/summary.json` and
 //! `DIR/states/*.json` (the sweep directory contract, [`crate::sweep::SweepDir`]).
 
+pub mod figures;
 pub mod fits;
 pub mod paper;
 pub mod plots;
