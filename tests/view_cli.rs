@@ -905,3 +905,65 @@ fn viewer_screenshot_shows_disks() {
         "seed {seed}: the gas half is as red as the crystal ({gas_red:.3} against {crystal_red:.3})"
     );
 }
+
+/// `eos view` on a folder holding one configuration (the half crystal, half gas, as `eos run`
+/// writes configurations): one frame of N disks, the crystal red and the gas not (ψ₆), the
+/// legend of the colouring chosen; an existing --save refused, a missing state or a broken file
+/// a one-line error.
+#[test]
+fn eos_view_writes_one_frame_of_a_state_coloured_as_chosen() {
+    let seed = 21;
+    let dir = scratch("eos-view");
+    let (positions, box_size) = half_crystal_half_gas(seed);
+    let n = positions.len();
+    let crystal = 16 * 36;
+    std::fs::create_dir_all(dir.join("configurations")).unwrap();
+    let configuration = serde_json::json!({
+        "n": n, "nu": 0.7, "box_size": box_size, "positions": positions,
+    });
+    std::fs::write(
+        dir.join("configurations/nu0.7000.json"),
+        configuration.to_string(),
+    )
+    .unwrap();
+    let d = dir.to_str().unwrap();
+    let rrd = dir.join("s.rrd");
+    let r = rrd.to_str().unwrap();
+    let printed = ok(&["eos", "view", d, "--nu", "0.7", "--save", r]);
+    assert!(printed.contains(&format!("{n} disks")), "{printed}");
+    let chunks = recording_chunks(&rrd);
+    let disks = rows(&chunks, &rerun::Points2D::descriptor_positions());
+    assert_eq!(disks["/box/disks"].0, vec![n], "one frame of N disks");
+    let frames = disk_colours(&chunks);
+    assert_eq!(frames.len(), 1);
+    let red = |c: &[u8; 3]| c[0] > 200 && c[1] < 60 && c[2] < 60;
+    let fraction = |cs: &[[u8; 3]]| cs.iter().filter(|c| red(c)).count() as f64 / cs.len() as f64;
+    let (crystal_red, gas_red) = (
+        fraction(&frames[0].1[..crystal]),
+        fraction(&frames[0].1[crystal..]),
+    );
+    // the crystal's two edge columns (fewer than six neighbours) are not pure red: 14 of 16
+    assert!(
+        crystal_red > 0.8 && gas_red < 0.1,
+        "seed {seed}: crystal red {crystal_red:.3}, gas red {gas_red:.3}"
+    );
+    assert!(legend_text(&chunks).contains("ψ₆"));
+
+    assert_one_line_error(
+        &["eos", "view", d, "--nu", "0.7", "--save", r],
+        "already exists",
+    );
+    ok(&[
+        "eos", "view", d, "--nu", "0.7", "--save", r, "--colour", "density", "--force",
+    ]);
+    assert!(legend_text(&recording_chunks(&rrd)).contains("local packing"));
+    assert_one_line_error(
+        &["eos", "view", d, "--nu", "0.71", "--save", r, "--force"],
+        "nu0.7100.json",
+    );
+    std::fs::write(dir.join("configurations/nu0.7200.json"), "{\"n\": 3}").unwrap();
+    assert_one_line_error(
+        &["eos", "view", d, "--nu", "0.72", "--save", r, "--force"],
+        "not an eos configuration",
+    );
+}
