@@ -468,7 +468,7 @@ fn write_eos_figures(
     orderings: &[OrderingOf],
     force: bool,
 ) -> Result<()> {
-    use helfand_study::reproduction::plots::{
+    use helfand_study::reproduction::figures::{
         render_png, render_svg, Chart, Series, Style, PALETTE,
     };
     use plotters::style::RGBColor;

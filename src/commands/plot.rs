@@ -39,7 +39,7 @@ pub fn run(args: PlotArgs) -> Result<ExitCode> {
     };
     let figures =
         reproduction::write_figures(&args.dir, &summary, &fits, &out, format, args.force)?;
-    for (n, nu) in reproduction::plots::missing_state_curves(&args.dir, &summary) {
+    for (n, nu) in reproduction::figures::missing_state_curves(&args.dir, &summary) {
         eprintln!(
             "note: N = {n}, nu = {nu} is left out of the curve figures: {} is missing or unreadable (`helfand sweep collect` writes it again)",
             helfand_study::sweep::SweepDir::new(&args.dir)

@@ -3,7 +3,7 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use helfand_study::reproduction::plots::Chart;
+use helfand_study::reproduction::figures::Chart;
 use helfand_study::reproduction::{self, Figure};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -78,7 +78,7 @@ pub fn run(args: ReportArgs) -> Result<ExitCode> {
         _ => PathBuf::from("."),
     };
     let link_dir = args.figures.unwrap_or_else(|| PathBuf::from("figures"));
-    let (charts, _) = reproduction::plots::charts(&args.dir, &summary, &fits);
+    let (charts, _) = reproduction::figures::charts(&args.dir, &summary, &fits);
     let figures = figures_in(&base.join(&link_dir), &charts);
     let (text, verdicts) =
         reproduction::reproduction_markdown(&args.dir, &summary, &fits, &figures, Some(&link_dir));

@@ -1,17 +1,17 @@
 //! From a sweep directory to the paper's comparisons: the fits ([`fits`]), the figures
-//! ([`plots`]) and REPRODUCTION.md ([`write_reproduction`]). Reads only `DIR/summary.json` and
+//! ([`figures`]) and REPRODUCTION.md ([`report`], [`write_reproduction`]). Reads only `DIR/summary.json` and
 //! `DIR/states/*.json` (the sweep directory contract, [`crate::sweep::SweepDir`]).
 
+pub mod figures;
 pub mod fits;
 pub mod paper;
-pub mod plots;
 pub mod report;
 
 use crate::sweep::{Summary, SweepDir, SweepError};
 use std::path::{Path, PathBuf};
 
+pub use figures::{write_figures, Figure, FigureFormat};
 pub use fits::{fit_sweep, FitEntry, SizeStudy, SweepFits};
-pub use plots::{write_figures, Figure, FigureFormat};
 pub use report::{reproduction_markdown, Verdict};
 
 /// Why a sweep directory could not be fitted, plotted or reported.
