@@ -577,6 +577,7 @@ fn write_eos_figures(
         x_log: false,
         y_log: false,
         x_ticks: None,
+        panel: None,
         series,
         description: "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv".into(),
     };
@@ -602,6 +603,7 @@ fn write_eos_figures(
         x_log: true,
         y_log: true,
         x_ticks: None,
+        panel: None,
         series: g6_series,
         description: "g6 envelopes of the final configurations".into(),
     };
@@ -636,6 +638,7 @@ fn write_eos_figures(
         x_log: false,
         y_log: false,
         x_ticks: None,
+        panel: None,
         series: density_series,
         description: "sub-box packing distributions of the final configurations".into(),
     };

@@ -242,6 +242,11 @@ fn combine_curves(cs: &[&Curve]) -> Result<Curve, AnalysisError> {
             .map(|i| cs.iter().map(|c| c.origins[i]).sum())
             .collect(),
         total: avg(|c| &c.total),
+        // the spread of the trajectories' curves at each lag: the band of the figures
+        total_stderr: (0..len)
+            .map(|i| mean_se(&cs.iter().map(|c| c.total[i]).collect::<Vec<_>>()).1)
+            .collect::<Option<Vec<f64>>>()
+            .unwrap_or_default(),
         kinetic: avg(|c| &c.kinetic),
         collisional: avg(|c| &c.collisional),
         cross: avg(|c| &c.cross),

@@ -185,6 +185,11 @@ pub struct Curve {
     /// Time origins (windows) averaged at each lag.
     pub origins: Vec<f64>,
     pub total: Vec<f64>,
+    /// The standard error of `total` at each lag across the trajectories of a combined curve
+    /// (standard deviation over them / √K); empty for one recording and in files written
+    /// before it (which still read).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub total_stderr: Vec<f64>,
     pub kinetic: Vec<f64>,
     pub collisional: Vec<f64>,
     pub cross: Vec<f64>,
@@ -762,6 +767,7 @@ fn curve(ctx: &Context, t: Transport, sums: Accumulated, p: &Parts) -> Curve {
         lag_abs: p.tau.clone(),
         origins: p.origins.clone(),
         total: (0..p.tau.len()).map(|i| p.total(i)).collect(),
+        total_stderr: Vec::new(),
         kinetic: p.kk.clone(),
         collisional: p.cc.clone(),
         cross: p.kc.iter().map(|x| 2.0 * x).collect(),

@@ -617,6 +617,29 @@ fn combining_trajectories_gives_mean_and_standard_error() {
         c.time_origins,
         runs.iter().map(|a| a.time_origins).sum::<u64>()
     );
+    // each combined curve carries the standard error across the trajectories at every lag
+    // (one recording none); a file without it (written before) still reads
+    for (k, curve) in c.curves.iter().enumerate() {
+        assert!(runs[0].curves[k].total_stderr.is_empty());
+        assert_eq!(curve.total_stderr.len(), curve.total.len());
+        for (i, &se) in curve.total_stderr.iter().enumerate() {
+            let g: Vec<f64> = runs.iter().map(|a| a.curves[k].total[i]).collect();
+            let m = g.iter().sum::<f64>() / 3.0;
+            let sd = (g.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / 2.0).sqrt();
+            assert!(
+                (se - sd / 3f64.sqrt()).abs() <= 1e-12 * sd.max(f64::MIN_POSITIVE),
+                "{} lag {i}: {se} against {}",
+                curve.coefficient,
+                sd / 3f64.sqrt()
+            );
+        }
+    }
+    let mut old = serde_json::to_value(&c).unwrap();
+    for curve in old["curves"].as_array_mut().unwrap() {
+        curve.as_object_mut().unwrap().remove("total_stderr");
+    }
+    let old: Analysis = serde_json::from_value(old).unwrap();
+    assert!(old.curves.iter().all(|c| c.total_stderr.is_empty()));
     let k = &c.coefficients[Transport::HeatConductivity];
     assert!((k.kinetic + k.collisional + k.cross - k.value).abs() < 1e-10 * k.value);
     // mismatched systems are refused

@@ -86,6 +86,7 @@ fn z_chart(inputs: &Inputs, ratio: bool) -> Chart {
         x_log: false,
         y_log: false,
         x_ticks: None,
+        panel: None,
         series,
         description: description.to_string(),
     }

@@ -122,6 +122,7 @@ fn ratio(inputs: &Inputs, t: Transport, stem: &str, fig: &str) -> Chart {
         x_log: false,
         y_log: false,
         x_ticks: None,
+        panel: None,
         series,
         description: format!(
             "{s}/{s}_E (Henderson g₂) against ν for each N (one colour and marker each) with standard errors over trajectories, only where the convergence rule found a plateau{}, Enskog with Henderson's g₂ (1) and Luding's g₂ᴸ (dashed grey)",

@@ -51,6 +51,9 @@ pub enum Style {
     Line,
     /// A dashed line (the paper's fits, second theory).
     Dashed,
+    /// A solid line in a shaded band of ± `stderr` (one per point): a measured curve with its
+    /// standard error at each point.
+    Band { stderr: Vec<f64> },
 }
 
 /// One series of a chart.
@@ -74,8 +77,19 @@ pub struct Chart {
     /// Tick positions of a log x axis (plotters' own choice can label only part of it).
     pub x_ticks: Option<Vec<f64>>,
     pub series: Vec<Series>,
+    /// A side panel below the legend: the series again over part of the x axis, enlarged (the
+    /// insets of the paper's Figs. 3 and 5).
+    pub panel: Option<Panel>,
     /// What the figure shows, one sentence (README, REPRODUCTION.md).
     pub description: String,
+}
+
+/// A side panel of a chart: its caption and the x range it shows (its y range follows the
+/// series there).
+#[derive(Debug, Clone)]
+pub struct Panel {
+    pub title: String,
+    pub x_range: (f64, f64),
 }
 
 /// A figure written, or why it was not.
@@ -276,6 +290,39 @@ fn tick(v: f64) -> String {
     }
 }
 
+/// The size of a chart's figure: [`FIGURE_SIZE`], taller when a side panel needs room below
+/// the legend.
+pub fn figure_size(chart: &Chart) -> (u32, u32) {
+    let (w, h) = FIGURE_SIZE;
+    match chart.panel {
+        Some(_) => (w, h.max(legend_height(chart) + PANEL_HEIGHT)),
+        None => (w, h),
+    }
+}
+
+/// The height of a side panel (below the legend), pixels.
+pub const PANEL_HEIGHT: u32 = 300;
+
+fn legend_height(chart: &Chart) -> u32 {
+    let rows = chart.series.iter().filter(|s| !s.label.is_empty()).count() as u32;
+    60 + 22 * rows
+}
+
+/// The marker shape of each series: each point series its own, in order.
+fn marker_shapes(chart: &Chart) -> Vec<usize> {
+    let mut shapes = Vec::new();
+    let mut next_shape = 0;
+    for s in &chart.series {
+        if matches!(s.style, Style::Points { .. }) {
+            shapes.push(next_shape);
+            next_shape += 1;
+        } else {
+            shapes.push(0);
+        }
+    }
+    shapes
+}
+
 fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) -> DrawResult {
     // both backends lay text out with the font (the SVG names it "sans-serif" for the viewer)
     register_font(
@@ -284,11 +331,97 @@ fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) 
         crate::FONT_DEJAVU_SANS_SUBSET,
     )
     .map_err(|_| "the built-in font does not load".to_string())?;
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let xs = chart.series.iter().flat_map(|s| s.data.iter().map(|p| p.0));
-    let ys = chart.series.iter().flat_map(|s| {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let shapes = marker_shapes(chart);
+    // the legend goes to the right of the plot, never over the data; a side panel below it
+    let (plot, side) = root.split_horizontally(PLOT_WIDTH);
+    let frame = Frame {
+        title: &chart.title,
+        title_size: 20,
+        x_range: None,
+    };
+    draw_plot(&plot, chart, &frame, &shapes)?;
+    match &chart.panel {
+        Some(panel) => {
+            let (legend, pane) = side.split_vertically(legend_height(chart));
+            draw_legend(&legend, chart, &shapes)?;
+            let frame = Frame {
+                title: &panel.title,
+                title_size: 15,
+                x_range: Some(panel.x_range),
+            };
+            draw_plot(&pane, chart, &frame, &shapes)?;
+        }
+        None => draw_legend(&side, chart, &shapes)?,
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// What one plot of a chart shows: its caption and the x range of the series drawn (all of
+/// them, or a side panel's part).
+struct Frame<'a> {
+    title: &'a str,
+    title_size: u32,
+    x_range: Option<(f64, f64)>,
+}
+
+/// The series of `chart` restricted to `x_range` (every point of a series inside it).
+fn series_in(chart: &Chart, x_range: Option<(f64, f64)>) -> Vec<Series> {
+    let Some((lo, hi)) = x_range else {
+        return chart.series.clone();
+    };
+    let inside = |x: f64| x >= lo && x <= hi;
+    chart
+        .series
+        .iter()
+        .map(|s| {
+            let keep: Vec<bool> = s.data.iter().map(|p| inside(p.0)).collect();
+            let pick = |v: &[f64]| -> Vec<f64> {
+                v.iter()
+                    .zip(&keep)
+                    .filter(|(_, k)| **k)
+                    .map(|(x, _)| *x)
+                    .collect()
+            };
+            let style = match &s.style {
+                Style::Points { errors, hollow } => Style::Points {
+                    errors: errors
+                        .iter()
+                        .zip(&keep)
+                        .filter(|(_, k)| **k)
+                        .map(|(e, _)| *e)
+                        .collect(),
+                    hollow: *hollow,
+                },
+                Style::Band { stderr } => Style::Band {
+                    stderr: pick(stderr),
+                },
+                other => other.clone(),
+            };
+            Series {
+                label: s.label.clone(),
+                colour: s.colour,
+                data: s.data.iter().copied().filter(|p| inside(p.0)).collect(),
+                style,
+            }
+        })
+        .collect()
+}
+
+fn draw_plot<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+    frame: &Frame,
+    shapes: &[usize],
+) -> DrawResult {
+    let series = series_in(chart, frame.x_range);
+    let xs = series.iter().flat_map(|s| s.data.iter().map(|p| p.0));
+    let ys = series.iter().flat_map(|s| {
         let errs: Vec<Option<f64>> = match &s.style {
             Style::Points { errors, .. } => errors.clone(),
+            Style::Band { stderr } => stderr.iter().map(|e| Some(*e)).collect(),
             _ => vec![None; s.data.len()],
         };
         s.data
@@ -322,22 +455,27 @@ fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, chart: &Chart) 
     .into_iter()
     .filter(|v| *v >= x0 && *v <= x1)
     .collect();
+    let on = Plot {
+        chart,
+        frame,
+        series: &series,
+        shapes,
+        y_bounds: (y0, y1),
+    };
     match (x_log, y_log) {
-        (false, false) => draw_on(root, chart, x0..x1, y0..y1, (y0, y1)),
+        (false, false) => draw_on(area, &on, x0..x1, y0..y1),
         (true, false) => draw_on(
-            root,
-            chart,
+            area,
+            &on,
             (x0..x1).log_scale().with_key_points(ticks),
             y0..y1,
-            (y0, y1),
         ),
-        (false, true) => draw_on(root, chart, x0..x1, (y0..y1).log_scale(), (y0, y1)),
+        (false, true) => draw_on(area, &on, x0..x1, (y0..y1).log_scale()),
         (true, true) => draw_on(
-            root,
-            chart,
+            area,
+            &on,
             (x0..x1).log_scale().with_key_points(ticks),
             (y0..y1).log_scale(),
-            (y0, y1),
         ),
     }
 }
@@ -388,13 +526,16 @@ fn marker_style(colour: RGBColor, hollow: bool) -> ShapeStyle {
     }
 }
 
-fn draw_on<DB, X, Y>(
-    root: &DrawingArea<DB, Shift>,
-    chart: &Chart,
-    x: X,
-    y: Y,
-    (y0, y1): (f64, f64),
-) -> DrawResult
+/// One plot's series, already restricted to its x range, and the axis' y bounds.
+struct Plot<'a> {
+    chart: &'a Chart,
+    frame: &'a Frame<'a>,
+    series: &'a [Series],
+    shapes: &'a [usize],
+    y_bounds: (f64, f64),
+}
+
+fn draw_on<DB, X, Y>(area: &DrawingArea<DB, Shift>, on: &Plot, x: X, y: Y) -> DrawResult
 where
     DB: DrawingBackend,
     X: AsRangedCoord<Value = f64>,
@@ -403,13 +544,13 @@ where
     Y::CoordDescType: ValueFormatter<f64>,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    // the legend goes to the right of the plot, never over the data
-    let (plot, legend) = root.split_horizontally(PLOT_WIDTH);
-    let mut cc = ChartBuilder::on(&plot)
-        .caption(&chart.title, ("sans-serif", 20))
-        .margin(16)
-        .x_label_area_size(50)
-        .y_label_area_size(80)
+    let chart = on.chart;
+    let small = on.frame.x_range.is_some();
+    let mut cc = ChartBuilder::on(area)
+        .caption(on.frame.title, ("sans-serif", on.frame.title_size))
+        .margin(if small { 8 } else { 16 })
+        .x_label_area_size(if small { 40 } else { 50 })
+        .y_label_area_size(if small { 60 } else { 80 })
         .build_cartesian_2d(x, y)
         .map_err(err)?;
     cc.configure_mesh()
@@ -417,27 +558,43 @@ where
         .y_label_formatter(&|v| tick(*v))
         .x_desc(chart.x_label.as_str())
         .y_desc(chart.y_label.as_str())
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
+        .label_style(("sans-serif", if small { 12 } else { 15 }))
+        .axis_desc_style(("sans-serif", if small { 13 } else { 17 }))
         .light_line_style(TRANSPARENT)
+        .x_labels(if small { 6 } else { 10 })
+        .y_labels(if small { 6 } else { 10 })
         .draw()
         .map_err(err)?;
+    let (y0, y1) = on.y_bounds;
     let clamp = |v: f64| v.clamp(y0, y1);
-    // each point series gets its own marker shape, in order
-    let mut shapes = Vec::new();
-    let mut next_shape = 0;
-    for s in &chart.series {
-        if matches!(s.style, Style::Points { .. }) {
-            shapes.push(next_shape);
-            next_shape += 1;
-        } else {
-            shapes.push(0);
+    // the bands first, so that every line and marker is drawn over them
+    for s in on.series {
+        if let Style::Band { stderr } = &s.style {
+            if s.data.len() < 2 {
+                continue;
+            }
+            let upper = s
+                .data
+                .iter()
+                .zip(stderr)
+                .map(|(p, e)| (p.0, clamp(p.1 + e)));
+            let lower = s
+                .data
+                .iter()
+                .zip(stderr)
+                .map(|(p, e)| (p.0, clamp(p.1 - e)));
+            let outline: Vec<(f64, f64)> = upper.chain(lower.rev()).collect();
+            cc.draw_series(std::iter::once(Polygon::new(
+                outline,
+                s.colour.mix(BAND_OPACITY).filled(),
+            )))
+            .map_err(err)?;
         }
     }
-    for (s, &shape) in chart.series.iter().zip(&shapes) {
+    for (s, &shape) in on.series.iter().zip(on.shapes) {
         let c = s.colour;
         match &s.style {
-            Style::Line => {
+            Style::Line | Style::Band { .. } => {
                 cc.draw_series(LineSeries::new(s.data.iter().copied(), c.stroke_width(2)))
                     .map_err(err)?;
             }
@@ -472,10 +629,22 @@ where
             }
         }
     }
-    // the legend: one row per labelled series
+    Ok(())
+}
+
+/// The opacity of a band of ± one standard error around its line.
+const BAND_OPACITY: f64 = 0.2;
+
+/// The legend: one row per labelled series, beside the plot.
+fn draw_legend<DB: DrawingBackend>(
+    legend: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+    shapes: &[usize],
+) -> DrawResult {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let font = ("sans-serif", 14).into_font();
     let mut row = 0;
-    for (s, &shape) in chart.series.iter().zip(&shapes) {
+    for (s, &shape) in chart.series.iter().zip(shapes) {
         if s.label.is_empty() {
             continue;
         }
@@ -486,6 +655,17 @@ where
             Style::Line => legend
                 .draw(&PathElement::new(vec![(8, y), (34, y)], c.stroke_width(2)))
                 .map_err(err)?,
+            Style::Band { .. } => {
+                legend
+                    .draw(&Rectangle::new(
+                        [(8, y - 6), (34, y + 6)],
+                        c.mix(BAND_OPACITY).filled(),
+                    ))
+                    .map_err(err)?;
+                legend
+                    .draw(&PathElement::new(vec![(8, y), (34, y)], c.stroke_width(2)))
+                    .map_err(err)?
+            }
             Style::Dashed => legend
                 .draw(&DashedPathElement::new(
                     vec![(8, y), (34, y)],
@@ -514,7 +694,6 @@ where
             ))
             .map_err(err)?;
     }
-    root.present().map_err(err)?;
     Ok(())
 }
 
@@ -522,7 +701,7 @@ where
 pub fn render_svg(chart: &Chart) -> Result<String, ReproductionError> {
     let mut text = String::new();
     {
-        let root = SVGBackend::with_string(&mut text, FIGURE_SIZE).into_drawing_area();
+        let root = SVGBackend::with_string(&mut text, figure_size(chart)).into_drawing_area();
         draw_chart(&root, chart).map_err(|m| ReproductionError::Plot {
             figure: chart.file_stem.clone(),
             message: m,
@@ -537,7 +716,7 @@ pub fn render_png(chart: &Chart) -> Result<Vec<u8>, ReproductionError> {
         figure: chart.file_stem.clone(),
         message: m,
     };
-    let (w, h) = FIGURE_SIZE;
+    let (w, h) = figure_size(chart);
     let mut rgb = vec![255u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();

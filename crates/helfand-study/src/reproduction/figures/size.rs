@@ -70,6 +70,7 @@ pub fn diffusion_size(inputs: &Inputs) -> Drawn {
             y_log: false,
             // a tick at every size measured (plotters would label only 1000–3000)
             x_ticks: Some(study.points.iter().map(|p| p.0 as f64).collect()),
+            panel: None,
             series,
             description: "D/D_E against N at ν = 0.5 (log N axis) with the paper's exponential form (N₀ = 900 and free) and the finite-box hydrodynamic ln L form whose slope follows from the measured η and D".to_string(),
         })
