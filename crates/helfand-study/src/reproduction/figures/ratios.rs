@@ -1,6 +1,6 @@
 //! Figs. 2/3, 5, 9 and ζ: X/X_E against ν per N, only where the convergence rule found a plateau.
 
-use super::{colour, grid, line, nu_range, points, Chart, Inputs, GREY};
+use super::{colour, grid, line, nu_range, points, Chart, Inputs, Panel, Style, GREY};
 use crate::reproduction::fits::{self, symbol};
 use crate::reproduction::paper;
 use helfand_analysis::fit::cubic;
@@ -114,6 +114,33 @@ fn ratio(inputs: &Inputs, t: Transport, stem: &str, fig: &str) -> Chart {
             .collect(),
         true,
     ));
+    // the insets of the paper's Figs. 3 and 5 (the low density region enlarged): a side panel,
+    // drawn only when a measured point lies there
+    let measured_low = series.iter().any(|x| {
+        matches!(x.style, Style::Points { .. }) && x.data.iter().any(|p| p.0 <= INSET_NU_MAX)
+    });
+    let (panel, panel_text) = match (paper_inset(t), measured_low) {
+        (Some(which), true) => (
+            Some(Panel {
+                title: format!("ν up to {INSET_NU_MAX} enlarged (the inset of {which})"),
+                x_range: (0.0, INSET_NU_MAX),
+            }),
+            format!(
+                "; the side panel enlarges ν ≤ {INSET_NU_MAX}, as the inset of the paper's {which}"
+            ),
+        ),
+        (Some(which), false) => (
+            None,
+            format!("; no measured point at ν ≤ {INSET_NU_MAX}, so no panel for the inset of the paper's {which}"),
+        ),
+        (None, _) => (None, String::new()),
+    };
+    // a size without any value is named as such in the legend (its states had no plateau)
+    for x in series.iter_mut() {
+        if matches!(x.style, Style::Points { .. }) && x.data.is_empty() {
+            x.label.push_str(" (no value)");
+        }
+    }
     Chart {
         file_stem: stem.to_string(),
         title: format!("{fig} analogue: {s}/{s}_E against ν"),
@@ -122,11 +149,24 @@ fn ratio(inputs: &Inputs, t: Transport, stem: &str, fig: &str) -> Chart {
         x_log: false,
         y_log: false,
         x_ticks: None,
-        panel: None,
+        panel,
         series,
         description: format!(
-            "{s}/{s}_E (Henderson g₂) against ν for each N (one colour and marker each) with standard errors over trajectories, only where the convergence rule found a plateau{}, Enskog with Henderson's g₂ (1) and Luding's g₂ᴸ (dashed grey)",
+            "{s}/{s}_E (Henderson g₂) against ν for each N (one colour and marker each) with standard errors over trajectories, only where the convergence rule found a plateau (a size marked \"no value\" has none){}, Enskog with Henderson's g₂ (1) and Luding's g₂ᴸ (dashed grey){panel_text}",
             if t == Transport::Diffusion { "; our Eq. 32 cubic per N over ν ≤ 0.5 (solid) and the paper's Table I cubics (dashed, same colour per N)" } else { "; the paper fits no curve to it, and neither do we here" }
         ),
+    }
+}
+
+/// The side panel of Figs. 2/3 and 5 shows ν up to this (the paper's insets enlarge "the low
+/// density region").
+pub const INSET_NU_MAX: f64 = 0.2;
+
+/// The paper's figure whose inset the chart of `t` reproduces: Fig. 3 (D) and Fig. 5 (η).
+fn paper_inset(t: Transport) -> Option<&'static str> {
+    match t {
+        Transport::Diffusion => Some("Fig. 3"),
+        Transport::ShearViscosity => Some("Fig. 5"),
+        _ => None,
     }
 }

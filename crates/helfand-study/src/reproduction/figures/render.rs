@@ -400,14 +400,41 @@ fn series_in(chart: &Chart, x_range: Option<(f64, f64)>) -> Vec<Series> {
                 },
                 other => other.clone(),
             };
+            // a line is cut at the range's ends (a two-point line across it stays drawn); points
+            // and bands keep the values inside
+            let data = match s.style {
+                Style::Line | Style::Dashed => clip_line(&s.data, lo, hi),
+                _ => s.data.iter().copied().filter(|p| inside(p.0)).collect(),
+            };
             Series {
                 label: s.label.clone(),
                 colour: s.colour,
-                data: s.data.iter().copied().filter(|p| inside(p.0)).collect(),
+                data,
                 style,
             }
         })
         .collect()
+}
+
+/// The part of the polyline `data` (x increasing) with x in [lo, hi], with the points where it
+/// crosses lo and hi interpolated.
+fn clip_line(data: &[(f64, f64)], lo: f64, hi: f64) -> Vec<(f64, f64)> {
+    let at =
+        |a: (f64, f64), b: (f64, f64), x: f64| (x, a.1 + (b.1 - a.1) * (x - a.0) / (b.0 - a.0));
+    let mut out = Vec::new();
+    for (k, &p) in data.iter().enumerate() {
+        if let Some(&q) = k.checked_sub(1).map(|j| &data[j]) {
+            for edge in [lo, hi] {
+                if (q.0 < edge && p.0 > edge) || (q.0 > edge && p.0 < edge) {
+                    out.push(at(q, p, edge));
+                }
+            }
+        }
+        if p.0 >= lo && p.0 <= hi {
+            out.push(p);
+        }
+    }
+    out
 }
 
 fn draw_plot<DB: DrawingBackend>(
@@ -549,22 +576,24 @@ where
     let mut cc = ChartBuilder::on(area)
         .caption(on.frame.title, ("sans-serif", on.frame.title_size))
         .margin(if small { 8 } else { 16 })
+        .margin_right(if small { 20 } else { 16 })
         .x_label_area_size(if small { 40 } else { 50 })
         .y_label_area_size(if small { 60 } else { 80 })
         .build_cartesian_2d(x, y)
         .map_err(err)?;
-    cc.configure_mesh()
-        .x_label_formatter(&|v| tick(*v))
+    let mut mesh = cc.configure_mesh();
+    mesh.x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
         .x_desc(chart.x_label.as_str())
         .y_desc(chart.y_label.as_str())
         .label_style(("sans-serif", if small { 12 } else { 15 }))
         .axis_desc_style(("sans-serif", if small { 13 } else { 17 }))
-        .light_line_style(TRANSPARENT)
-        .x_labels(if small { 6 } else { 10 })
-        .y_labels(if small { 6 } else { 10 })
-        .draw()
-        .map_err(err)?;
+        .light_line_style(TRANSPARENT);
+    if small {
+        // a panel a third of the plot's size: fewer labels, or they crowd
+        mesh.x_labels(6).y_labels(6);
+    }
+    mesh.draw().map_err(err)?;
     let (y0, y1) = on.y_bounds;
     let clamp = |v: f64| v.clamp(y0, y1);
     // the bands first, so that every line and marker is drawn over them
@@ -823,6 +852,19 @@ mod tests {
         let lum = |c: RGBColor| 0.3 * c.0 as f64 + 0.59 * c.1 as f64 + 0.11 * c.2 as f64;
         let steps: Vec<f64> = (0..=10).map(|i| lum(sequential(i as f64 / 10.0))).collect();
         assert!(steps.windows(2).all(|w| w[1] > w[0]), "{steps:?}");
+    }
+
+    #[test]
+    fn a_line_is_cut_at_the_ends_of_a_panel() {
+        let l = clip_line(&[(0.0, 1.0), (1.0, 3.0)], 0.25, 0.5);
+        assert_eq!(l, vec![(0.25, 1.5), (0.5, 2.0)]);
+        let l = clip_line(&[(0.0, 0.0), (0.1, 1.0), (0.2, 2.0), (0.4, 4.0)], 0.0, 0.3);
+        assert_eq!(l.len(), 4, "{l:?}");
+        assert!(
+            (l[3].0 - 0.3).abs() < 1e-12 && (l[3].1 - 3.0).abs() < 1e-12,
+            "{l:?}"
+        );
+        assert!(clip_line(&[(0.5, 1.0), (0.6, 1.0)], 0.0, 0.2).is_empty());
     }
 
     #[test]
