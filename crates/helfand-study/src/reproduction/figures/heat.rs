@@ -91,11 +91,12 @@ pub fn heat_dense(inputs: &Inputs) -> Drawn {
             .collect();
         not_positive += henderson.iter().filter(|p| p.1 <= 0.0).count();
         let henderson: Vec<_> = henderson.into_iter().filter(|p| p.1 > 0.0).collect();
-        series.push(points(
-            format!("N = {n}, Henderson g₂"),
-            colour(i),
-            henderson,
-        ));
+        // the paper's symbols: open with Henderson's g₂, filled with Luding's (its starred series)
+        let mut h = points(format!("N = {n}, Henderson g₂"), colour(i), henderson);
+        if let Style::Points { hollow, .. } = &mut h.style {
+            *hollow = true;
+        }
+        series.push(h);
         let luding_data: Vec<(f64, f64, Option<f64>)> = dense
             .iter()
             .filter_map(|s| {
@@ -107,15 +108,11 @@ pub fn heat_dense(inputs: &Inputs) -> Drawn {
             .collect();
         not_positive += luding_data.iter().filter(|p| p.1 <= 0.0).count();
         let luding_data: Vec<_> = luding_data.into_iter().filter(|p| p.1 > 0.0).collect();
-        let mut l = points(
+        series.push(points(
             format!("N = {n}*, Luding g₂ (ν_c = 0.71, m₀ = 0.01)"),
             colour(i),
             luding_data,
-        );
-        if let Style::Points { hollow, .. } = &mut l.style {
-            *hollow = true;
-        }
-        series.push(l);
+        ));
     }
     if series.is_empty() {
         Drawn::Skipped(Figure {
@@ -147,7 +144,7 @@ pub fn heat_dense(inputs: &Inputs) -> Drawn {
             x_ticks: None,
             panel: None,
             series,
-            description: format!("λ/λ_E − 1 for ν ≥ 0.6 with Henderson's g₂ and with Luding's g₂ᴸ at the paper's ν_c = 0.71, m₀ = 0.01 (its starred series; same colour per N, another marker), and the paper's constant 0.15 (dashed); log axis as the paper's, so the {not_positive} point(s) at or below Enskog (λ/λ_E ≤ 1) are not drawn: they are in the table of states"),
+            description: format!("λ/λ_E − 1 for ν ≥ 0.6 with Henderson's g₂ and with Luding's g₂ᴸ at the paper's ν_c = 0.71, m₀ = 0.01 (its starred series; same colour per N, another marker; open symbols with Henderson's g₂ and filled with Luding's, as the paper's), and the paper's constant 0.15 (dashed); log axis as the paper's, so the {not_positive} point(s) at or below Enskog (λ/λ_E ≤ 1) are not drawn: they are in the table of states"),
         })
     }
 }

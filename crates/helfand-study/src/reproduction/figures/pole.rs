@@ -84,7 +84,8 @@ pub fn shear_divergence(inputs: &Inputs) -> Chart {
                 "free exponent: c·(ν_η − ν)^(−γ), ν_η = {:.3}, γ = {:.2}",
                 w[1], w[2]
             ),
-            colour(4),
+            // a colour no size of the sweep has
+            colour(sizes.len()),
             data,
             false,
         ));
@@ -113,7 +114,7 @@ pub fn shear_divergence(inputs: &Inputs) -> Chart {
         panel: None,
         series,
         description: format!(
-            "η/η_E − 1 of the dense states (ν ≥ {}, with a plateau) against the distance to the pole ν_η = {nu_eta:.4} ({whose}), log–log, so that Eq. 33 (slope −1, black) and the free-exponent fit (orange) can be told apart; the paper's 0.037/(0.71 − ν) dashed (it ends at its own pole). {past} state(s) at or past our pole, or with η/η_E ≤ 1, are left out",
+            "η/η_E − 1 of the dense states (ν ≥ {}, with a plateau) against the distance to the pole ν_η = {nu_eta:.4} ({whose}), log–log, so that Eq. 33 (slope −1, black) and the free-exponent fit (solid, coloured) can be told apart; the paper's 0.037/(0.71 − ν) dashed (it ends at its own pole). {past} state(s) at or past our pole, or with η/η_E ≤ 1, are left out",
             fits::POLE_NU_FROM
         ),
     }

@@ -477,11 +477,13 @@ fn draw_plot<DB: DrawingBackend>(
     // or at the chart's own positions
     let ticks: Vec<f64> = match &chart.x_ticks {
         Some(t) => t.clone(),
-        None => one_two_five(x0, x1),
+        None => log_ticks(x0, x1),
     }
     .into_iter()
     .filter(|v| *v >= x0 && *v <= x1)
     .collect();
+    // and a log y axis likewise (plotters labels 0.01–0.09 one by one, and nothing above)
+    let y_ticks = log_ticks(y0, y1);
     let on = Plot {
         chart,
         frame,
@@ -497,24 +499,44 @@ fn draw_plot<DB: DrawingBackend>(
             (x0..x1).log_scale().with_key_points(ticks),
             y0..y1,
         ),
-        (false, true) => draw_on(area, &on, x0..x1, (y0..y1).log_scale()),
+        (false, true) => draw_on(
+            area,
+            &on,
+            x0..x1,
+            (y0..y1).log_scale().with_key_points(y_ticks),
+        ),
         (true, true) => draw_on(
             area,
             &on,
             (x0..x1).log_scale().with_key_points(ticks),
-            (y0..y1).log_scale(),
+            (y0..y1).log_scale().with_key_points(y_ticks),
         ),
+    }
+}
+
+/// The ticks of a log axis from `lo` to `hi` (> 0): 1, 2, 5 × 10^k over up to four decades,
+/// only the powers of ten over more (or the labels crowd).
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if lo > 0.0 && hi / lo > 1e4 {
+        ticks_of(lo, hi, &[1.0])
+    } else {
+        one_two_five(lo, hi)
     }
 }
 
 /// 1, 2, 5 × 10^k between `lo` and `hi` (> 0): the ticks of a log axis.
 fn one_two_five(lo: f64, hi: f64) -> Vec<f64> {
+    ticks_of(lo, hi, &[1.0, 2.0, 5.0])
+}
+
+/// m × 10^k for each m of `mantissas` between `lo` and `hi` (> 0).
+fn ticks_of(lo: f64, hi: f64, mantissas: &[f64]) -> Vec<f64> {
     if !(lo > 0.0 && hi > lo) {
         return Vec::new();
     }
     let mut out = Vec::new();
     for k in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
-        for m in [1.0, 2.0, 5.0] {
+        for m in mantissas {
             let v = m * 10f64.powi(k);
             if v >= lo && v <= hi {
                 out.push(v);
@@ -845,6 +867,13 @@ mod tests {
             "{t:?}"
         );
         assert!(one_two_five(-1.0, 1.0).is_empty());
+        // over more than four decades only the powers of ten
+        let t = log_ticks(0.005, 300.0);
+        assert_eq!(t.len(), 5, "{t:?}");
+        assert!(
+            (t[0] - 0.01).abs() < 1e-15 && (t[4] - 100.0).abs() < 1e-12,
+            "{t:?}"
+        );
     }
 
     #[test]

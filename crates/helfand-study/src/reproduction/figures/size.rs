@@ -1,8 +1,9 @@
 //! Fig. 4: D/D_E against N at ν = 0.5.
 
 use super::{colour, line, log_grid, points, Chart, Drawn, Figure, Inputs};
-use crate::reproduction::paper;
+use crate::reproduction::{fits, paper};
 use helfand_analysis::fit::Fit;
+use helfand_analysis::Transport;
 
 /// Fig. 4: D(N) at ν = 0.5 with the exponential forms and the finite-box ln L form.
 pub fn diffusion_size(inputs: &Inputs) -> Drawn {
@@ -14,7 +15,11 @@ pub fn diffusion_size(inputs: &Inputs) -> Drawn {
             title: "Fig. 4 analogue".to_string(),
             description: String::new(),
             files: vec![],
-            note: Some(format!("no state at ν = {}", study.nu)),
+            note: Some(format!(
+                "no state at ν = {} with a value of D and η{}",
+                study.nu,
+                without_value(inputs, study.nu)
+            )),
         })
     } else {
         let n_lo = study.points.first().unwrap().0 as f64 * 0.8;
@@ -72,7 +77,31 @@ pub fn diffusion_size(inputs: &Inputs) -> Drawn {
             x_ticks: Some(study.points.iter().map(|p| p.0 as f64).collect()),
             panel: None,
             series,
-            description: "D/D_E against N at ν = 0.5 (log N axis) with the paper's exponential form (N₀ = 900 and free) and the finite-box hydrodynamic ln L form whose slope follows from the measured η and D".to_string(),
+            description: format!("D/D_E against N at ν = 0.5 (log N axis) with the paper's exponential form (N₀ = 900 and free) and the finite-box hydrodynamic ln L form whose slope follows from the measured η and D{}", without_value(inputs, study.nu)),
         })
+    }
+}
+
+/// "; no value of D or η (no plateau, or a solid) at N = …" for the sizes with a state at `nu`
+/// that the size study leaves out, or "".
+fn without_value(inputs: &Inputs, nu: f64) -> String {
+    let missing: Vec<String> = inputs
+        .summary
+        .states
+        .iter()
+        .filter(|s| (s.nu - nu).abs() < 1e-9)
+        .filter(|s| {
+            fits::measured_ratio(s, Transport::Diffusion).is_none()
+                || fits::measured_ratio(s, Transport::ShearViscosity).is_none()
+        })
+        .map(|s| s.n.to_string())
+        .collect();
+    if missing.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; left out for want of a value of D or η (no plateau, or a solid): N = {}",
+            missing.join(", ")
+        )
     }
 }
