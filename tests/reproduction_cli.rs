@@ -184,6 +184,38 @@ fn fit_plot_report_on_a_tiny_sweep() {
             "{stem}"
         );
     }
+    // Fig. 1's curves carry their band (± SE across the 2 seeds: the only polygons of a figure
+    // without markers), Figs. 2/3 and 5 the side panel of the paper's insets
+    let svg = |stem: &str| std::fs::read_to_string(figs.join(format!("{stem}.svg"))).unwrap();
+    assert!(svg("fig01-msd").contains("<polygon"), "no band in Fig. 1");
+    assert!(svg("fig02-diffusion").contains("(the inset of Fig. 3)"));
+    assert!(svg("fig05-shear").contains("(the inset of Fig. 5)"));
+    // every text of every figure is drawn in glyphs of the built-in font subset (a character
+    // outside it draws as a box; the ranges of assets/fonts/README.md)
+    let in_font = |c: char| {
+        matches!(c as u32, 0x20..=0x7e | 0xb0 | 0xb1 | 0xb7 | 0xd7 | 0x391..=0x3c9
+            | 0x2080..=0x2089 | 0x2070..=0x2079 | 0x2212 | 0x2248 | 0x2192 | 0x2013 | 0x2014)
+    };
+    for entry in std::fs::read_dir(&figs).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "svg") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        for piece in text.split("<text").skip(1) {
+            let content = piece[piece.find('>').unwrap() + 1..piece.find("</text>").unwrap()]
+                .replace("&lt;", "<")
+                .replace("&gt;", ">")
+                .replace("&amp;", "&")
+                .replace("&quot;", "\"")
+                .replace("&apos;", "'");
+            assert!(
+                content.trim().chars().all(in_font),
+                "{}: {content:?} has a character outside the font",
+                path.display()
+            );
+        }
+    }
     let before = std::fs::read(figs.join("fig02-diffusion.png")).unwrap();
     assert_one_line_error(&["plot", d, "--out", f], "already exists; pass --force");
     assert_eq!(
@@ -271,6 +303,10 @@ fn fit_plot_report_on_a_tiny_sweep() {
         "{md}"
     );
     assert!(md.contains("helfand sweep --n 36,64"));
+    assert!(
+        md.contains("the shaded band is ± one standard error across the trajectories"),
+        "{md}"
+    );
     assert_one_line_error(&["report", d], "already exists; pass --force");
     ok(&["report", d, "--force"]);
 

@@ -359,6 +359,19 @@ pub fn verdicts(dir: &Path, summary: &Summary, fits: &SweepFits) -> Vec<Verdict>
                 .map_or("—".to_string(), |c| format!("{c:.2}"))
         )
     });
+    // a pole fitted below it follows the end of the range: when it moves by more than twice its
+    // own error over the ends tried, the range sets it, not the data; c, fitted with it, then
+    // is not determined either
+    let set_by_range = {
+        let vals: Vec<f64> = by_range.iter().map(|r| r.1).collect();
+        let spread = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - vals.iter().copied().fold(f64::INFINITY, f64::min);
+        let se = pole_fit
+            .and_then(|f| birge(f, "nu_eta"))
+            .and_then(|((_, se), _)| se)
+            .unwrap_or(0.0);
+        (pole_fit.is_some() && vals.len() > 1 && spread > 2.0 * se).then_some((spread, se))
+    };
     for (item, printed, name) in [
         ("Eq. 33: c", paper::POLE_C, "c"),
         ("Eq. 33: ν_η", paper::POLE_NU_ETA, "nu_eta"),
@@ -377,18 +390,14 @@ pub fn verdicts(dir: &Path, summary: &Summary, fits: &SweepFits) -> Vec<Verdict>
         if unconstrained {
             v.verdict = "not determined: the points do not constrain the fit".to_string();
         }
-        if name == "nu_eta" {
-            // a pole fitted below it follows the end of the range: when it moves by more than its
-            // own error over the ends tried, the range sets it, not the data
-            let vals: Vec<f64> = by_range.iter().map(|r| r.1).collect();
-            let spread = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-                - vals.iter().copied().fold(f64::INFINITY, f64::min);
-            let se = ours.and_then(|o| o.1).unwrap_or(0.0);
-            if vals.len() > 1 && spread > 2.0 * se {
-                v.verdict = format!(
+        if let Some((spread, se)) = set_by_range {
+            v.verdict = if name == "nu_eta" {
+                format!(
                     "not determined: ν_η moves by {spread:.3} with the end of the fit range (its error is {se:.3}); set by the range, not the data"
-                );
-            }
+                )
+            } else {
+                "not determined: fitted together with ν_η, which the end of the fit range sets (next row)".to_string()
+            };
         }
         if pole_fit.is_none() {
             v.ours = format!(
@@ -474,7 +483,11 @@ pub fn verdicts(dir: &Path, summary: &Summary, fits: &SweepFits) -> Vec<Verdict>
         paper::SIZE_N0,
         n0.as_ref().map(|s| s.0),
         &if n0.is_none() {
-            " (needs ≥ 3 sizes at ν = 0.5)".to_string()
+            format!(
+                " ({} size(s) at ν = {} with a value of D and η; needs ≥ 3)",
+                st.points.len(),
+                st.nu
+            )
         } else {
             bracket(&[n0.as_ref().map_or("", |s| s.1.as_str())])
         },
@@ -667,11 +680,45 @@ fn tails_verdict(dir: &Path, summary: &Summary, big: Option<usize>) -> Verdict {
     v.paper = "negligible (a ratio of 1)".to_string();
     if let Some((r, Some(se))) = ours {
         if (1.0 - r).abs() > AGREEMENT_SE * se {
-            v.verdict = format!(
-                "contradicted: the early slope is {:.0} % below the plateau ({:.1} SE); the t⁻¹ tail raises the MSD slope until the box cuts it off",
-                100.0 * (1.0 - r),
-                (1.0 - r).abs() / se
+            v.verdict = if r < 1.0 {
+                format!(
+                    "contradicted: the early slope is {:.0} % below the plateau ({:.1} SE); the t⁻¹ tail raises the MSD slope until the box cuts it off",
+                    100.0 * (1.0 - r),
+                    (1.0 - r).abs() / se
+                )
+            } else {
+                format!(
+                    "contradicted: the early slope is {:.0} % above the plateau ({:.1} SE): the MSD slope falls with the lag",
+                    100.0 * (r - 1.0),
+                    (r - 1.0) / se
+                )
+            };
+        }
+    }
+    // no plateau: D's slope still rises at the largest lag; its 2σ lower bound against the early
+    // slope still decides whether the slope grows
+    if let (Some(e), None, Some(s)) = (early, plateau, state) {
+        let d = &s.analysis.coefficients[Transport::Diffusion];
+        if let Some(lower) = d.convergence.lower_bound.map(|l| l / d.enskog) {
+            let at = big.map_or(String::new(), |n| format!("N = {n}"));
+            let reach = d.convergence.largest_lag_te;
+            let rises = lower > e;
+            v.ours = format!(
+                "≤ {:.3}{}",
+                e / lower,
+                bracket(&[
+                    &at,
+                    &format!("slope {e:.3} D_E on [5, 20] t_E; no D plateau to {reach:.0} t_E, D ≥ {lower:.3} D_E there (2σ lower bound)"),
+                    if rises { "" } else { "the bound does not exceed the early slope" },
+                ])
             );
+            v.verdict = if rises {
+                format!(
+                    "contradicted: the MSD slope rises from {e:.3} D_E on [5, 20] t_E to at least {lower:.3} D_E by {reach:.0} t_E (no plateau); the t⁻¹ tail raises it until the box cuts it off"
+                )
+            } else {
+                "not measured".to_string()
+            };
         }
     }
     v
