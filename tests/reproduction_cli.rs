@@ -387,6 +387,70 @@ fn synthetic_summary_recovers_known_answers() {
     remove_unless_kept(&dir);
 }
 
+/// D(N) at ν = 0.5 decides N₀'s verdict by the data: D/D_E on the finite-box ln L line whose
+/// slope follows from the states' η and D, then on the paper's exponential with N₀ = 900.
+/// The first rejects the exponential (N₀ not compared), the second recovers N₀ = 900.
+#[test]
+fn n0_is_compared_only_when_the_data_take_the_exponential() {
+    let template = measure(36, 0.5, &[1, 2], false);
+    let sizes = [169usize, 400, 625, 1024, 2401];
+    let write = |dir: &Path, d_of: &dyn Fn(usize) -> f64| {
+        let states: Vec<_> = sizes
+            .iter()
+            .map(|&n| {
+                let mut a = template.clone();
+                a.n = n;
+                // the template's density at every N: the same hydrodynamic slope
+                let k = (n as f64 / 36.0).sqrt();
+                a.box_size = [a.box_size[0] * k, a.box_size[1] * k];
+                let mut d = a.coefficients[Transport::Diffusion].clone();
+                d.ratio_enskog = d_of(n);
+                d.ratio_enskog_stderr = Some(0.002);
+                a.coefficients.insert(Transport::Diffusion, d);
+                (n, 0.5, vec![1, 2], a)
+            })
+            .collect();
+        write_sweep(dir, "synthetic D(N) (test)", &states, false);
+    };
+    let n0_verdict = |dir: &Path| -> (String, Value) {
+        let v: Value =
+            serde_json::from_str(&ok(&["fit", dir.to_str().unwrap(), "--json"])).unwrap();
+        let row = v["paper"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["item"].as_str().unwrap().starts_with("Fig. 4: N₀"))
+            .unwrap()
+            .clone();
+        (row["verdict"].as_str().unwrap().to_string(), v)
+    };
+    let dir = scratch("repro-n0");
+    // the slope per ln L does not depend on D/D_E (it comes from the values of η and D)
+    write(&dir, &|_| 1.5);
+    let (_, v) = n0_verdict(&dir);
+    let slope = v["fits"]["size_study"]["predicted_slope_per_ln_l"]
+        .as_f64()
+        .unwrap();
+    assert!(slope > 0.0, "{slope}");
+    // ln L = ½ ln N + const: the hydrodynamic line through N = 169
+    write(&dir, &|n| 1.5 + slope * 0.5 * (n as f64 / 169.0).ln());
+    let (verdict, v) = n0_verdict(&dir);
+    assert!(
+        verdict.starts_with("not compared"),
+        "{verdict}: {}",
+        v["fits"]["size_study"]
+    );
+    // the paper's saturation with N₀ = 900
+    write(&dir, &|n| 1.7 - 0.5 * (-(n as f64) / 900.0).exp());
+    let (verdict, v) = n0_verdict(&dir);
+    assert!(
+        verdict.starts_with("agrees"),
+        "{verdict}: {}",
+        v["fits"]["size_study"]
+    );
+    remove_unless_kept(&dir);
+}
+
 #[test]
 fn bad_input_is_a_one_line_error() {
     let dir = scratch("repro-bad");
