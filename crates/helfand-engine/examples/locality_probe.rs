@@ -86,6 +86,9 @@ fn main() {
         &mut (),
     )
     .expect("warm-up");
+    let (counters_before, collisions_before) = (sim.event_counters(), sim.state().collisions());
+    #[cfg(feature = "scan-counts")]
+    helfand_engine::scan_counts::reset_scan_counts();
     let mut rates = Vec::new();
     for _ in 0..repeats {
         let start = thread_cpu_seconds();
@@ -103,6 +106,37 @@ fn main() {
         }
     }
     snapshot.images.hash(&mut hash);
+    let timed_collisions = (sim.state().collisions() - collisions_before) as f64;
+    let counters = sim.event_counters();
+    println!(
+        "per collision of the timed stretches: {:.4} crossings, {:.4} stale predictions",
+        (counters.cell_crossings - counters_before.cell_crossings) as f64 / timed_collisions,
+        (counters.stale_predictions - counters_before.stale_predictions) as f64 / timed_collisions
+    );
+    #[cfg(feature = "scan-counts")]
+    {
+        let counts = helfand_engine::scan_counts::scan_counts();
+        let per = |x: u64| x as f64 / timed_collisions;
+        let mut total = 0;
+        for (name, k) in [
+            ("collision", counts.collision),
+            ("stale", counts.stale),
+            ("crossing", counts.crossing),
+        ] {
+            total += k.pairs;
+            println!(
+                "{name:>9}: {:.4} scans, {:.3} cells, {:.3} pair tests per collision; \
+                 {:.3} pairs per scan, reusable {:.3} of the pairs, winner reusable in {:.3} of the scans",
+                per(k.scans),
+                per(k.cells),
+                per(k.pairs),
+                k.pairs as f64 / k.scans as f64,
+                k.reusable as f64 / k.pairs as f64,
+                k.reusable_winners as f64 / k.scans as f64
+            );
+        }
+        println!("pair tests per collision, all kinds: {:.3}", per(total));
+    }
     let best = rates.iter().cloned().fold(0.0, f64::max);
     let list: Vec<String> = rates.iter().map(|r| format!("{r:.3}")).collect();
     println!(

@@ -46,6 +46,8 @@ pub use observer::{
 };
 pub use queue::{CalendarQueue, EventQueue, HeapQueue, ReferenceQueue};
 pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
+#[cfg(feature = "scan-counts")]
+pub use sim::scan_counts;
 pub use sim::{
     estimated_memory_bytes, pair_collision_time, Advanced, Checkpoint, EngineOptions,
     EventCounters, Limit, SampleClock, Simulation,

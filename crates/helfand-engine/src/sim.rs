@@ -10,6 +10,8 @@ use crate::state::{CellGrid, Disk, Snapshot, State, NONE};
 
 mod checkpoint;
 pub use checkpoint::Checkpoint;
+#[cfg(feature = "scan-counts")]
+pub mod scan_counts;
 
 /// Overlap allowed before the state is declared inconsistent: distance < σ(1 − 1e-9).
 const OVERLAP_TOLERANCE: f64 = 1e-9;
@@ -262,6 +264,8 @@ impl<Q: EventQueue> Simulation<Q> {
             stall: (0.0, 0),
             counters: EventCounters::default(),
         };
+        #[cfg(feature = "scan-counts")]
+        scan_counts::set_kind(scan_counts::ScanKind::Start);
         for i in 0..n {
             sim.predict(i);
         }
@@ -341,15 +345,21 @@ impl<Q: EventQueue> Simulation<Q> {
             // the crossing) exactly when t is before the collision or the crossing is at t too;
             // the crossing's own line is read only in the rare tie
             let control = if t < slot.collision || self.crossings[i as usize] <= slot.collision {
+                #[cfg(feature = "scan-counts")]
+                scan_counts::set_kind(scan_counts::ScanKind::Crossing);
                 self.counters.cell_crossings += 1;
                 self.cross(i as usize);
                 Control::Continue
             } else if self.state.disks[slot.partner as usize].count != slot.partner_count {
                 // the partner collided since this was predicted: look again
+                #[cfg(feature = "scan-counts")]
+                scan_counts::set_kind(scan_counts::ScanKind::Stale);
                 self.counters.stale_predictions += 1;
                 self.predict(i as usize);
                 Control::Continue
             } else {
+                #[cfg(feature = "scan-counts")]
+                scan_counts::set_kind(scan_counts::ScanKind::Collision);
                 self.collide(i as usize, slot.partner as usize, observer)?
             };
             if self.state.now > REBASE_AFTER {
@@ -543,6 +553,29 @@ impl<Q: EventQueue> Simulation<Q> {
     /// per cell with an unpredictable trip count, two candidates per step.
     #[inline(always)]
     fn scan_cells(&self, i: usize, cells: &[(usize, [f64; 2])], best: (f64, u32)) -> (f64, u32) {
+        let found = self.scan_block(i, cells, best);
+        #[cfg(feature = "scan-counts")]
+        {
+            let grid = &self.state.grid;
+            let disks = &self.state.disks;
+            scan_counts::note(
+                self.state.n(),
+                i,
+                cells.len(),
+                cells.iter().flat_map(|&(c, shift)| {
+                    grid.members(c)
+                        .iter()
+                        .map(move |&k| (k, disks[k as usize].count, shift))
+                }),
+                found.1,
+            );
+        }
+        found
+    }
+
+    /// [`Self::scan_cells`] itself.
+    #[inline(always)]
+    fn scan_block(&self, i: usize, cells: &[(usize, [f64; 2])], best: (f64, u32)) -> (f64, u32) {
         let grid = &self.state.grid;
         #[cfg(target_arch = "x86_64")]
         if grid.capacity == 4 && cells.len() <= 9 {
@@ -749,6 +782,11 @@ impl<Q: EventQueue> Simulation<Q> {
         s.disks[i].count = s.disks[i].count.wrapping_add(1);
         s.disks[j].count = s.disks[j].count.wrapping_add(1);
         s.collisions += 1;
+        #[cfg(feature = "scan-counts")]
+        {
+            scan_counts::forget(i);
+            scan_counts::forget(j);
+        }
         self.predict(i);
         self.predict(j);
         let event = Collision {
