@@ -2,9 +2,9 @@
 //! internals that must not change the trajectory (BENCHMARKS.md, issue 20):
 //!
 //! `cargo run --release -p helfand-engine --example locality_probe -- N NU WARM_PER_DISK
-//! TIMED_COLLISIONS REPEATS [morton]`
+//! TIMED_COLLISIONS REPEATS [morton|square]`
 //!
-//! Triangular start, seed 1, `WARM_PER_DISK` collisions per disk of warm-up, then `REPEATS`
+//! Triangular start (`square`: the square one, for N = 625 and 2401), seed 1, `WARM_PER_DISK` collisions per disk of warm-up, then `REPEATS`
 //! stretches of `TIMED_COLLISIONS`, each timed by the thread's CPU clock. The fingerprint is a
 //! hash of every bit of the final snapshot and collision count: two builds with the same
 //! fingerprint ran the same trajectory. Under `valgrind --tool=cachegrind` run it twice with
@@ -60,7 +60,7 @@ fn thread_cpu_seconds() -> f64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: locality_probe N NU WARM_PER_DISK TIMED_COLLISIONS REPEATS [morton]";
+    let usage = "usage: locality_probe N NU WARM_PER_DISK TIMED_COLLISIONS REPEATS [morton|square]";
     let arg = |k: usize| args.get(k).expect(usage);
     let n: usize = arg(0).parse().expect(usage);
     let nu: f64 = arg(1).parse().expect(usage);
@@ -70,7 +70,11 @@ fn main() {
     let config = SystemConfig {
         n,
         nu,
-        lattice: Lattice::Triangular,
+        lattice: if args.get(5).map(String::as_str) == Some("square") {
+            Lattice::Square
+        } else {
+            Lattice::Triangular
+        },
         seed: 1,
         cells: None,
     };

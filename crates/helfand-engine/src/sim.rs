@@ -456,6 +456,38 @@ impl<Q: EventQueue> Simulation<Q> {
         shifts: &[[f64; 2]; 10],
         best: (f64, u32),
     ) -> (f64, u32) {
+        self.scan_pairs_sse2_with::<true>(i, candidates, shift_of, shifts, best)
+    }
+
+    /// [`Self::scan_pairs_sse2`] of candidates all seen through the zero shift, without reading
+    /// or adding it. Bitwise the same result: the shifted sum `(x + v dt) + 0.0` differs from
+    /// `x + v dt` only when that is −0.0 (it becomes +0.0), which changes at most the sign of a
+    /// zero `r`, and no comparison, root or winner depends on the sign of a zero (tested against
+    /// the shifted scan in `scan_tests`).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn scan_pairs_sse2_unshifted(
+        &self,
+        i: usize,
+        candidates: &[u32],
+        best: (f64, u32),
+    ) -> (f64, u32) {
+        // only their length is read: the loop over (candidate pairs, shift pairs) stops at the
+        // shorter of the two
+        const NO_SHIFTS: [u8; 4 * 9 + 2] = [0; 4 * 9 + 2];
+        self.scan_pairs_sse2_with::<false>(i, candidates, &NO_SHIFTS, &[[0.0; 2]; 10], best)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn scan_pairs_sse2_with<const SHIFTED: bool>(
+        &self,
+        i: usize,
+        candidates: &[u32],
+        shift_of: &[u8],
+        shifts: &[[f64; 2]; 10],
+        best: (f64, u32),
+    ) -> (f64, u32) {
         use std::arch::x86_64::*;
         debug_assert!(candidates.len() % 2 == 0 && shift_of.len() >= candidates.len());
         let s = &self.state;
@@ -478,7 +510,6 @@ impl<Q: EventQueue> Simulation<Q> {
             let mut best_k = [best.1; 2];
             for (pair, sh) in candidates.chunks_exact(2).zip(shift_of.chunks_exact(2)) {
                 let (d0, d1) = (&s.disks[pair[0] as usize], &s.disks[pair[1] as usize]);
-                let (s0, s1) = (shifts[sh[0] as usize], shifts[sh[1] as usize]);
                 let p0 = load_pair(d0, POSITION_OFFSET);
                 let p1 = load_pair(d1, POSITION_OFFSET);
                 let v0 = load_pair(d0, VELOCITY_OFFSET);
@@ -489,10 +520,15 @@ impl<Q: EventQueue> Simulation<Q> {
                 let vyk = _mm_unpackhi_pd(v0, v1);
                 let dt = _mm_sub_pd(now, _mm_set_pd(d1.t, d0.t));
                 // the same sums in the same order as the scalar scan
-                let sx = _mm_set_pd(s1[0], s0[0]);
-                let sy = _mm_set_pd(s1[1], s0[1]);
-                let rx = _mm_sub_pd(xi, _mm_add_pd(_mm_add_pd(xk, _mm_mul_pd(vxk, dt)), sx));
-                let ry = _mm_sub_pd(yi, _mm_add_pd(_mm_add_pd(yk, _mm_mul_pd(vyk, dt)), sy));
+                let mut xk = _mm_add_pd(xk, _mm_mul_pd(vxk, dt));
+                let mut yk = _mm_add_pd(yk, _mm_mul_pd(vyk, dt));
+                if SHIFTED {
+                    let (s0, s1) = (shifts[sh[0] as usize], shifts[sh[1] as usize]);
+                    xk = _mm_add_pd(xk, _mm_set_pd(s1[0], s0[0]));
+                    yk = _mm_add_pd(yk, _mm_set_pd(s1[1], s0[1]));
+                }
+                let rx = _mm_sub_pd(xi, xk);
+                let ry = _mm_sub_pd(yi, yk);
                 let vx = _mm_sub_pd(vxi, vxk);
                 let vy = _mm_sub_pd(vyi, vyk);
                 let b = _mm_add_pd(_mm_mul_pd(rx, vx), _mm_mul_pd(ry, vy));
@@ -555,22 +591,26 @@ impl<Q: EventQueue> Simulation<Q> {
     fn scan_cells(&self, i: usize, cells: &[(usize, [f64; 2])], best: (f64, u32)) -> (f64, u32) {
         let found = self.scan_block(i, cells, best);
         #[cfg(feature = "scan-counts")]
-        {
-            let grid = &self.state.grid;
-            let disks = &self.state.disks;
-            scan_counts::note(
-                self.state.n(),
-                i,
-                cells.len(),
-                cells.iter().flat_map(|&(c, shift)| {
-                    grid.members(c)
-                        .iter()
-                        .map(move |&k| (k, disks[k as usize].count, shift))
-                }),
-                found.1,
-            );
-        }
+        self.note_scan(i, cells, found);
         found
+    }
+
+    /// Counts a scan of disk i over `cells` that found `found` (feature `scan-counts`).
+    #[cfg(feature = "scan-counts")]
+    fn note_scan(&self, i: usize, cells: &[(usize, [f64; 2])], found: (f64, u32)) {
+        let grid = &self.state.grid;
+        let disks = &self.state.disks;
+        scan_counts::note(
+            self.state.n(),
+            i,
+            cells.len(),
+            cells.iter().flat_map(|&(c, shift)| {
+                grid.members(c)
+                    .iter()
+                    .map(move |&k| (k, disks[k as usize].count, shift))
+            }),
+            found.1,
+        );
     }
 
     /// [`Self::scan_cells`] itself.
@@ -631,13 +671,110 @@ impl<Q: EventQueue> Simulation<Q> {
     fn predict(&mut self, i: usize) {
         self.advance_disk(i);
         let (cx, cy) = CellGrid::coords(self.state.disks[i].cell);
+        #[cfg(target_arch = "x86_64")]
+        let best = match self.interior_block(cx, cy) {
+            Some(cells) if self.state.grid.capacity == 4 => self.scan_unshifted(i, &cells),
+            _ => self.scan_around(i, cx, cy),
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let best = self.scan_around(i, cx, cy);
+        self.store_collision(i, best);
+        self.store_crossing(i);
+    }
+
+    /// The 3 × 3 block around cell (cx, cy), each cell with its image shift, in the order every
+    /// full prediction scans them (rows from −y up, each from −x).
+    #[inline(always)]
+    fn block(&self, cx: usize, cy: usize) -> [(usize, [f64; 2]); 9] {
         let mut cells = [(0usize, [0.0; 2]); 9];
         for (k, cell) in cells.iter_mut().enumerate() {
             *cell = self.neighbour(cx, cy, k as isize % 3 - 1, k as isize / 3 - 1);
         }
-        let best = self.scan_cells(i, &cells, (f64::INFINITY, NONE));
-        self.store_collision(i, best);
-        self.store_crossing(i);
+        cells
+    }
+
+    /// Earliest collision of disk i with the disks of the 3 × 3 block around (cx, cy).
+    #[inline(always)]
+    fn scan_around(&self, i: usize, cx: usize, cy: usize) -> (f64, u32) {
+        self.scan_cells(i, &self.block(cx, cy), (f64::INFINITY, NONE))
+    }
+
+    /// [`Self::scan_cells`] of cells that are all seen through the zero shift (no cell of the
+    /// list across the box edge from disk i's cell), on four-slot cells: the members are
+    /// gathered from the cell indices alone, with no image shift per cell, and the pair loop
+    /// neither reads nor adds one. The same candidates in the same order through the same
+    /// (zero) shift: the same result to the bit. Most blocks are such: at ν = 0.7, N = 10⁴ the
+    /// gathering through [`Self::neighbour`] was a third of a prediction's instructions.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn scan_unshifted(&self, i: usize, cells: &[usize]) -> (f64, u32) {
+        let grid = &self.state.grid;
+        debug_assert!(grid.capacity == 4 && cells.len() <= 9);
+        let mut ids = [0u32; 4 * 9 + 1];
+        let mut len = 0;
+        for &c in cells {
+            ids[len..len + 4].copy_from_slice(&grid.members[4 * c..4 * c + 4]);
+            len += grid.len[c] as usize;
+        }
+        // pad to an even count with disk i itself, which never collides with itself
+        ids[len] = i as u32;
+        let found =
+            self.scan_pairs_sse2_unshifted(i, &ids[..len + (len & 1)], (f64::INFINITY, NONE));
+        #[cfg(feature = "scan-counts")]
+        {
+            let listed: Vec<(usize, [f64; 2])> = cells.iter().map(|&c| (c, [0.0; 2])).collect();
+            self.note_scan(i, &listed, found);
+        }
+        found
+    }
+
+    /// The indices of the three cells that newly border disk i after it crossed into (cx, cy)
+    /// along `axis` in direction `step`, in the order [`Self::cross`] scans them, if none of them
+    /// is across the box edge.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn interior_strip(&self, cx: usize, cy: usize, axis: usize, step: isize) -> Option<[usize; 3]> {
+        let [nx, ny] = self.state.grid.cells;
+        let index = |x: usize, y: usize| self.state.grid.index(x, y);
+        if axis == 0 {
+            let x = cx.checked_add_signed(step).filter(|&x| x < nx)?;
+            if !(1..ny - 1).contains(&cy) {
+                return None;
+            }
+            let centre = index(x, cy);
+            Some([centre - nx, centre, centre + nx])
+        } else {
+            let y = cy.checked_add_signed(step).filter(|&y| y < ny)?;
+            if !(1..nx - 1).contains(&cx) {
+                return None;
+            }
+            let centre = index(cx, y);
+            Some([centre - 1, centre, centre + 1])
+        }
+    }
+
+    /// The nine cell indices of the 3 × 3 block around (cx, cy) in the order of
+    /// [`Self::block`], if none of them is across the box edge.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn interior_block(&self, cx: usize, cy: usize) -> Option<[usize; 9]> {
+        let [nx, ny] = self.state.grid.cells;
+        if !((1..nx - 1).contains(&cx) && (1..ny - 1).contains(&cy)) {
+            return None;
+        }
+        let centre = self.state.grid.index(cx, cy);
+        let (below, above) = (centre - nx, centre + nx);
+        Some([
+            below - 1,
+            below,
+            below + 1,
+            centre - 1,
+            centre,
+            centre + 1,
+            above - 1,
+            above,
+            above + 1,
+        ])
     }
 
     #[inline(always)]
@@ -699,14 +836,22 @@ impl<Q: EventQueue> Simulation<Q> {
         grid.remove(i as u32, packed);
         self.state.disks[i].cell = grid.insert(i as u32, ncx, ncy);
         if nx >= 3 && ny >= 3 {
-            let cells = [-1isize, 0, 1].map(|o| {
-                if axis == 0 {
-                    self.neighbour(ncx, ncy, step, o)
-                } else {
-                    self.neighbour(ncx, ncy, o, step)
-                }
-            });
-            let best = self.scan_cells(i, &cells, (f64::INFINITY, NONE));
+            let strip = || {
+                [-1isize, 0, 1].map(|o| {
+                    if axis == 0 {
+                        self.neighbour(ncx, ncy, step, o)
+                    } else {
+                        self.neighbour(ncx, ncy, o, step)
+                    }
+                })
+            };
+            #[cfg(target_arch = "x86_64")]
+            let best = match self.interior_strip(ncx, ncy, axis, step) {
+                Some(cells) if self.state.grid.capacity == 4 => self.scan_unshifted(i, &cells),
+                _ => self.scan_cells(i, &strip(), (f64::INFINITY, NONE)),
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let best = self.scan_cells(i, &strip(), (f64::INFINITY, NONE));
             // a fresh prediction replaces the stored one only if earlier; the stored one keeps its
             // partner's count, so if it went stale it is re-checked when due
             if self.state.now + best.0 < self.state.disks[i].collision {
@@ -964,6 +1109,62 @@ mod scan_tests {
         }
         // the trials must exercise both outcomes and immediate (overlap) collisions
         assert!(hits > 2_000 && hits < 19_000, "hits {hits} (seed {seed})");
+        assert!(overlaps > 100, "overlapping pairs {overlaps} (seed {seed})");
+    }
+
+    /// Blocks off the box edge are scanned without image shifts (`scan_unshifted`): that must be
+    /// bit for bit the shifted scan through the zero shift [`Simulation::neighbour`] gives them.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn unshifted_sse2_scan_is_bitwise_the_shifted_scan_through_zero_shifts() {
+        let seed = 20261219;
+        let mut rng = ChaCha20Rng::seed_from_u64(seed);
+        let config = SystemConfig {
+            n: 64,
+            nu: 0.1,
+            lattice: Lattice::Square,
+            seed: 1,
+            cells: None,
+        };
+        let mut sim = Simulation::new(&config).unwrap();
+        let (mut hits, mut overlaps, mut scans) = (0, 0, 0);
+        for trial in 0..20_000 {
+            let (ids, shift_of, shifts) = random_neighbourhood(&mut sim, &mut rng);
+            // the candidates placed through a zero shift, which is then the right image for them
+            let (ids, shift_of): (Vec<u32>, Vec<u8>) = ids
+                .iter()
+                .zip(&shift_of)
+                .filter(|&(_, &sh)| shifts[sh as usize] == [0.0; 2])
+                .unzip();
+            if ids.is_empty() {
+                continue;
+            }
+            scans += 1;
+            let times = reference_times(&sim, &ids, &shift_of, &shifts);
+            let expected = times.iter().fold(f64::INFINITY, |a, &(t, _)| a.min(t));
+            hits += usize::from(expected.is_finite());
+            overlaps += usize::from(expected == 0.0);
+            let context = || format!("seed {seed}, trial {trial}, {} candidates", ids.len());
+            // padded like the engine pads: with disk 0 itself
+            let mut padded = ids.clone();
+            if padded.len() % 2 == 1 {
+                padded.push(0);
+            }
+            // all through slot 9, the +0.0 shift that `neighbour` gives a cell off the edge
+            let zero_shifts = [[0.0; 2]; 10];
+            let through_zero = [9u8; 4 * 9 + 2];
+            let none = (f64::INFINITY, NONE);
+            let shifted = sim.scan_pairs_sse2(0, &padded, &through_zero, &zero_shifts, none);
+            let unshifted = sim.scan_pairs_sse2_unshifted(0, &padded, none);
+            assert!(
+                (shifted.0.to_bits(), shifted.1) == (unshifted.0.to_bits(), unshifted.1),
+                "{}: shifted {shifted:?}, unshifted {unshifted:?}",
+                context()
+            );
+            assert_agrees(unshifted, expected, &times, &context);
+        }
+        assert!(scans > 15_000, "scans {scans} (seed {seed})");
+        assert!(hits > 2_000, "hits {hits} (seed {seed})");
         assert!(overlaps > 100, "overlapping pairs {overlaps} (seed {seed})");
     }
 
