@@ -703,8 +703,8 @@ impl<Q: EventQueue> Simulation<Q> {
     /// list across the box edge from disk i's cell), on four-slot cells: the members are
     /// gathered from the cell indices alone, with no image shift per cell, and the pair loop
     /// neither reads nor adds one. The same candidates in the same order through the same
-    /// (zero) shift: the same result to the bit. Most blocks are such: at ν = 0.7, N = 10⁴ the
-    /// gathering through [`Self::neighbour`] was a third of a prediction's instructions.
+    /// (zero) shift: the same result to the bit. Most blocks are such; this and the shift-free loop
+    /// take a fifth of the instructions off a collision (BENCHMARKS.md, issue 20 item 2).
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     fn scan_unshifted(&self, i: usize, cells: &[usize]) -> (f64, u32) {
