@@ -184,6 +184,38 @@ fn fit_plot_report_on_a_tiny_sweep() {
             "{stem}"
         );
     }
+    // Fig. 1's curves carry their band (± SE across the 2 seeds: the only polygons of a figure
+    // without markers), Figs. 2/3 and 5 the side panel of the paper's insets
+    let svg = |stem: &str| std::fs::read_to_string(figs.join(format!("{stem}.svg"))).unwrap();
+    assert!(svg("fig01-msd").contains("<polygon"), "no band in Fig. 1");
+    assert!(svg("fig02-diffusion").contains("(the inset of Fig. 3)"));
+    assert!(svg("fig05-shear").contains("(the inset of Fig. 5)"));
+    // every text of every figure is drawn in glyphs of the built-in font subset (a character
+    // outside it draws as a box; the ranges of assets/fonts/README.md)
+    let in_font = |c: char| {
+        matches!(c as u32, 0x20..=0x7e | 0xb0 | 0xb1 | 0xb7 | 0xd7 | 0x391..=0x3c9
+            | 0x2080..=0x2089 | 0x2070..=0x2079 | 0x2212 | 0x2248 | 0x2192 | 0x2013 | 0x2014)
+    };
+    for entry in std::fs::read_dir(&figs).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "svg") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        for piece in text.split("<text").skip(1) {
+            let content = piece[piece.find('>').unwrap() + 1..piece.find("</text>").unwrap()]
+                .replace("&lt;", "<")
+                .replace("&gt;", ">")
+                .replace("&amp;", "&")
+                .replace("&quot;", "\"")
+                .replace("&apos;", "'");
+            assert!(
+                content.trim().chars().all(in_font),
+                "{}: {content:?} has a character outside the font",
+                path.display()
+            );
+        }
+    }
     let before = std::fs::read(figs.join("fig02-diffusion.png")).unwrap();
     assert_one_line_error(&["plot", d, "--out", f], "already exists; pass --force");
     assert_eq!(
@@ -271,6 +303,10 @@ fn fit_plot_report_on_a_tiny_sweep() {
         "{md}"
     );
     assert!(md.contains("helfand sweep --n 36,64"));
+    assert!(
+        md.contains("the shaded band is ± one standard error across the trajectories"),
+        "{md}"
+    );
     assert_one_line_error(&["report", d], "already exists; pass --force");
     ok(&["report", d, "--force"]);
 
@@ -348,6 +384,70 @@ fn synthetic_summary_recovers_known_answers() {
     // the figures draw without curves files (the curve figures are skipped, with a note)
     let listing = ok(&["plot", dir.to_str().unwrap(), "--format", "png"]);
     assert!(listing.contains("fig01-msd: not drawn"), "{listing}");
+    remove_unless_kept(&dir);
+}
+
+/// D(N) at ν = 0.5 decides N₀'s verdict by the data: D/D_E on the finite-box ln L line whose
+/// slope follows from the states' η and D, then on the paper's exponential with N₀ = 900.
+/// The first rejects the exponential (N₀ not compared), the second recovers N₀ = 900.
+#[test]
+fn n0_is_compared_only_when_the_data_take_the_exponential() {
+    let template = measure(36, 0.5, &[1, 2], false);
+    let sizes = [169usize, 400, 625, 1024, 2401];
+    let write = |dir: &Path, d_of: &dyn Fn(usize) -> f64| {
+        let states: Vec<_> = sizes
+            .iter()
+            .map(|&n| {
+                let mut a = template.clone();
+                a.n = n;
+                // the template's density at every N: the same hydrodynamic slope
+                let k = (n as f64 / 36.0).sqrt();
+                a.box_size = [a.box_size[0] * k, a.box_size[1] * k];
+                let mut d = a.coefficients[Transport::Diffusion].clone();
+                d.ratio_enskog = d_of(n);
+                d.ratio_enskog_stderr = Some(0.002);
+                a.coefficients.insert(Transport::Diffusion, d);
+                (n, 0.5, vec![1, 2], a)
+            })
+            .collect();
+        write_sweep(dir, "synthetic D(N) (test)", &states, false);
+    };
+    let n0_verdict = |dir: &Path| -> (String, Value) {
+        let v: Value =
+            serde_json::from_str(&ok(&["fit", dir.to_str().unwrap(), "--json"])).unwrap();
+        let row = v["paper"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["item"].as_str().unwrap().starts_with("Fig. 4: N₀"))
+            .unwrap()
+            .clone();
+        (row["verdict"].as_str().unwrap().to_string(), v)
+    };
+    let dir = scratch("repro-n0");
+    // the slope per ln L does not depend on D/D_E (it comes from the values of η and D)
+    write(&dir, &|_| 1.5);
+    let (_, v) = n0_verdict(&dir);
+    let slope = v["fits"]["size_study"]["predicted_slope_per_ln_l"]
+        .as_f64()
+        .unwrap();
+    assert!(slope > 0.0, "{slope}");
+    // ln L = ½ ln N + const: the hydrodynamic line through N = 169
+    write(&dir, &|n| 1.5 + slope * 0.5 * (n as f64 / 169.0).ln());
+    let (verdict, v) = n0_verdict(&dir);
+    assert!(
+        verdict.starts_with("not compared"),
+        "{verdict}: {}",
+        v["fits"]["size_study"]
+    );
+    // the paper's saturation with N₀ = 900
+    write(&dir, &|n| 1.7 - 0.5 * (-(n as f64) / 900.0).exp());
+    let (verdict, v) = n0_verdict(&dir);
+    assert!(
+        verdict.starts_with("agrees"),
+        "{verdict}: {}",
+        v["fits"]["size_study"]
+    );
     remove_unless_kept(&dir);
 }
 

@@ -398,7 +398,7 @@ fn write_eos_figures(
     force: bool,
 ) -> Result<()> {
     use helfand_study::reproduction::figures::eos::eos_charts;
-    use helfand_study::reproduction::plots::{render_png, render_svg};
+    use helfand_study::reproduction::figures::{render_png, render_svg};
     for chart in eos_charts(n, states, refs, loop_analysis, orderings) {
         let svg = render_svg(&chart)?;
         write_replacing::<anyhow::Error>(

@@ -2,8 +2,8 @@
 //! equal-area line, the g₆(r) envelopes, and the sub-box packing distributions of the final
 //! configurations. Data only ([`Chart`]); drawn by the reproduction's renderer.
 
+use super::render::{sequential, Chart, Series, Style, PALETTE};
 use crate::eos::{EosState, Ordering, Reference};
-use crate::reproduction::plots::{sequential, Chart, Series, Style, PALETTE};
 use helfand_analysis::eos::{area_per_disk, LoopAnalysis};
 use plotters::style::RGBColor;
 
@@ -129,6 +129,7 @@ pub fn eos_charts(
         x_log: false,
         y_log: false,
         x_ticks: None,
+        panel: None,
         series,
         description: "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv".into(),
     };
@@ -157,6 +158,7 @@ pub fn eos_charts(
         x_log: true,
         y_log: true,
         x_ticks: None,
+        panel: None,
         series: g6_series,
         description: "g6 envelopes of the final configurations".into(),
     };
@@ -191,6 +193,7 @@ pub fn eos_charts(
         x_log: false,
         y_log: false,
         x_ticks: None,
+        panel: None,
         series: density_series,
         description: "sub-box packing distributions of the final configurations".into(),
     };
