@@ -129,6 +129,7 @@ fn main() {
             seed: 1000,
             equilibrate_per_disk: equilibrate,
             check_te: start_check_te(equilibrate),
+            route: Default::default(),
         };
         let start = sweep::run_start(&job, &never)
             .expect("the start")

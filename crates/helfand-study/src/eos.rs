@@ -138,7 +138,7 @@ pub enum EosError {
     Spec(String),
 }
 
-fn state_of(sim: &Simulation) -> InitialState {
+pub(crate) fn state_of(sim: &Simulation) -> InitialState {
     let s = sim.state().snapshot();
     InitialState {
         box_size: s.box_size,

@@ -191,3 +191,58 @@ fn a_plan_with_an_unknown_start_or_starts_in_version_1_is_refused() {
     );
     std::fs::remove_dir_all(dir.path()).unwrap();
 }
+
+#[test]
+fn a_compressed_start_is_a_liquid_compressed_to_nu_and_says_so() {
+    let dir = scratch("compress");
+    let mut g = grid();
+    g.start = StartChoice::Compress;
+    let plan = sweep::plan(&[g], &PlanAnalysis::default(), vec![]).unwrap();
+    let job = &plan.starts[0];
+    assert_eq!(
+        job.route,
+        sweep::StartRoute::Compress {
+            melt_nu: sweep::start::COMPRESS_MELT_NU,
+            melt_per_disk: sweep::start::COMPRESS_MELT_PER_DISK
+        }
+    );
+    // the lattice route is not written (plans and start files read as before)
+    let lattice = sweep::plan(&[grid()], &PlanAnalysis::default(), vec![]).unwrap();
+    assert!(!serde_json::to_string(&lattice.starts)
+        .unwrap()
+        .contains("route"));
+    dir.create(&plan, false).unwrap();
+    let never = AtomicBool::new(false);
+    let ran = dir.run_unfinished(&plan, None, 2, &never, &()).unwrap();
+    assert_eq!((ran.ran, ran.starts_made), (6, 1), "seed {SEED}");
+    let start = dir.start(job).unwrap().unwrap();
+    let c = &start.configuration;
+    let nu = 64.0 * std::f64::consts::PI / 4.0 / (c.box_size[0] * c.box_size[1]);
+    assert!((nu - 0.66).abs() < 1e-9, "{nu}");
+    // a different configuration from the lattice route's start of the same state
+    let from_lattice = sweep::run_start(&lattice.starts[0], &never)
+        .unwrap()
+        .unwrap();
+    assert_ne!(from_lattice.fingerprint, start.fingerprint);
+    // the equilibration and check ran from the compressed liquid: no overlaps, Z near the fluid's
+    assert!(start.drift.is_some());
+    let results: Vec<_> = plan
+        .tasks
+        .iter()
+        .filter_map(|t| dir.result(t).unwrap())
+        .collect();
+    let summary = sweep::summarize(&plan, &results).unwrap();
+    let s = &summary.states[1];
+    match &s.start {
+        Some(sweep::StateStart::Branch { start_route, .. }) => {
+            assert_eq!(*start_route, job.route)
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        s.notes.iter().any(|n| n.contains("compressed to nu")),
+        "{:?}",
+        s.notes
+    );
+    std::fs::remove_dir_all(dir.path()).unwrap();
+}

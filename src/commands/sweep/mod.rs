@@ -217,7 +217,8 @@ pub struct GridArgs {
     /// How a state's trajectories start: lattice (each melts its own lattice start), branch (the
     /// state's lattice equilibrated once by a start job, DIR/starts/; each trajectory branches
     /// from it with its own Maxwell velocities and decorrelates for a fixed span before it
-    /// measures), or auto: branch at nu >= 0.6, lattice below.
+    /// measures), auto: branch at nu >= 0.6, lattice below, or compress: as auto, each start
+    /// made by compressing a liquid equilibrated at nu = 0.55 (as `helfand eos run`).
     #[arg(long, value_name = "HOW", default_value = "auto")]
     pub start: String,
     /// Keep MCAP recordings in DIR/recordings/: none, first (the first seed of each state) or
@@ -268,8 +269,11 @@ impl GridArgs {
             "auto" => StartChoice::Auto,
             "lattice" => StartChoice::Lattice,
             "branch" => StartChoice::Branch,
+            "compress" => StartChoice::Compress,
             other => {
-                bail!("--start: unknown start '{other}' (expected auto, lattice or branch)")
+                bail!(
+                    "--start: unknown start '{other}' (expected auto, lattice, branch or compress)"
+                )
             }
         };
         Ok(Grid {

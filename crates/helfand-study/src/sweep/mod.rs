@@ -26,7 +26,8 @@ mod task;
 pub use dir::{SweepDir, TaskLock};
 pub use start::{
     fingerprint, run_start, start_check_te, StartChoice, StartJob, StartRecord, StartResult,
-    TaskStart, BRANCH_DECORRELATE_PER_DISK, BRANCH_FROM_NU, START_FORMAT, START_VERSION,
+    StartRoute, TaskStart, BRANCH_DECORRELATE_PER_DISK, BRANCH_FROM_NU, START_FORMAT,
+    START_VERSION,
 };
 pub use summary::{
     csv_header, csv_row, state_file_name, strain_of, summarize, StateStart, StateSummary, Strain,
@@ -751,6 +752,14 @@ fn plan_grid(
                     seed: grid.seed,
                     equilibrate_per_disk,
                     check_te: start_check_te(equilibrate_per_disk),
+                    route: if grid.start == StartChoice::Compress {
+                        start::StartRoute::Compress {
+                            melt_nu: start::COMPRESS_MELT_NU,
+                            melt_per_disk: start::COMPRESS_MELT_PER_DISK,
+                        }
+                    } else {
+                        start::StartRoute::Lattice
+                    },
                 };
                 starts.push(job.clone());
                 (Some(TaskStart::Branch { job }), BRANCH_DECORRELATE_PER_DISK)

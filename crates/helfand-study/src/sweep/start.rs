@@ -19,10 +19,10 @@
 use super::{
     Drift, Psi6Halves, Psi6HalvesObserver, SweepError, ZHalves, ZHalvesObserver, HELFAND_VERSION,
 };
-use crate::{run_one, RunError, RunSpec, Span, DEFAULT_SAMPLE_DT_TE};
+use crate::{run_one, RunError, RunSpec, RunStart, Span, DEFAULT_SAMPLE_DT_TE};
 use helfand_engine::{
-    Collision, Control, Lattice, Observer, ObserverError, ObserverResult, Snapshot, State,
-    StopOnFlag, SystemConfig,
+    collisions_for, compress, Collision, CompressionPlan, Control, EngineError, Lattice, Limit,
+    Observer, ObserverError, ObserverResult, Simulation, Snapshot, State, StopOnFlag, SystemConfig,
 };
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
@@ -55,6 +55,37 @@ pub const START_CHECK_MIN_TE: f64 = 128.0;
 /// …and at least this fraction of its equilibration (collisions per disk ≈ t_E).
 pub const START_CHECK_FRACTION: f64 = 0.2;
 
+/// `--start compress`: the start job's liquid is melted at this packing fraction (as `helfand eos
+/// run`'s default)…
+pub const COMPRESS_MELT_NU: f64 = 0.55;
+/// …for this many collisions per disk, then compressed to ν by [`helfand_engine::compress`].
+pub const COMPRESS_MELT_PER_DISK: f64 = 100.0;
+
+/// How a start job makes the configuration it then equilibrates (tagged by `kind`; absent in a
+/// plan or start file: the lattice).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StartRoute {
+    /// The state's lattice at ν.
+    #[default]
+    Lattice,
+    /// The lattice at `melt_nu` (its `auto` lattice) run `melt_per_disk` collisions per disk (a
+    /// liquid), then compressed to ν ([`helfand_engine::compress`], as `helfand eos run`).
+    Compress {
+        /// Packing fraction of the liquid.
+        melt_nu: f64,
+        /// Collisions per disk run at `melt_nu`.
+        melt_per_disk: f64,
+    },
+}
+
+impl StartRoute {
+    /// The lattice route (not written into plans and files, which then read as before).
+    pub fn is_lattice(&self) -> bool {
+        *self == StartRoute::Lattice
+    }
+}
+
 /// How the states of a grid start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -65,6 +96,9 @@ pub enum StartChoice {
     Lattice,
     /// Every state branches from one equilibrated start.
     Branch,
+    /// As `Auto`, with each start made by compressing an equilibrated liquid
+    /// ([`StartRoute::Compress`]) instead of from the lattice at ν.
+    Compress,
 }
 
 impl StartChoice {
@@ -74,13 +108,14 @@ impl StartChoice {
             StartChoice::Auto => "auto",
             StartChoice::Lattice => "lattice",
             StartChoice::Branch => "branch",
+            StartChoice::Compress => "compress",
         }
     }
 
     /// Whether the state at `nu` branches.
     pub fn branches(self, nu: f64) -> bool {
         match self {
-            StartChoice::Auto => nu >= BRANCH_FROM_NU,
+            StartChoice::Auto | StartChoice::Compress => nu >= BRANCH_FROM_NU,
             StartChoice::Lattice => false,
             StartChoice::Branch => true,
         }
@@ -109,6 +144,9 @@ pub struct StartJob {
     pub equilibrate_per_disk: f64,
     /// The check phase after it, t_E ([`start_check_te`]).
     pub check_te: f64,
+    /// How its configuration is made before the equilibration.
+    #[serde(default, skip_serializing_if = "StartRoute::is_lattice")]
+    pub route: StartRoute,
 }
 
 /// The check phase of a start job equilibrated for `equilibrate_per_disk` collisions per disk.
@@ -140,9 +178,47 @@ impl StartJob {
         )
     }
 
-    /// Collisions of both phases (a time at one collision per disk per t_E).
+    /// Collisions of both phases (a time at one collision per disk per t_E; a compression's
+    /// melt counted, its steps not).
     pub fn estimated_collisions(&self) -> f64 {
-        (self.equilibrate_per_disk + self.check_te) * self.n as f64 / 2.0
+        let melt = match self.route {
+            StartRoute::Lattice => 0.0,
+            StartRoute::Compress { melt_per_disk, .. } => melt_per_disk,
+        };
+        (melt + self.equilibrate_per_disk + self.check_te) * self.n as f64 / 2.0
+    }
+
+    /// The configuration its equilibration starts from: `None` for the lattice (the run's own
+    /// initial state); for a compression the liquid melted and compressed to ν.
+    fn compressed(&self) -> Result<Option<Snapshot>, EngineError> {
+        let StartRoute::Compress {
+            melt_nu,
+            melt_per_disk,
+        } = self.route
+        else {
+            return Ok(None);
+        };
+        let melt = SystemConfig {
+            nu: melt_nu.min(self.nu),
+            lattice: super::auto_lattice(self.n, melt_nu.min(self.nu)),
+            ..self.config()
+        };
+        let mut sim: Simulation = Simulation::new(&melt)?;
+        sim.advance(
+            Limit::Collisions(collisions_for(melt_per_disk, self.n)),
+            None,
+            &mut (),
+        )?;
+        let liquid = crate::eos::state_of(&sim);
+        let c = compress(&liquid, &CompressionPlan::to(self.nu), &mut ())?;
+        Ok(Some(Snapshot {
+            time: 0.0,
+            collisions: 0,
+            box_size: c.state.box_size,
+            images: vec![[0, 0]; self.n],
+            positions: c.state.positions,
+            velocities: c.state.velocities,
+        }))
     }
 
     /// The file name in DIR/starts/.
@@ -311,7 +387,7 @@ impl Observer for EndSnapshot {
 /// Makes a start: the lattice start of `job` equilibrated, its check phase measured, its end
 /// configuration kept. `Ok(None)` when `stop` was set before it finished.
 pub fn run_start(job: &StartJob, stop: &AtomicBool) -> Result<Option<StartResult>, SweepError> {
-    let spec = job.spec();
+    let mut spec = job.spec();
     let mut halves = ZHalvesObserver::new(spec.plan.measure);
     let mut psi6 = Psi6HalvesObserver::new(spec.plan.measure);
     let mut end = EndSnapshot::default();
@@ -321,6 +397,9 @@ pub fn run_start(job: &StartJob, stop: &AtomicBool) -> Result<Option<StartResult
         nu: job.nu,
         source,
     };
+    if let Some(s) = job.compressed().map_err(|e| failed(e.into()))? {
+        spec = spec.starting_from(RunStart::Snapshot(Box::new(s)));
+    }
     let report = run_one(
         &spec,
         &mut ((&mut halves, &mut psi6), (&mut end, StopOnFlag::new(stop))),

@@ -67,6 +67,9 @@ pub enum StateStart {
         start_fingerprint: u64,
         /// Each branch's decorrelation span after its fresh velocities, collisions per disk.
         branch_per_disk: f64,
+        /// How the start's configuration was made (absent: its lattice at ν).
+        #[serde(default, skip_serializing_if = "super::start::StartRoute::is_lattice")]
+        start_route: super::start::StartRoute,
     },
 }
 
@@ -334,10 +337,18 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
             let start_drift = record
                 .and_then(|r| r.z_halves.map(|z| (z, r.psi6_halves)))
                 .and_then(|(z, p)| drift_of_one(z, p, first.n));
+            let made = match job.route {
+                super::start::StartRoute::Lattice => format!("the {} lattice", job.lattice.name()),
+                super::start::StartRoute::Compress {
+                    melt_nu,
+                    melt_per_disk,
+                } => format!(
+                    "a liquid run {melt_per_disk} collisions per disk at nu = {melt_nu}, compressed to nu"
+                ),
+            };
             notes.push(format!(
-                "note: branched: the {} trajectories start from one equilibrated start (the {} lattice, {} collisions per disk, then a {} t_E check), each with its own Maxwell velocities and {} collisions per disk before it measures; they share the start's structure beyond what that span decorrelates (VALIDATION.md, \"Branched dense states\")",
+                "note: branched: the {} trajectories start from one equilibrated start ({made}, {} collisions per disk, then a {} t_E check), each with its own Maxwell velocities and {} collisions per disk before it measures; they share the start's structure beyond what that span decorrelates (VALIDATION.md, \"Branched dense states\")",
                 done.len(),
-                job.lattice.name(),
                 job.equilibrate_per_disk,
                 job.check_te,
                 first.equilibrate_per_disk
@@ -373,6 +384,7 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
                 start_drift,
                 start_fingerprint: record.map_or(0, |r| r.fingerprint),
                 branch_per_disk: first.equilibrate_per_disk,
+                start_route: job.route,
             }
         }
     };
