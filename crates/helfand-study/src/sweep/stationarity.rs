@@ -509,10 +509,12 @@ mod tests {
             measure_collisions_per_disk: None,
             measure_time_te: Some(60.0),
             record: false,
+            start: None,
         };
         let r = run_task(
             &task,
             &PlanAnalysis::default(),
+            None,
             None,
             &AtomicBool::new(false),
         )
