@@ -128,6 +128,14 @@ pub fn sweep_error(e: helfand_study::sweep::SweepError) -> anyhow::Error {
         SweepError::BadInterval { .. } => {
             anyhow::anyhow!("--dt and --dt-scan must be finite numbers > 0")
         }
+        SweepError::FineInterval {
+            option,
+            dt_te,
+            min_te,
+        } => anyhow::anyhow!(
+            "--{} {dt_te:e} (t_E) is finer than {min_te:e} t_E, the finest grid the analysis accepts (a disk collides about once per t_E); choose a larger one",
+            if option == "dt" { "dt" } else { "dt-scan" }
+        ),
         SweepError::EmptyGrid => anyhow::anyhow!("the grid is empty: give --n and --nu"),
         SweepError::NoTrajectories => anyhow::anyhow!("--trajectories must be at least 1"),
         SweepError::SeedOverflow { .. } => anyhow::anyhow!("--seed + --trajectories overflows"),

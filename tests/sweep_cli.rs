@@ -649,3 +649,28 @@ fn concurrent_runs_share_the_tasks_and_odd_task_files_are_named() {
         "{err}"
     );
 }
+
+#[test]
+fn a_grid_finer_than_the_analysis_accepts_is_refused_when_planned() {
+    // issue 19: `sweep --dt 1e-9` was planned and each task refused it only after its
+    // simulation (and a run SIGTERM could not stop); now the plan refuses it, with the limit
+    let dir = scratch("sweep-fine-dt");
+    let a = dir.join("a");
+    let grid = ["--n", "36", "--nu", "0.3", "--collisions-per-disk", "100"];
+    for (flag, value) in [("--dt", "1e-9"), ("--dt-scan", "0.5,1e-8")] {
+        for command in [&["sweep", "plan", s(&a)][..], &["sweep", "--out", s(&a)]] {
+            let mut args = command.to_vec();
+            args.extend(grid);
+            args.extend([flag, value]);
+            assert_one_line_error(&args, &format!("{flag} "));
+            assert_one_line_error(&args, "finer than 1e-6 t_E");
+            assert!(!a.join("sweep.json").exists(), "{args:?} wrote a plan");
+        }
+    }
+    // the limit itself is planned
+    let mut args = vec!["sweep", "plan", s(&a)];
+    args.extend(grid);
+    args.extend(["--dt", "1e-6"]);
+    ok(&args);
+    assert!(a.join("sweep.json").exists());
+}

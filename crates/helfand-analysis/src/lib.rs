@@ -242,7 +242,7 @@ pub use greenkubo::{GreenKubo, GreenKuboCoefficient, GreenKuboOptions, VacfTail}
 pub use notes::MIN_FIT_LAGS;
 pub use observer::ReplayObserver;
 pub use options::{AnalysisOptions, Interval, KineticMode, DIFFUSION_DT_TE};
-pub use replay::{analyse, Replay};
+pub use replay::{analyse, Replay, MIN_DT_TE};
 pub use report::{Analysis, Coefficient, Curve, Pressure, ScanEntry, SlopeHalves};
 pub use structure::{
     analyse_structure, delaunay_neighbours, orientational_order, pair_correlation, psi6,

@@ -22,8 +22,9 @@ const INITIAL_BLOCK: u64 = 64;
 /// fraction of t_E, so no gap comes near this; a damaged or crafted time (1e300, finite) would
 /// otherwise keep the replay emitting grid points for ever.
 const MAX_GRID_POINTS_PER_GAP: f64 = 1e9;
-/// The finest sample grid accepted, in t_E (a disk collides about once per t_E).
-const MIN_DT_TE: f64 = 1e-6;
+/// The finest sample grid accepted, in t_E (a disk collides about once per t_E); a sweep
+/// refuses a finer `--dt` when it is planned, with this same limit.
+pub const MIN_DT_TE: f64 = 1e-6;
 
 /// One sampling grid of the Helfand moments.
 #[derive(Debug, Clone)]

@@ -75,6 +75,17 @@ pub enum SweepError {
         /// The Δt scan, t_E.
         dt_scan_te: Vec<f64>,
     },
+    /// A Δt finer than the analysis accepts ([`helfand_analysis::MIN_DT_TE`]): refused when
+    /// planned, as every task would refuse it when it runs.
+    #[error("the analysis interval {dt_te:e} t_E ({option}) is finer than {min_te:e} t_E, the finest grid the analysis accepts")]
+    FineInterval {
+        /// The option: "dt" or "dt scan".
+        option: &'static str,
+        /// Its value, t_E.
+        dt_te: f64,
+        /// The limit, t_E.
+        min_te: f64,
+    },
     /// A grid has no N or no ν.
     #[error("the grid is empty (no disk number N or no packing fraction nu)")]
     EmptyGrid,
@@ -564,6 +575,20 @@ pub fn plan(
         return Err(SweepError::BadInterval {
             dt_te: analysis.dt_te,
             dt_scan_te: analysis.dt_scan_te.clone(),
+        });
+    }
+    // the same limit as each task's replay (before, --dt 1e-9 was planned and each task
+    // refused it only after its whole simulation)
+    let headline = std::iter::once(("dt", analysis.dt_te));
+    let scan = analysis.dt_scan_te.iter().map(|&x| ("dt scan", x));
+    if let Some((option, dt_te)) = headline
+        .chain(scan)
+        .find(|&(_, x)| x < helfand_analysis::MIN_DT_TE)
+    {
+        return Err(SweepError::FineInterval {
+            option,
+            dt_te,
+            min_te: helfand_analysis::MIN_DT_TE,
         });
     }
     let mut tasks = Vec::new();
