@@ -674,3 +674,59 @@ fn a_grid_finer_than_the_analysis_accepts_is_refused_when_planned() {
     ok(&args);
     assert!(a.join("sweep.json").exists());
 }
+
+#[test]
+fn sigterm_stops_a_task_whose_replay_emits_a_fine_grid() {
+    // issue 19 item 4: at N = 16 and --dt 1e-6 t_E (the finest grid accepted) each collision
+    // makes the analysis emit ~10^5 grid points inside the engine's collision callback, and
+    // the task's 800 collisions are fewer than the engine's poll interval, so SIGTERM waited
+    // for the whole task (about 4 minutes on the shared machine); the replay now reads the flag
+    let dir = scratch("sweep-sigterm-fine");
+    let a = dir.join("a");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_helfand"))
+        .args(["sweep", "--out", s(&a), "--n", "16", "--nu", "0.3"])
+        .args(["--collisions-per-disk", "100", "--equilibrate", "10"])
+        .args(["--dt", "1e-6", "--jobs", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the plan is written before the task starts; then let the task reach its measurement
+    let started = Instant::now();
+    while !a.join("sweep.json").exists() && started.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    let signalled = Instant::now();
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    // generous: a stop is a few ms of grid points; the bound only keeps a regression from
+    // hanging the suite
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break Some(status);
+        }
+        if signalled.elapsed() > Duration::from_secs(60) {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    let status = status.unwrap_or_else(|| panic!("still running 60 s after SIGTERM: {err}"));
+    eprintln!(
+        "stopped {:.2} s after SIGTERM",
+        signalled.elapsed().as_secs_f64()
+    );
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(
+        !a.join("tasks/task-0.json").exists(),
+        "an interrupted task left a result"
+    );
+}

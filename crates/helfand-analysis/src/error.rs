@@ -28,4 +28,7 @@ pub enum AnalysisError {
     },
     #[error("cannot combine analyses: {0}")]
     Combine(String),
+    /// A stop flag (SIGINT/SIGTERM) was set during the replay; what was replayed is dropped.
+    #[error("the analysis was stopped before the end of the run (interrupted)")]
+    Interrupted,
 }

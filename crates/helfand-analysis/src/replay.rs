@@ -14,6 +14,7 @@ use crate::window;
 use helfand_engine::moments::{HelfandAccumulator, VirialPressure};
 use helfand_engine::theory::Enskog;
 use helfand_engine::{Clock, Collision, FreeFlight, Snapshot};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Grid points of a multiple-tau block before the first merge.
 const INITIAL_BLOCK: u64 = 64;
@@ -22,6 +23,9 @@ const INITIAL_BLOCK: u64 = 64;
 /// fraction of t_E, so no gap comes near this; a damaged or crafted time (1e300, finite) would
 /// otherwise keep the replay emitting grid points for ever.
 const MAX_GRID_POINTS_PER_GAP: f64 = 1e9;
+/// Grid points emitted between two reads of a stop flag ([`Replay::push_unless_stopped`]):
+/// one gap between events may span up to [`MAX_GRID_POINTS_PER_GAP`] of them (minutes).
+const STOP_POLL_POINTS: u32 = 4096;
 /// The finest sample grid accepted, in t_E (a disk collides about once per t_E); a sweep
 /// refuses a finer `--dt` when it is planned, with this same limit.
 pub const MIN_DT_TE: f64 = 1e-6;
@@ -100,6 +104,11 @@ pub struct Replay {
     resum_every: u64,
     resum_countdown: u64,
     options: AnalysisOptions,
+    /// A stop flag ended an emission half way: the grids are inconsistent, nothing more is
+    /// accepted.
+    stopped: bool,
+    /// Grid points left before the next read of a stop flag.
+    until_stop_poll: u32,
 }
 
 impl Replay {
@@ -259,6 +268,8 @@ impl Replay {
             resum_every: 16 * n as u64,
             resum_countdown: 16 * n as u64,
             options: options.clone(),
+            stopped: false,
+            until_stop_poll: STOP_POLL_POINTS,
         })
     }
 
@@ -320,29 +331,59 @@ impl Replay {
 
     /// Emits every grid point strictly before `t` (points at exactly `t` wait until the
     /// collisions at `t` are applied, so a window starting at `t` sees their rates).
+    /// With `stop`, the flag is read every [`STOP_POLL_POINTS`] grid points; `false` when it
+    /// was set (the emission is then unfinished and the replay marked stopped).
     #[cold]
-    fn emit_before(&mut self, t: f64, inclusive: bool) {
+    fn emit_before(&mut self, t: f64, inclusive: bool, stop: Option<&AtomicBool>) -> bool {
         let due = |tm: f64| if inclusive { tm <= t } else { tm < t };
+        // counted across calls, so many short emissions read the flag as often as one long one
+        let mut until_poll = self.until_stop_poll;
+        let mut stopped = || {
+            until_poll -= 1;
+            if until_poll > 0 {
+                return false;
+            }
+            until_poll = STOP_POLL_POINTS;
+            stop.is_some_and(|f| f.load(Ordering::Relaxed))
+        };
         for g in 0..self.grids.len() {
             while due(self.grids[g].next_time) {
+                if stopped() {
+                    self.stopped = true;
+                    return false;
+                }
                 self.emit_grid(g);
             }
         }
         while due(self.diffusion.next_time) {
+            if stopped() {
+                self.stopped = true;
+                return false;
+            }
             self.emit_diffusion();
         }
         let mut next = self.diffusion.next_time;
         if self.gk.is_some() {
             while self.gk.as_ref().is_some_and(|g| due(g.next_time)) {
+                if stopped() {
+                    self.stopped = true;
+                    return false;
+                }
                 self.emit_gk_flux();
             }
             while self.gk.as_ref().is_some_and(|g| due(g.v_next_time)) {
+                if stopped() {
+                    self.stopped = true;
+                    return false;
+                }
                 self.emit_gk_velocity();
             }
             let g = self.gk.as_ref().expect("checked");
             next = next.min(g.next_time).min(g.v_next_time);
         }
         self.next_emit = self.grids.iter().map(|g| g.next_time).fold(next, f64::min);
+        self.until_stop_poll = until_poll;
+        true
     }
 
     /// One bin of the Helfand fluxes: the increments since the previous bin (kinetic exact,
@@ -518,6 +559,22 @@ impl Replay {
     /// snapshot.
     #[inline]
     pub fn push(&mut self, c: &Collision) -> Result<(), AnalysisError> {
+        self.push_unless_stopped(c, None).map(|_| ())
+    }
+
+    /// [`Replay::push`] that also reads `stop` while it emits the grid points before the
+    /// collision (every [`STOP_POLL_POINTS`] of them; one gap may hold up to
+    /// [`MAX_GRID_POINTS_PER_GAP`]): `Ok(false)` when the flag was set, and the replay is then
+    /// unfinished ([`AnalysisError::Interrupted`] from every later call).
+    #[inline]
+    pub fn push_unless_stopped(
+        &mut self,
+        c: &Collision,
+        stop: Option<&AtomicBool>,
+    ) -> Result<bool, AnalysisError> {
+        if self.stopped {
+            return Err(AnalysisError::Interrupted);
+        }
         let t = c.time;
         let (i, j) = (c.i as usize, c.j as usize);
         let last = self.flight.time();
@@ -543,7 +600,9 @@ impl Replay {
                     ),
                 ));
             }
-            self.emit_before(t, false);
+            if !self.emit_before(t, false, stop) {
+                return Ok(false);
+            }
         }
         self.check_collision_rule(c)?;
         let v = self.flight.apply(c);
@@ -554,7 +613,7 @@ impl Replay {
         if self.resum_countdown == 0 {
             self.resum();
         }
-        Ok(())
+        Ok(true)
     }
 
     /// Ends the replay at `end_time` (≥ the last collision; usually the recording's end) and
@@ -567,7 +626,10 @@ impl Replay {
                 last,
             });
         }
-        self.emit_before(end_time, true);
+        if self.stopped {
+            return Err(AnalysisError::Interrupted);
+        }
+        self.emit_before(end_time, true, None);
         self.pressure.close_blocks_until(end_time);
         let mut momentum = [0.0; 2];
         let mut energy = 0.0;

@@ -48,6 +48,6 @@ pub use queue::{CalendarQueue, EventQueue, HeapQueue, ReferenceQueue};
 pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
 pub use sim::{
     estimated_memory_bytes, pair_collision_time, Advanced, Checkpoint, EngineOptions,
-    EventCounters, Limit, SampleClock, Simulation,
+    EventCounters, Limit, SampleClock, Simulation, POLL_EVERY_EVENTS,
 };
 pub use state::{Neumaier, Snapshot, State};

@@ -51,6 +51,13 @@ pub trait Observer {
     fn finished(&mut self, _state: &State) -> Result<(), ObserverError> {
         Ok(())
     }
+    /// Asked every [`crate::POLL_EVERY_EVENTS`] events of any kind (collisions, cell crossings,
+    /// stale predictions, samples), also through stretches without a collision: for a check
+    /// that must not wait for the next collision, such as a stop flag.
+    #[inline]
+    fn poll(&mut self) -> Control {
+        Control::Continue
+    }
 }
 
 /// Observes nothing.
@@ -74,6 +81,10 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
         (**self).finished(state)
+    }
+    #[inline]
+    fn poll(&mut self) -> Control {
+        (**self).poll()
     }
 }
 
@@ -107,6 +118,10 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.finished(state)?;
         self.1.finished(state)
     }
+    #[inline]
+    fn poll(&mut self) -> Control {
+        both(self.0.poll(), self.1.poll())
+    }
 }
 
 /// An optional observer (e.g. a recorder only present when asked for).
@@ -127,32 +142,34 @@ impl<O: Observer> Observer for Option<O> {
     fn finished(&mut self, state: &State) -> Result<(), ObserverError> {
         self.as_mut().map_or(Ok(()), |o| o.finished(state))
     }
+    #[inline]
+    fn poll(&mut self) -> Control {
+        self.as_mut().map_or(Control::Continue, |o| o.poll())
+    }
 }
 
 /// Stops the run once a shared flag is set: the binary's SIGINT/SIGTERM handler sets it, so any
 /// run (recorded or not) ends cleanly at the next check, with `finished` called and
 /// [`crate::RunOutcome::stopped_early`] set. The engine does no signal handling itself.
 ///
-/// The flag is read at every phase start and sample and every [`StopOnFlag::POLL_EVERY`]
-/// collisions, so a stop costs at most that many more collisions.
+/// The flag is read at every phase start and sample and at every [`Observer::poll`], i.e. every
+/// [`crate::POLL_EVERY_EVENTS`] events of any kind, so a stop costs at most that many more
+/// events (before, it was read every 4096 collisions: a dilute gas crosses hundreds of cells
+/// between two collisions).
 #[derive(Debug)]
 pub struct StopOnFlag<'a> {
     flag: &'a AtomicBool,
-    until_poll: u32,
 }
 
 impl<'a> StopOnFlag<'a> {
-    /// Collisions between two reads of the flag (a few milliseconds of simulation at most).
-    pub const POLL_EVERY: u32 = 4096;
+    /// Events between two reads of the flag (a few milliseconds of simulation at most).
+    pub const POLL_EVERY: u32 = crate::POLL_EVERY_EVENTS;
 
     pub fn new(flag: &'a AtomicBool) -> Self {
-        StopOnFlag {
-            flag,
-            until_poll: Self::POLL_EVERY,
-        }
+        StopOnFlag { flag }
     }
 
-    fn poll(&self) -> Control {
+    fn read(&self) -> Control {
         if self.flag.load(Ordering::Relaxed) {
             Control::Stop
         } else {
@@ -163,19 +180,18 @@ impl<'a> StopOnFlag<'a> {
 
 impl Observer for StopOnFlag<'_> {
     fn phase_started(&mut self, _: Phase, _: &State) -> ObserverResult {
-        Ok(self.poll())
+        Ok(self.read())
     }
     #[inline]
     fn collision(&mut self, _: &Collision, _: &State) -> ObserverResult {
-        self.until_poll -= 1;
-        if self.until_poll > 0 {
-            return Ok(Control::Continue);
-        }
-        self.until_poll = Self::POLL_EVERY;
-        Ok(self.poll())
+        Ok(Control::Continue)
     }
     fn sample(&mut self, _: &State) -> ObserverResult {
-        Ok(self.poll())
+        Ok(self.read())
+    }
+    #[inline]
+    fn poll(&mut self) -> Control {
+        self.read()
     }
 }
 

@@ -144,7 +144,15 @@ pub struct Simulation<Q: EventQueue = CalendarQueue> {
     /// Internal time of the last event and how many events happened at exactly that time.
     stall: (f64, u64),
     counters: EventCounters,
+    /// Events left before the observer's next [`Observer::poll`] (counts every event, so a
+    /// stretch of cell crossings without a collision is stoppable too).
+    until_poll: u32,
 }
+
+/// Events (collisions, cell crossings, stale predictions, samples) between two calls of
+/// [`Observer::poll`] in [`Simulation::advance`]: a decrement and a branch per event, and a stop
+/// flag read every few hundred microseconds of a run.
+pub const POLL_EVERY_EVENTS: u32 = 4096;
 
 /// How many events of each kind the loop processed (collisions are counted in the state).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -261,6 +269,7 @@ impl<Q: EventQueue> Simulation<Q> {
             queue: Q::new(n),
             stall: (0.0, 0),
             counters: EventCounters::default(),
+            until_poll: POLL_EVERY_EVENTS,
         };
         for i in 0..n {
             sim.predict(i);
@@ -299,6 +308,13 @@ impl<Q: EventQueue> Simulation<Q> {
         loop {
             if self.state.collisions >= target_collisions {
                 return Ok(Advanced::LimitReached);
+            }
+            self.until_poll -= 1;
+            if self.until_poll == 0 {
+                self.until_poll = POLL_EVERY_EVENTS;
+                if observer.poll() == Control::Stop {
+                    return Ok(Advanced::StoppedByObserver);
+                }
             }
             let (i, t) = self.queue.min();
             if let Some(clock) = samples.as_deref_mut() {

@@ -153,3 +153,44 @@ fn a_set_stop_flag_ends_the_run_within_one_poll_interval() {
     assert!(outcome.stopped_early);
     assert_eq!(sim.state().collisions(), 0);
 }
+
+#[test]
+fn a_set_stop_flag_ends_a_dilute_run_within_one_poll_interval_of_events() {
+    // ν = 1e-6: a disk crosses hundreds of cells between two collisions, so a flag read only
+    // at collisions (every 4096 of them, as before) let a stop wait for about a million events
+    let config = helfand_engine::SystemConfig {
+        n: 100,
+        nu: 1e-6,
+        lattice: helfand_engine::Lattice::Square,
+        seed: 3,
+        cells: None,
+    };
+    let mut sim = Simulation::new(&config).unwrap();
+    // the premise: crossings far outnumber collisions here
+    sim.advance(Limit::Collisions(200), None, &mut ()).unwrap();
+    let crossings = sim.event_counters().cell_crossings;
+    assert!(
+        crossings > 20 * 200,
+        "{crossings} crossings in 200 collisions"
+    );
+    let events = |s: &Simulation| {
+        let c = s.event_counters();
+        s.state().collisions() + c.cell_crossings + c.stale_predictions
+    };
+    let before = events(&sim);
+    let flag = AtomicBool::new(true);
+    let r = sim
+        .advance(
+            Limit::Collisions(1_000_000),
+            None,
+            &mut StopOnFlag::new(&flag),
+        )
+        .unwrap();
+    assert_eq!(r, helfand_engine::Advanced::StoppedByObserver);
+    let ran = events(&sim) - before;
+    assert!(
+        ran <= StopOnFlag::POLL_EVERY as u64,
+        "stopped after {ran} events, more than {}",
+        StopOnFlag::POLL_EVERY
+    );
+}

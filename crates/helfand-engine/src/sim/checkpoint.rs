@@ -280,6 +280,7 @@ impl<Q: EventQueue> Simulation<Q> {
             queue: Q::new(n),
             stall: (c.stall_time, c.stall_events),
             counters: EventCounters::default(),
+            until_poll: super::POLL_EVERY_EVENTS,
         };
         sim.rebuild_queue();
         Ok(sim)

@@ -53,7 +53,9 @@ pub fn run_task(
         options.sink.overwrite = true;
         spec = spec.recorded(path, options);
     }
-    let mut replay = ReplayObserver::new(analysis.options());
+    // the replay reads the flag too: on a fine grid one collision's grid points can take longer
+    // than a prompt stop allows
+    let mut replay = ReplayObserver::new(analysis.options()).stopping_on(stop);
     let mut halves = ZHalvesObserver::new(spec.plan.measure);
     let mut psi6 = Psi6HalvesObserver::new(spec.plan.measure);
     // the analyser first, as in a plain run_one + ReplayObserver (the order of the observers
