@@ -100,13 +100,7 @@ pub const BUILD_HINT: &str = "this helfand was built without the Rerun viewer; r
 
 /// A float in its shortest round-trip form, with an exponent when it is very large or small
 /// (1e-9, 0.05, 37, 1e7).
-pub fn shortest(x: f64) -> String {
-    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
+pub use helfand_engine::text::shortest;
 
 /// A value computed from what the user gave (a time in t_E converted to absolute time and back)
 /// in its shortest form after rounding to 12 significant digits, so the round-off of the

@@ -428,3 +428,122 @@ fn sigterm_stops_a_batch_of_trajectories_at_once() {
         not_started.unwrap()
     );
 }
+
+#[test]
+fn huge_and_tiny_numbers_are_echoed_in_a_bounded_form() {
+    // issue 19 item 7: a user's 1e300 came back as 301 digits (and 1e-300 as 300 zeros) in
+    // errors, notes, table headers and fit-window columns
+    let f = fixture();
+    let f = f.to_str().unwrap();
+    let long_digits = |text: &str| {
+        let mut run = 0usize;
+        text.chars().any(|c| {
+            run = if c.is_ascii_digit() || c == '.' {
+                run + 1
+            } else {
+                0
+            };
+            run >= 25
+        })
+    };
+    let cases: [&[&str]; 9] = [
+        &["analyse", f, "--fit-window", "1e300:1e301"],
+        &["analyse", f, "--fit-window", "0:1e300"],
+        &["analyse", f, "--dt", "1e300"],
+        &["analyse", f, "--dt-scan", "1e300"],
+        &["theory", "--nu", "0.5", "--nu-c", "1e300", "--m0", "1e-300"],
+        &["structure", f, "--structure-factor", "1e-300"],
+        &[
+            "simulate",
+            "--n",
+            "16",
+            "--collisions-per-disk",
+            "20",
+            "--sample-dt-abs",
+            "1e300",
+        ],
+        &[
+            "analyse",
+            f,
+            "--max-lag",
+            "1e300",
+            "--fit-window",
+            "0:1e300",
+        ],
+        &["analyse", f, "--fit-window-diffusion", "1e299:1e300"],
+    ];
+    for args in cases {
+        let out = helfand(args);
+        let text = String::from_utf8_lossy(&out.stdout) + String::from_utf8_lossy(&out.stderr);
+        assert!(!text.contains("panicked"), "{args:?}: {text}");
+        assert!(
+            !long_digits(&text),
+            "{args:?} printed a long number: {text}"
+        );
+    }
+    // the echoed number is still there, in its short form
+    let out = helfand(&["analyse", f, "--fit-window", "1e300:1e301"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("1e300..1e301"), "{err}");
+}
+
+/// `--record-dir` on a full 1 MiB tmpfs: the error names seed-S.mcap (what the user asked for)
+/// and the temporary file `recover` can save, not the staging name, which never exists. Needs
+/// root for the mount; skipped with a message otherwise.
+#[test]
+fn a_full_disk_under_record_dir_names_the_asked_file_and_the_one_to_recover() {
+    let dir = scratch("disk-full-dir");
+    let mount = dir.join("small");
+    std::fs::create_dir_all(&mount).unwrap();
+    let mounted = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
+        .arg(&mount)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !mounted {
+        eprintln!("skipped: cannot mount a 1 MiB tmpfs here (needs root)");
+        return;
+    }
+    let runs = mount.join("runs");
+    let out = helfand(&[
+        "simulate",
+        "--n",
+        "1000",
+        "--nu",
+        "0.5",
+        "--collisions-per-disk",
+        "200",
+        "--trajectories",
+        "2",
+        "--record-dir",
+        runs.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let files: Vec<PathBuf> = std::fs::read_dir(&runs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let _ = std::process::Command::new("umount").arg(&mount).status();
+    assert!(!out.status.success(), "a full disk must fail the run");
+    assert!(err.contains("no space left on device"), "{err}");
+    // the first trajectory to fail is reported (both fill the same disk)
+    let seed = if err.contains("seed 1:") { 1 } else { 2 };
+    let asked = runs.join(format!("seed-{seed}.mcap"));
+    assert!(
+        err.contains(&format!("writing {}: ", asked.display())),
+        "the error does not name {}: {err}",
+        asked.display()
+    );
+    // what is left are the writers' temporary files; the error tells `recover` the one of
+    // its trajectory, a file that exists
+    assert!(!files.is_empty() && files.len() <= 2, "{files:?}");
+    assert!(
+        files
+            .iter()
+            .any(|f| err.contains(&format!("helfand recover {}", f.display()))),
+        "{err} {files:?}"
+    );
+    // no other path is named as being written
+    assert_eq!(err.matches("writing ").count(), 1, "{err}");
+}

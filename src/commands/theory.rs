@@ -92,7 +92,8 @@ pub fn run(args: TheoryArgs) -> Result<ExitCode> {
     }
     println!(
         "* nu_c = {}, m0 = {} (set with --nu-c, --m0)",
-        params.nu_c, params.m0
+        crate::shared::shortest(params.nu_c),
+        crate::shared::shortest(params.m0)
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -545,7 +545,7 @@ impl Analysis {
             self.trajectories,
             self.duration_te,
             self.mean_free_time,
-            self.dt_te,
+            helfand_engine::text::shortest(self.dt_te),
             self.mode.name(),
             self.time_origins
         );
@@ -586,7 +586,11 @@ impl Analysis {
                 c.kinetic,
                 c.collisional,
                 c.cross,
-                format!("{:.1}:{:.1}", c.fit_window_te[0], c.fit_window_te[1])
+                format!(
+                    "{}:{}",
+                    helfand_engine::text::fixed(c.fit_window_te[0], 1),
+                    helfand_engine::text::fixed(c.fit_window_te[1], 1)
+                )
             );
             if let Some(auto) = &c.convergence.automatic {
                 s += &format!(
@@ -665,7 +669,11 @@ impl Analysis {
             }
             s.push('\n');
             for e in &self.dt_scan {
-                s += &format!("{:>8} {:>8}", e.dt_te, e.mode.name());
+                s += &format!(
+                    "{:>8} {:>8}",
+                    helfand_engine::text::shortest(e.dt_te),
+                    e.mode.name()
+                );
                 for &t in &columns {
                     let r = match e.coefficients.get(t) {
                         Some(c) => match c.ratio_enskog_stderr {

@@ -1,5 +1,7 @@
 //! Errors of the analysis.
 
+use helfand_engine::text::shortest;
+
 /// Why an analysis could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum AnalysisError {
@@ -18,7 +20,7 @@ pub enum AnalysisError {
     },
     #[error("end time {end} is before the last event at t = {last}, or so far after it that the recording's times must be damaged")]
     EndTime { end: f64, last: f64 },
-    #[error("{coefficient}: fit window {from}..{to} t_E holds {points} lag(s) with data; need at least 3 (recording of {duration_te:.1} t_E; choose another --fit-window or record longer)")]
+    #[error("{coefficient}: fit window {}..{} t_E holds {points} lag(s) with data; need at least 3 (recording of {duration_te:.1} t_E; choose another --fit-window or record longer)", shortest(*.from), shortest(*.to))]
     FitWindow {
         coefficient: &'static str,
         from: f64,

@@ -27,7 +27,11 @@ pub(crate) fn result_notes(a: &Analysis) -> Vec<String> {
         if (e.dt_abs - a.dt_abs).abs() <= 1e-12 * a.dt_abs && e.mode == a.mode {
             continue;
         }
-        let at = format!(" at dt = {} t_E ({})", e.dt_te, e.mode.name());
+        let at = format!(
+            " at dt = {} t_E ({})",
+            helfand_engine::text::shortest(e.dt_te),
+            e.mode.name()
+        );
         coefficient_notes(a, Some(&at), e.coefficients.iter(), &mut notes);
     }
     let p = &a.pressure;
@@ -117,9 +121,11 @@ fn coefficient_notes<'a>(
             ));
         }
     }
+    let f1 = |x: f64| helfand_engine::text::fixed(x, 1);
     for (m, [from, to], labels) in few {
+        let (from, to) = (f1(from), f1(to));
         notes.push(format!(
-            "note: {}{at_text} rest{} on {m} lag(s) in the fit window {from:.1}:{to:.1} t_E \
+            "note: {}{at_text} rest{} on {m} lag(s) in the fit window {from}:{to} t_E \
              (fewer than {MIN_FIT_LAGS}): a slope through so few points says little; use a \
              smaller dt or a wider window",
             labels.join(", "),
@@ -127,10 +133,11 @@ fn coefficient_notes<'a>(
         ));
     }
     for (last, [from, to], labels) in short {
+        let (from, to, last) = (f1(from), f1(to), f1(last));
         notes.push(format!(
-            "note: the fit window {from:.1}:{to:.1} t_E of {} reaches past the longest lag with \
-             data ({last:.1} t_E; --max-lag or the recording's length): fitted over \
-             {from:.1}:{last:.1} t_E only",
+            "note: the fit window {from}:{to} t_E of {} reaches past the longest lag with \
+             data ({last} t_E; --max-lag or the recording's length): fitted over \
+             {from}:{last} t_E only",
             labels.join(", ")
         ));
     }

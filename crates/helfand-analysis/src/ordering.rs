@@ -216,7 +216,9 @@ pub fn structure_factor(
 ) -> Result<StructureFactor, StructureError> {
     if !(k_max > 0.0 && k_max.is_finite() && bin_width > 0.0 && bin_width < k_max) {
         return Err(StructureError::Configuration(format!(
-            "S(k) needs 0 < bin width < k_max (got bin width {bin_width}, k_max {k_max})"
+            "S(k) needs 0 < bin width < k_max (got bin width {}, k_max {})",
+            helfand_engine::text::shortest(bin_width),
+            helfand_engine::text::shortest(k_max)
         )));
     }
     let n = positions.len();

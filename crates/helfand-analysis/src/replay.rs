@@ -12,6 +12,7 @@ use crate::options::{AnalysisOptions, Interval, KineticMode};
 use crate::report::{self, Analysis, Finished, Lags};
 use crate::window;
 use helfand_engine::moments::{HelfandAccumulator, VirialPressure};
+use helfand_engine::text::shortest;
 use helfand_engine::theory::Enskog;
 use helfand_engine::{Clock, Collision, FreeFlight, Snapshot};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -676,7 +677,7 @@ fn check_options(o: &AnalysisOptions) -> Result<(), AnalysisError> {
         } else {
             Err(AnalysisError::Option {
                 option,
-                reason: format!("must be a positive finite number, got {x}"),
+                reason: format!("must be a positive finite number, got {}", shortest(x)),
             })
         }
     };
@@ -699,7 +700,7 @@ fn check_options(o: &AnalysisOptions) -> Result<(), AnalysisError> {
             if !(a >= 0.0 && b > a && b.is_finite()) {
                 return Err(AnalysisError::Option {
                     option,
-                    reason: format!("need 0 <= A < B, got {a}:{b}"),
+                    reason: format!("need 0 <= A < B, got {}:{}", shortest(a), shortest(b)),
                 });
             }
         }

@@ -31,6 +31,7 @@ pub mod queue;
 mod run;
 mod sim;
 mod state;
+pub mod text;
 pub mod theory;
 
 pub use clock::{Clock, Interval};

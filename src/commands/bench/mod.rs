@@ -125,7 +125,7 @@ fn plan(args: &EngineBenchArgs) -> String {
          --collisions-per-disk and --repeat make it shorter)",
         states.len(),
         args.repeat,
-        args.collisions_per_disk,
+        crate::shared::shortest(args.collisions_per_disk),
         collisions as f64
     )
 }

@@ -424,6 +424,21 @@ fn run_many(args: &SimulateArgs) -> Result<ExitCode> {
                 false,
                 &mut Default::default(),
             )
+            .map_err(|e| {
+                // the user asked for seed-S.mcap: name it, not the staging name (which never
+                // exists: the writer's own temporary file, named for `recover`, holds the data)
+                let writing = |p: &Path| format!("writing {}: ", p.display());
+                let mut parts: Vec<String> = Vec::new();
+                for cause in e.chain() {
+                    let part = cause
+                        .to_string()
+                        .replace(&writing(&staging), &writing(&path));
+                    if !parts.iter().any(|p| p.contains(&part)) {
+                        parts.push(part);
+                    }
+                }
+                anyhow::anyhow!("{}", parts.join(": "))
+            })
             .with_context(|| format!("trajectory with seed {seed}"))?;
             if run.outcome.measured_collisions > 0 {
                 if let Some(r) = &mut run.recording {
@@ -564,11 +579,11 @@ fn print_table(run: &RunReport) {
         config.n, config.nu, config.lattice, config.seed
     );
     println!(
-        "box {:.4} x {:.4}, equilibration {} collisions, sample interval {:.4} ({} t_E)",
+        "box {:.4} x {:.4}, equilibration {} collisions, sample interval {} ({} t_E)",
         box_size[0],
         box_size[1],
         plan.equilibrate_collisions,
-        plan.sample_dt.unwrap_or(f64::NAN),
+        helfand_engine::text::fixed(plan.sample_dt.unwrap_or(f64::NAN), 4),
         crate::shared::shortest_12(plan.sample_dt.unwrap_or(f64::NAN) / m.enskog.mean_free_time)
     );
     println!();
