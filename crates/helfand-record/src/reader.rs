@@ -42,6 +42,19 @@ pub(crate) enum Raw<'a> {
     },
 }
 
+/// The most a helfand chunk decompresses to per byte of the file it is in: zstd on collision
+/// batches, snapshots and JSON measurements gives a few times, far from this; a chunk claiming
+/// more has a corrupt size field.
+const MAX_CHUNK_RATIO: u64 = 1024;
+
+/// The largest record or uncompressed chunk the streaming reader accepts in a file of
+/// `file_bytes`: [`MAX_CHUNK_RATIO`] times the file, at least 1 MiB, at most 2 GiB.
+fn chunk_limit(file_bytes: u64) -> u64 {
+    file_bytes
+        .saturating_mul(MAX_CHUNK_RATIO)
+        .clamp(1 << 20, 1 << 31)
+}
+
 /// Streams the records of a file from its start: one chunk in memory at a time, chunk CRCs
 /// checked before any message of the chunk is handed out (so every message seen is complete).
 pub(crate) struct RawStream {
@@ -53,6 +66,8 @@ pub(crate) struct RawStream {
     file_bytes: u64,
     /// The file ends with the MCAP magic: a record reaching past its end is a corrupt length.
     complete: bool,
+    /// Bytes of the file handed to the reader so far (its reads never ask past the end).
+    read_bytes: u64,
     /// Collision events handed out so far (all from complete, checked chunks).
     pub events: u64,
 }
@@ -66,10 +81,11 @@ impl RawStream {
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
-            // (this reader decompresses chunks itself, and the limit also bounds their
-            // uncompressed size, which may exceed the file's: not capped at the file size as in
-            // parallel.rs)
-            .with_record_length_limit(1 << 31);
+            // this reader decompresses chunks itself, and the limit also bounds their
+            // uncompressed size, which may exceed the file's (not capped at the file size as in
+            // parallel.rs), but not by more than MAX_CHUNK_RATIO: a corrupt size field of a
+            // 36 kB file made it zero 1.6 GB (issue 19; reads are capped at the file's end below)
+            .with_record_length_limit(chunk_limit(file_bytes) as usize);
         Ok(RawStream {
             path: path.to_path_buf(),
             file,
@@ -78,6 +94,7 @@ impl RawStream {
             done: false,
             file_bytes,
             complete,
+            read_bytes: 0,
             events: 0,
         })
     }
@@ -85,6 +102,13 @@ impl RawStream {
     fn convert(&self, e: McapError) -> RecordError {
         let path = self.path.clone();
         match e {
+            McapError::ChunkTooLarge(bytes) => RecordError::malformed(
+                &self.path,
+                format!(
+                    "a chunk after event {} claims {bytes} bytes, more than this {}-byte file can hold ({MAX_CHUNK_RATIO} times its size uncompressed): a corrupt header; `helfand recover` saves the intact chunks",
+                    self.events, self.file_bytes
+                ),
+            ),
             // the length limit is the file's size: a longer record reaches past its end
             McapError::UnexpectedEof
             | McapError::UnexpectedEoc
@@ -153,7 +177,12 @@ impl RawStream {
             };
             match event {
                 LinearReadEvent::ReadRequest(need) => {
-                    let buf = self.reader.insert(need);
+                    // the bytes the file can still give: a corrupt record length must not make
+                    // the reader allocate (and zero) a buffer for data that is not there
+                    let left = self.file_bytes.saturating_sub(self.read_bytes).max(1);
+                    let buf = self
+                        .reader
+                        .insert(need.min(usize::try_from(left).unwrap_or(need)));
                     let read = loop {
                         match self.file.read(buf) {
                             Ok(n) => break n,
@@ -164,6 +193,7 @@ impl RawStream {
                             }
                         }
                     };
+                    self.read_bytes += read as u64;
                     self.reader.notify_read(read);
                 }
                 LinearReadEvent::Record { opcode, data } => match opcode {
