@@ -894,3 +894,53 @@ fn an_lz4_file_is_named_as_such_not_called_damaged() {
     });
     assert_eq!(partials.count(), 0, "a temporary file was left");
 }
+
+/// The fixture with chunk `k` (1-based) named `lz4` instead of `zstd`, padded by the byte the
+/// shorter name frees (MCAP allows padding after a chunk's data): every offset, the summary and
+/// its CRC stay valid, so the streaming readers of `verify` and `analyse` reach the chunk.
+fn one_chunk_lz4_named(bytes: &[u8], k: usize) -> Vec<u8> {
+    let (_, at, len) = records(bytes)
+        .into_iter()
+        .filter(|r| r.0 == 0x06)
+        .nth(k - 1)
+        .unwrap();
+    let body = &bytes[at + 9..at + len];
+    let name_len = u32::from_le_bytes(body[28..32].try_into().unwrap()) as usize;
+    assert_eq!(&body[32..32 + name_len], b"zstd");
+    let mut new = body[..28].to_vec();
+    new.extend_from_slice(&3u32.to_le_bytes());
+    new.extend_from_slice(b"lz4");
+    new.extend_from_slice(&body[32 + name_len..]);
+    new.push(0); // the padding
+    assert_eq!(new.len(), body.len());
+    let mut out = bytes.to_vec();
+    out[at + 9..at + len].copy_from_slice(&new);
+    out
+}
+
+#[test]
+fn the_streaming_readers_name_an_lz4_chunk_as_such() {
+    // issue 19 item 6: recover's "lz4 is not a helfand compression" was tested, the streaming
+    // readers' message for such a chunk never (the earlier rewrite broke the summary CRC first)
+    let dir = scratch("fault-lz4-stream");
+    let bytes = std::fs::read(fixture()).unwrap();
+    let p = write(&dir, "lz4-chunk3.mcap", &one_chunk_lz4_named(&bytes, 3));
+    let path = p.to_str().unwrap();
+    for args in [["verify", path], ["analyse", path]] {
+        let o = run("lz4-stream", &args);
+        assert!(!clean("lz4-stream", &args, &o), "{args:?} succeeded");
+        assert!(
+            o.stderr.contains("lz4") && o.stderr.contains("not a helfand compression"),
+            "{args:?}: {}",
+            o.stderr
+        );
+        assert_eq!(o.stderr.trim_end().lines().count(), 1, "{}", o.stderr);
+    }
+    // recover keeps the chunks around it, as for any chunk it cannot read (it calls this one
+    // damaged: the padding makes its lengths disagree with its compressed size)
+    let out = dir.join("out.mcap");
+    let o = run("lz4-stream", &["recover", path, out.to_str().unwrap()]);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    let o = run("lz4-stream", &["verify", out.to_str().unwrap()]);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+}
