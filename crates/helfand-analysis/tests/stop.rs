@@ -39,10 +39,7 @@ fn a_set_flag_stops_the_emission_of_one_long_gap() {
     let mut far = tape.collisions[0];
     far.time += 1e8 * MIN_DT_TE * replay.mean_free_time();
     let flag = AtomicBool::new(true);
-    assert_eq!(
-        replay.push_unless_stopped(&far, Some(&flag)).unwrap(),
-        false
-    );
+    assert!(!replay.push_unless_stopped(&far, Some(&flag)).unwrap());
     // the half-emitted replay accepts nothing more
     assert!(matches!(
         replay.push(&tape.collisions[0]),
