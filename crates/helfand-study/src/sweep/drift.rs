@@ -277,11 +277,11 @@ pub struct Drift {
     /// ([`super::stationarity`]); `None` when a trajectory has no Z blocks (a task file written
     /// before them) and in summaries written before.
     #[serde(default)]
-    pub z_trend: Option<Trend>,
+    pub z_trend: Option<Box<Trend>>,
     /// The trend test of the global Ψ₆ over the blocks (`None` as for Z, or when a block had no
     /// frame).
     #[serde(default)]
-    pub psi6_trend: Option<Trend>,
+    pub psi6_trend: Option<Box<Trend>>,
 }
 
 impl Drift {

@@ -281,9 +281,11 @@ fn summarize_state(planned: &[Task], done: &[&TaskResult]) -> Result<StateSummar
         // as the Ψ₆ halves: only when every trajectory has its blocks
         let all = |blocks: Vec<Vec<f64>>| (blocks.len() == done.len()).then_some(blocks);
         d.z_trend = all(done.iter().filter_map(|r| r.z_blocks.clone()).collect())
-            .and_then(|b| trend_of(&b));
+            .and_then(|b| trend_of(&b))
+            .map(Box::new);
         d.psi6_trend = all(done.iter().filter_map(|r| r.psi6_blocks.clone()).collect())
-            .and_then(|b| trend_of(&b));
+            .and_then(|b| trend_of(&b))
+            .map(Box::new);
     }
     let mut notes = analysis.diffusion_window_notes();
     if let Some(d) = &drift {
