@@ -15,7 +15,8 @@
 //!   found: d* beyond 0 of the series) **and** the truncated blocks differ from the rest by more
 //!   than [`TREND_STANDARD_ERRORS`] standard errors: the mean of blocks 0 … d* − 1 minus the mean
 //!   of the rest, per trajectory, its error the larger of the blocks' scatter (the rest's
-//!   standard deviation × √(1/d* + 1/(B − d*)), blocks taken as independent) and, from
+//!   standard deviation × √(1/d* + 1/(B − d*)), blocks taken as independent; with fewer than 5
+//!   trajectories widened by √((1 + ρ)/(1 − ρ)), ρ the averaged blocks' lag-1 correlation) and, from
 //!   [`super::drift::OVER_TRAJECTORIES_FROM`] trajectories on, the spread of the trajectories'
 //!   differences / √K. Reported: d*, and the shift of the state's mean that the truncation
 //!   would make (x̄ of all blocks − x̄ of the kept ones = d*/B × the difference) with its error.
@@ -30,16 +31,16 @@
 //! series by no more than that across the run: no test inside the run sees it (VALIDATION.md
 //! gives the rates); only a longer run does.
 
+use serde::{Deserialize, Serialize};
+
+use super::drift::OVER_TRAJECTORIES_FROM;
+
 /// Equal blocks of a measurement phase whose Z and Ψ₆ a task records. 24: enough points for a
 /// truncation search over the series (MSER) and a trend fit, blocks still long (a 500 t_E run
 /// gives blocks of ~21 t_E, far past Z's correlation time in a fluid), and a multiple of 8 by
 /// an odd number, so that the Ψ₆ halves' planned frames (j + ½)/8 are block middles
 /// (3j + 1 + ½)/24 and cost no extra triangulation; even, so the halves are 12 blocks each.
 pub const STATIONARITY_BLOCKS: usize = 24;
-
-use serde::{Deserialize, Serialize};
-
-use super::drift::OVER_TRAJECTORIES_FROM;
 
 /// The largest MSER truncation searched, as a fraction of the blocks (White's rule: a warm-up
 /// longer than half the run means the run is too short to say).
