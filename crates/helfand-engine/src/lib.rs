@@ -31,6 +31,7 @@ pub mod queue;
 mod run;
 mod sim;
 mod state;
+pub mod text;
 pub mod theory;
 
 pub use clock::{Clock, Interval};
@@ -50,6 +51,6 @@ pub use run::{collisions_for, run, Measure, RunOutcome, RunPlan};
 pub use sim::scan_counts;
 pub use sim::{
     estimated_memory_bytes, pair_collision_time, Advanced, Checkpoint, EngineOptions,
-    EventCounters, Limit, SampleClock, Simulation,
+    EventCounters, Limit, SampleClock, Simulation, POLL_EVERY_EVENTS,
 };
 pub use state::{Neumaier, Snapshot, State};
