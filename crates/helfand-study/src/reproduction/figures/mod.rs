@@ -14,6 +14,7 @@
 
 pub mod curves;
 pub mod dt_scan;
+pub mod eos;
 pub mod heat;
 pub mod pole;
 pub mod pressure;
