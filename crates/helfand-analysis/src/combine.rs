@@ -538,7 +538,9 @@ impl Analysis {
                     / AUTO_FIT_RUN_FRACTION
             ));
         }
-        if let Some(h) = &self.diffusion_halves {
+        // a D without a value (no plateau, solid) has no window whose halves could be compared
+        let has_window = a.is_finite() && b.is_finite();
+        if let Some(h) = self.diffusion_halves.as_ref().filter(|_| has_window) {
             let d = h.second - h.first;
             let mean = 0.5 * (h.first + h.second);
             if let Some(se) = h.difference_stderr {
