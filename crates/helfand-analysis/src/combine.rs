@@ -261,6 +261,11 @@ fn combine_curves(cs: &[&Curve]) -> Result<Curve, AnalysisError> {
             .map(|i| cs.iter().map(|c| c.origins[i]).sum())
             .collect(),
         total: avg(|c| &c.total),
+        // the spread of the trajectories' curves at each lag: the band of the figures
+        total_stderr: (0..len)
+            .map(|i| mean_se(&cs.iter().map(|c| c.total[i]).collect::<Vec<_>>()).1)
+            .collect::<Option<Vec<f64>>>()
+            .unwrap_or_default(),
         kinetic: avg(|c| &c.kinetic),
         collisional: avg(|c| &c.collisional),
         cross: avg(|c| &c.cross),
@@ -533,7 +538,9 @@ impl Analysis {
                     / AUTO_FIT_RUN_FRACTION
             ));
         }
-        if let Some(h) = &self.diffusion_halves {
+        // a D without a value (no plateau, solid) has no window whose halves could be compared
+        let has_window = a.is_finite() && b.is_finite();
+        if let Some(h) = self.diffusion_halves.as_ref().filter(|_| has_window) {
             let d = h.second - h.first;
             let mean = 0.5 * (h.first + h.second);
             if let Some(se) = h.difference_stderr {
@@ -565,7 +572,7 @@ impl Analysis {
             self.trajectories,
             self.duration_te,
             self.mean_free_time,
-            self.dt_te,
+            helfand_engine::text::shortest(self.dt_te),
             self.mode.name(),
             self.time_origins
         );
@@ -606,7 +613,11 @@ impl Analysis {
                 c.kinetic,
                 c.collisional,
                 c.cross,
-                format!("{:.1}:{:.1}", c.fit_window_te[0], c.fit_window_te[1])
+                format!(
+                    "{}:{}",
+                    helfand_engine::text::fixed(c.fit_window_te[0], 1),
+                    helfand_engine::text::fixed(c.fit_window_te[1], 1)
+                )
             );
             if let Some(auto) = &c.convergence.automatic {
                 s += &format!(
@@ -685,7 +696,11 @@ impl Analysis {
             }
             s.push('\n');
             for e in &self.dt_scan {
-                s += &format!("{:>8} {:>8}", e.dt_te, e.mode.name());
+                s += &format!(
+                    "{:>8} {:>8}",
+                    helfand_engine::text::shortest(e.dt_te),
+                    e.mode.name()
+                );
                 for &t in &columns {
                     let r = match e.coefficients.get(t) {
                         Some(c) => match c.ratio_enskog_stderr {

@@ -1,5 +1,7 @@
 //! Errors of the analysis.
 
+use helfand_engine::text::shortest;
+
 /// Why an analysis could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum AnalysisError {
@@ -33,7 +35,7 @@ pub enum AnalysisError {
         last: f64,
     },
     /// A user's fit window holds fewer than 3 lags with data.
-    #[error("{coefficient}: fit window {from}..{to} t_E holds {points} lag(s) with data; need at least 3 (recording of {duration_te:.1} t_E; choose another --fit-window or record longer)")]
+    #[error("{coefficient}: fit window {}..{} t_E holds {points} lag(s) with data; need at least 3 (recording of {duration_te:.1} t_E; choose another --fit-window or record longer)", shortest(*.from), shortest(*.to))]
     FitWindow {
         /// The coefficient's key.
         coefficient: &'static str,
@@ -49,4 +51,7 @@ pub enum AnalysisError {
     /// Analyses that cannot be combined (different states or options, or none).
     #[error("cannot combine analyses: {0}")]
     Combine(String),
+    /// A stop flag (SIGINT/SIGTERM) was set during the replay; what was replayed is dropped.
+    #[error("the analysis was stopped before the end of the run (interrupted)")]
+    Interrupted,
 }

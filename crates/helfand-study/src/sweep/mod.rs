@@ -28,7 +28,8 @@ pub use plan::{
 };
 pub use start::{
     fingerprint, run_start, start_check_te, StartChoice, StartJob, StartRecord, StartResult,
-    TaskStart, BRANCH_DECORRELATE_PER_DISK, BRANCH_FROM_NU, START_FORMAT, START_VERSION,
+    StartRoute, TaskStart, BRANCH_DECORRELATE_PER_DISK, BRANCH_FROM_NU, START_FORMAT,
+    START_VERSION,
 };
 pub use summary::{
     csv_header, csv_row, state_file_name, strain_of, summarize, StateStart, StateSummary, Strain,
@@ -82,6 +83,17 @@ pub enum SweepError {
     AbsoluteRunLength {
         /// The time given.
         time_abs: f64,
+    },
+    /// A Δt finer than the analysis accepts ([`helfand_analysis::MIN_DT_TE`]): refused when
+    /// planned, as every task would refuse it when it runs.
+    #[error("the analysis interval {dt_te:e} t_E ({option}) is finer than {min_te:e} t_E, the finest grid the analysis accepts")]
+    FineInterval {
+        /// The option: "dt" or "dt scan".
+        option: &'static str,
+        /// Its value, t_E.
+        dt_te: f64,
+        /// The limit, t_E.
+        min_te: f64,
     },
     /// A grid has no N or no ν.
     #[error("the grid is empty (no disk number N or no packing fraction nu)")]

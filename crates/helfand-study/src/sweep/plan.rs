@@ -292,6 +292,20 @@ pub fn plan(
             dt_scan_te: analysis.dt_scan_te.clone(),
         });
     }
+    // the same limit as each task's replay (before, --dt 1e-9 was planned and each task
+    // refused it only after its whole simulation)
+    let headline = std::iter::once(("dt", analysis.dt_te));
+    let scan = analysis.dt_scan_te.iter().map(|&x| ("dt scan", x));
+    if let Some((option, dt_te)) = headline
+        .chain(scan)
+        .find(|&(_, x)| x < helfand_analysis::MIN_DT_TE)
+    {
+        return Err(SweepError::FineInterval {
+            option,
+            dt_te,
+            min_te: helfand_analysis::MIN_DT_TE,
+        });
+    }
     let mut tasks = Vec::new();
     let mut starts = Vec::new();
     for grid in grids {
@@ -391,6 +405,14 @@ fn plan_grid(
                     seed: grid.seed,
                     equilibrate_per_disk,
                     check_te: start_check_te(equilibrate_per_disk),
+                    route: if grid.start == StartChoice::Compress {
+                        start::StartRoute::Compress {
+                            melt_nu: start::COMPRESS_MELT_NU,
+                            melt_per_disk: start::COMPRESS_MELT_PER_DISK,
+                        }
+                    } else {
+                        start::StartRoute::Lattice
+                    },
                 };
                 starts.push(job.clone());
                 (Some(TaskStart::Branch { job }), BRANCH_DECORRELATE_PER_DISK)
