@@ -49,7 +49,7 @@ enum Command {
     /// A grid of (N, nu) states x K trajectories, in parallel or as a Slurm job array
     /// (plan/run/collect), resumable, summarized per state.
     Sweep(Box<commands::sweep::SweepArgs>),
-    /// Run the paper's sweep at a budget (quick: ~20 min on 2 cores; paper: for a cluster).
+    /// Run the paper's sweep at a budget (quick: ~30 min on 2 idle cores; paper: for a cluster).
     Reproduce(commands::sweep::reproduce::ReproduceArgs),
     // --- fits, figures and REPRODUCTION.md of a sweep directory (issue 10 §3, §4) ---
     /// Fit a sweep directory's summary (Eq. 32 cubics, Eq. 33, Fig. 8, D(N)) with standard errors.
