@@ -24,6 +24,8 @@ pub struct ReplayObserver<'a> {
 }
 
 impl<'a> ReplayObserver<'a> {
+    /// An observer that analyses the measurement phase with `options` (the replay starts at the
+    /// phase's first state).
     pub fn new(options: AnalysisOptions) -> Self {
         ReplayObserver {
             options,

@@ -250,22 +250,31 @@ impl RawStream {
 /// A decoded message of a recording.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Item {
+    /// A full state.
     Snapshot(RecordedSnapshot),
+    /// A batch of collision events.
     Batch(CollisionBatch),
+    /// A periodic measurement.
     Measurement(Measurement),
+    /// The run end message.
     RunEnd(RunEnd),
 }
 
 /// Which topics an [`Items`] stream decodes (the others are skipped without decoding).
 #[derive(Debug, Clone, Copy)]
 pub struct Select {
+    /// Decode snapshots.
     pub snapshots: bool,
+    /// Decode collision batches.
     pub batches: bool,
+    /// Decode measurements.
     pub measurements: bool,
+    /// Decode the run end message.
     pub run_end: bool,
 }
 
 impl Select {
+    /// Every topic.
     pub const ALL: Select = Select {
         snapshots: true,
         batches: true,
@@ -704,12 +713,15 @@ impl Recording {
         })
     }
 
+    /// The file, as it was opened.
     pub fn path(&self) -> &Path {
         &self.path
     }
+    /// Length of the file, bytes.
     pub fn file_bytes(&self) -> u64 {
         self.file_bytes
     }
+    /// The run description (the CRC-checked message's copy when it and the metadata differ).
     pub fn description(&self) -> &RunDescription {
         &self.description
     }
@@ -724,12 +736,15 @@ impl Recording {
     pub fn description_mismatch(&self) -> Option<&str> {
         self.description_mismatch.as_deref()
     }
+    /// The run end: why the recording ended and what it holds.
     pub fn end(&self) -> &RunEnd {
         &self.end
     }
+    /// Collision events in the file.
     pub fn events(&self) -> u64 {
         self.end.events
     }
+    /// MCAP chunks in the file.
     pub fn chunks(&self) -> u32 {
         self.chunks
     }
@@ -737,6 +752,7 @@ impl Recording {
     pub fn message_count(&self, topic: &str) -> u64 {
         self.message_counts.get(topic).copied().unwrap_or(0)
     }
+    /// File bytes per collision event (the whole file over its events; at least one event counted).
     pub fn bytes_per_collision(&self) -> f64 {
         self.file_bytes as f64 / self.end.events.max(1) as f64
     }
@@ -826,6 +842,65 @@ impl Recording {
 pub struct EndState {
     /// The file's first snapshot: the conserved totals the end must still have.
     pub first_snapshot: Option<RecordedSnapshot>,
+    /// The file's last snapshot: the state the run ended in (or a recovered file's last intact
+    /// one).
     pub last_snapshot: Option<RecordedSnapshot>,
+    /// The engine checkpoint after the end snapshot, if the run wrote one (for an exact resume).
     pub checkpoint: Option<helfand_engine::Checkpoint>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The run description of a small square start, as the recorder writes it.
+    fn description_json() -> String {
+        let config = helfand_engine::SystemConfig {
+            n: 64,
+            nu: 0.5,
+            lattice: helfand_engine::Lattice::Square,
+            seed: 7,
+            cells: None,
+        };
+        let plan = helfand_engine::RunPlan {
+            equilibrate_collisions: 0,
+            measure: helfand_engine::Measure::Collisions(100),
+            sample_dt: None,
+        };
+        let l = (64.0 * std::f64::consts::PI / (4.0 * 0.5)).sqrt();
+        let d = crate::describe(&config, &plan, [l, l], &crate::RecordOptions::default());
+        serde_json::to_string(&d).unwrap()
+    }
+
+    #[test]
+    fn the_lattice_is_stored_by_name_and_read_back() {
+        let json = description_json();
+        // the bytes a String field wrote before the field became the engine's Lattice
+        assert!(json.contains(r#""lattice":"square""#), "{json}");
+        let d = parse_description(Path::new("r.mcap"), &json).unwrap();
+        assert_eq!(d.lattice, helfand_engine::Lattice::Square);
+        let triangular = json.replace(r#""lattice":"square""#, r#""lattice":"triangular""#);
+        let d = parse_description(Path::new("r.mcap"), &triangular).unwrap();
+        assert_eq!(d.lattice, helfand_engine::Lattice::Triangular);
+    }
+
+    #[test]
+    fn an_unknown_lattice_is_a_one_line_error() {
+        let json = description_json().replace(r#""lattice":"square""#, r#""lattice":"hexagonal""#);
+        match parse_description(Path::new("r.mcap"), &json) {
+            Err(e @ RecordError::Malformed { .. }) => {
+                let text = e.to_string();
+                assert!(!text.contains('\n'), "{text}");
+                assert!(
+                    text.contains("r.mcap") && text.contains("hexagonal"),
+                    "{text}"
+                );
+                assert!(
+                    text.contains("square") && text.contains("triangular"),
+                    "{text}"
+                );
+            }
+            other => panic!("expected Malformed, got {other:?}"),
+        }
+    }
 }

@@ -46,6 +46,7 @@ pub struct RecordOptions {
     pub snapshot_every: Option<f64>,
     /// Events per collision batch message.
     pub batch_size: usize,
+    /// Options of the file writer (chunk size, compression, overwrite).
     pub sink: SinkOptions,
     /// The recording a resumed run continues, named in the run description.
     pub parent: Option<ParentRun>,
@@ -80,7 +81,7 @@ pub fn describe(
         helfand_version: env!("CARGO_PKG_VERSION").to_string(),
         n: config.n,
         nu: config.nu,
-        lattice: config.lattice.name().to_string(),
+        lattice: config.lattice,
         seed: config.seed,
         cells: config.cells,
         rng: RNG_NAME.to_string(),
@@ -213,6 +214,8 @@ impl Recorder {
         })
     }
 
+    /// The path the recording will have when finished (it is written under [`crate::partial_path`]
+    /// until then).
     pub fn path(&self) -> &Path {
         &self.path
     }

@@ -106,8 +106,7 @@ fn main() {
             seed,
             lattice,
             equilibrate_per_disk,
-            measure_collisions_per_disk: None,
-            measure_time_te: Some(measure_te),
+            measure: helfand_study::RunLength::enskog_times(measure_te),
             record: false,
             start,
         };

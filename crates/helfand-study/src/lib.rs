@@ -3,10 +3,10 @@
 //! sweep driver (job arrays, rayon) calls [`run_one`] once per (ν, N, seed) task.
 //!
 //! ```
-//! use helfand_study::{run_one, RunSpec, Span, DEFAULT_EQUILIBRATE_PER_DISK};
-//! use helfand_engine::{Lattice, SystemConfig};
+//! use helfand_study::{run_one, RunLength, RunSpec, DEFAULT_EQUILIBRATE_PER_DISK};
+//! use helfand_engine::{Interval, Lattice, SystemConfig};
 //! let config = SystemConfig { n: 100, nu: 0.3, lattice: Lattice::Square, seed: 1, cells: None };
-//! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, Span::CollisionsPerDisk(200.0), Span::EnskogTimes(1.0));
+//! let spec = RunSpec::new(config, DEFAULT_EQUILIBRATE_PER_DISK, RunLength::CollisionsPerDisk(200.0), Some(Interval::EnskogTimes(1.0)));
 //! let report = run_one(&spec, &mut ()).unwrap();
 //! assert_eq!(report.measurements.collisions, 10_000);
 //! assert!(!report.interrupted());
@@ -40,8 +40,8 @@ pub static FONT_DEJAVU_SANS_SUBSET: &[u8] =
 
 use helfand_engine::measure::{Measurements, OnlineMeasurements};
 use helfand_engine::{
-    collisions_for, Checkpoint, Clock, EngineError, Measure, Observer, RunOutcome, RunPlan,
-    Simulation, Snapshot, SystemConfig,
+    collisions_for, Checkpoint, Clock, EngineError, Interval, Measure, Observer, RunOutcome,
+    RunPlan, Simulation, Snapshot, SystemConfig,
 };
 use helfand_record::{EndReason, RecordError, RecordOptions, Recorder, RecordingStats};
 use std::path::PathBuf;
@@ -56,25 +56,53 @@ pub const DEFAULT_MEASURE_PER_DISK: f64 = 1000.0;
 /// Sample interval of the measurement phase unless told otherwise, in Enskog mean free times t_E.
 pub const DEFAULT_SAMPLE_DT_TE: f64 = 1.0;
 
-/// A length of a run or an interval, in the unit it was given in.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Span {
-    /// Collisions per disk c: c·N/2 collisions (every collision involves two disks). Only a run
-    /// length, not an interval.
+/// The length of a run's measurement phase, in the unit it was given in: the one run-length
+/// type of the command line, a sweep's plan and tasks, and [`RunSpec`]. The engine's
+/// [`Measure`] (total collisions or absolute time) is what it becomes, in one place
+/// ([`RunLength::measure`]).
+///
+/// Serialized as `{"collisions_per_disk": c}`, `{"enskog_times": t}` or `{"absolute": t}` (the
+/// time variants are [`Interval`]'s own form).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunLength {
+    /// Collisions per disk c: c·N/2 collisions (every collision involves two disks).
     CollisionsPerDisk(f64),
-    /// Enskog mean free times t_E of the packing fraction (Henderson g₂).
-    EnskogTimes(f64),
-    /// Simulated time in σ √(m / k_BT).
-    Absolute(f64),
+    /// A simulated time, in t_E or absolute.
+    #[serde(untagged)]
+    Time(Interval),
 }
 
-impl Span {
-    /// The simulated time this span is at packing fraction `nu`; `None` for collisions per disk.
+impl RunLength {
+    /// A length of `t_te` Enskog mean free times.
+    pub fn enskog_times(t_te: f64) -> Self {
+        RunLength::Time(Interval::EnskogTimes(t_te))
+    }
+
+    /// The engine's measurement of N = `n` disks at packing fraction `nu`: c·N/2 collisions
+    /// (rounded), or the time in absolute units (t_E of `nu`, converted by [`Interval`]).
+    pub fn measure(self, n: usize, nu: f64) -> Measure {
+        match self {
+            RunLength::CollisionsPerDisk(c) => Measure::Collisions(collisions_for(c, n)),
+            RunLength::Time(t) => Measure::Time(t.absolute(Clock::t_e_at(nu))),
+        }
+    }
+
+    /// This length's time in t_E at packing fraction `nu` (as given when given in t_E); `None`
+    /// for collisions per disk.
+    pub fn time_te(self, nu: f64) -> Option<f64> {
+        match self {
+            RunLength::CollisionsPerDisk(_) => None,
+            RunLength::Time(t) => Some(t.in_te(Clock::t_e_at(nu))),
+        }
+    }
+
+    /// The simulated time this length is at packing fraction `nu`; `None` for collisions per
+    /// disk.
     pub fn time_abs(self, nu: f64) -> Option<f64> {
         match self {
-            Span::CollisionsPerDisk(_) => None,
-            Span::EnskogTimes(t_te) => Some(t_te * Clock::t_e_at(nu)),
-            Span::Absolute(t) => Some(t),
+            RunLength::CollisionsPerDisk(_) => None,
+            RunLength::Time(t) => Some(t.absolute(Clock::t_e_at(nu))),
         }
     }
 }
@@ -86,6 +114,10 @@ pub struct RunSpec {
     pub config: SystemConfig,
     /// Equilibration, measurement and sample interval, in the engine's units.
     pub plan: RunPlan,
+    /// The sample interval as the caller gave it (t_E or absolute); `plan.sample_dt` is it in
+    /// absolute time, converted once by [`Interval::absolute`]. Kept so that what is reported
+    /// back in t_E is the caller's number, not a round trip through absolute time.
+    pub sample: Option<Interval>,
     /// Where to record it (`None`: not recorded).
     pub recording: Option<RecordingSpec>,
     /// Where the run starts: the configuration's initial state, or an earlier run's end.
@@ -123,25 +155,23 @@ pub struct RecordingSpec {
 impl RunSpec {
     /// A run of `config` without a recording: `equilibrate_per_disk` collisions per disk, then a
     /// measurement phase of `measure` (collisions per disk, or a time) sampled every `sample`
-    /// (a time; `CollisionsPerDisk` means no samples).
+    /// (`None`: no samples).
     pub fn new(
         config: SystemConfig,
         equilibrate_per_disk: f64,
-        measure: Span,
-        sample: Span,
+        measure: RunLength,
+        sample: Option<Interval>,
     ) -> Self {
-        let measure = match measure {
-            Span::CollisionsPerDisk(c) => Measure::Collisions(collisions_for(c, config.n)),
-            time => Measure::Time(time.time_abs(config.nu).expect("a time span")),
-        };
+        let measure = measure.measure(config.n, config.nu);
         let plan = RunPlan {
             equilibrate_collisions: collisions_for(equilibrate_per_disk, config.n),
             measure,
-            sample_dt: sample.time_abs(config.nu),
+            sample_dt: sample.map(|s| s.absolute(Clock::t_e_at(config.nu))),
         };
         RunSpec {
             config,
             plan,
+            sample,
             recording: None,
             start: RunStart::Initial,
         }
@@ -243,6 +273,8 @@ pub struct RunReport {
     pub config: SystemConfig,
     /// The plan run.
     pub plan: RunPlan,
+    /// The sample interval as the spec gave it ([`RunSpec::sample`]).
+    pub sample: Option<Interval>,
     /// Box side lengths [L_x, L_y], σ.
     pub box_size: [f64; 2],
     /// How the run ended (completed, or stopped early by an observer).
@@ -356,6 +388,7 @@ pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunRepo
     Ok(RunReport {
         config,
         plan: spec.plan,
+        sample: spec.sample,
         box_size,
         outcome,
         measurements: measurements.report(sim.state()),
@@ -368,6 +401,40 @@ pub fn run_one<O: Observer>(spec: &RunSpec, observers: &mut O) -> Result<RunRepo
 #[cfg(test)]
 mod tests {
     use helfand_engine::{Lattice, SystemConfig};
+
+    #[test]
+    fn a_run_length_is_written_as_the_plans_always_were() {
+        use crate::RunLength;
+        use helfand_engine::{Clock, Interval, Measure};
+        // the forms sweep.json has held since its first version (Grid::run_length)
+        for (length, json) in [
+            (
+                RunLength::CollisionsPerDisk(10.0),
+                r#"{"collisions_per_disk":10.0}"#,
+            ),
+            (
+                RunLength::enskog_times(2400.0),
+                r#"{"enskog_times":2400.0}"#,
+            ),
+            (
+                RunLength::Time(Interval::Absolute(3.5)),
+                r#"{"absolute":3.5}"#,
+            ),
+        ] {
+            assert_eq!(serde_json::to_string(&length).unwrap(), json);
+            assert_eq!(serde_json::from_str::<RunLength>(json).unwrap(), length);
+        }
+        assert!(serde_json::from_str::<RunLength>(r#"{"collisions":10}"#).is_err());
+        // the one conversion: c·N/2 collisions, t · t_E(ν)
+        assert_eq!(
+            RunLength::CollisionsPerDisk(3.0).measure(5, 0.4),
+            Measure::Collisions(8)
+        );
+        assert_eq!(
+            RunLength::enskog_times(7.0).measure(5, 0.4),
+            Measure::Time(7.0 * Clock::t_e_at(0.4))
+        );
+    }
 
     #[test]
     fn mem_available_is_read_in_bytes() {
@@ -389,8 +456,8 @@ mod tests {
                 cells: None,
             },
             0.0,
-            crate::Span::CollisionsPerDisk(1.0),
-            crate::Span::EnskogTimes(1.0),
+            crate::RunLength::CollisionsPerDisk(1.0),
+            Some(helfand_engine::Interval::EnskogTimes(1.0)),
         );
         let needed = spec.estimated_memory_bytes().unwrap();
         assert!(needed > 100 << 30, "{needed}");

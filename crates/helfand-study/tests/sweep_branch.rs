@@ -3,9 +3,10 @@
 //! or damaged start file is a one-line error. Small: N = 64, a few 10⁴ collisions per run.
 
 use helfand_study::sweep::{
-    self, fingerprint, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, RunLength,
-    StartChoice, SweepDir, SweepError, Task,
+    self, fingerprint, Equilibration, Grid, LatticeChoice, PlanAnalysis, RecordChoice, StartChoice,
+    SweepDir, SweepError, Task,
 };
+use helfand_study::RunLength;
 use std::sync::atomic::AtomicBool;
 
 const SEED: u64 = 11;
@@ -16,7 +17,7 @@ fn grid() -> Grid {
         nu: vec![0.4, 0.66],
         trajectories: 3,
         seed: SEED,
-        run_length: RunLength::CollisionsPerDisk(400.0),
+        run_length: Some(RunLength::CollisionsPerDisk(400.0)),
         equilibrate: Equilibration::CollisionsPerDisk(300.0),
         lattice: LatticeChoice::Square,
         record: RecordChoice::None,

@@ -382,7 +382,8 @@ pub fn drift_of(halves: &[ZHalves], psi6_halves: &[Psi6Halves], n: usize) -> Opt
 mod tests {
     use super::*;
     use crate::sweep::{Psi6HalvesObserver, PSI6_FRAMES_PER_HALF};
-    use crate::{run_one, RunSpec, Span};
+    use crate::{run_one, RunLength, RunSpec};
+    use helfand_engine::Interval;
     use helfand_engine::{Lattice, SystemConfig};
 
     /// The blocks of a run, for a plan of time and of collisions: B of them, each half's Z the
@@ -398,8 +399,16 @@ mod tests {
             seed: SEED,
             cells: None,
         };
-        for measure in [Span::EnskogTimes(96.0), Span::CollisionsPerDisk(96.0)] {
-            let spec = RunSpec::new(config.clone(), 50.0, measure, Span::EnskogTimes(1.0));
+        for measure in [
+            RunLength::enskog_times(96.0),
+            RunLength::CollisionsPerDisk(96.0),
+        ] {
+            let spec = RunSpec::new(
+                config.clone(),
+                50.0,
+                measure,
+                Some(Interval::EnskogTimes(1.0)),
+            );
             let mut z = ZHalvesObserver::new(spec.plan.measure);
             let mut psi6 = Psi6HalvesObserver::new(spec.plan.measure);
             let report = run_one(&spec, &mut (&mut z, &mut psi6)).unwrap();
@@ -430,7 +439,7 @@ mod tests {
                     < 1e-9 * report.outcome.end_time,
                 "{context}"
             );
-            if let Span::EnskogTimes(_) = measure {
+            if let RunLength::Time(_) = measure {
                 // equal blocks of the planned time
                 let d0 = durations[0];
                 assert!(
@@ -473,7 +482,12 @@ mod tests {
             seed: 1,
             cells: None,
         };
-        let spec = RunSpec::new(config, 0.0, Span::EnskogTimes(10.0), Span::EnskogTimes(1.0));
+        let spec = RunSpec::new(
+            config,
+            0.0,
+            RunLength::enskog_times(10.0),
+            Some(Interval::EnskogTimes(1.0)),
+        );
         let mut z = ZHalvesObserver::new(spec.plan.measure);
         let mut psi6 = Psi6HalvesObserver::new(spec.plan.measure);
         run_one(&spec, &mut (&mut z, &mut psi6)).unwrap();

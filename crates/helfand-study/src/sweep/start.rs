@@ -19,7 +19,7 @@
 use super::{
     Drift, Psi6Halves, Psi6HalvesObserver, SweepError, ZHalves, ZHalvesObserver, HELFAND_VERSION,
 };
-use crate::{run_one, RunError, RunSpec, RunStart, Span, DEFAULT_SAMPLE_DT_TE};
+use crate::{run_one, RunError, RunLength, RunSpec, RunStart, DEFAULT_SAMPLE_DT_TE};
 use helfand_engine::{
     collisions_for, compress, Collision, CompressionPlan, Control, EngineError, Lattice, Limit,
     Observer, ObserverError, ObserverResult, Simulation, Snapshot, State, StopOnFlag, SystemConfig,
@@ -173,8 +173,8 @@ impl StartJob {
         RunSpec::new(
             self.config(),
             self.equilibrate_per_disk,
-            Span::EnskogTimes(self.check_te),
-            Span::EnskogTimes(DEFAULT_SAMPLE_DT_TE),
+            RunLength::enskog_times(self.check_te),
+            Some(helfand_engine::Interval::EnskogTimes(DEFAULT_SAMPLE_DT_TE)),
         )
     }
 

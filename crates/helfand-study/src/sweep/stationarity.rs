@@ -507,8 +507,7 @@ mod tests {
             seed: 7,
             lattice: Lattice::Square,
             equilibrate_per_disk: 50.0,
-            measure_collisions_per_disk: None,
-            measure_time_te: Some(60.0),
+            measure: crate::RunLength::enskog_times(60.0),
             record: false,
             start: None,
         };
