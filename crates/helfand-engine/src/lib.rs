@@ -18,6 +18,8 @@
 //! assert_eq!(outcome.measured_collisions, 5000);
 //! ```
 
+#![deny(missing_docs)]
+
 pub mod clock;
 mod compress;
 mod config;

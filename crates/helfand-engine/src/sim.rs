@@ -49,12 +49,16 @@ pub enum Limit {
 /// Sample times `start + k · dt`, k = 0, 1, 2, …
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleClock {
+    /// The first sample time (the start of the measurement phase).
     pub start: f64,
+    /// Interval between samples (simulated time).
     pub dt: f64,
+    /// k of the next sample not yet taken.
     pub next: u64,
 }
 
 impl SampleClock {
+    /// Samples at `start`, `start + dt`, …, the first not yet taken.
     pub fn new(start: f64, dt: f64) -> Self {
         SampleClock { start, dt, next: 0 }
     }
@@ -66,7 +70,9 @@ impl SampleClock {
 /// Why [`Simulation::advance`] returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Advanced {
+    /// The limit asked for was reached.
     LimitReached,
+    /// An observer returned [`Control::Stop`].
     StoppedByObserver,
 }
 
@@ -159,6 +165,7 @@ pub const POLL_EVERY_EVENTS: u32 = 4096;
 /// How many events of each kind the loop processed (collisions are counted in the state).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct EventCounters {
+    /// Cell crossings processed.
     pub cell_crossings: u64,
     /// Predictions found stale (partner collided since) and redone.
     pub stale_predictions: u64,
@@ -281,10 +288,12 @@ impl<Q: EventQueue> Simulation<Q> {
         Ok(sim)
     }
 
+    /// The state now (positions computed on demand at the current time).
     pub fn state(&self) -> &State {
         &self.state
     }
 
+    /// Events of each kind processed so far.
     pub fn event_counters(&self) -> EventCounters {
         self.counters
     }

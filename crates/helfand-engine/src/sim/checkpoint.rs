@@ -18,6 +18,7 @@ use crate::state::CellGrid;
 /// Times are internal: simulated time = `epoch` + internal time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {
+    /// Box side lengths [L_x, L_y], σ.
     pub box_size: [f64; 2],
     /// Simulated time of internal time 0 (the engine rebases its clocks every 64 time units).
     pub epoch: f64,
@@ -25,39 +26,49 @@ pub struct Checkpoint {
     pub now: f64,
     /// Collisions executed so far (the index of the next collision event).
     pub collisions: u64,
-    /// Internal time of the last event and how many events happened at exactly that time (the
-    /// stall guard).
+    /// Internal time of the last event (the stall guard).
     pub stall_time: f64,
+    /// Events that happened at exactly `stall_time`.
     pub stall_events: u64,
-    /// Cells per side of the grid and slots per cell.
+    /// Cells per side of the grid.
     pub cells: [u32; 2],
+    /// Slots per cell.
     pub cell_capacity: u32,
-    /// Position at the disk's own clock `t` (not folded at `now`).
+    /// Position x at the disk's own clock `t` (not folded at `now`).
     pub x: Vec<f64>,
+    /// Position y at the disk's own clock `t`.
     pub y: Vec<f64>,
+    /// Velocity, x component.
     pub vx: Vec<f64>,
+    /// Velocity, y component.
     pub vy: Vec<f64>,
     /// The disk's own clock (internal time).
     pub t: Vec<f64>,
-    /// Predicted collision and next cell crossing (internal times; +∞ for none).
+    /// Predicted collision (internal time; +∞ for none).
     pub collision: Vec<f64>,
+    /// Next cell crossing (internal time).
     pub crossing: Vec<f64>,
-    /// Partner of the predicted collision (`u32::MAX` for none) and the partner's collision count
-    /// when it was predicted.
+    /// Partner of the predicted collision (`u32::MAX` for none).
     pub partner: Vec<u32>,
+    /// The partner's collision count when the collision was predicted (a different count now means
+    /// the prediction is stale).
     pub partner_count: Vec<u32>,
     /// The disk's own collision count (wrapping).
     pub count: Vec<u32>,
+    /// Periodic image counter along x: unfolded x = folded x + image_x · L_x.
     pub image_x: Vec<i32>,
+    /// Periodic image counter along y.
     pub image_y: Vec<i32>,
     /// Direction of the next crossing: 0 +x, 1 −x, 2 +y, 3 −y.
     pub direction: Vec<u8>,
-    /// The disk's cell, packed as (cy << 16) | cx, and its slot in that cell's list.
+    /// The disk's cell, packed as (cy << 16) | cx.
     pub cell: Vec<u32>,
+    /// The disk's slot in its cell's list (the order decides ties).
     pub slot: Vec<u32>,
 }
 
 impl Checkpoint {
+    /// Number of disks N.
     pub fn n(&self) -> usize {
         self.x.len()
     }

@@ -42,9 +42,13 @@ pub struct KindCounts {
 /// Counts of the four kinds, in the order of [`ScanKind`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ScanCounts {
+    /// [`ScanKind::Start`]: the predictions of the start.
     pub start: KindCounts,
+    /// [`ScanKind::Collision`]: the re-predictions of both disks after a collision.
     pub collision: KindCounts,
+    /// [`ScanKind::Stale`]: predictions found stale when they came due.
     pub stale: KindCounts,
+    /// [`ScanKind::Crossing`]: the newly bordering cells of a cell crossing.
     pub crossing: KindCounts,
 }
 
