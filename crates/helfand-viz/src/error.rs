@@ -2,6 +2,7 @@
 
 use helfand_analysis::StructureError;
 
+/// An error of the Rerun output: the stream, or a frame's structure.
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
     /// Rerun refused to open or write the stream (a file that cannot be created, a viewer that
@@ -11,7 +12,9 @@ pub enum VizError {
     /// ψ₆ of a frame could not be computed.
     #[error("frame at t = {time}: {source}")]
     Structure {
+        /// The frame's simulated time.
         time: f64,
+        /// Why its ψ₆ could not be computed.
         #[source]
         source: StructureError,
     },

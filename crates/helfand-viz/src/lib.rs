@@ -18,6 +18,7 @@
 //! brightness |ψ₆|), or `helfand_analysis::ordering::packing_colour` (blue → red over
 //! φ = 0.55–0.85).
 #![cfg(feature = "rerun")]
+#![deny(missing_docs)]
 
 mod error;
 mod live;

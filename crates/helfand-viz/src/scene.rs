@@ -112,7 +112,9 @@ pub struct SceneOptions {
 /// What one frame measured.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameSummary {
+    /// Global bond-orientational order Ψ₆ = |(1/N) Σ ψ₆(i)| of the frame.
     pub global_psi6: f64,
+    /// Fraction of the frame's disks with exactly 6 Voronoi neighbours.
     pub six_fold_fraction: f64,
     /// Disks marked as collided since the previous frame.
     pub collided: usize,
