@@ -7,7 +7,7 @@ use crate::args::positive;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use helfand_engine::StopOnFlag;
-use helfand_study::eos::{run_eos_state, EosSpec};
+use helfand_study::eos::{run_eos_state, state_file, EosSpec};
 use helfand_study::files::write_replacing;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -50,10 +50,6 @@ pub struct EosRunArgs {
     /// Re-run states whose file exists.
     #[arg(long)]
     pub force: bool,
-}
-
-pub fn state_file(dir: &Path, sub: &str, nu: f64) -> PathBuf {
-    dir.join(sub).join(format!("nu{nu:.4}.json"))
 }
 
 pub fn run(args: EosRunArgs) -> Result<ExitCode> {

@@ -60,7 +60,7 @@ mod with_viz {
     }
 
     pub fn run(args: EosViewArgs) -> Result<ExitCode> {
-        let path = crate::commands::eos::state_file(&args.dir, "configurations", args.nu);
+        let path = helfand_study::eos::state_file(&args.dir, "configurations", args.nu);
         let text = std::fs::read_to_string(&path).with_context(|| {
             format!(
                 "cannot read {} (is {} a folder made by `eos run` with a state at ν = {}?)",

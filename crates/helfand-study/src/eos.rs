@@ -343,6 +343,13 @@ pub fn run_eos_state<O: Observer>(
     ))
 }
 
+/// The file of one state in an `eos` directory: `DIR/SUB/nuX.XXXX.json`, where `SUB` is
+/// `states` (the measured state) or `configurations` (its final configuration). The one
+/// definition of that layout, for `eos run`, `eos report` and `eos view`.
+pub fn state_file(dir: &std::path::Path, sub: &str, nu: f64) -> std::path::PathBuf {
+    dir.join(sub).join(format!("nu{nu:.4}.json"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
