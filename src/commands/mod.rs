@@ -5,7 +5,6 @@
 pub mod analyse;
 pub mod bench;
 pub mod eos;
-pub mod eos_view;
 pub mod fit;
 pub mod info;
 pub mod plot;

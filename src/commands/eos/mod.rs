@@ -3,6 +3,8 @@
 //! configuration to `DIR/configurations/nu<ν>.json`) as soon as it is done; states already in
 //! the folder are skipped, so a stopped run resumes.
 
+mod view;
+
 use crate::args::positive;
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -156,14 +158,14 @@ pub enum EosCommand {
     Report(EosReportArgs),
     /// The final configuration of one state as a one-frame Rerun view (.rrd), coloured by ψ₆ or
     /// local packing; needs a build with `--features viz`.
-    View(crate::commands::eos_view::EosViewArgs),
+    View(view::EosViewArgs),
 }
 
 pub fn dispatch(args: EosArgs) -> Result<ExitCode> {
     match args.command {
         EosCommand::Run(a) => run(a),
         EosCommand::Report(a) => report(a),
-        EosCommand::View(a) => crate::commands::eos_view::run(a),
+        EosCommand::View(a) => view::run(a),
     }
 }
 
