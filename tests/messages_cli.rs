@@ -262,6 +262,10 @@ fn recover_reports_the_gap_and_analyse_refuses_to_bridge_it() {
 /// before anything is allocated, with a short message.
 #[test]
 fn intervals_and_sizes_that_cannot_finish_or_fit_are_refused() {
+    // a name of this process only: a file left by another run must not decide the test
+    let never_written =
+        std::env::temp_dir().join(format!("helfand-never-written-{}.mcap", std::process::id()));
+    let never_written_arg = never_written.to_str().unwrap();
     // ran 12 minutes after SIGINT and SIGTERM (time between snapshots far below t_E)
     assert_one_line_error(
         &[
@@ -273,13 +277,13 @@ fn intervals_and_sizes_that_cannot_finish_or_fit_are_refused() {
             "--collisions-per-disk",
             "10",
             "--record",
-            "/tmp/helfand-never-written.mcap",
+            never_written_arg,
             "--snapshot-every-abs",
             "1e-12",
         ],
         "--snapshot-every-abs 1e-12 writes about",
     );
-    assert!(!std::path::Path::new("/tmp/helfand-never-written.mcap").exists());
+    assert!(!never_written.exists());
     // capacity overflow (exit 101) and an allocation abort
     for size in ["18446744073709551615", "100000000000"] {
         let out = helfand(&[
