@@ -1,6 +1,9 @@
 //! One state of the equation of state through melting (`helfand eos`), started honestly: a
 //! triangular crystal melted at a fluid density, compressed to ν ([`helfand_engine::compress`]),
-//! equilibrated, then measured in consecutive blocks whose first and second halves must agree
+//! equilibrated (the route from the fluid, [`EosStart::Melt`]), or the perfect triangular crystal
+//! at ν in its own 1 : √3/2 box, equilibrated (the strain-free solid branch,
+//! [`EosStart::Crystal`]: compressing a fluid past melting makes a polycrystal, whose grain
+//! boundaries and strain raise Z by 1–2 %), then measured in consecutive blocks whose first and second halves must agree
 //! (stationarity) in Z and in Ψ₆.
 //!
 //! Each block is a fresh [`OnlineMeasurements`] over `block_per_disk` collisions per disk, so the
@@ -16,12 +19,38 @@ use helfand_engine::{
 };
 use serde::{Deserialize, Serialize};
 
+/// How a state is started (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EosStart {
+    /// The triangular crystal melted at `melt_nu`, compressed to ν: the branch reached from the
+    /// fluid (the liquid, the coexistence loop and, past melting, a polycrystal).
+    #[default]
+    Melt,
+    /// The perfect triangular crystal at ν in its 1 : √3/2 box (no melt, no compression): the
+    /// strain-free single-crystal solid branch.
+    Crystal,
+}
+
+impl EosStart {
+    /// The name on the command line and in the JSON (`melt`, `crystal`).
+    pub fn name(self) -> &'static str {
+        match self {
+            EosStart::Melt => "melt",
+            EosStart::Crystal => "crystal",
+        }
+    }
+}
+
 /// What to run for one state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EosSpec {
     pub n: usize,
     pub nu: f64,
     pub seed: u64,
+    /// How the state is started; with [`EosStart::Crystal`] `melt_nu` and `melt_per_disk` are
+    /// not used.
+    pub start: EosStart,
     /// Packing fraction where the triangular start is melted (a stable fluid).
     pub melt_nu: f64,
     /// Collisions per disk run at `melt_nu`.
@@ -92,9 +121,13 @@ pub struct EosState {
     pub nu: f64,
     pub seed: u64,
     pub box_size: [f64; 2],
+    /// How the state was started (files written before the crystal start have none: `melt`).
+    #[serde(default)]
+    pub start: EosStart,
+    /// Where the start was melted (ν itself, with `melt_per_disk` 0, for a crystal start).
     pub melt_nu: f64,
     pub melt_per_disk: f64,
-    /// Ψ₆ after melting (a fluid has Ψ₆ ~ N^-1/2).
+    /// Ψ₆ after melting (a fluid has Ψ₆ ~ N^-1/2; 1 for a crystal start, which is not melted).
     pub melted_psi6: f64,
     pub compression_steps: u64,
     pub compression_pushes: u64,
@@ -240,7 +273,10 @@ pub fn run_eos_state<O: Observer>(
             spec.blocks
         )));
     }
-    let melt_nu = spec.melt_nu.min(spec.nu);
+    let (melt_nu, melt_per_disk) = match spec.start {
+        EosStart::Melt => (spec.melt_nu.min(spec.nu), spec.melt_per_disk),
+        EosStart::Crystal => (spec.nu, 0.0),
+    };
     let config = SystemConfig {
         n: spec.n,
         nu: melt_nu,
@@ -251,16 +287,25 @@ pub fn run_eos_state<O: Observer>(
     let mut collisions = 0u64;
     let mut sim = Simulation::new(&config)?;
     sim.advance(
-        Limit::Collisions(collisions_for(spec.melt_per_disk, spec.n)),
+        Limit::Collisions(collisions_for(melt_per_disk, spec.n)),
         None,
         observer,
     )?;
     collisions += sim.state().collisions();
     let melted = state_of(&sim);
     let melted_psi6 = orientational_order(&melted.positions, melted.box_size)?.global_psi6;
-    let compressed = compress(&melted, &CompressionPlan::to(spec.nu), observer)?;
-    collisions += compressed.collisions;
-    let mut sim: Simulation = Simulation::from_state(&compressed.state, EngineOptions::default())?;
+    let (mut sim, compression) = match spec.start {
+        EosStart::Melt => {
+            let compressed = compress(&melted, &CompressionPlan::to(spec.nu), observer)?;
+            collisions += compressed.collisions;
+            let sim = Simulation::from_state(&compressed.state, EngineOptions::default())?;
+            (
+                sim,
+                (compressed.steps, compressed.pushes, compressed.collisions),
+            )
+        }
+        EosStart::Crystal => (sim, (0, 0, 0)),
+    };
     sim.advance(
         Limit::Collisions(collisions_for(spec.equilibrate_per_disk, spec.n)),
         None,
@@ -312,12 +357,13 @@ pub fn run_eos_state<O: Observer>(
             nu: spec.nu,
             seed: spec.seed,
             box_size: end.box_size,
+            start: spec.start,
             melt_nu,
-            melt_per_disk: spec.melt_per_disk,
+            melt_per_disk,
             melted_psi6,
-            compression_steps: compressed.steps,
-            compression_pushes: compressed.pushes,
-            compression_per_disk: 2.0 * compressed.collisions as f64 / spec.n as f64,
+            compression_steps: compression.0,
+            compression_pushes: compression.1,
+            compression_per_disk: 2.0 * compression.2 as f64 / spec.n as f64,
             equilibrate_per_disk: spec.equilibrate_per_disk,
             block_per_disk: spec.block_per_disk,
             z_halves: Halves::of(&zs),
@@ -371,6 +417,7 @@ mod tests {
             n: 400,
             nu: 0.60,
             seed: 5,
+            start: EosStart::Melt,
             melt_nu: 0.50,
             melt_per_disk: 20.0,
             equilibrate_per_disk: 50.0,
@@ -385,5 +432,43 @@ mod tests {
         assert_eq!(c.positions.len(), 400);
         assert!((c.nu - 0.60).abs() < 1e-15);
         assert!(s.compression_steps > 0);
+        assert_eq!(s.start, EosStart::Melt);
+    }
+
+    #[test]
+    fn a_crystal_start_stays_an_unstrained_single_crystal_on_the_solid_branch() {
+        // N = 400 (20 × 20 in the 1 : √3/2 box) at ν = 0.76, seed 7: a perfect crystal, not
+        // melted or compressed; Alder, Hoover & Young's high-density fit gives Z = 12.377 there
+        // (docs/hard-disk-eos-references.csv); a melted-and-compressed polycrystal lies 1–3 %
+        // above it, a strained box shows P_xx ≠ P_yy.
+        let spec = EosSpec {
+            n: 400,
+            nu: 0.76,
+            seed: 7,
+            start: EosStart::Crystal,
+            melt_nu: 0.50,
+            melt_per_disk: 20.0,
+            equilibrate_per_disk: 100.0,
+            blocks: 8,
+            block_per_disk: 200.0,
+        };
+        let (s, _) = run_eos_state(&spec, &mut ()).unwrap();
+        let alpha = std::f64::consts::PI / (2.0 * 3f64.sqrt()) / 0.76 - 1.0;
+        let z_ahy = 2.0 / alpha + 1.90 + 0.67 * alpha;
+        assert!(
+            (s.z / z_ahy - 1.0).abs() < 0.01,
+            "seed 7: Z {} against {z_ahy}",
+            s.z
+        );
+        assert!(s.psi6 > 0.8, "seed 7: Psi6 = {}", s.psi6);
+        assert!(
+            s.anisotropy.abs() < 4.0 * s.anisotropy_stderr.max(1e-3),
+            "seed 7: anisotropy {} ± {}",
+            s.anisotropy,
+            s.anisotropy_stderr
+        );
+        assert_eq!((s.compression_steps, s.melt_per_disk), (0, 0.0));
+        assert_eq!((s.start, s.melt_nu), (EosStart::Crystal, 0.76));
+        assert!((s.box_size[1] / s.box_size[0] - 3f64.sqrt() / 2.0).abs() < 1e-12);
     }
 }

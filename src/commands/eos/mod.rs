@@ -9,7 +9,7 @@ use crate::args::positive;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use helfand_engine::StopOnFlag;
-use helfand_study::eos::{run_eos_state, state_file, EosSpec};
+use helfand_study::eos::{run_eos_state, state_file, EosSpec, EosStart};
 use helfand_study::files::write_replacing;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -31,6 +31,12 @@ pub struct EosRunArgs {
     pub nu: Vec<f64>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// How each state starts: `melt` (a triangular crystal melted at --melt-nu and compressed to
+    /// ν: the branch reached from the fluid) or `crystal` (the perfect triangular crystal at ν in
+    /// its 1 : √3/2 box: the strain-free solid branch; use its own DIR, since the file names are
+    /// by ν).
+    #[arg(long, value_enum, default_value_t = StartArg::Melt)]
+    pub start: StartArg,
     /// Where the triangular start is melted before the compression.
     #[arg(long, default_value_t = 0.55, value_parser = positive)]
     pub melt_nu: f64,
@@ -54,6 +60,22 @@ pub struct EosRunArgs {
     pub force: bool,
 }
 
+/// `--start` (the library's [`EosStart`]).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartArg {
+    Melt,
+    Crystal,
+}
+
+impl From<StartArg> for EosStart {
+    fn from(s: StartArg) -> EosStart {
+        match s {
+            StartArg::Melt => EosStart::Melt,
+            StartArg::Crystal => EosStart::Crystal,
+        }
+    }
+}
+
 pub fn run(args: EosRunArgs) -> Result<ExitCode> {
     if args.blocks < 4 {
         bail!("--blocks must be at least 4 (the stationarity check compares two halves)");
@@ -72,8 +94,9 @@ pub fn run(args: EosRunArgs) -> Result<ExitCode> {
         .filter(|&nu| args.force || !state_file(&args.dir, "states", nu).exists())
         .collect();
     eprintln!(
-        "eos: N = {}, {} states to run ({} already done)",
+        "eos: N = {}, {} start, {} states to run ({} already done)",
         args.n,
+        EosStart::from(args.start).name(),
         todo.len(),
         args.nu.len() - todo.len()
     );
@@ -96,6 +119,7 @@ pub fn run(args: EosRunArgs) -> Result<ExitCode> {
                     n: args.n,
                     nu,
                     seed: args.seed,
+                    start: args.start.into(),
                     melt_nu: args.melt_nu,
                     melt_per_disk: args.melt_per_disk,
                     equilibrate_per_disk: args.equilibrate_per_disk,
@@ -279,7 +303,7 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         .map(|s| {
             let r = reference_for(&refs, n, s.nu);
             serde_json::json!({
-                "nu": s.nu, "z": s.z, "z_stderr": s.z_stderr,
+                "nu": s.nu, "start": s.start.name(), "z": s.z, "z_stderr": s.z_stderr,
                 "pressure": s.pressure, "pressure_stderr": s.pressure_stderr,
                 "psi6": s.psi6, "psi6_stderr": s.psi6_stderr,
                 "z_stationary": s.z_halves.as_ref().map(|h| h.stationary),
@@ -303,10 +327,12 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         println!("{value}");
         return Ok(ExitCode::SUCCESS);
     }
+    let starts: std::collections::BTreeSet<&str> = states.iter().map(|s| s.start.name()).collect();
     println!(
-        "helfand eos report: {}, N = {n}, {} states",
+        "helfand eos report: {}, N = {n}, {} states, start: {}",
         dir.display(),
-        states.len()
+        states.len(),
+        starts.into_iter().collect::<Vec<_>>().join(" and ")
     );
     println!(
         "{:>7} {:>9} {:>7} {:>9} {:>7} {:>6} {:>6} {:>8} {:>10} {:>8}  reference",

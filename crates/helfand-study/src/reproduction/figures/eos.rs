@@ -211,6 +211,7 @@ mod tests {
             nu,
             seed: 1,
             box_size: [8.0, 8.0],
+            start: crate::eos::EosStart::Melt,
             melt_nu: 0.55,
             melt_per_disk: 1.0,
             melted_psi6: 0.1,
