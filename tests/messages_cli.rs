@@ -311,6 +311,16 @@ fn intervals_and_sizes_that_cannot_finish_or_fit_are_refused() {
     );
     // aborted at 16 GB without the estimate simulate has
     assert_one_line_error(&["bench", "--n", "1000000000", "--nu", "0.5"], "memory");
+    // 1e300 collisions per disk saturated to 2^64 - 1 collisions: a benchmark that never ended
+    assert_one_line_error(
+        &["bench", "--max-n", "1024", "--collisions-per-disk", "1e300"],
+        "more than 1e12",
+    );
+    assert_one_line_error(
+        &["bench", "record", "--collisions-per-disk", "1e300"],
+        "more than 1e12",
+    );
+    assert_one_line_error(&["bench", "--collisions-per-disk=-5"], "finite number > 0");
 }
 
 #[test]

@@ -47,7 +47,7 @@ pub struct EngineBenchArgs {
     pub lattice: Lattice,
     /// Collisions per disk to time on each state, at least 2·10⁶ collisions (after 20 per disk
     /// of warm-up).
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, value_parser = crate::args::positive)]
     pub collisions_per_disk: f64,
     /// Timed repetitions per state; the best is reported (other load on the machine only slows).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
@@ -228,7 +228,32 @@ fn time_state(
     })
 }
 
+/// Most collisions one timed repetition may ask for: 10¹² takes days at the engine's rate, so a
+/// larger one is a typo (`1e300` otherwise saturated to 2⁶⁴ − 1 and never ended).
+pub const MAX_TIMED_COLLISIONS: f64 = 1e12;
+
+/// Refuses a `--collisions-per-disk` whose timed repetition at `n` disks exceeds
+/// [`MAX_TIMED_COLLISIONS`], in one line naming the flag.
+pub fn check_timed(collisions_per_disk: f64, n: usize) -> Result<()> {
+    let timed = collisions_per_disk * n as f64 / 2.0;
+    if timed > MAX_TIMED_COLLISIONS {
+        bail!(
+            "--collisions-per-disk {} at N = {n} times {} collisions per repetition, more than {} \
+             (days of CPU): give fewer",
+            crate::shared::shortest(collisions_per_disk),
+            crate::shared::shortest(timed),
+            crate::shared::shortest(MAX_TIMED_COLLISIONS)
+        );
+    }
+    Ok(())
+}
+
 fn run_engine(args: EngineBenchArgs) -> Result<ExitCode> {
+    let largest_n = states(&args).iter().map(|s| s.0).max().unwrap_or(0);
+    check_timed(
+        args.collisions_per_disk,
+        largest_n.max(LOCALITY_REFERENCE_N),
+    )?;
     if let (Some(n), Some(nu)) = (args.n, args.nu) {
         // the configuration checks ν's range and whether N has a triangular crystal; check it
         // before the plan is announced, so a bad state is one error line and nothing else

@@ -19,7 +19,7 @@ pub struct BenchRecordArgs {
     #[arg(long, default_value_t = 0.5)]
     pub nu: f64,
     /// Collisions per disk to time (after 20 per disk of warm-up).
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = 200.0, value_parser = crate::args::positive)]
     pub collisions_per_disk: f64,
     /// Timed repetitions of each variant (the best is reported).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
@@ -77,6 +77,7 @@ pub fn run(args: BenchRecordArgs) -> Result<ExitCode> {
         seed: 1,
         cells: None,
     };
+    super::check_timed(args.collisions_per_disk, args.n)?;
     let timed = (args.collisions_per_disk * args.n as f64 / 2.0) as u64;
     let plan = RunPlan {
         equilibrate_collisions: 0,
