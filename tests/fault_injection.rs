@@ -603,8 +603,9 @@ fn a_zeroed_chunk_crc_does_not_switch_the_check_off() {
     let outcome = exercise("zeroed chunk CRC and a damaged chunk", &p, &reference);
     assert_eq!(&outcome[1..], ["error", "error", "ok"], "seed {SEED}");
     let a = run("crc0", &["analyse", p.to_str().unwrap()]);
+    // chunks[3] is the file's fourth chunk: messages count chunks from 1, as recover's do
     assert!(
-        a.stderr.contains("checksum mismatch in chunk"),
+        a.stderr.contains("checksum mismatch in chunk 4"),
         "{}",
         a.stderr
     );
@@ -930,7 +931,8 @@ fn the_streaming_readers_name_an_lz4_chunk_as_such() {
         let o = run("lz4-stream", &args);
         assert!(!clean("lz4-stream", &args, &o), "{args:?} succeeded");
         assert!(
-            o.stderr.contains("lz4") && o.stderr.contains("not a helfand compression"),
+            o.stderr.contains("chunk 3 uses compression 'lz4'")
+                && o.stderr.contains("not a helfand compression"),
             "{args:?}: {}",
             o.stderr
         );

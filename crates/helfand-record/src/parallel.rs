@@ -21,6 +21,7 @@ const WORKERS: usize = 2;
 const MAX_CHUNK_BYTES: u64 = 1 << 31;
 
 struct Job {
+    /// Position of the chunk in the file, from 0 (messages count from 1, as `recover` does).
     seq: u64,
     uncompressed_size: u64,
     crc: u32,
@@ -165,7 +166,7 @@ fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done 
                 path,
                 format!(
                     "chunk {} claims an uncompressed size of {} bytes, more than {MAX_CHUNK_BYTES} (a corrupt header)",
-                    job.seq, job.uncompressed_size
+                    job.seq + 1, job.uncompressed_size
                 ),
             ))
         }
@@ -174,7 +175,7 @@ fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done 
             if let Err(e) = z.decompress_to_buffer(&job.data, &mut out) {
                 return Done::Failed(RecordError::malformed(
                     path,
-                    format!("chunk {} does not decompress: {e}", job.seq),
+                    format!("chunk {} does not decompress: {e}", job.seq + 1),
                 ));
             }
             out
@@ -184,7 +185,7 @@ fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done 
                 path,
                 format!(
                     "chunk {} uses compression '{other}': helfand writes and reads zstd chunks only ('{other}' is not a helfand compression); rewrite the file with zstd chunks, e.g. with the mcap CLI",
-                    job.seq
+                    job.seq + 1
                 ),
             ))
         }
@@ -192,7 +193,7 @@ fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done 
     if records.len() as u64 != job.uncompressed_size {
         return Done::Failed(RecordError::malformed(
             path,
-            format!("chunk {} has the wrong uncompressed size", job.seq),
+            format!("chunk {} has the wrong uncompressed size", job.seq + 1),
         ));
     }
     // MCAP lets a writer store CRC 0 for "not computed"; helfand's writer always computes it,
@@ -202,7 +203,7 @@ fn decode(path: &Path, z: &mut zstd::bulk::Decompressor<'_>, job: &Job) -> Done 
         if computed != job.crc {
             return Done::Failed(RecordError::ChecksumMismatch {
                 path: path.to_path_buf(),
-                what: format!("chunk {}", job.seq),
+                what: format!("chunk {}", job.seq + 1),
                 stored: job.crc,
                 computed,
             });
