@@ -214,6 +214,8 @@ pub fn reference_for(refs: &[Reference], n: usize, nu: f64) -> Option<&Reference
 #[derive(Debug, Clone, Serialize)]
 pub struct Ordering {
     pub nu: f64,
+    /// The start of the state whose configuration this is.
+    pub start: EosStart,
     pub psi6: f64,
     pub orientational: Option<helfand_analysis::ordering::DecayFits>,
     pub positional: Option<helfand_analysis::ordering::DecayFits>,
@@ -222,8 +224,11 @@ pub struct Ordering {
     pub voronoi_packing_std: f64,
 }
 
-/// [`Ordering`] of a configuration.
-pub fn ordering_of(c: &EosConfiguration) -> Result<Ordering, helfand_analysis::StructureError> {
+/// [`Ordering`] of a configuration of a state started by `start`.
+pub fn ordering_of(
+    c: &EosConfiguration,
+    start: EosStart,
+) -> Result<Ordering, helfand_analysis::StructureError> {
     use helfand_analysis::ordering::*;
     let order = helfand_analysis::orientational_order(&c.positions, c.box_size)?;
     let pc = helfand_analysis::pair_correlation(&c.positions, c.box_size, &order.psi6, 0.02)?;
@@ -232,6 +237,7 @@ pub fn ordering_of(c: &EosConfiguration) -> Result<Ordering, helfand_analysis::S
     let (m, sd) = mean_and_error(&local);
     Ok(Ordering {
         nu: c.nu,
+        start,
         psi6: order.global_psi6,
         orientational: orientational_decay(&pc, spacing),
         positional: positional_decay(&pc, spacing),
@@ -389,11 +395,21 @@ pub fn run_eos_state<O: Observer>(
     ))
 }
 
-/// The file of one state in an `eos` directory: `DIR/SUB/nuX.XXXX.json`, where `SUB` is
-/// `states` (the measured state) or `configurations` (its final configuration). The one
-/// definition of that layout, for `eos run`, `eos report` and `eos view`.
-pub fn state_file(dir: &std::path::Path, sub: &str, nu: f64) -> std::path::PathBuf {
-    dir.join(sub).join(format!("nu{nu:.4}.json"))
+/// The file of one state in an `eos` directory: `DIR/SUB/nuX.XXXX.json` for a melted start and
+/// `DIR/SUB/crystal-nuX.XXXX.json` for a crystal start (so one folder holds both branches at one
+/// ν), where `SUB` is `states` (the measured state) or `configurations` (its final
+/// configuration). The one definition of that layout, for `eos run`, `eos report` and `eos view`.
+pub fn state_file(
+    dir: &std::path::Path,
+    sub: &str,
+    nu: f64,
+    start: EosStart,
+) -> std::path::PathBuf {
+    let prefix = match start {
+        EosStart::Melt => "",
+        EosStart::Crystal => "crystal-",
+    };
+    dir.join(sub).join(format!("{prefix}nu{nu:.4}.json"))
 }
 
 #[cfg(test)]

@@ -91,7 +91,9 @@ pub fn run(args: EosRunArgs) -> Result<ExitCode> {
         .nu
         .iter()
         .copied()
-        .filter(|&nu| args.force || !state_file(&args.dir, "states", nu).exists())
+        .filter(|&nu| {
+            args.force || !state_file(&args.dir, "states", nu, args.start.into()).exists()
+        })
         .collect();
     eprintln!(
         "eos: N = {}, {} start, {} states to run ({} already done)",
@@ -131,7 +133,7 @@ pub fn run(args: EosRunArgs) -> Result<ExitCode> {
                         .with_context(|| format!("nu = {nu}"))?;
                     let write = |sub: &str, value: serde_json::Value| -> Result<()> {
                         write_replacing::<anyhow::Error>(
-                            &state_file(&args.dir, sub, nu),
+                            &state_file(&args.dir, sub, nu, args.start.into()),
                             args.force,
                             |out| Ok(serde_json::to_writer(out, &value)?),
                         )
@@ -261,16 +263,20 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     if states.is_empty() {
         bail!("{}: no state files yet", dir.join("states").display());
     }
-    states.sort_by(|a, b| a.nu.total_cmp(&b.nu));
+    states.sort_by(|a, b| {
+        a.nu.total_cmp(&b.nu)
+            .then(a.start.name().cmp(b.start.name()))
+    });
     let n = states[0].n;
     if states.iter().any(|s| s.n != n) {
         bail!("{}: states of different N in one folder", dir.display());
     }
     let refs = references();
     let (lo, hi) = (args.loop_range[0], args.loop_range[1]);
+    // the loop is the branch reached from the fluid: crystal starts are the solid branch beside it
     let points: Vec<EosPoint> = states
         .iter()
-        .filter(|s| s.nu >= lo - 1e-12 && s.nu <= hi + 1e-12)
+        .filter(|s| s.start == EosStart::Melt && s.nu >= lo - 1e-12 && s.nu <= hi + 1e-12)
         .map(|s| EosPoint {
             nu: s.nu,
             pressure: s.pressure,
@@ -280,10 +286,12 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     let loop_analysis = analyse_loop(&points, args.replicas, 21);
     let mut orderings = Vec::new();
     for s in &states {
-        let path = state_file(dir, "configurations", s.nu);
+        let path = state_file(dir, "configurations", s.nu, s.start);
         if path.exists() {
             let c: EosConfiguration = read_json(&path)?;
-            orderings.push(ordering_of(&c).with_context(|| format!("ordering at nu = {}", s.nu))?);
+            orderings.push(ordering_of(&c, s.start).with_context(|| {
+                format!("ordering at nu = {} ({} start)", s.nu, s.start.name())
+            })?);
         }
     }
     if let Some(fig) = &args.figures {
@@ -335,14 +343,15 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         starts.into_iter().collect::<Vec<_>>().join(" and ")
     );
     println!(
-        "{:>7} {:>9} {:>7} {:>9} {:>7} {:>6} {:>6} {:>8} {:>10} {:>8}  reference",
-        "nu", "Z", "+-", "betaP", "+-", "Psi6", "stat", "aniso", "ref betaP", "rel"
+        "{:>7} {:>7} {:>9} {:>7} {:>9} {:>7} {:>6} {:>6} {:>8} {:>10} {:>8}  reference",
+        "nu", "start", "Z", "+-", "betaP", "+-", "Psi6", "stat", "aniso", "ref betaP", "rel"
     );
     for (s, row) in states.iter().zip(&rows) {
         let r = reference_for(&refs, n, s.nu);
         println!(
-            "{:>7.4} {:>9.4} {:>7.4} {:>9.4} {:>7.4} {:>6.3} {:>6} {:>8.4} {:>10} {:>8}  {}",
+            "{:>7.4} {:>7} {:>9.4} {:>7.4} {:>9.4} {:>7.4} {:>6.3} {:>6} {:>8.4} {:>10} {:>8}  {}",
             s.nu,
+            s.start.name(),
             s.z,
             s.z_stderr,
             s.pressure,
@@ -369,7 +378,7 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
             }),
         );
     }
-    println!("(stat: Z/P = first and second half of the blocks agree within 3 sigma in Z / Psi6; z!/p! = they do not)");
+    println!("(stat: Z/P = first and second half of the blocks agree within 3 sigma in Z / Psi6; z!/p! = they do not; start: melt = melted and compressed, crystal = the perfect crystal at nu; the loop is fitted to the melt states only)");
     match &loop_analysis {
         Err(e) => println!("loop: not analysed: {e}"),
         Ok(a) => match &a.central {
@@ -393,8 +402,11 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     }
     for o in &orderings {
         println!(
-            "nu = {:.4}: Psi6 = {:.3}, local packing (Voronoi) std {:.4}",
-            o.nu, o.psi6, o.voronoi_packing_std
+            "nu = {:.4} ({} start): Psi6 = {:.3}, local packing (Voronoi) std {:.4}",
+            o.nu,
+            o.start.name(),
+            o.psi6,
+            o.voronoi_packing_std
         );
         println!(
             "  g6 envelope: {}",

@@ -43,9 +43,13 @@ mod with_viz {
         /// A folder made by `eos run`.
         pub dir: PathBuf,
         /// The state's packing fraction (its final configuration is
-        /// DIR/configurations/nu<ν>.json).
+        /// DIR/configurations/nu<ν>.json, or crystal-nu<ν>.json with `--start crystal`).
         #[arg(long, value_parser = positive)]
         pub nu: f64,
+        /// Which branch's state at that ν: `melt` (melted and compressed) or `crystal` (started
+        /// as the perfect crystal), as `eos run --start`.
+        #[arg(long, value_enum, default_value_t = super::super::StartArg::Melt)]
+        pub start: super::super::StartArg,
         /// Write the view to this .rrd file (refused if it exists, unless --force). Open it
         /// with `rerun FILE.rrd`.
         #[arg(long, value_name = "FILE.rrd")]
@@ -60,7 +64,8 @@ mod with_viz {
     }
 
     pub fn run(args: EosViewArgs) -> Result<ExitCode> {
-        let path = helfand_study::eos::state_file(&args.dir, "configurations", args.nu);
+        let path =
+            helfand_study::eos::state_file(&args.dir, "configurations", args.nu, args.start.into());
         let text = std::fs::read_to_string(&path).with_context(|| {
             format!(
                 "cannot read {} (is {} a folder made by `eos run` with a state at ν = {}?)",

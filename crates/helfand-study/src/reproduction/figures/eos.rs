@@ -3,7 +3,7 @@
 //! configurations. Data only ([`Chart`]); drawn by the reproduction's renderer.
 
 use super::render::{sequential, Chart, Series, Style, PALETTE};
-use crate::eos::{EosState, Ordering, Reference};
+use crate::eos::{EosStart, EosState, Ordering, Reference};
 use helfand_analysis::eos::{area_per_disk, LoopAnalysis};
 use plotters::style::RGBColor;
 
@@ -32,6 +32,14 @@ const REFERENCE_CURVES: [(&str, &str, usize, &str); 4] = [
     ("ahy1968", "FIT", 0, "Alder, Hoover & Young 1968, solid fit"),
 ];
 
+/// A state's legend in the ordering charts: its ν, and its start when it is a crystal's.
+fn ordering_label(o: &Ordering) -> String {
+    match o.start {
+        EosStart::Melt => format!("ν = {:.3}", o.nu),
+        EosStart::Crystal => format!("ν = {:.3}, crystal start", o.nu),
+    }
+}
+
 /// The three charts (`eos`, `g6`, `sub_box_densities`) of the states of N disks.
 pub fn eos_charts(
     n: usize,
@@ -50,14 +58,31 @@ pub fn eos_charts(
             hollow: false,
         },
     };
+    let of_start = |start: EosStart| -> Vec<(f64, f64, f64)> {
+        states
+            .iter()
+            .filter(|s| s.start == start)
+            .map(|s| (s.nu, s.pressure, s.pressure_stderr))
+            .collect()
+    };
     let mut series = vec![pts(
         format!("helfand EDMD, N = {n}"),
         colours[0],
-        states
-            .iter()
-            .map(|s| (s.nu, s.pressure, s.pressure_stderr))
-            .collect(),
+        of_start(EosStart::Melt),
     )];
+    let crystal = of_start(EosStart::Crystal);
+    if !crystal.is_empty() {
+        // the solid branch started as a single crystal: open markers beside the melted states
+        let mut s = pts(
+            format!("helfand EDMD, N = {n}, crystal start"),
+            colours[0],
+            crystal,
+        );
+        if let Style::Points { hollow, .. } = &mut s.style {
+            *hollow = true;
+        }
+        series.push(s);
+    }
     let (lo, hi) = (
         states.first().map_or(0.68, |s| s.nu),
         states.last().map_or(0.74, |s| s.nu),
@@ -140,7 +165,7 @@ pub fn eos_charts(
     for (k, o) in orderings.iter().enumerate() {
         if let Some(f) = &o.orientational {
             g6_series.push(Series {
-                label: format!("ν = {:.3}", o.nu),
+                label: ordering_label(o),
                 colour: by_nu(k),
                 data: f.r.iter().zip(&f.y).map(|(a, b)| (*a, *b)).collect(),
                 style: Style::Points {
@@ -167,7 +192,7 @@ pub fn eos_charts(
         if let Some(d) = o.sub_boxes.iter().find(|d| d.divisions == 8) {
             let total: u64 = d.histogram.iter().sum();
             density_series.push(Series {
-                label: format!("ν = {:.3}", o.nu),
+                label: ordering_label(o),
                 colour: by_nu(k),
                 data: d
                     .histogram
@@ -252,7 +277,7 @@ mod tests {
             box_size: [nx as f64 * a, ny as f64 * h],
             positions,
         };
-        crate::eos::ordering_of(&c).unwrap()
+        crate::eos::ordering_of(&c, crate::eos::EosStart::Melt).unwrap()
     }
 
     /// Every character of the charts' texts has a glyph in the bundled font: a missing one
@@ -280,6 +305,31 @@ mod tests {
 
     /// The references are drawn where they exist: the solid fit (ahy1968) over ν ≤ the last
     /// state only, and each state of the ordering charts in its own colour.
+    #[test]
+    fn crystal_starts_are_their_own_open_series_and_the_melted_ones_stay_filled() {
+        let mut states: Vec<EosState> = [0.70, 0.72].iter().map(|&nu| state(nu, 9.2)).collect();
+        for nu in [0.73, 0.74] {
+            let mut s = state(nu, 10.0);
+            s.start = crate::eos::EosStart::Crystal;
+            states.push(s);
+        }
+        let charts = eos_charts(64, &states, &references(), None, &[]);
+        let points = |label: &str| {
+            let s = charts[0]
+                .series
+                .iter()
+                .find(|s| s.label == label)
+                .unwrap_or_else(|| panic!("no series {label}"));
+            let hollow = matches!(s.style, Style::Points { hollow: true, .. });
+            (s.data.iter().map(|p| p.0).collect::<Vec<f64>>(), hollow)
+        };
+        assert_eq!(points("helfand EDMD, N = 64"), (vec![0.70, 0.72], false));
+        assert_eq!(
+            points("helfand EDMD, N = 64, crystal start"),
+            (vec![0.73, 0.74], true)
+        );
+    }
+
     #[test]
     fn the_solid_fit_stops_at_the_last_state_and_each_state_has_its_colour() {
         let states: Vec<EosState> = [0.70, 0.73, 0.74]
