@@ -43,14 +43,16 @@ pub struct EosRunArgs {
     /// Collisions per disk at --melt-nu.
     #[arg(long, default_value_t = 100.0, value_parser = positive)]
     pub melt_per_disk: f64,
-    /// Collisions per disk at ν after compressing, before measuring.
-    #[arg(long, default_value_t = 2000.0, value_parser = positive)]
+    /// Collisions per disk at ν after compressing, before measuring (at N = 128² the states at
+    /// ν = 0.71–0.73 were still ordering after 6000 + 15 000; 50 000 + 25 000 made every one
+    /// stationary: VALIDATION.md).
+    #[arg(long, default_value_t = 50000.0, value_parser = positive)]
     pub equilibrate_per_disk: f64,
     /// Measurement blocks (at least 4: the stationarity check compares halves).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 10)]
     pub blocks: usize,
     /// Collisions per disk per block.
-    #[arg(long, default_value_t = 250.0, value_parser = positive)]
+    #[arg(long, default_value_t = 2500.0, value_parser = positive)]
     pub block_per_disk: f64,
     /// States run at once.
     #[arg(long, default_value_t = 1)]
