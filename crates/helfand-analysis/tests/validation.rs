@@ -619,11 +619,13 @@ fn stable_under_4x(
 fn convergence_rule_is_stable_under_4x_longer_runs() {
     let k = env_or("HELFAND_VALIDATION_TRAJECTORIES", 8);
     let per_disk = env_or("HELFAND_VALIDATION_PER_DISK", 3200);
+    // independent repetitions of the whole test (their z-values pooled in VALIDATION.md)
+    let seed_offset = env_or("HELFAND_VALIDATION_SEED_OFFSET", 0);
     let n = 400;
     let mut failures = Vec::new();
     for (i, nu) in [0.5, 0.65, 0.68].into_iter().enumerate() {
         let start = Instant::now();
-        let seed = 18_000 + 100 * i as u64;
+        let seed = 18_000 + 100 * i as u64 + 1000 * seed_offset;
         let short = combine(&trajectories(
             n,
             nu,
