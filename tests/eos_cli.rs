@@ -70,5 +70,25 @@ fn one_folder_holds_both_branches_and_the_report_names_each_start() {
     assert!(text.contains("start: crystal and melt"), "{text}");
     assert!(text.contains("0.7600 crystal"), "{text}");
     assert!(text.contains("(crystal start): Psi6"), "{text}");
+    // --loop-range as documented (from,to) and as two words; anything else one line
+    for range in [
+        &["--loop-range", "0.5,0.8"][..],
+        &["--loop-range", "0.5", "0.8"],
+    ] {
+        let mut args = vec!["eos", "report", d, "--json"];
+        args.extend_from_slice(range);
+        let v: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        assert_eq!(v["loop_range"], serde_json::json!([0.5, 0.8]));
+        // two melted states in range: too few for the cubic, said, not a number
+        assert!(v["loop"].is_null() && v["loop_error"].as_str().unwrap().contains("at least 5"));
+    }
+    common::assert_one_line_error(
+        &["eos", "report", d, "--loop-range", "0.7"],
+        "two packing fractions",
+    );
+    common::assert_one_line_error(
+        &["eos", "report", d, "--loop-range", "0.72,0.69"],
+        "from must be below to",
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -201,8 +201,11 @@ pub fn dispatch(args: EosArgs) -> Result<ExitCode> {
 pub struct EosReportArgs {
     /// A folder made by `eos run`.
     pub dir: PathBuf,
-    /// Fit the loop to the states with ν in this range (comma separated: from,to).
-    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0.69, 0.73])]
+    /// Fit the loop to the melted states with ν in this range (from,to). The default runs from
+    /// the liquid to the hexatic–solid transition: past 0.72 the (poly)crystal's steeper branch
+    /// is no part of a cubic (at N = 128², [0.69, 0.73] gave χ² = 57 for 5 dof, [0.69, 0.72]
+    /// 1.6 for 3). The report gives the construction's dependence on the range beside it.
+    #[arg(long, value_delimiter = ',', num_args = 1..=2, default_values_t = [0.69, 0.72], value_parser = positive)]
     pub loop_range: Vec<f64>,
     /// Bootstrap replicas of the equal-area construction.
     #[arg(long, default_value_t = 400)]
@@ -274,18 +277,61 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         bail!("{}: states of different N in one folder", dir.display());
     }
     let refs = references();
-    let (lo, hi) = (args.loop_range[0], args.loop_range[1]);
+    let [lo, hi] = args.loop_range[..] else {
+        bail!(
+            "--loop-range takes two packing fractions, from,to (e.g. 0.69,0.72), got {}",
+            args.loop_range.len()
+        );
+    };
+    if lo >= hi {
+        // (NaN and non-positive values are refused by the parser)
+        bail!("--loop-range {lo},{hi}: from must be below to");
+    }
     // the loop is the branch reached from the fluid: crystal starts are the solid branch beside it
-    let points: Vec<EosPoint> = states
+    let melted: Vec<&EosState> = states
         .iter()
-        .filter(|s| s.start == EosStart::Melt && s.nu >= lo - 1e-12 && s.nu <= hi + 1e-12)
-        .map(|s| EosPoint {
-            nu: s.nu,
-            pressure: s.pressure,
-            pressure_stderr: s.pressure_stderr,
+        .filter(|s| s.start == EosStart::Melt)
+        .collect();
+    let points_in = |lo: f64, hi: f64| -> Vec<EosPoint> {
+        melted
+            .iter()
+            .filter(|s| s.nu >= lo - 1e-12 && s.nu <= hi + 1e-12)
+            .map(|s| EosPoint {
+                nu: s.nu,
+                pressure: s.pressure,
+                pressure_stderr: s.pressure_stderr,
+            })
+            .collect()
+    };
+    let points = points_in(lo, hi);
+    let loop_analysis = analyse_loop(&points, args.replicas, 21);
+    // the same construction on a reference of this N in this box (Li et al.'s N = 128² MPMC in
+    // 1 : √3/2), the fair comparison for a finite-N loop; Engel et al.'s 9.185 is N = 1024²
+    let same_n: Vec<EosPoint> = refs
+        .iter()
+        .filter(|r| {
+            r.n == n
+                && r.aspect.contains("sqrt(3)/2")
+                && !r.aspect.contains("30")
+                && r.nu >= lo - 1e-12
+                && r.nu <= hi + 1e-12
+        })
+        .map(|r| EosPoint {
+            nu: r.nu,
+            pressure: r.pressure,
+            pressure_stderr: r.stderr,
         })
         .collect();
-    let loop_analysis = analyse_loop(&points, args.replicas, 21);
+    let same_n_source = refs
+        .iter()
+        .find(|r| r.n == n && r.aspect.contains("sqrt(3)/2") && !r.aspect.contains("30"))
+        .map(|r| format!("{} {} N={} ({})", r.source, r.method, r.n, r.aspect));
+    let same_n_loop = (same_n.len() >= 5).then(|| analyse_loop(&same_n, args.replicas, 21));
+    let melted_nus: Vec<f64> = melted.iter().map(|s| s.nu).collect();
+    let range_dependence = loop_range_dependence(&melted_nus, lo, hi, |a, b| {
+        let p = points_in(a, b);
+        (p.len(), analyse_loop(&p, args.replicas, 21))
+    });
     let mut orderings = Vec::new();
     for s in &states {
         let path = state_file(dir, "configurations", s.nu, s.start);
@@ -331,7 +377,20 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
             "states": rows,
             "loop": loop_analysis.as_ref().ok(),
             "loop_error": loop_analysis.as_ref().err().map(|e| e.to_string()),
+            "loop_range": [lo, hi],
+            "loop_range_dependence": range_dependence.iter().map(|(range, states, a)| serde_json::json!({
+                "range": range,
+                "states": states,
+                "pressure": a.as_ref().ok().and_then(|a| a.central.as_ref()).map(|e| e.pressure),
+                "pressure_stderr": a.as_ref().ok().and_then(|a| a.pressure_stderr),
+                "chi2": a.as_ref().ok().map(|a| a.chi2),
+                "dof": a.as_ref().ok().map(|a| a.dof),
+                "replicas_with_loop": a.as_ref().ok().map(|a| a.replicas_with_loop),
+                "error": a.as_ref().err().map(|e| e.to_string()),
+            })).collect::<Vec<_>>(),
             "engel2013_coexistence_pressure": 9.185,
+            "same_n_reference": same_n_source,
+            "same_n_reference_loop": same_n_loop.as_ref().and_then(|a| a.as_ref().ok()),
             "ordering": orderings,
         });
         println!("{value}");
@@ -395,12 +454,57 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
                     points.len(), a.chi2, a.dof, e.loop_max[0], e.loop_max[1], e.loop_min[0], e.loop_min[1]
                 );
                 println!(
-                    "equal area: betaP* = {:.4} ± {} (Engel et al. 2013: 9.185), nu_liquid = {:.4} ± {}, nu_hexatic = {:.4} ± {} ({} of {} replicas with a loop, seed {})",
+                    "equal area: betaP* = {:.4} ± {} (Engel et al. 2013, N = 1024²: 9.185), nu_liquid = {:.4} ± {}, nu_hexatic = {:.4} ± {} ({} of {} replicas with a loop, seed {})",
                     e.pressure, se(a.pressure_stderr), e.nu_liquid, se(a.nu_liquid_stderr), e.nu_hexatic, se(a.nu_hexatic_stderr),
                     a.replicas_with_loop, a.replicas, a.seed
                 );
             }
         },
+    }
+    if let (Some(source), Some(a)) = (&same_n_source, &same_n_loop) {
+        let what = match a {
+            Ok(a) => match (&a.central, a.pressure_stderr) {
+                (Some(e), se) => format!(
+                    "betaP* = {:.4} ± {} (chi2 = {:.1} for {} dof)",
+                    e.pressure,
+                    se.map_or("n/a".into(), |x| format!("{x:.4}")),
+                    a.chi2,
+                    a.dof
+                ),
+                (None, _) => format!(
+                    "no loop within its points (chi2 = {:.1} for {} dof; {} of {} replicas with one)",
+                    a.chi2, a.dof, a.replicas_with_loop, a.replicas
+                ),
+            },
+            Err(e) => format!("not analysed: {e}"),
+        };
+        println!(
+            "  the same construction on {source} ({} points in the range): {what}",
+            same_n.len()
+        );
+    }
+    for (range, count, a) in &range_dependence {
+        let what = match a {
+            Err(e) => format!("not analysed: {e}"),
+            Ok(a) => match (&a.central, a.pressure_stderr) {
+                (Some(e), Some(se)) => format!(
+                    "betaP* = {:.4} ± {se:.4} (chi2 = {:.1} for {} dof)",
+                    e.pressure, a.chi2, a.dof
+                ),
+                (Some(e), None) => format!(
+                    "betaP* = {:.4}, no error (chi2 = {:.1} for {} dof)",
+                    e.pressure, a.chi2, a.dof
+                ),
+                (None, _) => format!(
+                    "no loop (chi2 = {:.1} for {} dof; {} of {} replicas with one)",
+                    a.chi2, a.dof, a.replicas_with_loop, a.replicas
+                ),
+            },
+        };
+        println!(
+            "  loop range [{:.4}, {:.4}] ({count} states): {what}",
+            range[0], range[1]
+        );
     }
     for o in &orderings {
         println!(
@@ -423,6 +527,38 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         println!("  sub-box packing: {}", sb.join(", "));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The equal-area construction's dependence on the fit range, which the user may not have
+/// chosen: the range without its first melted state, without its last, and extended to the next
+/// melted state above it (where one exists), each analysed by `analyse`.
+#[allow(clippy::type_complexity)]
+fn loop_range_dependence<A>(
+    melted_nus: &[f64],
+    lo: f64,
+    hi: f64,
+    analyse: impl Fn(f64, f64) -> (usize, A),
+) -> Vec<([f64; 2], usize, A)> {
+    let inside: Vec<f64> = melted_nus
+        .iter()
+        .copied()
+        .filter(|&nu| nu >= lo - 1e-12 && nu <= hi + 1e-12)
+        .collect();
+    let mut ranges = Vec::new();
+    if inside.len() >= 2 {
+        ranges.push([inside[1], hi]);
+        ranges.push([lo, inside[inside.len() - 2]]);
+    }
+    if let Some(next) = melted_nus.iter().copied().find(|&nu| nu > hi + 1e-12) {
+        ranges.push([lo, next]);
+    }
+    ranges
+        .into_iter()
+        .map(|r| {
+            let (count, a) = analyse(r[0], r[1]);
+            (r, count, a)
+        })
+        .collect()
 }
 
 /// The report's figures ([`helfand_study::reproduction::figures::eos`]) as SVG and PNG in `dir`.
@@ -458,4 +594,33 @@ fn write_eos_figures(
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::loop_range_dependence;
+
+    #[test]
+    fn the_range_dependence_drops_each_end_and_extends_to_the_next_state() {
+        let nus = [0.68, 0.69, 0.70, 0.71, 0.72, 0.73];
+        let got = loop_range_dependence(&nus, 0.69, 0.72, |a, b| {
+            (
+                nus.iter()
+                    .filter(|&&x| x >= a - 1e-12 && x <= b + 1e-12)
+                    .count(),
+                (),
+            )
+        });
+        let ranges: Vec<([f64; 2], usize)> = got.iter().map(|(r, k, _)| (*r, *k)).collect();
+        assert_eq!(
+            ranges,
+            vec![([0.70, 0.72], 3), ([0.69, 0.71], 3), ([0.69, 0.73], 5)]
+        );
+        // nothing above the range: no extension; one state inside: nothing to drop
+        assert_eq!(
+            loop_range_dependence(&nus, 0.69, 0.73, |_, _| (0, ())).len(),
+            2
+        );
+        assert!(loop_range_dependence(&nus, 0.725, 0.735, |_, _| (0, ())).is_empty());
+    }
 }
