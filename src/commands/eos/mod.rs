@@ -44,8 +44,8 @@ pub struct EosRunArgs {
     #[arg(long, default_value_t = 100.0, value_parser = positive)]
     pub melt_per_disk: f64,
     /// Collisions per disk at ν after compressing, before measuring (at N = 128² the states at
-    /// ν = 0.71–0.73 were still ordering after 6000 + 15 000; 50 000 + 25 000 made every one
-    /// stationary: VALIDATION.md).
+    /// ν = 0.71–0.73 were still ordering after 6000 + 15 000; with 50 000 + 25 000 every state
+    /// of 0.68–0.73 passed the stationarity check but 0.725 (Z still falling): VALIDATION.md).
     #[arg(long, default_value_t = 50000.0, value_parser = positive)]
     pub equilibrate_per_disk: f64,
     /// Measurement blocks (at least 4: the stationarity check compares halves).
