@@ -346,10 +346,10 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         std::fs::create_dir_all(fig).with_context(|| format!("cannot create {}", fig.display()))?;
         write_eos_figures(
             fig,
-            n,
             &states,
             &refs,
             loop_analysis.as_ref().ok(),
+            [lo, hi],
             &orderings,
             args.force,
         )?;
@@ -564,16 +564,18 @@ fn loop_range_dependence<A>(
 /// The report's figures ([`helfand_study::reproduction::figures::eos`]) as SVG and PNG in `dir`.
 fn write_eos_figures(
     dir: &Path,
-    n: usize,
     states: &[helfand_study::eos::EosState],
     refs: &[helfand_study::eos::Reference],
     loop_analysis: Option<&helfand_analysis::eos::LoopAnalysis>,
+    loop_range: [f64; 2],
     orderings: &[helfand_study::eos::Ordering],
     force: bool,
 ) -> Result<()> {
     use helfand_study::reproduction::figures::eos::eos_charts;
     use helfand_study::reproduction::figures::{render_png, render_svg};
-    for chart in eos_charts(n, states, refs, loop_analysis, orderings) {
+    // one N per folder (the report checks it)
+    let n = states.first().map_or(0, |s| s.n);
+    for chart in eos_charts(n, states, refs, loop_analysis, loop_range, orderings) {
         let svg = render_svg(&chart)?;
         write_replacing::<anyhow::Error>(
             &dir.join(format!("{}.svg", chart.file_stem)),

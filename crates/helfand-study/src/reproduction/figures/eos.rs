@@ -40,12 +40,15 @@ fn ordering_label(o: &Ordering) -> String {
     }
 }
 
-/// The three charts (`eos`, `g6`, `sub_box_densities`) of the states of N disks.
+/// The four charts (`eos`, `eos_loop`: the same over `loop_range` only, `g6`,
+/// `sub_box_densities`) of the states of N disks; the loop's cubic is drawn over the melted
+/// states in `loop_range` (the states it was fitted to).
 pub fn eos_charts(
     n: usize,
     states: &[EosState],
     refs: &[Reference],
     loop_analysis: Option<&LoopAnalysis>,
+    loop_range: [f64; 2],
     orderings: &[Ordering],
 ) -> Vec<Chart> {
     let colours = &PALETTE;
@@ -83,10 +86,7 @@ pub fn eos_charts(
         }
         series.push(s);
     }
-    let (lo, hi) = (
-        states.first().map_or(0.68, |s| s.nu),
-        states.last().map_or(0.74, |s| s.nu),
-    );
+    let hi = states.last().map_or(0.74, |s| s.nu);
     for (k, (src, method, rn, label)) in REFERENCE_CURVES.iter().enumerate() {
         let d: Vec<(f64, f64)> = refs
             .iter()
@@ -112,18 +112,15 @@ pub fn eos_charts(
     }
     if let Some(a) = loop_analysis {
         let c = a.coefficients;
-        let fit_from = states
-            .iter()
-            .map(|s| s.nu)
-            .filter(|&x| x >= 0.69 - 1e-12)
-            .fold(f64::INFINITY, f64::min)
-            .max(lo);
-        let fit_to = states
-            .iter()
-            .map(|s| s.nu)
-            .filter(|&x| x <= 0.73 + 1e-12)
-            .fold(f64::NEG_INFINITY, f64::max)
-            .min(hi);
+        let fitted = || {
+            states.iter().filter(|s| {
+                s.start == EosStart::Melt
+                    && s.nu >= loop_range[0] - 1e-12
+                    && s.nu <= loop_range[1] + 1e-12
+            })
+        };
+        let fit_from = fitted().map(|s| s.nu).fold(f64::INFINITY, f64::min);
+        let fit_to = fitted().map(|s| s.nu).fold(f64::NEG_INFINITY, f64::max);
         let curve: Vec<(f64, f64)> = (0..=100)
             .map(|i| {
                 let nu = fit_from + (fit_to - fit_from) * i as f64 / 100.0;
@@ -146,6 +143,45 @@ pub fn eos_charts(
             });
         }
     }
+    // the loop region alone: its pressure differences (~0.02) are lost on the full axis
+    let in_loop = |x: f64| x >= loop_range[0] - 1e-12 && x <= loop_range[1] + 1e-12;
+    let loop_series: Vec<Series> = series
+        .iter()
+        .filter(|s| !s.label.contains("crystal start") && !s.label.starts_with("Alder"))
+        .map(|s| {
+            let keep: Vec<usize> = (0..s.data.len())
+                .filter(|&k| in_loop(s.data[k].0))
+                .collect();
+            Series {
+                label: s.label.clone(),
+                colour: s.colour,
+                data: keep.iter().map(|&k| s.data[k]).collect(),
+                style: match &s.style {
+                    Style::Points { errors, hollow } => Style::Points {
+                        errors: keep.iter().map(|&k| errors[k]).collect(),
+                        hollow: *hollow,
+                    },
+                    other => other.clone(),
+                },
+            }
+        })
+        .filter(|s| !s.data.is_empty())
+        .collect();
+    let eos_loop = Chart {
+        file_stem: "eos_loop".into(),
+        title: format!(
+            "The Mayer–Wood loop, N = {n}: melted states in ν = {}–{}",
+            loop_range[0], loop_range[1]
+        ),
+        x_label: "packing fraction ν".into(),
+        y_label: "βPσ²".into(),
+        x_log: false,
+        y_log: false,
+        x_ticks: None,
+        panel: None,
+        series: loop_series,
+        description: "βPσ²(ν) over the loop's fit range: the states fitted, the cubic, the equal-area line and the references there".into(),
+    };
     let eos = Chart {
         file_stem: "eos".into(),
         title: format!("Hard-disk equation of state through melting, N = {n}"),
@@ -222,7 +258,7 @@ pub fn eos_charts(
         series: density_series,
         description: "sub-box packing distributions of the final configurations".into(),
     };
-    vec![eos, g6, densities]
+    vec![eos, eos_loop, g6, densities]
 }
 
 #[cfg(test)]
@@ -291,7 +327,7 @@ mod tests {
             .map(|&nu| state(nu, 9.0 + (nu - 0.70) * 30.0))
             .collect();
         let orderings = vec![crystal(0.70), crystal(0.74)];
-        let charts = eos_charts(64, &states, &references(), None, &orderings);
+        let charts = eos_charts(64, &states, &references(), None, [0.69, 0.72], &orderings);
         let mut texts = Vec::new();
         for c in &charts {
             texts.extend([c.title.clone(), c.x_label.clone(), c.y_label.clone()]);
@@ -313,7 +349,7 @@ mod tests {
             s.start = crate::eos::EosStart::Crystal;
             states.push(s);
         }
-        let charts = eos_charts(64, &states, &references(), None, &[]);
+        let charts = eos_charts(64, &states, &references(), None, [0.69, 0.72], &[]);
         let points = |label: &str| {
             let s = charts[0]
                 .series
@@ -337,7 +373,7 @@ mod tests {
             .map(|&nu| state(nu, 9.0))
             .collect();
         let orderings: Vec<Ordering> = (0..10).map(|k| crystal(0.68 + 0.01 * k as f64)).collect();
-        let charts = eos_charts(64, &states, &references(), None, &orderings);
+        let charts = eos_charts(64, &states, &references(), None, [0.69, 0.72], &orderings);
         let fit = charts[0]
             .series
             .iter()
