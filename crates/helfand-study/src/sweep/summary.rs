@@ -47,6 +47,24 @@ pub struct StateSummary {
     pub start: Option<StateStart>,
 }
 
+impl StateSummary {
+    /// Whether the state passes its stationarity checks: no Z or Ψ₆ drift or trend over its
+    /// measurement ([`Drift::z_unsteady`], [`Drift::psi6_unsteady`]), none over its start's
+    /// check phase (a branched state), and no strain (a start frozen into a strained solid). A
+    /// state without a check counts as passing.
+    pub fn stationary(&self) -> bool {
+        let steady = |d: &Option<Drift>| {
+            d.as_ref()
+                .is_none_or(|d| !d.z_unsteady() && !d.psi6_unsteady())
+        };
+        let start = match &self.start {
+            Some(StateStart::Branch { start_drift, .. }) => steady(start_drift),
+            _ => true,
+        };
+        steady(&self.drift) && start && !self.strain.is_some_and(|s| s.strained)
+    }
+}
+
 /// How a state's trajectories started (summary.json's `start`, tagged by `kind`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

@@ -147,6 +147,7 @@ fn scaled_curves(inputs: &Inputs, t: Transport, stem: &str, fig: &str) -> Drawn 
         y_log: true,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series,
         description,
     })

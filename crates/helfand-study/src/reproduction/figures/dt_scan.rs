@@ -92,6 +92,7 @@ pub fn shear_dt_scan(inputs: &Inputs) -> Drawn {
                 y_log: false,
                 x_ticks: None,
                 panel: None,
+                y_range: None,
                 series,
                 description: format!(
                     "η/η_E against the grid interval Δt for one state (N = {}, ν = {}; {scans} states of the sweep have a dt scan, all in summary.json), with exact (event-resolved, solid) and sampled (the paper's Eq. 11, dashed) kinetic increments and standard errors over trajectories: the sampled mode drifts once Δt approaches t_E",

@@ -130,6 +130,7 @@ pub fn eos_charts(
         y_log: false,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series,
         description: "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv".into(),
     };
@@ -159,6 +160,7 @@ pub fn eos_charts(
         y_log: true,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series: g6_series,
         description: "g6 envelopes of the final configurations".into(),
     };
@@ -194,6 +196,7 @@ pub fn eos_charts(
         y_log: false,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series: density_series,
         description: "sub-box packing distributions of the final configurations".into(),
     };

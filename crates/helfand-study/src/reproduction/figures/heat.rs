@@ -59,6 +59,7 @@ pub fn heat_ratio(inputs: &Inputs) -> Chart {
         y_log: true,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series,
         description: "the ratio of the kinetic–kinetic to the collisional–collisional part of λ (log axis) with our fit A·exp(−ν/b) per N and the paper's 45·exp(−ν/0.083) at N = 2401 (dashed)".to_string(),
     }
@@ -143,6 +144,7 @@ pub fn heat_dense(inputs: &Inputs) -> Drawn {
             y_log: true,
             x_ticks: None,
             panel: None,
+            y_range: None,
             series,
             description: format!("λ/λ_E − 1 for ν ≥ 0.6 with Henderson's g₂ and with Luding's g₂ᴸ at the paper's ν_c = 0.71, m₀ = 0.01 (its starred series; same colour per N, another marker; open symbols with Henderson's g₂ and filled with Luding's, as the paper's), and the paper's constant 0.15 (dashed); log axis as the paper's, so the {not_positive} point(s) at or below Enskog (λ/λ_E ≤ 1) are not drawn: they are in the table of states"),
         })

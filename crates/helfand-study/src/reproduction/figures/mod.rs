@@ -24,9 +24,9 @@ pub mod size;
 
 pub use heat::FIG10_NU_FROM;
 pub use render::{
-    charts, figure_size, missing_state_curves, render_png, render_svg, sequential, write_figures,
-    Chart, Drawn, Figure, FigureFormat, Inputs, Panel, Series, Style, FIGURE_SIZE, GREY, PALETTE,
-    PLOT_WIDTH,
+    charts, figure_size, missing_state_curves, off_scale, render_png, render_svg, sequential,
+    write_figures, Chart, Drawn, Figure, FigureFormat, Inputs, OffScale, Panel, Series, Style,
+    FIGURE_SIZE, GREY, PALETTE, PLOT_WIDTH,
 };
 
 use crate::sweep::Summary;

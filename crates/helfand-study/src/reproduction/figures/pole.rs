@@ -112,6 +112,7 @@ pub fn shear_divergence(inputs: &Inputs) -> Chart {
         y_log: true,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series,
         description: format!(
             "η/η_E − 1 of the dense states (ν ≥ {}, with a plateau) against the distance to the pole ν_η = {nu_eta:.4} ({whose}), log–log, so that Eq. 33 (slope −1, black) and the free-exponent fit (solid, coloured) can be told apart; the paper's 0.037/(0.71 − ν) dashed (it ends at its own pole). {past} state(s) at or past our pole, or with η/η_E ≤ 1, are left out",

@@ -87,6 +87,7 @@ fn z_chart(inputs: &Inputs, ratio: bool) -> Chart {
         y_log: false,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series,
         description: description.to_string(),
     }

@@ -12,6 +12,7 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::element::{DashedPathElement, ErrorBar};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
 use std::path::{Path, PathBuf};
 
@@ -80,6 +81,10 @@ pub struct Chart {
     /// A side panel below the legend: the series again over part of the x axis, enlarged (the
     /// insets of the paper's Figs. 3 and 5).
     pub panel: Option<Panel>,
+    /// The y axis' data range when some points must not set it (`None`: every point and line
+    /// sets it). A point outside it is drawn at the axis' edge as an open triangle pointing off
+    /// the plot, labelled with its value ± error ([`off_scale`]); its error bar is not drawn.
+    pub y_range: Option<(f64, f64)>,
     /// What the figure shows, one sentence (README, REPRODUCTION.md).
     pub description: String,
 }
@@ -462,7 +467,11 @@ fn draw_plot<DB: DrawingBackend>(
     });
     // a log axis spanning less than a decade gets no labelled tick from plotters: draw it linear
     let xs: Vec<f64> = xs.collect();
-    let ys: Vec<f64> = ys.collect();
+    // a chart's own y range bounds what its points may stretch (off-scale points sit at its edge)
+    let ys: Vec<f64> = match chart.y_range {
+        Some((lo, hi)) => ys.map(|y| y.clamp(lo, hi)).collect(),
+        None => ys.collect(),
+    };
     let decade = |v: &[f64]| {
         let pos = v.iter().copied().filter(|x| *x > 0.0 && x.is_finite());
         let lo = pos.clone().fold(f64::INFINITY, f64::min);
@@ -490,6 +499,11 @@ fn draw_plot<DB: DrawingBackend>(
         series: &series,
         shapes,
         y_bounds: (y0, y1),
+        x_mid: if x_log {
+            (x0 * x1).sqrt()
+        } else {
+            0.5 * (x0 + x1)
+        },
     };
     match (x_log, y_log) {
         (false, false) => draw_on(area, &on, x0..x1, y0..y1),
@@ -575,6 +589,44 @@ fn marker_style(colour: RGBColor, hollow: bool) -> ShapeStyle {
     }
 }
 
+/// A point of a series outside the y bounds of its plot: drawn at the edge it lies beyond.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OffScale {
+    /// Its x.
+    pub x: f64,
+    /// Its value and error.
+    pub y: f64,
+    pub error: Option<f64>,
+    /// Above the top (true) or below the bottom.
+    pub above: bool,
+    /// The label drawn beside its marker: the value ± error.
+    pub label: String,
+}
+
+/// The points of a point series outside `(y0, y1)`, with their labels; every other series has
+/// none.
+pub fn off_scale(series: &Series, (y0, y1): (f64, f64)) -> Vec<OffScale> {
+    let Style::Points { errors, .. } = &series.style else {
+        return Vec::new();
+    };
+    series
+        .data
+        .iter()
+        .zip(errors)
+        .filter(|(p, _)| p.1 > y1 || p.1 < y0)
+        .map(|(&(x, y), &e)| OffScale {
+            x,
+            y,
+            error: e,
+            above: y > y1,
+            label: match e {
+                Some(e) => format!("{} ± {}", tick(y), tick(e)),
+                None => tick(y),
+            },
+        })
+        .collect()
+}
+
 /// One plot's series, already restricted to its x range, and the axis' y bounds.
 struct Plot<'a> {
     chart: &'a Chart,
@@ -582,6 +634,9 @@ struct Plot<'a> {
     series: &'a [Series],
     shapes: &'a [usize],
     y_bounds: (f64, f64),
+    /// The middle of the x axis (geometric on a log axis): an off-scale label goes to the side
+    /// of its marker facing it.
+    x_mid: f64,
 }
 
 fn draw_on<DB, X, Y>(area: &DrawingArea<DB, Shift>, on: &Plot, x: X, y: Y) -> DrawResult
@@ -659,8 +714,38 @@ where
                 .map_err(err)?;
             }
             Style::Points { errors, hollow } => {
+                let inside = |py: f64| py >= y0 && py <= y1;
+                // a point beyond the axis: an open triangle at the edge pointing off the plot,
+                // its value ± error beside it
+                for o in off_scale(s, (y0, y1)) {
+                    let at = if o.above { y1 } else { y0 };
+                    // pixel offsets (y down): the tip at the edge, the base inside the plot
+                    let sign = if o.above { 1 } else { -1 };
+                    let tip = (0, sign);
+                    let outline = vec![tip, (-6, 12 * sign), (6, 12 * sign), tip];
+                    cc.draw_series(std::iter::once(
+                        EmptyElement::at((o.x, at))
+                            + PathElement::new(outline, c.stroke_width(2))
+                            + Text::new(
+                                o.label,
+                                (
+                                    if o.x > on.x_mid { -9 } else { 9 },
+                                    if o.above { 1 } else { -15 },
+                                ),
+                                ("sans-serif", 13).into_font().color(&c).pos(Pos::new(
+                                    if o.x > on.x_mid {
+                                        HPos::Right
+                                    } else {
+                                        HPos::Left
+                                    },
+                                    VPos::Top,
+                                )),
+                            ),
+                    ))
+                    .map_err(err)?;
+                }
                 cc.draw_series(s.data.iter().zip(errors).filter_map(|(&(px, py), e)| {
-                    e.map(|e| {
+                    e.filter(|_| inside(py)).map(|e| {
                         ErrorBar::new_vertical(
                             px,
                             clamp(py - e),
@@ -673,7 +758,8 @@ where
                 }))
                 .map_err(err)?;
                 let style = marker_style(c, *hollow);
-                with_marker!(shape, style, s.data.iter().copied(), |it| cc
+                let shown = s.data.iter().copied().filter(|p| inside(p.1));
+                with_marker!(shape, style, shown, |it| cc
                     .draw_series(it)
                     .map(|_| ())
                     .map_err(err))?;

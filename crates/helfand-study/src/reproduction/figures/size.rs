@@ -76,6 +76,7 @@ pub fn diffusion_size(inputs: &Inputs) -> Drawn {
             // a tick at every size measured (plotters would label only 1000–3000)
             x_ticks: Some(study.points.iter().map(|p| p.0 as f64).collect()),
             panel: None,
+            y_range: None,
             series,
             description: format!("D/D_E against N at ν = 0.5 (log N axis) with the paper's exponential form (N₀ = 900 and free) and the finite-box hydrodynamic ln L form whose slope follows from the measured η and D{}", without_value(inputs, study.nu)),
         })
