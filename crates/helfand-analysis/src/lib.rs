@@ -220,6 +220,8 @@
 
 #![deny(missing_docs)]
 
+#[cfg(test)]
+mod chance;
 mod combine;
 pub mod convergence;
 pub mod eos;
