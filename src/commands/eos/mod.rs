@@ -9,7 +9,7 @@ use crate::args::positive;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use helfand_engine::StopOnFlag;
-use helfand_study::eos::{run_eos_state, state_file, EosSpec};
+use helfand_study::eos::{run_eos_state, state_file, EosSpec, EosStart};
 use helfand_study::files::write_replacing;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -31,20 +31,28 @@ pub struct EosRunArgs {
     pub nu: Vec<f64>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// How each state starts: `melt` (a triangular crystal melted at --melt-nu and compressed to
+    /// ν: the branch reached from the fluid) or `crystal` (the perfect triangular crystal at ν in
+    /// its 1 : √3/2 box: the strain-free solid branch; use its own DIR, since the file names are
+    /// by ν).
+    #[arg(long, value_enum, default_value_t = StartArg::Melt)]
+    pub start: StartArg,
     /// Where the triangular start is melted before the compression.
     #[arg(long, default_value_t = 0.55, value_parser = positive)]
     pub melt_nu: f64,
     /// Collisions per disk at --melt-nu.
     #[arg(long, default_value_t = 100.0, value_parser = positive)]
     pub melt_per_disk: f64,
-    /// Collisions per disk at ν after compressing, before measuring.
-    #[arg(long, default_value_t = 2000.0, value_parser = positive)]
+    /// Collisions per disk at ν after compressing, before measuring (at N = 128² the states at
+    /// ν = 0.71–0.73 were still ordering after 6000 + 15 000; 50 000 + 25 000 made every one
+    /// stationary: VALIDATION.md).
+    #[arg(long, default_value_t = 50000.0, value_parser = positive)]
     pub equilibrate_per_disk: f64,
     /// Measurement blocks (at least 4: the stationarity check compares halves).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 10)]
     pub blocks: usize,
     /// Collisions per disk per block.
-    #[arg(long, default_value_t = 250.0, value_parser = positive)]
+    #[arg(long, default_value_t = 2500.0, value_parser = positive)]
     pub block_per_disk: f64,
     /// States run at once.
     #[arg(long, default_value_t = 1)]
@@ -52,6 +60,22 @@ pub struct EosRunArgs {
     /// Re-run states whose file exists.
     #[arg(long)]
     pub force: bool,
+}
+
+/// `--start` (the library's [`EosStart`]).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartArg {
+    Melt,
+    Crystal,
+}
+
+impl From<StartArg> for EosStart {
+    fn from(s: StartArg) -> EosStart {
+        match s {
+            StartArg::Melt => EosStart::Melt,
+            StartArg::Crystal => EosStart::Crystal,
+        }
+    }
 }
 
 pub fn run(args: EosRunArgs) -> Result<ExitCode> {
@@ -69,11 +93,14 @@ pub fn run(args: EosRunArgs) -> Result<ExitCode> {
         .nu
         .iter()
         .copied()
-        .filter(|&nu| args.force || !state_file(&args.dir, "states", nu).exists())
+        .filter(|&nu| {
+            args.force || !state_file(&args.dir, "states", nu, args.start.into()).exists()
+        })
         .collect();
     eprintln!(
-        "eos: N = {}, {} states to run ({} already done)",
+        "eos: N = {}, {} start, {} states to run ({} already done)",
         args.n,
+        EosStart::from(args.start).name(),
         todo.len(),
         args.nu.len() - todo.len()
     );
@@ -96,6 +123,7 @@ pub fn run(args: EosRunArgs) -> Result<ExitCode> {
                     n: args.n,
                     nu,
                     seed: args.seed,
+                    start: args.start.into(),
                     melt_nu: args.melt_nu,
                     melt_per_disk: args.melt_per_disk,
                     equilibrate_per_disk: args.equilibrate_per_disk,
@@ -107,7 +135,7 @@ pub fn run(args: EosRunArgs) -> Result<ExitCode> {
                         .with_context(|| format!("nu = {nu}"))?;
                     let write = |sub: &str, value: serde_json::Value| -> Result<()> {
                         write_replacing::<anyhow::Error>(
-                            &state_file(&args.dir, sub, nu),
+                            &state_file(&args.dir, sub, nu, args.start.into()),
                             args.force,
                             |out| Ok(serde_json::to_writer(out, &value)?),
                         )
@@ -237,16 +265,20 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     if states.is_empty() {
         bail!("{}: no state files yet", dir.join("states").display());
     }
-    states.sort_by(|a, b| a.nu.total_cmp(&b.nu));
+    states.sort_by(|a, b| {
+        a.nu.total_cmp(&b.nu)
+            .then(a.start.name().cmp(b.start.name()))
+    });
     let n = states[0].n;
     if states.iter().any(|s| s.n != n) {
         bail!("{}: states of different N in one folder", dir.display());
     }
     let refs = references();
     let (lo, hi) = (args.loop_range[0], args.loop_range[1]);
+    // the loop is the branch reached from the fluid: crystal starts are the solid branch beside it
     let points: Vec<EosPoint> = states
         .iter()
-        .filter(|s| s.nu >= lo - 1e-12 && s.nu <= hi + 1e-12)
+        .filter(|s| s.start == EosStart::Melt && s.nu >= lo - 1e-12 && s.nu <= hi + 1e-12)
         .map(|s| EosPoint {
             nu: s.nu,
             pressure: s.pressure,
@@ -256,10 +288,12 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     let loop_analysis = analyse_loop(&points, args.replicas, 21);
     let mut orderings = Vec::new();
     for s in &states {
-        let path = state_file(dir, "configurations", s.nu);
+        let path = state_file(dir, "configurations", s.nu, s.start);
         if path.exists() {
             let c: EosConfiguration = read_json(&path)?;
-            orderings.push(ordering_of(&c).with_context(|| format!("ordering at nu = {}", s.nu))?);
+            orderings.push(ordering_of(&c, s.start).with_context(|| {
+                format!("ordering at nu = {} ({} start)", s.nu, s.start.name())
+            })?);
         }
     }
     if let Some(fig) = &args.figures {
@@ -279,7 +313,7 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         .map(|s| {
             let r = reference_for(&refs, n, s.nu);
             serde_json::json!({
-                "nu": s.nu, "z": s.z, "z_stderr": s.z_stderr,
+                "nu": s.nu, "start": s.start.name(), "z": s.z, "z_stderr": s.z_stderr,
                 "pressure": s.pressure, "pressure_stderr": s.pressure_stderr,
                 "psi6": s.psi6, "psi6_stderr": s.psi6_stderr,
                 "z_stationary": s.z_halves.as_ref().map(|h| h.stationary),
@@ -303,20 +337,23 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         println!("{value}");
         return Ok(ExitCode::SUCCESS);
     }
+    let starts: std::collections::BTreeSet<&str> = states.iter().map(|s| s.start.name()).collect();
     println!(
-        "helfand eos report: {}, N = {n}, {} states",
+        "helfand eos report: {}, N = {n}, {} states, start: {}",
         dir.display(),
-        states.len()
+        states.len(),
+        starts.into_iter().collect::<Vec<_>>().join(" and ")
     );
     println!(
-        "{:>7} {:>9} {:>7} {:>9} {:>7} {:>6} {:>6} {:>8} {:>10} {:>8}  reference",
-        "nu", "Z", "+-", "betaP", "+-", "Psi6", "stat", "aniso", "ref betaP", "rel"
+        "{:>7} {:>7} {:>9} {:>7} {:>9} {:>7} {:>6} {:>6} {:>8} {:>10} {:>8}  reference",
+        "nu", "start", "Z", "+-", "betaP", "+-", "Psi6", "stat", "aniso", "ref betaP", "rel"
     );
     for (s, row) in states.iter().zip(&rows) {
         let r = reference_for(&refs, n, s.nu);
         println!(
-            "{:>7.4} {:>9.4} {:>7.4} {:>9.4} {:>7.4} {:>6.3} {:>6} {:>8.4} {:>10} {:>8}  {}",
+            "{:>7.4} {:>7} {:>9.4} {:>7.4} {:>9.4} {:>7.4} {:>6.3} {:>6} {:>8.4} {:>10} {:>8}  {}",
             s.nu,
+            s.start.name(),
             s.z,
             s.z_stderr,
             s.pressure,
@@ -343,7 +380,7 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
             }),
         );
     }
-    println!("(stat: Z/P = first and second half of the blocks agree within 3 sigma in Z / Psi6; z!/p! = they do not)");
+    println!("(stat: Z/P = first and second half of the blocks agree within 3 sigma in Z / Psi6; z!/p! = they do not; start: melt = melted and compressed, crystal = the perfect crystal at nu; the loop is fitted to the melt states only)");
     match &loop_analysis {
         Err(e) => println!("loop: not analysed: {e}"),
         Ok(a) => match &a.central {
@@ -367,8 +404,11 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     }
     for o in &orderings {
         println!(
-            "nu = {:.4}: Psi6 = {:.3}, local packing (Voronoi) std {:.4}",
-            o.nu, o.psi6, o.voronoi_packing_std
+            "nu = {:.4} ({} start): Psi6 = {:.3}, local packing (Voronoi) std {:.4}",
+            o.nu,
+            o.start.name(),
+            o.psi6,
+            o.voronoi_packing_std
         );
         println!(
             "  g6 envelope: {}",
