@@ -179,6 +179,7 @@ pub fn eos_charts(
         y_log: false,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series: loop_series,
         description: "βPσ²(ν) over the loop's fit range: the states fitted, the cubic, the equal-area line and the references there".into(),
     };
