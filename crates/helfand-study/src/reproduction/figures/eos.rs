@@ -179,6 +179,7 @@ pub fn eos_charts(
         y_log: false,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series: loop_series,
         description: "βPσ²(ν) over the loop's fit range: the states fitted, the cubic, the equal-area line and the references there".into(),
     };
@@ -191,6 +192,7 @@ pub fn eos_charts(
         y_log: false,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series,
         description: "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv".into(),
     };
@@ -220,6 +222,7 @@ pub fn eos_charts(
         y_log: true,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series: g6_series,
         description: "g6 envelopes of the final configurations".into(),
     };
@@ -255,6 +258,7 @@ pub fn eos_charts(
         y_log: false,
         x_ticks: None,
         panel: None,
+        y_range: None,
         series: density_series,
         description: "sub-box packing distributions of the final configurations".into(),
     };
