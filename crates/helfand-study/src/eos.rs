@@ -3,7 +3,7 @@
 //! equilibrated (the route from the fluid, [`EosStart::Melt`]), or the perfect triangular crystal
 //! at ν in its own 1 : √3/2 box, equilibrated (the strain-free solid branch,
 //! [`EosStart::Crystal`]: compressing a fluid past melting makes a polycrystal, whose grain
-//! boundaries and strain raise Z by 1–2 %), then measured in consecutive blocks whose first and second halves must agree
+//! boundaries and strain raise Z by 0.8–1.6 %), then measured in consecutive blocks whose first and second halves must agree
 //! (stationarity) in Z and in Ψ₆.
 //!
 //! Each block is a fresh [`OnlineMeasurements`] over `block_per_disk` collisions per disk, so the
