@@ -20,9 +20,7 @@
 
 use crate::combine::combine;
 use crate::convergence::{first_eligible, plateau_reach_te, Status, PLATEAU_MIN_WINDOWS};
-use crate::layout::{
-    COMPONENTS, C_BULK, D_X, D_Y, SERIES, SUMS, S_C, S_C_C, S_KE, S_KE_C, S_KE_KE,
-};
+use crate::layout::{COMPONENTS, D_X, D_Y, SERIES, SUMS};
 use crate::multitau::MultiTau;
 use crate::options::{AnalysisOptions, Interval};
 use crate::report::{build, Analysis, Finished, Lags};
@@ -304,21 +302,11 @@ impl Case {
             INITIAL_BLOCK,
         );
         for m in 0..=n_grid {
-            // the replay's exact-mode accumulation (replay.rs, emit_grid)
-            corr.push(&series[m * width..(m + 1) * width], |a, b, s| {
-                for c in 0..COMPONENTS {
-                    let ke = a[SERIES * c] - b[SERIES * c];
-                    let cc = a[SERIES * c + 2] - b[SERIES * c + 2];
-                    let s = &mut s[SUMS * c..SUMS * (c + 1)];
-                    s[S_KE_KE] += ke * ke;
-                    s[S_C_C] += cc * cc;
-                    s[S_KE_C] += ke * cc;
-                    if c == C_BULK {
-                        s[S_KE] += ke;
-                        s[S_C] += cc;
-                    }
-                }
-            });
+            // the replay's exact-mode accumulation itself
+            corr.push(
+                &series[m * width..(m + 1) * width],
+                crate::replay::accumulate_exact,
+            );
         }
         // D: unfolded positions on D's grid
         let dh = o.effective_diffusion_dt_te();

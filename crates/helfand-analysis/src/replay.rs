@@ -465,21 +465,7 @@ impl Replay {
                 }
             });
         } else {
-            // exact mode only: no sampled sums, and the linear sums only where a mean is removed
-            grid.corr.push(&v, |a, b, s| {
-                for c in 0..COMPONENTS {
-                    let ke = a[SERIES * c] - b[SERIES * c];
-                    let cc = a[SERIES * c + 2] - b[SERIES * c + 2];
-                    let s = &mut s[SUMS * c..SUMS * (c + 1)];
-                    s[S_KE_KE] += ke * ke;
-                    s[S_C_C] += cc * cc;
-                    s[S_KE_C] += ke * cc;
-                    if c == C_BULK {
-                        s[S_KE] += ke;
-                        s[S_C] += cc;
-                    }
-                }
-            });
+            grid.corr.push(&v, accumulate_exact);
         }
         for (sampled, rate) in grid.sampled.iter_mut().zip(self.helfand.rates()) {
             *sampled += rate * grid.dt;
@@ -733,4 +719,25 @@ pub fn analyse(
     }
     let end = replay.time();
     replay.finish(end)
+}
+
+/// The exact-mode sums of one pair of grid points (`a` the later, `b` the earlier; every
+/// component's series laid out as `layout::SERIES`) into `s`: each component's kinetic and
+/// collisional squares and their cross product, and the linear sums only of the bulk component,
+/// the one whose mean is removed (no sampled sums). The synthetic moments of the chance-rejection
+/// test (`chance.rs`) accumulate through this same function.
+#[inline(always)]
+pub(crate) fn accumulate_exact(a: &[f64], b: &[f64], s: &mut [f64]) {
+    for c in 0..COMPONENTS {
+        let ke = a[SERIES * c] - b[SERIES * c];
+        let cc = a[SERIES * c + 2] - b[SERIES * c + 2];
+        let s = &mut s[SUMS * c..SUMS * (c + 1)];
+        s[S_KE_KE] += ke * ke;
+        s[S_C_C] += cc * cc;
+        s[S_KE_C] += ke * cc;
+        if c == C_BULK {
+            s[S_KE] += ke;
+            s[S_C] += cc;
+        }
+    }
 }
