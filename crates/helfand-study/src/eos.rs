@@ -176,6 +176,14 @@ pub struct Reference {
     pub stderr: f64,
 }
 
+impl Reference {
+    /// Whether the reference was measured in the box of `eos run`, the triangular crystal's
+    /// 1 : √3/2 (not 1 : 1, nor Li et al.'s N = 870 box, 29 : 30√3/2).
+    pub fn in_crystal_box(&self) -> bool {
+        self.aspect.contains("sqrt(3)/2") && !self.aspect.contains("30")
+    }
+}
+
 pub fn references() -> Vec<Reference> {
     REFERENCES_CSV
         .lines()
@@ -202,7 +210,7 @@ pub fn references() -> Vec<Reference> {
 pub fn reference_for(refs: &[Reference], n: usize, nu: f64) -> Option<&Reference> {
     let at: Vec<&Reference> = refs.iter().filter(|r| (r.nu - nu).abs() < 1e-9).collect();
     at.iter()
-        .find(|r| r.n == n && r.aspect.contains("sqrt(3)/2") && !r.aspect.contains("30"))
+        .find(|r| r.n == n && r.in_crystal_box())
         .or_else(|| at.iter().find(|r| r.n == n))
         .or_else(|| at.iter().find(|r| r.method == "EDMD"))
         .or_else(|| at.first())

@@ -309,13 +309,7 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
     // 1 : √3/2), the fair comparison for a finite-N loop; Engel et al.'s 9.185 is N = 1024²
     let same_n: Vec<EosPoint> = refs
         .iter()
-        .filter(|r| {
-            r.n == n
-                && r.aspect.contains("sqrt(3)/2")
-                && !r.aspect.contains("30")
-                && r.nu >= lo - 1e-12
-                && r.nu <= hi + 1e-12
-        })
+        .filter(|r| r.n == n && r.in_crystal_box() && r.nu >= lo - 1e-12 && r.nu <= hi + 1e-12)
         .map(|r| EosPoint {
             nu: r.nu,
             pressure: r.pressure,
@@ -324,7 +318,7 @@ pub fn report(args: EosReportArgs) -> Result<ExitCode> {
         .collect();
     let same_n_source = refs
         .iter()
-        .find(|r| r.n == n && r.aspect.contains("sqrt(3)/2") && !r.aspect.contains("30"))
+        .find(|r| r.n == n && r.in_crystal_box())
         .map(|r| format!("{} {} N={} ({})", r.source, r.method, r.n, r.aspect));
     let same_n_loop = (same_n.len() >= 5).then(|| analyse_loop(&same_n, args.replicas, 21));
     let melted_nus: Vec<f64> = melted.iter().map(|s| s.nu).collect();

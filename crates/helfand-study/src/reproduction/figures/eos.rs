@@ -94,7 +94,7 @@ pub fn eos_charts(
                 r.source == *src
                     && r.method == *method
                     && r.n == *rn
-                    && (r.n != 16384 || r.aspect.contains("sqrt(3)/2"))
+                    && (r.n != 16384 || r.in_crystal_box())
                     // a fit is drawn only where our states are, not to its last tabulated ν
                     && (r.n != 0 || r.nu <= hi + 1e-9)
             })
