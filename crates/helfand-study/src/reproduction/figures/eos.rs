@@ -167,25 +167,10 @@ pub fn eos_charts(
         })
         .filter(|s| !s.data.is_empty())
         .collect();
-    let eos_loop = Chart {
-        file_stem: "eos_loop".into(),
-        title: format!(
-            "The Mayer–Wood loop, N = {n}: melted states in ν = {}–{}",
-            loop_range[0], loop_range[1]
-        ),
-        x_label: "packing fraction ν".into(),
-        y_label: "βPσ²".into(),
-        x_log: false,
-        y_log: false,
-        x_ticks: None,
-        panel: None,
-        y_range: None,
-        series: loop_series,
-        description: "βPσ²(ν) over the loop's fit range: the states fitted, the cubic, the equal-area line and the references there".into(),
-    };
-    let eos = Chart {
-        file_stem: "eos".into(),
-        title: format!("Hard-disk equation of state through melting, N = {n}"),
+    // βPσ² against ν, linear axes: the whole range and the loop's
+    let pressure_chart = |file_stem: &str, title: String, series, description: &str| Chart {
+        file_stem: file_stem.into(),
+        title,
         x_label: "packing fraction ν".into(),
         y_label: "βPσ²".into(),
         x_log: false,
@@ -194,8 +179,23 @@ pub fn eos_charts(
         panel: None,
         y_range: None,
         series,
-        description: "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv".into(),
+        description: description.into(),
     };
+    let eos_loop = pressure_chart(
+        "eos_loop",
+        format!(
+            "The Mayer–Wood loop, N = {n}: melted states in ν = {}–{}",
+            loop_range[0], loop_range[1]
+        ),
+        loop_series,
+        "βPσ²(ν) over the loop's fit range: the states fitted, the cubic, the equal-area line and the references there",
+    );
+    let eos = pressure_chart(
+        "eos",
+        format!("Hard-disk equation of state through melting, N = {n}"),
+        series,
+        "βPσ²(ν) of honestly started states with the references of docs/hard-disk-eos-references.csv",
+    );
     // one colour per state along the sequential scale, dilute dark to dense light: nine or more
     // states would repeat a cycle of distinct colours
     let by_nu = |k: usize| sequential(k as f64 / orderings.len().saturating_sub(1).max(1) as f64);
