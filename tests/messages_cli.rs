@@ -149,22 +149,28 @@ fn analyse_names_a_path_once() {
     assert_eq!(err.matches("flipped.mcap").count(), 1, "{err}");
 }
 
+/// `dir/small` with a 1 MiB tmpfs mounted on it (a disk that fills up), or `None` where this
+/// process may not mount (not root).
+fn tiny_tmpfs(dir: &std::path::Path) -> Option<PathBuf> {
+    let mount = dir.join("small");
+    std::fs::create_dir_all(&mount).unwrap();
+    std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
+        .arg(&mount)
+        .output()
+        .is_ok_and(|o| o.status.success())
+        .then_some(mount)
+}
+
 /// A recording run on a 1 MiB tmpfs: the error says the disk is full and that `recover` saves
 /// the file, which it then does. Needs root for the mount; skipped with a message otherwise.
 #[test]
 fn a_full_disk_says_so_and_recover_saves_the_file() {
     let dir = scratch("disk-full");
-    let mount = dir.join("small");
-    std::fs::create_dir_all(&mount).unwrap();
-    let mounted = std::process::Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
-        .arg(&mount)
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !mounted {
+    let Some(mount) = tiny_tmpfs(&dir) else {
         eprintln!("skipped: cannot mount a 1 MiB tmpfs here (needs root)");
         return;
-    }
+    };
     let unmount = || {
         let _ = std::process::Command::new("umount").arg(&mount).status();
     };
@@ -508,17 +514,10 @@ fn huge_and_tiny_numbers_are_echoed_in_a_bounded_form() {
 #[test]
 fn a_full_disk_under_record_dir_names_the_asked_file_and_the_one_to_recover() {
     let dir = scratch("disk-full-dir");
-    let mount = dir.join("small");
-    std::fs::create_dir_all(&mount).unwrap();
-    let mounted = std::process::Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
-        .arg(&mount)
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !mounted {
+    let Some(mount) = tiny_tmpfs(&dir) else {
         eprintln!("skipped: cannot mount a 1 MiB tmpfs here (needs root)");
         return;
-    }
+    };
     let runs = mount.join("runs");
     let out = helfand(&[
         "simulate",
