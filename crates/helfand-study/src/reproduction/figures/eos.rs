@@ -136,7 +136,10 @@ pub fn eos_charts(
         });
         if let Some(e) = &a.central {
             series.push(Series {
-                label: format!("equal area βP*σ² = {:.3}", e.pressure),
+                label: match a.pressure_stderr {
+                    Some(se) => format!("equal area βP*σ² = {:.3} ± {se:.3}", e.pressure),
+                    None => format!("equal area βP*σ² = {:.3} (no error)", e.pressure),
+                },
                 colour: colours[6],
                 data: vec![(e.nu_liquid, e.pressure), (e.nu_hexatic, e.pressure)],
                 style: Style::Line,
