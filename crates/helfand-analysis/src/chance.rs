@@ -19,11 +19,14 @@
 //! constant drift v of each component, random per trajectory (the slope then rises linearly).
 
 use crate::combine::combine;
-use crate::convergence::{first_eligible, plateau_reach_te, Status, PLATEAU_MIN_WINDOWS};
+use crate::convergence::{
+    first_eligible, plateau_reach_te, Status, PLATEAU_FAMILY_ALPHA, PLATEAU_MIN_WINDOWS,
+};
 use crate::layout::{COMPONENTS, D_X, D_Y, SERIES, SUMS};
 use crate::multitau::MultiTau;
 use crate::options::{AnalysisOptions, Interval};
 use crate::report::{build, Analysis, Finished, Lags};
+use crate::stats::{fisher_upper, quantile, student_two_sided};
 use crate::transport::Transport;
 use crate::window::{box_relaxation_time, diffusion_max_lag, plateau_max_lag};
 use helfand_engine::moments::PressureSummary;
@@ -391,118 +394,16 @@ pub(crate) fn per_component(t: Transport, volume: f64) -> f64 {
 }
 
 // ---------------------------------------------------------------------------------------------
-// the calibrated alternatives (measured here as the proposal; the rule itself is unchanged)
-
-/// ln Γ(x), Lanczos (g = 7, n = 9), |error| < 1e-13 for x > 0.
-fn ln_gamma(x: f64) -> f64 {
-    const G: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        let pi = std::f64::consts::PI;
-        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let mut a = G[0];
-    let t = x + 7.5;
-    for (i, g) in G.iter().enumerate().skip(1) {
-        a += g / (x + i as f64);
-    }
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
-}
-
-/// The continued fraction of the incomplete beta function (modified Lentz).
-fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
-    let tiny = 1e-300;
-    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
-    let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < tiny {
-        d = tiny;
-    }
-    d = 1.0 / d;
-    let mut h = d;
-    for m in 1..500 {
-        let m = m as f64;
-        let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < tiny { tiny } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < tiny { tiny } else { c };
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < tiny { tiny } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < tiny { tiny } else { c };
-        d = 1.0 / d;
-        let del = d * c;
-        h *= del;
-        if (del - 1.0).abs() < 1e-15 {
-            break;
-        }
-    }
-    h
-}
-
-/// The regularized incomplete beta function I_x(a, b).
-pub(crate) fn incomplete_beta(a: f64, b: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    if x >= 1.0 {
-        return 1.0;
-    }
-    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln();
-    if x < (a + 1.0) / (a + b + 2.0) {
-        ln_front.exp() * beta_cf(a, b, x) / a
-    } else {
-        1.0 - ln_front.exp() * beta_cf(b, a, 1.0 - x) / b
-    }
-}
-
-/// P(|T| > t) for Student's t with `dof` degrees of freedom.
-pub(crate) fn student_two_sided(t: f64, dof: f64) -> f64 {
-    incomplete_beta(0.5 * dof, 0.5, dof / (dof + t * t))
-}
-
-/// P(F > f) for Fisher's F(d1, d2).
-pub(crate) fn fisher_upper(f: f64, d1: f64, d2: f64) -> f64 {
-    incomplete_beta(0.5 * d2, 0.5 * d1, d2 / (d2 + d1 * f))
-}
-
-/// The x > 0 with `upper(x)` = p, for a decreasing `upper`, by bisection.
-fn quantile(p: f64, upper: impl Fn(f64) -> f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, 1.0);
-    while upper(hi) > p {
-        hi *= 2.0;
-    }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if upper(mid) > p {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
-}
+// the rule's test and the alternatives measured beside it
 
 /// An acceptance test of a plateau start k against its m later windows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Test {
-    /// The rule as it is: every |z_j| ≤ 2 (normal standard errors of the differences).
+    /// The rule as it is (`convergence.rs`, step 3): max_j |t_j| below Student's t_(K−1)
+    /// quantile at a family-wise PLATEAU_FAMILY_ALPHA (Bonferroni over m).
     Current,
+    /// The rule before 2026-12-20: every |z_j| ≤ 2 (normal standard errors of the differences).
+    TwoSigmaEach,
     /// max_j |t_j| below Student's t_(K−1) quantile at a family-wise level α (Bonferroni over m).
     BonferroniT { alpha: f64 },
     /// Hotelling's T² of the m differences (their covariance over trajectories) at level α.
@@ -512,7 +413,8 @@ pub(crate) enum Test {
 impl Test {
     pub fn name(self) -> String {
         match self {
-            Test::Current => "current (|z| <= 2 each)".into(),
+            Test::Current => format!("the rule (max |t| Bonferroni, FWER {PLATEAU_FAMILY_ALPHA})"),
+            Test::TwoSigmaEach => "the old rule (|z| <= 2 each)".into(),
             Test::BonferroniT { alpha } => format!("max |t| Bonferroni, FWER {alpha}"),
             Test::Hotelling { alpha } => format!("Hotelling T^2, {alpha}"),
         }
@@ -541,7 +443,11 @@ impl Test {
                 / kf
         };
         match self {
-            Test::Current => (0..m).all(|j| mean[j].abs() <= 2.0 * cov(j, j).sqrt()),
+            Test::Current => Test::BonferroniT {
+                alpha: PLATEAU_FAMILY_ALPHA,
+            }
+            .passes(s, k),
+            Test::TwoSigmaEach => (0..m).all(|j| mean[j].abs() <= 2.0 * cov(j, j).sqrt()),
             Test::BonferroniT { alpha } => {
                 let crit = quantile(alpha / m as f64, |t| student_two_sided(t, kf - 1.0));
                 (0..m).all(|j| mean[j].abs() <= crit * cov(j, j).sqrt())
@@ -630,15 +536,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn special_functions_match_tables() {
-        // Student's t: t_9(0.975) = 2.2622, t_23(0.975) = 2.0687; F(2, 8; 0.95) = 4.4590
-        let t9 = quantile(0.05, |t| student_two_sided(t, 9.0));
-        assert!((t9 - 2.262_157).abs() < 1e-5, "{t9}");
-        let t23 = quantile(0.05, |t| student_two_sided(t, 23.0));
-        assert!((t23 - 2.068_658).abs() < 1e-5, "{t23}");
-        let f = quantile(0.05, |f| fisher_upper(f, 2.0, 8.0));
-        assert!((f - 4.458_970).abs() < 1e-5, "{f}");
-        assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
+    fn the_poisson_binomial_tail_matches_a_count() {
         let tail = poisson_binomial_tail(&[0.5; 4], 2);
         assert!((tail - 11.0 / 16.0).abs() < 1e-15);
     }
@@ -832,7 +730,7 @@ mod measure {
 
     const TESTS: [Test; 5] = [
         Test::Current,
-        Test::BonferroniT { alpha: 0.05 },
+        Test::TwoSigmaEach,
         Test::BonferroniT { alpha: 0.01 },
         Test::Hotelling { alpha: 0.05 },
         Test::Hotelling { alpha: 0.01 },
@@ -1003,7 +901,7 @@ mod fast {
     /// K = 10, 1000 replicas of the ignored `chance_rejections_of_the_convergence_rule`, seeds
     /// 2 000 000…), per coefficient in the order of [`Transport::ALL`] (VALIDATION.md, "Chance
     /// rejections of the convergence rule").
-    const MEASURED_K10: [f64; 4] = [0.096, 0.117, 0.198, 0.093];
+    const MEASURED_K10: [f64; 4] = [0.036, 0.045, 0.029, 0.031];
 
     /// 200 other seeded replicas of the same configuration: each coefficient's no-plateau count
     /// lies within the binomial 99.9 % interval of the measured rate; and D's slope that keeps

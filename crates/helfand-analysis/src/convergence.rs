@@ -19,10 +19,15 @@
 //!    plateau (the data cannot overrule a known bias they are too noisy to see); otherwise every
 //!    candidate may, and a note says the box cut-off was not reached.
 //! 3. **Slope stability**: the plateau starts at the earliest eligible candidate k* whose local
-//!    slope agrees with that of every later candidate within [`PLATEAU_Z`] standard errors of
-//!    their difference, with at least [`PLATEAU_MIN_WINDOWS`] candidates from k* on (a plateau
-//!    spans at least [a*, 8 a*]). The value is the slope over [a*, 4 a*] (the most precise
-//!    window of the plateau).
+//!    slope agrees with that of every later candidate, with at least [`PLATEAU_MIN_WINDOWS`]
+//!    candidates from k* on (a plateau spans at least [a*, 8 a*]). "Agrees" is one test at a
+//!    stated false-alarm rate: each of the m differences to the later windows, over the
+//!    standard error of that difference, is within Student's t critical value at
+//!    [`PLATEAU_FAMILY_ALPHA`]/m (two-sided) with n − 1 degrees of freedom, n the replicates
+//!    (blocks or trajectories): a Bonferroni bound, so a true plateau's start is rejected with
+//!    probability ≤ 5 % whatever m (measured 3–5 %, VALIDATION.md "Chance rejections"; the
+//!    earlier "every |z| ≤ 2" rejected 9–12 % at m = 2). The value is the slope over [a*, 4 a*]
+//!    (the most precise window of the plateau).
 //! 4. **Window systematic**: half the range of the local slopes of the plateau's windows that
 //!    are at most twice as noisy as the chosen one (a noisier window's deviation is its own
 //!    noise), added in quadrature to the statistical error.
@@ -34,8 +39,8 @@
 //!    the last factor 16 in lag (a fluid's grows ≈ 16-fold), the disks are caged: D is reported
 //!    as `solid` (no diffusion, value `null`) with the MSD's bound.
 //! 7. **Parts**: the kinetic, collisional and cross parts are fitted over the total's window (so
-//!    they add up to it), with their own window systematic; a part whose local slope moves by
-//!    more than [`PLATEAU_Z`] standard errors over the plateau gets a note.
+//!    they add up to it), with their own window systematic; a part whose local slope moves
+//!    over the plateau beyond the same family-wise critical value gets a note.
 //!
 //! A window given by the user (`--fit-window`) is used as given (`fixed_window`), and the
 //! automatic choice is computed beside it.
@@ -49,9 +54,12 @@ pub const PLATEAU_FROM_TE: f64 = 5.0;
 pub const PLATEAU_STEP: f64 = std::f64::consts::SQRT_2;
 /// Every candidate window is [a, PLATEAU_WIDTH · a].
 pub const PLATEAU_WIDTH: f64 = 4.0;
-/// Two local slopes agree when they differ by at most this many standard errors of their
-/// difference.
+/// The bounds of a coefficient without a plateau are this many standard errors from a local
+/// slope (step 5).
 pub const PLATEAU_Z: f64 = 2.0;
+/// The family-wise false-alarm rate of the slope-stability test (step 3): the probability that
+/// a true plateau's start is rejected, at most.
+pub const PLATEAU_FAMILY_ALPHA: f64 = 0.05;
 /// The fewest candidate windows a plateau spans.
 pub const PLATEAU_MIN_WINDOWS: usize = 3;
 /// The plateau may start only from this many box relaxation times on, when the run reaches it.
@@ -304,6 +312,13 @@ impl SlopeTable {
         self.se(|r| r[j][p] - r[k][p])
     }
 
+    /// The critical |difference| / standard error of the slope-stability test with `m` later
+    /// windows (step 3): Student's t at PLATEAU_FAMILY_ALPHA / m, n − 1 degrees of freedom.
+    pub fn stability_critical(&self, m: usize) -> f64 {
+        let dof = (self.replicates.len().max(2) - 1) as f64;
+        crate::stats::student_critical(PLATEAU_FAMILY_ALPHA / m.max(1) as f64, dof)
+    }
+
     pub fn local_slopes(&self) -> Vec<LocalSlope> {
         (0..self.windows_te.len())
             .map(|k| LocalSlope {
@@ -395,12 +410,14 @@ pub(crate) fn decide(
         0
     };
     // step 3: slope stability
+    let critical = |k: usize| table.stability_critical(n - 1 - k);
     let disagreement = |k: usize, p: usize| -> Option<(usize, f64)> {
+        let crit = critical(k);
         (k + 1..n)
             .filter_map(|j| {
                 let d = table.center[j][p] - table.center[k][p];
                 let se = table.se_diff(j, k, p)?;
-                (d.abs() > PLATEAU_Z * se).then_some((j, d / se))
+                (d.abs() > crit * se).then_some((j, d / se))
             })
             .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
     };
@@ -413,17 +430,19 @@ pub(crate) fn decide(
                 break;
             }
             Some((j, z)) => rejected.push(format!(
-                "{} differs from {} by {z:+.1}σ",
+                "{} differs from {} by {z:+.1}σ (critical {:.2}σ)",
                 fmt_w(table.windows_te[k]),
-                fmt_w(table.windows_te[j])
+                fmt_w(table.windows_te[j]),
+                critical(k)
             )),
         }
     }
     let Some(k) = start else {
         bound(table, &mut conv);
         let why = format!(
-            "{label}: no plateau up to {:.1} t_E: every eligible start disagrees with a later window by more than {PLATEAU_Z}σ ({}); {}",
+            "{label}: no plateau up to {:.1} t_E: every eligible start disagrees with a later window beyond the critical value of a family-wise {:.0} % test ({}); {}",
             conv.largest_lag_te,
+            100.0 * PLATEAU_FAMILY_ALPHA,
             rejected.join("; "),
             match (conv.lower_bound, conv.upper_bound) {
                 (Some(l), _) => format!("the slope still rises: {label} ≥ {l:.5} (2σ)"),
@@ -464,11 +483,15 @@ pub(crate) fn decide(
     conv.statistical_stderr = table.se_of(k, 0);
     conv.window_systematic = Some(systematic[0]);
     conv.notes.push(format!(
-        "{label}: plateau from {:.1} t_E: the slope over {} agrees within {PLATEAU_Z}σ with every later window up to {:.1} t_E ({} windows); value over {}, window systematic ±{:.5} (half the range over the {} plateau window(s) at most twice as noisy) added in quadrature to the statistical ±{:.5}",
+        "{label}: plateau from {:.1} t_E: the slope over {} agrees with every later window up to {:.1} t_E ({} windows) within {:.2}σ (Student's t, {} dof, family-wise {:.0} % over {} differences); value over {}, window systematic ±{:.5} (half the range over the {} plateau window(s) at most twice as noisy) added in quadrature to the statistical ±{:.5}",
         table.windows_te[k][0],
         fmt_w(table.windows_te[k]),
         conv.largest_lag_te,
         n - k,
+        critical(k),
+        table.replicates.len().max(2) - 1,
+        100.0 * PLATEAU_FAMILY_ALPHA,
+        n - 1 - k,
         fmt_w(table.windows_te[k]),
         systematic[0],
         close.len(),

@@ -334,6 +334,28 @@ fn running(parts: &[[f64; 3]], prefactor_over_dt: f64) -> Vec<[f64; 4]> {
         .collect()
 }
 
+/// The running integral of a flux whose mean was estimated from the same `bins` bins and
+/// subtracted: that mean's variance, ≈ S_∞ / bins (S_∞ = S_0 + 2 Σ S_k of the true flux),
+/// lowers every product by the same amount, so I(τ_n) comes out short by (2n + 1)/bins · I_∞,
+/// i.e. by 2τ_n/T. Divided by 1 − (2n + 1)/bins it is unbiased where I has levelled off (I_∞ ≈
+/// I(τ_n)) — the same correction, to leading order, as the Helfand moment's
+/// ([`mean_subtraction_factor`](crate::multitau::mean_subtraction_factor)), so that GK and
+/// Helfand stay one estimator.
+fn mean_subtraction_corrected(integral: Vec<[f64; 4]>, bins: f64) -> Vec<[f64; 4]> {
+    integral
+        .into_iter()
+        .enumerate()
+        .map(|(n, r)| {
+            let kept = 1.0 - (2 * n + 1) as f64 / bins;
+            if kept > 0.0 {
+                r.map(|x| x / kept)
+            } else {
+                [f64::NAN; 4]
+            }
+        })
+        .collect()
+}
+
 /// Mean of `values` over the lags inside `window` (t_E); `None` when no lag is inside.
 pub(crate) fn window_mean(lags_te: &[f64], values: &[f64], window: [f64; 2]) -> Option<f64> {
     let inside: Vec<f64> = lags_te
@@ -403,8 +425,14 @@ pub(crate) fn build(
             continue;
         };
         let pre = t.prefactor(ctx.volume, ctx.temperature) / g.dt;
-        let curve =
-            |tot: &[f64]| running(&flux_parts(&g.flux, tot, components, subtract_mean), pre);
+        let curve = |tot: &[f64]| {
+            let integral = running(&flux_parts(&g.flux, tot, components, subtract_mean), pre);
+            if subtract_mean {
+                mean_subtraction_corrected(integral, tot[g.flux.stride_len() - 1])
+            } else {
+                integral
+            }
+        };
         let full = curve(&g.flux.totals_without(&[]));
         let lag_te: Vec<f64> = (0..full.len()).map(|k| (k as f64 + 0.5) * dt_te).collect();
         let parts0 = flux_parts(
@@ -682,6 +710,51 @@ pub(crate) fn combine(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The correction of a mean-subtracted running integral: for seeded white noise of unit
+    /// variance and mean 0.5 (I = 1 at every lag), the products over all origins minus the squared
+    /// mean of the same bins, summed into I(τ_n) and corrected, average 1 within 4 standard
+    /// errors over 2000 series at every n up to a fifth of the run; uncorrected, the last lags
+    /// fall short by many (−2τ/T).
+    #[test]
+    fn the_mean_subtracted_integral_is_corrected_to_its_true_value() {
+        let seed0 = 515;
+        let (series_count, bins, lags) = (2000, 200usize, 40usize);
+        let (mut sum, mut sum2, mut raw) = (vec![0.0; lags], vec![0.0; lags], vec![0.0; lags]);
+        for r in 0..series_count {
+            let mut rng = crate::chance::Rng::new(seed0 + r);
+            let x: Vec<f64> = (0..bins).map(|_| 0.5 + rng.gauss()).collect();
+            let mean = x.iter().sum::<f64>() / bins as f64;
+            let mut acc = 0.0;
+            let integral: Vec<[f64; 4]> = (0..lags)
+                .map(|k| {
+                    let s = (k..bins).map(|m| x[m] * x[m - k]).sum::<f64>() / (bins - k) as f64;
+                    acc += if k == 0 { 1.0 } else { 2.0 } * (s - mean * mean);
+                    [acc, acc, 0.0, 0.0]
+                })
+                .collect();
+            for (k, v) in mean_subtraction_corrected(integral.clone(), bins as f64)
+                .iter()
+                .enumerate()
+            {
+                sum[k] += v[0];
+                sum2[k] += v[0] * v[0];
+                raw[k] += integral[k][0];
+            }
+        }
+        let n = series_count as f64;
+        let mut worst_raw: f64 = 0.0;
+        for k in 0..lags {
+            let m = sum[k] / n;
+            let se = ((sum2[k] / n - m * m) / (n - 1.0)).sqrt();
+            assert!(
+                (m - 1.0).abs() < 4.0 * se,
+                "seeds {seed0}..: lag {k}: {m:.4} ± {se:.4}"
+            );
+            worst_raw = worst_raw.max((1.0 - raw[k] / n) / se);
+        }
+        assert!(worst_raw > 10.0, "uncorrected bias only {worst_raw:.1} se");
+    }
 
     /// The direct correlator's sums against brute force, with block merging.
     #[test]

@@ -171,8 +171,9 @@
 //!   `diffusion_fit_window_te` (D alone, overriding it), or the **convergence rule**
 //!   ([`convergence`], one rule for D, η, ζ, λ and their parts): candidate windows [a, 4a],
 //!   a = 5 t_E·√2^k, up to min(duration/10, longest lag); the plateau starts at the earliest
-//!   window whose local slope agrees within 2σ (jackknife of the difference) with every later
-//!   one, with ≥ 3 windows from it, and not before the finite-box cut-off 3 τ_box when the run
+//!   window whose local slope agrees with every later one (each difference over its jackknife or
+//!   trajectory standard error within Student's t at a family-wise 5 %, Bonferroni over the m
+//!   later windows), with ≥ 3 windows from it, and not before the finite-box cut-off 3 τ_box when the run
 //!   reaches it (τ_box = 1/(k²(D_E + η_E/(mn))), k = 2π/L, [`box_relaxation_time`]: in 2D the
 //!   t⁻¹ tails raise every Helfand slope like ln t until the box cuts them off); the window
 //!   systematic (half the range of the plateau's slopes no more than twice as noisy) is added
@@ -236,6 +237,7 @@ mod options;
 pub mod ordering;
 mod replay;
 mod report;
+mod stats;
 mod structure;
 mod transport;
 mod window;

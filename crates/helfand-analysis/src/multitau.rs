@@ -85,6 +85,17 @@ impl MultiTau {
         &self.lags
     }
 
+    /// The lag of index `idx` in units of its level's origin spacing 2^l (the k of k · 2^l):
+    /// the origins of that lag are this many lags' worth of spacings apart in one lag.
+    pub fn lag_in_origin_spacings(&self, idx: usize) -> u64 {
+        let level = if idx < self.p {
+            0
+        } else {
+            1 + (idx - self.p) / (self.p / 2)
+        };
+        self.lags[idx] >> level
+    }
+
     pub fn points(&self) -> u64 {
         self.points
     }
@@ -218,6 +229,36 @@ impl MultiTau {
     }
 }
 
+/// The expected fraction of a Brownian moment's mean-square increment that is left when the
+/// mean increment of the same origins is subtracted: E[(1/n) Σ (ΔG_i − m̂)²] = f · 2Dτ, with m̂
+/// the mean of the n increments over lag τ = q s whose origins are s apart (`q` =
+/// [`MultiTau::lag_in_origin_spacings`]). Increments whose origins are d spacings apart overlap
+/// over τ − d s, so Var m̂ = (2Dτ/n²) [n + 2 Σ_{d=1}^{min(q, n)−1} (n − d)(1 − d/q)] and
+/// f = 1 − Var m̂ / (2Dτ); for q < n, f = 1 − q/n + (q² − 1)/(3n²) ≈ 1 − τ/T (T the span of
+/// the origins). Dividing the mean-subtracted moment by f removes the −2τ/T bias of its local
+/// slope (the estimated mean is pulled towards each run's own drift): exact for a Brownian
+/// moment, to leading order in τ_c/T for one whose increments decorrelate after τ_c.
+pub(crate) fn mean_subtraction_factor(origins: f64, lag_in_spacings: u64) -> f64 {
+    let n = origins;
+    let q = lag_in_spacings.max(1) as f64;
+    if n < 1.0 {
+        return f64::NAN;
+    }
+    let last = (lag_in_spacings.max(1) - 1).min(n as u64 - 1);
+    let mut overlap = n;
+    for d in 1..=last {
+        let d = d as f64;
+        overlap += 2.0 * (n - d) * (1.0 - d / q);
+    }
+    let f = 1.0 - overlap / (n * n);
+    // one origin: nothing is left to correct (0/0)
+    if f > 0.0 {
+        f
+    } else {
+        f64::NAN
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::MultiTau;
@@ -232,6 +273,64 @@ mod tests {
             n += 1.0;
         }
         (s, n)
+    }
+
+    /// The mean-subtraction factor: its closed form for q < n, and on seeded Gaussian random
+    /// walks (unit variance per step) pushed through a correlator, the mean-subtracted ⟨ΔG²⟩
+    /// divided by it is the lag at every lag, within 4 standard errors over 3000 walks; without
+    /// it the longest lags fall short by many (so the check can fail).
+    #[test]
+    fn the_mean_subtraction_factor_unbiases_a_random_walk() {
+        use super::mean_subtraction_factor;
+        for (n, q) in [(100.0, 1), (100.0, 16), (37.0, 9), (1000.0, 12)] {
+            let qf = q as f64;
+            let closed = 1.0 - qf / n + (qf * qf - 1.0) / (3.0 * n * n);
+            assert!(
+                (mean_subtraction_factor(n, q) - closed).abs() < 1e-12,
+                "n {n} q {q}"
+            );
+        }
+        assert!(mean_subtraction_factor(1.0, 4).is_nan());
+        let seed0 = 4242;
+        let (walks, points) = (3000, 200);
+        let probe = MultiTau::new(1, 2, 8, 64, 4, 16);
+        let lags = probe.lags().len();
+        let (mut sum, mut sum2, mut raw) = (vec![0.0; lags], vec![0.0; lags], vec![0.0; lags]);
+        for w in 0..walks {
+            let mut rng = crate::chance::Rng::new(seed0 + w);
+            let mut mt = MultiTau::new(1, 2, 8, 64, 4, 16);
+            let mut g = 0.0;
+            for _ in 0..points {
+                mt.push(&[g], |a, b, s| {
+                    let d = a[0] - b[0];
+                    s[0] += d * d;
+                    s[1] += d;
+                });
+                g += rng.gauss();
+            }
+            let tot = mt.totals(None);
+            for idx in 0..lags {
+                let (sq, lin, n) = (tot[3 * idx], tot[3 * idx + 1], tot[3 * idx + 2]);
+                let left = sq / n - (lin / n) * (lin / n);
+                let v = left / mean_subtraction_factor(n, mt.lag_in_origin_spacings(idx));
+                sum[idx] += v;
+                sum2[idx] += v * v;
+                raw[idx] += left;
+            }
+        }
+        let wf = walks as f64;
+        let mut worst_raw: f64 = 0.0;
+        for (idx, &lag) in probe.lags().iter().enumerate() {
+            let mean = sum[idx] / wf;
+            let se = ((sum2[idx] / wf - mean * mean) / (wf - 1.0)).sqrt();
+            let lag = lag as f64;
+            assert!(
+                (mean - lag).abs() < 4.0 * se,
+                "seeds {seed0}..: lag {lag}: corrected {mean:.3} ± {se:.3}"
+            );
+            worst_raw = worst_raw.max((lag - raw[idx] / wf) / se);
+        }
+        assert!(worst_raw > 10.0, "uncorrected bias only {worst_raw:.1} se");
     }
 
     /// Levels far beyond the data allocate nothing: memory follows what the grid reached, not

@@ -7,7 +7,7 @@ use crate::convergence::{
 };
 use crate::error::AnalysisError;
 use crate::layout::{SUMS, S_C, S_C_C, S_KE, S_KE_C, S_KE_KE, S_KS, S_KS_C, S_KS_KS};
-use crate::multitau::MultiTau;
+use crate::multitau::{mean_subtraction_factor, MultiTau};
 use crate::notes;
 use crate::options::{AnalysisOptions, KineticMode};
 use crate::transport::{ByTransport, Components, Source, Transport};
@@ -342,10 +342,13 @@ fn helfand_parts(
             let s = &row[SUMS * c..SUMS * (c + 1)];
             let (mut a, mut b, mut x) = (s[skk] / n, s[S_C_C] / n, s[skc] / n);
             if subtract_mean {
+                // the mean is estimated from the same origins, which biases the slope by
+                // ≈ −2τ/T unless the moment is divided by the expected fraction left
                 let (mk, mc) = (s[sk] / n, s[S_C] / n);
-                a -= mk * mk;
-                b -= mc * mc;
-                x -= mk * mc;
+                let kept = mean_subtraction_factor(n, corr.lag_in_origin_spacings(idx));
+                a = (a - mk * mk) / kept;
+                b = (b - mc * mc) / kept;
+                x = (x - mk * mc) / kept;
             }
             kk += w * a;
             cc += w * b;
