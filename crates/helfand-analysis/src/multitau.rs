@@ -251,11 +251,13 @@ pub(crate) fn mean_subtraction_factor(origins: f64, lag_in_spacings: u64) -> f64
         overlap += 2.0 * (n - d) * (1.0 - d / q);
     }
     let f = 1.0 - overlap / (n * n);
-    // one origin: nothing is left to correct (0/0)
+    // one origin: the mean-subtracted moment is 0 whatever the fraction (0/0); it stays 0, as
+    // without the correction (such a lag is never inside a window the rule or a user can use:
+    // windows end at a tenth of the run)
     if f > 0.0 {
         f
     } else {
-        f64::NAN
+        1.0
     }
 }
 
@@ -290,7 +292,7 @@ mod tests {
                 "n {n} q {q}"
             );
         }
-        assert!(mean_subtraction_factor(1.0, 4).is_nan());
+        assert_eq!(mean_subtraction_factor(1.0, 4), 1.0);
         let seed0 = 4242;
         let (walks, points) = (3000, 200);
         let probe = MultiTau::new(1, 2, 8, 64, 4, 16);
