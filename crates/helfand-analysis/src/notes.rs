@@ -27,9 +27,11 @@ pub(crate) fn result_notes(a: &Analysis) -> Vec<String> {
         if (e.dt_abs - a.dt_abs).abs() <= 1e-12 * a.dt_abs && e.mode == a.mode {
             continue;
         }
+        // Δt in t_E is a quotient (0.09999999999999999 for 0.1): 12 digits say which it is
+        let dt_te: f64 = format!("{:.12e}", e.dt_te).parse().unwrap_or(e.dt_te);
         let at = format!(
             " at dt = {} t_E ({})",
-            helfand_engine::text::shortest(e.dt_te),
+            helfand_engine::text::shortest(dt_te),
             e.mode.name()
         );
         coefficient_notes(a, Some(&at), e.coefficients.iter(), &mut notes);
