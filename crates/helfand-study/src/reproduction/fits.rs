@@ -16,7 +16,7 @@ pub const POLE_NU_FROM: f64 = 0.55;
 /// where the fluid branch the pole describes ends.
 pub const POLE_NU_TO: f64 = 0.72;
 /// When fewer than 3 states lie in [`POLE_NU_FROM`], [`POLE_NU_TO`], the range is moved down to
-/// take the 3 densest states from here on (with a note).
+/// take the 3 densest states from here on (with a note), when there are 3.
 pub const POLE_NU_FALLBACK_FROM: f64 = 0.4;
 /// D(N) is studied at this ν (the paper's Fig. 4).
 pub const SIZE_STUDY_NU: f64 = 0.5;
@@ -164,7 +164,9 @@ fn pole_points_to(states: &[&StateSummary], to: f64) -> (Vec<FitPoint>, String, 
     let mut rule = format!("dense range {POLE_NU_FROM} ≤ ν ≤ {to} (fixed in advance)");
     if points.len() < 3 {
         let mut wider = in_range(POLE_NU_FALLBACK_FROM);
-        if wider.len() > points.len() {
+        // moved only when the wider range allows a fit (a note about a move that still
+        // leaves too few points says nothing)
+        if wider.len() >= 3 {
             wider.sort_by(|a, b| a.x.total_cmp(&b.x));
             let keep = wider.len().min(3);
             points = wider.split_off(wider.len() - keep);
