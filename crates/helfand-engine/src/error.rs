@@ -74,6 +74,18 @@ pub enum EngineError {
         /// The other disk of the last event.
         j: u32,
     },
+    /// The domain-local prototype executed events out of global order whose footprints overlap
+    /// (`Simulation::advance_domains`): the trajectory is no longer the global order's from
+    /// disk `i`'s event at `time` on, so the run stops.
+    #[error("domain-local order broken: disk {i}'s event at t = {time} reads cells an event at t = {later} already changed")]
+    OutOfOrder {
+        /// The disk whose event came too late.
+        i: u32,
+        /// Simulated time of that event.
+        time: f64,
+        /// Simulated time of the latest event that had already touched its cells.
+        later: f64,
+    },
     /// An observer returned an error; the run stops there.
     #[error("observer failed: {0}")]
     Observer(#[source] ObserverError),

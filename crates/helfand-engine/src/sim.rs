@@ -10,6 +10,8 @@ use crate::state::{CellGrid, Disk, Snapshot, State, NONE};
 
 mod checkpoint;
 pub use checkpoint::Checkpoint;
+mod domain;
+pub use domain::{DomainQueue, DomainRun, OnConflict, MIN_DOMAIN_CELLS};
 #[cfg(feature = "scan-counts")]
 pub mod scan_counts;
 
@@ -362,14 +364,33 @@ impl<Q: EventQueue> Simulation<Q> {
                     event_time: t,
                 });
             }
-            self.note_time(t, i)?;
-            self.state.now = t;
-            let slot = self.state.disks[i as usize];
-            debug_assert_eq!(t, self.event_time(i as usize));
-            // t is min(collision, crossing), so the crossing comes first (or ties, which goes to
-            // the crossing) exactly when t is before the collision or the crossing is at t too;
-            // the crossing's own line is read only in the rare tie
-            let control = if t < slot.collision || self.crossings[i as usize] <= slot.collision {
+            let control = self.execute(i, t, observer)?;
+            if self.state.now > REBASE_AFTER {
+                self.rebase();
+            }
+            if control == Control::Stop {
+                return Ok(Advanced::StoppedByObserver);
+            }
+        }
+    }
+
+    /// Executes disk i's pending event, due at internal time t: the one step of every loop.
+    #[inline(always)]
+    fn execute<O: Observer>(
+        &mut self,
+        i: u32,
+        t: f64,
+        observer: &mut O,
+    ) -> Result<Control, EngineError> {
+        self.note_time(t, i)?;
+        self.state.now = t;
+        let slot = self.state.disks[i as usize];
+        debug_assert_eq!(t, self.event_time(i as usize));
+        // t is min(collision, crossing), so the crossing comes first (or ties, which goes to
+        // the crossing) exactly when t is before the collision or the crossing is at t too;
+        // the crossing's own line is read only in the rare tie
+        Ok(
+            if t < slot.collision || self.crossings[i as usize] <= slot.collision {
                 #[cfg(feature = "scan-counts")]
                 scan_counts::set_kind(scan_counts::ScanKind::Crossing);
                 self.counters.cell_crossings += 1;
@@ -386,14 +407,16 @@ impl<Q: EventQueue> Simulation<Q> {
                 #[cfg(feature = "scan-counts")]
                 scan_counts::set_kind(scan_counts::ScanKind::Collision);
                 self.collide(i as usize, slot.partner as usize, observer)?
-            };
-            if self.state.now > REBASE_AFTER {
-                self.rebase();
-            }
-            if control == Control::Stop {
-                return Ok(Advanced::StoppedByObserver);
-            }
-        }
+            },
+        )
+    }
+
+    /// Whether disk i's pending event, due at t, is its cell crossing (as [`Self::execute`]
+    /// decides it).
+    #[inline(always)]
+    fn crossing_first(&self, i: usize, t: f64) -> bool {
+        let collision = self.state.disks[i].collision;
+        t < collision || self.crossings[i] <= collision
     }
 
     /// Guards against an endless cascade of events at one instant (which round-off could cause in
@@ -859,7 +882,9 @@ impl<Q: EventQueue> Simulation<Q> {
         let (ncx, ncy) = if axis == 0 { (new, cy) } else { (cx, new) };
         let grid = &mut self.state.grid;
         grid.remove(i as u32, packed);
-        self.state.disks[i].cell = grid.insert(i as u32, ncx, ncy);
+        let cell = grid.insert(i as u32, ncx, ncy);
+        self.state.disks[i].cell = cell;
+        self.queue.place(i as u32, cell);
         if nx >= 3 && ny >= 3 {
             let strip = || {
                 [-1isize, 0, 1].map(|o| {
@@ -973,7 +998,7 @@ impl<Q: EventQueue> Simulation<Q> {
 
     /// A fresh queue holding every disk's event (after rebasing).
     fn rebuild_queue(&mut self) {
-        self.queue = Q::new(self.state.n());
+        self.queue = self.queue.emptied(self.state.n());
         for i in 0..self.state.n() {
             self.queue.set(i as u32, self.event_time(i));
         }

@@ -1,0 +1,183 @@
+//! The domain-local prototype (docs/domain-local.md, steps 1–2) against the reference queue:
+//! every collision's bits and the final checkpoint, at several domain sizes (the narrowest legal
+//! one, wider ones, one domain = the whole box), ν = 0.3, 0.5, 0.7 and a few seeds, with disks
+//! crossing domains and the periodic box edge.
+
+mod common;
+
+use common::Log;
+use helfand_engine::{
+    Checkpoint, Collision, DomainQueue, EngineOptions, Lattice, Limit, OnConflict, ReferenceQueue,
+    Simulation, SystemConfig, MIN_DOMAIN_CELLS,
+};
+
+type Bits = (u64, u32, u32, [u64; 4]);
+
+fn bits(c: &Collision) -> Bits {
+    (
+        c.time.to_bits(),
+        c.i,
+        c.j,
+        [
+            c.r_ij[0].to_bits(),
+            c.r_ij[1].to_bits(),
+            c.dv_i[0].to_bits(),
+            c.dv_i[1].to_bits(),
+        ],
+    )
+}
+
+/// A melted start: the triangular lattice after `per_disk` collisions per disk of the default
+/// engine, and the collision rate per unit time it ran at.
+fn melted(n: usize, nu: f64, seed: u64, per_disk: u64) -> (Checkpoint, f64) {
+    let config = SystemConfig {
+        n,
+        nu,
+        lattice: Lattice::Triangular,
+        seed,
+        cells: None,
+    };
+    let mut sim: Simulation =
+        Simulation::from_state(&config.initial_state().unwrap(), EngineOptions::default()).unwrap();
+    sim.advance(Limit::Collisions(per_disk * n as u64), None, &mut ())
+        .unwrap();
+    let rate = sim.state().collisions() as f64 / sim.state().time();
+    (sim.checkpoint(), rate)
+}
+
+/// The checkpoint without the stall guard's bookkeeping (which events came at one instant in a
+/// row depends on the order of execution, and it changes no trajectory).
+fn trajectory_part(mut c: Checkpoint) -> Checkpoint {
+    c.stall_time = 0.0;
+    c.stall_events = 0;
+    c
+}
+
+/// (domain column, row) of each disk's cell under domains of `side` cells.
+fn domains(c: &Checkpoint, side: usize) -> Vec<(usize, usize)> {
+    let count = c.cells.map(|k| (k as usize / side).max(1));
+    c.cell
+        .iter()
+        .map(|&p| {
+            let (cx, cy) = ((p & 0xffff) as usize, (p >> 16) as usize);
+            ((cx / side).min(count[0] - 1), (cy / side).min(count[1] - 1))
+        })
+        .collect()
+}
+
+/// How a domain simulation is advanced to the end of the window.
+#[derive(Clone, Copy, Debug)]
+enum Scheduler {
+    /// `Simulation::advance` through the domain calendars: global order.
+    Global,
+    /// `Simulation::advance_domains`: interior events domain by domain.
+    DomainLocal,
+}
+
+struct Outcome {
+    collisions: usize,
+    late_events: u64,
+    conflicts: u64,
+    interior_events: u64,
+    first_difference: Option<usize>,
+    same_final_state: bool,
+    disks_changing_domain: usize,
+    disks_wrapped: usize,
+}
+
+/// Runs the window [start, start + `per_disk` collisions per disk) from `start` with the reference
+/// queue and with domains of `side` cells, and compares.
+fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Scheduler) -> Outcome {
+    let n = start.n();
+    let until = start.time() + per_disk * n as f64 / rate;
+    let mut reference = Simulation::<ReferenceQueue>::from_checkpoint(start).unwrap();
+    let mut lr = Log::default();
+    reference
+        .advance(Limit::Until(until), None, &mut lr)
+        .unwrap();
+    let mut domain = Simulation::<DomainQueue>::from_checkpoint(start).unwrap();
+    domain.split_into_domains(side).unwrap();
+    let mut ld = Log::default();
+    match how {
+        Scheduler::Global => {
+            domain.advance(Limit::Until(until), None, &mut ld).unwrap();
+        }
+        Scheduler::DomainLocal => {
+            domain
+                .advance_domains(until, OnConflict::Count, &mut ld)
+                .unwrap();
+        }
+    }
+    let (a, b): (Vec<Bits>, Vec<Bits>) = (
+        lr.0.iter().map(bits).collect(),
+        ld.0.iter().map(bits).collect(),
+    );
+    let first_difference = (0..a.len().max(b.len())).find(|&k| a.get(k) != b.get(k));
+    let (end_r, end_d) = (reference.checkpoint(), domain.checkpoint());
+    let same_final_state = trajectory_part(end_r.clone()) == trajectory_part(end_d)
+        && reference.event_counters() == domain.event_counters();
+    let (from, to) = (domains(start, side), domains(&end_r, side));
+    Outcome {
+        collisions: a.len(),
+        late_events: domain.domain_run().late_events,
+        conflicts: domain.domain_run().conflicts,
+        interior_events: domain.domain_run().interior_events,
+        first_difference,
+        same_final_state,
+        disks_changing_domain: from.iter().zip(&to).filter(|(a, b)| a != b).count(),
+        disks_wrapped: (0..n)
+            .filter(|&k| {
+                (start.image_x[k], start.image_y[k]) != (end_r.image_x[k], end_r.image_y[k])
+            })
+            .count(),
+    }
+}
+
+const DENSITIES: [f64; 3] = [0.3, 0.5, 0.7];
+const SEEDS: [u64; 2] = [1, 2];
+/// The narrowest legal domain, two wider ones, and one domain for the whole box.
+const SIDES: [usize; 4] = [MIN_DOMAIN_CELLS, 10, 16, 10_000];
+
+#[test]
+fn domain_calendars_in_global_order_are_the_reference_queue_bit_for_bit() {
+    for nu in DENSITIES {
+        for seed in SEEDS {
+            let (start, rate) = melted(1200, nu, seed, 5);
+            for side in SIDES {
+                let o = compare(&start, rate, 10.0, side, Scheduler::Global);
+                let case = format!("nu {nu}, seed {seed}, domains of {side} cells");
+                assert!(o.collisions > 10_000, "{case}: {} collisions", o.collisions);
+                assert_eq!(o.first_difference, None, "{case}: collision streams differ");
+                assert!(o.same_final_state, "{case}: final states differ");
+                assert!(
+                    o.disks_wrapped > 0,
+                    "{case}: {} disks wrapped",
+                    o.disks_wrapped
+                );
+                if side < 100 {
+                    assert!(
+                        o.disks_changing_domain > 0,
+                        "{case}: {} disks changed domain",
+                        o.disks_changing_domain
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn domain_local_schedule_against_the_reference() {
+    for nu in DENSITIES {
+        for seed in SEEDS {
+            let (start, rate) = melted(1200, nu, seed, 5);
+            for side in SIDES {
+                let o = compare(&start, rate, 10.0, side, Scheduler::DomainLocal);
+                eprintln!(
+                    "nu {nu}, seed {seed}, side {side}: {} collisions, {} interior events, {} late, {} conflicts, first difference {:?}, same final state {}, {} disks changed domain, {} wrapped",
+                    o.collisions, o.interior_events, o.late_events, o.conflicts, o.first_difference, o.same_final_state, o.disks_changing_domain, o.disks_wrapped
+                );
+            }
+        }
+    }
+}
