@@ -87,9 +87,11 @@ fn main() {
         per(run.conflicts),
     );
     println!(
-        "mean run: {:.2} interior events per edge event, {:.2} per non-empty run",
+        "mean run: {:.2} interior events per edge event, {:.2} per non-empty run; in all {} late events, {} conflicts",
         run.interior_events as f64 / run.edge_events as f64,
-        run.interior_events as f64 / run.interior_runs as f64
+        run.interior_events as f64 / run.interior_runs as f64,
+        run.late_events,
+        run.conflicts
     );
     if check {
         let mut reference =

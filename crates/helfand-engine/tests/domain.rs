@@ -83,6 +83,8 @@ struct Outcome {
     same_final_state: bool,
     disks_changing_domain: usize,
     disks_wrapped: usize,
+    /// The domain simulation's epoch at the end (> 0 once it rebased).
+    epoch: f64,
 }
 
 /// Runs the window [start, start + `per_disk` collisions per disk) from `start` with the reference
@@ -104,7 +106,7 @@ fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Sched
         }
         Scheduler::DomainLocal => {
             domain
-                .advance_domains(until, OnConflict::Count, &mut ld)
+                .advance_domains(until, OnConflict::Fail, &mut ld)
                 .unwrap();
         }
     }
@@ -114,7 +116,8 @@ fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Sched
     );
     let first_difference = (0..a.len().max(b.len())).find(|&k| a.get(k) != b.get(k));
     let (end_r, end_d) = (reference.checkpoint(), domain.checkpoint());
-    let same_final_state = trajectory_part(end_r.clone()) == trajectory_part(end_d)
+    let epoch = end_d.epoch;
+    let same_final_state = trajectory_part(end_r.clone()) == trajectory_part(end_d.clone())
         && reference.event_counters() == domain.event_counters();
     let (from, to) = (domains(start, side), domains(&end_r, side));
     Outcome {
@@ -130,6 +133,7 @@ fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Sched
                 (start.image_x[k], start.image_y[k]) != (end_r.image_x[k], end_r.image_y[k])
             })
             .count(),
+        epoch,
     }
 }
 
@@ -167,17 +171,64 @@ fn domain_calendars_in_global_order_are_the_reference_queue_bit_for_bit() {
 }
 
 #[test]
-fn domain_local_schedule_against_the_reference() {
+fn domain_local_schedule_is_the_reference_queue_bit_for_bit() {
+    let mut late = 0;
+    let mut interior = 0;
     for nu in DENSITIES {
         for seed in SEEDS {
             let (start, rate) = melted(1200, nu, seed, 5);
             for side in SIDES {
                 let o = compare(&start, rate, 10.0, side, Scheduler::DomainLocal);
-                eprintln!(
-                    "nu {nu}, seed {seed}, side {side}: {} collisions, {} interior events, {} late, {} conflicts, first difference {:?}, same final state {}, {} disks changed domain, {} wrapped",
-                    o.collisions, o.interior_events, o.late_events, o.conflicts, o.first_difference, o.same_final_state, o.disks_changing_domain, o.disks_wrapped
-                );
+                let case = format!("nu {nu}, seed {seed}, domains of {side} cells");
+                assert!(o.collisions > 10_000, "{case}: {} collisions", o.collisions);
+                assert_eq!(o.conflicts, 0, "{case}: events out of order conflict");
+                assert_eq!(o.first_difference, None, "{case}: collision streams differ");
+                assert!(o.same_final_state, "{case}: final states differ");
+                assert!(o.disks_wrapped > 0, "{case}: no disk wrapped");
+                if side < 100 {
+                    assert!(
+                        o.disks_changing_domain > 0,
+                        "{case}: no disk changed domain"
+                    );
+                    assert!(
+                        o.interior_events > o.collisions as u64 / 40,
+                        "{case}: {} interior events",
+                        o.interior_events
+                    );
+                    late += o.late_events;
+                } else {
+                    // one domain: every event is interior, none late
+                    assert_eq!(o.late_events, 0, "{case}");
+                }
+                interior += o.interior_events;
             }
         }
     }
+    // the matrix meets what the design note did not foresee: events a domain receives after it
+    // has run later ones (they conflict with none of them here)
+    assert!(late > 20, "{late} late events in the whole matrix");
+    assert!(
+        interior > 100_000,
+        "{interior} interior events in the whole matrix"
+    );
+}
+
+/// A window across the clock rebase at 64 time units (a barrier of the domain schedule).
+#[test]
+fn domain_local_schedule_rebases_where_the_global_loop_does() {
+    let (melted, rate) = melted(600, 0.3, 3, 5);
+    let mut sim = Simulation::<ReferenceQueue>::from_checkpoint(&melted).unwrap();
+    sim.advance(Limit::Until(63.5), None, &mut ()).unwrap();
+    let start = sim.checkpoint();
+    assert_eq!(start.epoch, 0.0);
+    let o = compare(&start, rate, 8.0, 8, Scheduler::DomainLocal);
+    assert!(o.collisions > 4_000, "{} collisions", o.collisions);
+    assert!(
+        o.epoch > 63.5,
+        "no rebase in the window (epoch {})",
+        o.epoch
+    );
+    assert_eq!(o.conflicts, 0);
+    assert_eq!(o.first_difference, None, "collision streams differ");
+    assert!(o.same_final_state, "final states differ");
 }

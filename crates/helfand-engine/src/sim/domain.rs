@@ -144,6 +144,9 @@ pub struct DomainQueue {
     heads: BTreeSet<(u64, u32)>,
     /// What the domain scheduler executed so far.
     run: DomainRun,
+    /// Cells between a domain border and the disk of an interior event ([`INTERIOR_MARGIN`];
+    /// thinner only in tests, to make the schedule break the global order).
+    margin: usize,
 }
 
 impl DomainQueue {
@@ -163,6 +166,7 @@ impl DomainQueue {
             calendars,
             heads,
             run: DomainRun::default(),
+            margin: INTERIOR_MARGIN,
         }
     }
 
@@ -240,6 +244,7 @@ impl EventQueue for DomainQueue {
         debug_assert_eq!(n, self.domain_of.len());
         let mut queue = Self::tiled(self.tiling, self.domain_of.clone());
         queue.run = self.run;
+        queue.margin = self.margin;
         queue
     }
 }
@@ -260,16 +265,27 @@ pub struct DomainRun {
     /// Events a domain executed at a time before an event it had already executed (its calendar
     /// received them late, from a neighbour's edge event): what the note's argument overlooked.
     pub late_events: u64,
-    /// Events whose footprint (the cells they read or write) an event of a later time had already
-    /// touched: the global order broken (counted under [`OnConflict::Count`]; an error under
-    /// [`OnConflict::Fail`]).
+    /// Events that read a cell an event of a later time had already written, or wrote a cell an
+    /// event of a later time had already read: the global order broken between two events that
+    /// conflict (counted under [`OnConflict::Count`]; an error under [`OnConflict::Fail`]). Cells
+    /// are coarser than what an event really reads, so a conflict may still leave every bit the
+    /// same.
     pub conflicts: u64,
+    /// Windows run again in global order after a conflict ([`OnConflict::Replay`]); the counts
+    /// above include the events of the attempt given up.
+    pub replays: u64,
+    /// Events executed in those replays.
+    pub replayed_events: u64,
 }
 
-/// What [`Simulation::advance_domains`] does when an event's footprint was already touched by an
-/// event of a later time (the trajectory then leaves the global order's).
+/// What [`Simulation::advance_domains`] does on a conflict ([`DomainRun::conflicts`]): the
+/// trajectory may then leave the global order's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OnConflict {
+    /// Go back to a copy of the simulation taken at the start of the window (the call, or the
+    /// stretch up to a clock rebase) and run that window again in global order: exact whatever
+    /// happens, at the cost of a copy per window and the window again after a conflict.
+    Replay,
     /// Stop with [`EngineError::OutOfOrder`]: a run that returns is the global order's.
     Fail,
     /// Count it and go on (for measuring how often it happens; the trajectory is then no longer
@@ -319,6 +335,24 @@ impl Observer for Hold {
     }
 }
 
+/// The observer of a replay: passes on the collisions after the first `skip`.
+struct Skip<'a, O> {
+    skip: u64,
+    passed: u64,
+    observer: &'a mut O,
+}
+
+impl<O: Observer> Observer for Skip<'_, O> {
+    fn collision(&mut self, event: &Collision, state: &State) -> ObserverResult {
+        if self.skip > 0 {
+            self.skip -= 1;
+            return Ok(Control::Continue);
+        }
+        self.passed += 1;
+        self.observer.collision(event, state)
+    }
+}
+
 /// The scheduler's bookkeeping for one call of [`Simulation::advance_domains`].
 struct Schedule {
     run: DomainRun,
@@ -327,14 +361,27 @@ struct Schedule {
     /// Interior events each domain ran since its last edge event.
     run_length: Vec<u64>,
     hold: Hold,
+    /// Collisions handed on to the observer so far.
+    delivered: u64,
     stopped: bool,
     on_conflict: OnConflict,
-    /// Per cell, the latest internal time of an executed event whose footprint holds it.
-    touched: Vec<f64>,
+    /// Per cell, the latest internal time of an executed event that read it, and that wrote it.
+    read: Vec<f64>,
+    written: Vec<f64>,
 }
 
-/// The most cells of a footprint: two 3 × 3 blocks.
+/// The most cells an event reads: two 3 × 3 blocks.
 const FOOTPRINT_CELLS: usize = 18;
+
+/// The cells an event reads (the slots and disk records of every cell it scans, its partner's
+/// count) and writes (the slots and records of the cells of the disks it changes), as a superset,
+/// taken before it runs. A disk's record counts as lying in its cell.
+struct Footprint {
+    reads: [usize; FOOTPRINT_CELLS],
+    reads_len: usize,
+    writes: [usize; 2],
+    writes_len: usize,
+}
 
 impl Simulation<DomainQueue> {
     /// Tiles the box into domains of `side_cells` × `side_cells` cells (the last of a row or
@@ -396,9 +443,11 @@ impl Simulation<DomainQueue> {
             progress: vec![self.state.now; domains],
             run_length: vec![0; domains],
             hold: Hold::default(),
+            delivered: 0,
             stopped: false,
             on_conflict,
-            touched: vec![f64::NEG_INFINITY; nx * ny],
+            read: vec![f64::NEG_INFINITY; nx * ny],
+            written: vec![f64::NEG_INFINITY; nx * ny],
         };
         let result = self.schedule(until, &mut s, observer);
         self.queue.run = s.run;
@@ -414,7 +463,17 @@ impl Simulation<DomainQueue> {
         loop {
             let end = until - self.state.epoch;
             // events at or before the rebase point, before `until`, domain by domain
-            self.window(end, s, observer)?;
+            let copy = (s.on_conflict == OnConflict::Replay).then(|| self.clone());
+            let delivered = s.delivered;
+            match (self.window(end, s, observer), copy) {
+                (Err(EngineError::OutOfOrder { .. }), Some(copy)) => {
+                    *self = copy;
+                    s.hold = Hold::default();
+                    s.run.replays += 1;
+                    self.replay(end, s.delivered - delivered, s, observer)?;
+                }
+                (result, _) => result?,
+            }
             self.hand_on(f64::INFINITY, s, observer)?;
             if s.stopped {
                 return Ok(Advanced::StoppedByObserver);
@@ -439,11 +498,49 @@ impl Simulation<DomainQueue> {
             self.rebase();
             s.progress.fill(0.0);
             // every event so far is at or before the new time zero
-            s.touched.fill(f64::NEG_INFINITY);
+            s.read.fill(f64::NEG_INFINITY);
+            s.written.fill(f64::NEG_INFINITY);
             if s.stopped {
                 return Ok(Advanced::StoppedByObserver);
             }
         }
+    }
+
+    /// The window of [`Self::window`] in global order, from the copy taken at its start; the
+    /// first `skip` collisions were handed on before the conflict (they are the same).
+    fn replay<O: Observer>(
+        &mut self,
+        end: f64,
+        skip: u64,
+        s: &mut Schedule,
+        observer: &mut O,
+    ) -> Result<(), EngineError> {
+        let mut rest = Skip {
+            skip,
+            passed: 0,
+            observer,
+        };
+        loop {
+            let (i, t) = self.queue.min();
+            if !(t < end && t <= REBASE_AFTER) {
+                break;
+            }
+            s.run.replayed_events += 1;
+            let control = self.execute(i, t, &mut rest)?;
+            self.poll(rest.observer, s);
+            if control == Control::Stop {
+                s.stopped = true;
+            }
+            if s.stopped {
+                break;
+            }
+        }
+        s.delivered += rest.passed;
+        s.progress.fill(self.state.now);
+        // everything so far ran in global order
+        s.read.fill(f64::NEG_INFINITY);
+        s.written.fill(f64::NEG_INFINITY);
+        Ok(())
     }
 
     /// Every event with internal time t < `end` and t ≤ [`REBASE_AFTER`].
@@ -517,8 +614,8 @@ impl Simulation<DomainQueue> {
                 s.run.late_events += 1;
             }
             s.progress[d as usize] = s.progress[d as usize].max(t);
-            let (cells, len) = self.footprint(i as usize, t);
-            self.check_order(i, t, &cells[..len], s)?;
+            let footprint = self.footprint(i as usize, t, false);
+            self.check_order(i, t, &footprint, s)?;
             self.execute(i, t, &mut s.hold)?;
             s.run.interior_events += 1;
             s.run_length[d as usize] += 1;
@@ -546,11 +643,11 @@ impl Simulation<DomainQueue> {
                 2 => (cx, CellGrid::wrap(cy, 1, ny)),
                 _ => (cx, CellGrid::wrap(cy, -1, ny)),
             };
-            tiling.inside(CellGrid::pack(cx, cy), d, INTERIOR_MARGIN)
+            tiling.inside(CellGrid::pack(cx, cy), d, self.queue.margin)
         } else {
             let partner = self.state.disks[disk.partner as usize].cell;
-            tiling.inside(disk.cell, d, INTERIOR_MARGIN)
-                && tiling.inside(partner, d, INTERIOR_MARGIN)
+            tiling.inside(disk.cell, d, self.queue.margin)
+                && tiling.inside(partner, d, self.queue.margin)
         }
     }
 
@@ -571,13 +668,8 @@ impl Simulation<DomainQueue> {
                 .queue
                 .tiling
                 .near(disk.cell, self.state.disks[disk.partner as usize].cell);
-        let (mut cells, mut len) = self.footprint(i as usize, t);
-        if far {
-            // the partner's block is not read
-            cells = self.block_of(disk.cell, cells, 0);
-            len = 9;
-        }
-        self.check_order(i, t, &cells[..len], s)?;
+        let footprint = self.footprint(i as usize, t, far);
+        self.check_order(i, t, &footprint, s)?;
         if far {
             s.run.far_partners += 1;
             self.note_time(t, i)?;
@@ -611,47 +703,72 @@ impl Simulation<DomainQueue> {
         cells
     }
 
-    /// A superset of the cells disk i's event (due at t) reads or writes, taken before it runs:
-    /// for a crossing the 3 × 3 block around the cell it enters (which holds the one it leaves,
-    /// and the strip it scans); for a collision or its stale check the blocks around the disk
-    /// and its pending partner (both scanned after a collision; the partner's count is read).
-    /// A disk's record counts as lying in its cell, so an event that writes it touches that cell.
-    fn footprint(&self, i: usize, t: f64) -> ([usize; FOOTPRINT_CELLS], usize) {
+    /// Disk i's event (due at t) as a [`Footprint`]: a crossing reads the 3 × 3 block around
+    /// the cell it enters (which holds the one it leaves and the strip it scans) and writes both
+    /// cells; a collision reads the blocks around both disks (both are predicted anew) and writes
+    /// their cells; a stale prediction reads the partner's cell and the disk's block and writes
+    /// the disk's cell; with a `far` partner only the disk's block is read.
+    fn footprint(&self, i: usize, t: f64, far: bool) -> Footprint {
         let disk = &self.state.disks[i];
-        let cells = [0; FOOTPRINT_CELLS];
+        let grid = &self.state.grid;
+        let index = |packed: u32| {
+            let (cx, cy) = CellGrid::coords(packed);
+            grid.index(cx, cy)
+        };
+        let mut f = Footprint {
+            reads: [0; FOOTPRINT_CELLS],
+            reads_len: 9,
+            writes: [index(disk.cell); 2],
+            writes_len: 1,
+        };
         if self.crossing_first(i, t) {
             let (cx, cy) = CellGrid::coords(disk.cell);
-            let [nx, ny] = self.state.grid.cells;
+            let [nx, ny] = grid.cells;
             let (cx, cy) = match self.directions[i] {
                 0 => (CellGrid::wrap(cx, 1, nx), cy),
                 1 => (CellGrid::wrap(cx, -1, nx), cy),
                 2 => (cx, CellGrid::wrap(cy, 1, ny)),
                 _ => (cx, CellGrid::wrap(cy, -1, ny)),
             };
-            (self.block_of(CellGrid::pack(cx, cy), cells, 0), 9)
+            f.reads = self.block_of(CellGrid::pack(cx, cy), f.reads, 0);
+            f.writes[1] = grid.index(cx, cy);
+            f.writes_len = 2;
         } else {
-            let partner = self.state.disks[disk.partner as usize].cell;
-            let cells = self.block_of(disk.cell, cells, 0);
-            (self.block_of(partner, cells, 9), 18)
+            f.reads = self.block_of(disk.cell, f.reads, 0);
+            if !far {
+                let partner = &self.state.disks[disk.partner as usize];
+                f.reads = self.block_of(partner.cell, f.reads, 9);
+                f.reads_len = 18;
+                if partner.count == disk.partner_count {
+                    f.writes[1] = index(partner.cell);
+                    f.writes_len = 2;
+                }
+            }
         }
+        f
     }
 
-    /// Checks that no event of a later time has touched any of `cells` (then the global order
-    /// between this event and everything it conflicts with is kept), and marks them touched at t.
+    /// Checks that no event of a later time has written a cell this one reads or read a cell
+    /// this one writes (then this event keeps its global order with every event it conflicts
+    /// with), and stamps its cells with t.
     fn check_order(
         &self,
         i: u32,
         t: f64,
-        cells: &[usize],
+        f: &Footprint,
         s: &mut Schedule,
     ) -> Result<(), EngineError> {
-        let later = cells
-            .iter()
-            .map(|&c| s.touched[c])
-            .fold(f64::NEG_INFINITY, f64::max);
+        let (reads, writes) = (&f.reads[..f.reads_len], &f.writes[..f.writes_len]);
+        let latest = |stamps: &[f64], cells: &[usize]| {
+            cells
+                .iter()
+                .map(|&c| stamps[c])
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let later = latest(&s.written, reads).max(latest(&s.read, writes));
         if later > t {
             s.run.conflicts += 1;
-            if s.on_conflict == OnConflict::Fail {
+            if s.on_conflict != OnConflict::Count {
                 return Err(EngineError::OutOfOrder {
                     i,
                     time: self.state.epoch + t,
@@ -659,8 +776,12 @@ impl Simulation<DomainQueue> {
                 });
             }
         }
-        for &c in cells {
-            s.touched[c] = s.touched[c].max(t);
+        // what an event writes it has read first
+        for &c in reads.iter().chain(writes) {
+            s.read[c] = s.read[c].max(t);
+        }
+        for &c in writes {
+            s.written[c] = s.written[c].max(t);
         }
         Ok(())
     }
@@ -677,6 +798,7 @@ impl Simulation<DomainQueue> {
                 break;
             }
             let Reverse(held) = s.hold.held.pop().expect("peeked");
+            s.delivered += 1;
             if observer
                 .collision(&held.event, &self.state)
                 .map_err(EngineError::Observer)?
@@ -763,6 +885,98 @@ mod tests {
             }
             assert!(moves > 5_000, "seed {seed}: {moves} moves between domains");
         }
+    }
+
+    #[derive(Default)]
+    struct Log(Vec<[u64; 7]>);
+
+    impl Observer for Log {
+        fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
+            self.0.push([
+                c.time.to_bits(),
+                c.i as u64,
+                c.j as u64,
+                c.r_ij[0].to_bits(),
+                c.r_ij[1].to_bits(),
+                c.dv_i[0].to_bits(),
+                c.dv_i[1].to_bits(),
+            ]);
+            Ok(Control::Continue)
+        }
+    }
+
+    /// With a halo one cell thin, interior events reach cells that neighbours' edge events change:
+    /// the conflict check sees it, the collision stream leaves the reference queue's, and a replay
+    /// of each window in global order gives it back bit for bit.
+    #[test]
+    fn a_thin_halo_breaks_the_order_and_replays_restore_it() {
+        use crate::config::{Lattice, SystemConfig};
+        use crate::sim::{EngineOptions, Limit};
+        let seed = 5;
+        let config = SystemConfig {
+            n: 2000,
+            nu: 0.5,
+            lattice: Lattice::Triangular,
+            seed,
+            cells: None,
+        };
+        let init = config.initial_state().unwrap();
+        let mut warm: Simulation = Simulation::from_state(&init, EngineOptions::default()).unwrap();
+        warm.advance(Limit::Collisions(10_000), None, &mut ())
+            .unwrap();
+        let start = warm.checkpoint();
+        let rate = warm.state().collisions() as f64 / warm.state().time();
+        // four windows of about 5000 collisions
+        let ends: Vec<f64> = (1..=4)
+            .map(|k| start.time() + k as f64 * 5000.0 / rate)
+            .collect();
+        let mut reference = Simulation::<ReferenceQueue>::from_checkpoint(&start).unwrap();
+        let mut expected = Log::default();
+        for &end in &ends {
+            reference
+                .advance(Limit::Until(end), None, &mut expected)
+                .unwrap();
+        }
+        let thin = |sim: &mut Simulation<DomainQueue>| {
+            sim.split_into_domains(12).unwrap();
+            sim.queue.margin = 1;
+        };
+        let mut counted = Simulation::<DomainQueue>::from_checkpoint(&start).unwrap();
+        thin(&mut counted);
+        let mut log = Log::default();
+        for &end in &ends {
+            counted
+                .advance_domains(end, OnConflict::Count, &mut log)
+                .unwrap();
+        }
+        assert!(
+            counted.domain_run().conflicts > 10,
+            "seed {seed}: {:?}",
+            counted.domain_run()
+        );
+        assert!(expected.0.len() > 15_000, "seed {seed}");
+        assert!(
+            log.0 != expected.0,
+            "seed {seed}: the thin halo changed nothing"
+        );
+
+        let mut replayed = Simulation::<DomainQueue>::from_checkpoint(&start).unwrap();
+        thin(&mut replayed);
+        let mut log = Log::default();
+        for &end in &ends {
+            replayed
+                .advance_domains(end, OnConflict::Replay, &mut log)
+                .unwrap();
+        }
+        let run = replayed.domain_run();
+        assert_eq!(run.replays, 4, "seed {seed}: {run:?}");
+        assert!(
+            log.0 == expected.0,
+            "seed {seed}: replayed collisions differ"
+        );
+        let (mut a, mut b) = (reference.checkpoint(), replayed.checkpoint());
+        (a.stall_time, a.stall_events, b.stall_time, b.stall_events) = (0.0, 0, 0.0, 0);
+        assert!(a == b, "seed {seed}: replayed final state differs");
     }
 
     #[test]
