@@ -55,5 +55,5 @@ pub use sim::{
     estimated_memory_bytes, pair_collision_time, Advanced, Checkpoint, EngineOptions,
     EventCounters, Limit, SampleClock, Simulation, POLL_EVERY_EVENTS,
 };
-pub use sim::{DomainQueue, DomainRun, OnConflict, MIN_DOMAIN_CELLS};
+pub use sim::{DomainQueue, DomainRun, EdgeOrder, OnConflict, MIN_DOMAIN_CELLS};
 pub use state::{Neumaier, Snapshot, State};

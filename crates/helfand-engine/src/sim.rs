@@ -11,7 +11,7 @@ use crate::state::{CellGrid, Disk, Snapshot, State, NONE};
 mod checkpoint;
 pub use checkpoint::Checkpoint;
 mod domain;
-pub use domain::{DomainQueue, DomainRun, OnConflict, MIN_DOMAIN_CELLS};
+pub use domain::{DomainQueue, DomainRun, EdgeOrder, OnConflict, MIN_DOMAIN_CELLS};
 #[cfg(feature = "scan-counts")]
 pub mod scan_counts;
 

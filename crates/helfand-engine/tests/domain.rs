@@ -7,8 +7,8 @@ mod common;
 
 use common::Log;
 use helfand_engine::{
-    Checkpoint, Collision, DomainQueue, EngineOptions, Lattice, Limit, OnConflict, ReferenceQueue,
-    Simulation, SystemConfig, MIN_DOMAIN_CELLS,
+    Checkpoint, Collision, DomainQueue, EdgeOrder, EngineOptions, Lattice, Limit, OnConflict,
+    ReferenceQueue, Simulation, SystemConfig, MIN_DOMAIN_CELLS,
 };
 
 type Bits = (u64, u32, u32, [u64; 4]);
@@ -70,14 +70,18 @@ fn domains(c: &Checkpoint, side: usize) -> Vec<(usize, usize)> {
 enum Scheduler {
     /// `Simulation::advance` through the domain calendars: global order.
     Global,
-    /// `Simulation::advance_domains`: interior events domain by domain.
-    DomainLocal,
+    /// `Simulation::advance_domains`: interior events domain by domain, edge events in global
+    /// order (or among neighbouring domains only).
+    DomainLocal(EdgeOrder),
+    /// The same, a conflict replaying the window in global order instead of failing.
+    Replayed(EdgeOrder),
 }
 
 struct Outcome {
     collisions: usize,
     late_events: u64,
     conflicts: u64,
+    replays: u64,
     interior_events: u64,
     first_difference: Option<usize>,
     same_final_state: bool,
@@ -104,10 +108,13 @@ fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Sched
         Scheduler::Global => {
             domain.advance(Limit::Until(until), None, &mut ld).unwrap();
         }
-        Scheduler::DomainLocal => {
-            domain
-                .advance_domains(until, OnConflict::Fail, &mut ld)
-                .unwrap();
+        Scheduler::DomainLocal(order) | Scheduler::Replayed(order) => {
+            domain.set_edge_order(order);
+            let on_conflict = match how {
+                Scheduler::Replayed(_) => OnConflict::Replay,
+                _ => OnConflict::Fail,
+            };
+            domain.advance_domains(until, on_conflict, &mut ld).unwrap();
         }
     }
     let (a, b): (Vec<Bits>, Vec<Bits>) = (
@@ -124,6 +131,7 @@ fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Sched
         collisions: a.len(),
         late_events: domain.domain_run().late_events,
         conflicts: domain.domain_run().conflicts,
+        replays: domain.domain_run().replays,
         interior_events: domain.domain_run().interior_events,
         first_difference,
         same_final_state,
@@ -177,9 +185,11 @@ fn domain_local_schedule_is_the_reference_queue_bit_for_bit() {
     for nu in DENSITIES {
         for seed in SEEDS {
             let (start, rate) = melted(1200, nu, seed, 5);
-            for side in SIDES {
-                let o = compare(&start, rate, 10.0, side, Scheduler::DomainLocal);
-                let case = format!("nu {nu}, seed {seed}, domains of {side} cells");
+            for (side, order) in SIDES.into_iter().flat_map(|side| {
+                [EdgeOrder::Global, EdgeOrder::Neighbours].map(|order| (side, order))
+            }) {
+                let o = compare(&start, rate, 10.0, side, Scheduler::DomainLocal(order));
+                let case = format!("nu {nu}, seed {seed}, domains of {side} cells, {order:?}");
                 assert!(o.collisions > 10_000, "{case}: {} collisions", o.collisions);
                 assert_eq!(o.conflicts, 0, "{case}: events out of order conflict");
                 assert_eq!(o.first_difference, None, "{case}: collision streams differ");
@@ -221,7 +231,13 @@ fn domain_local_schedule_rebases_where_the_global_loop_does() {
     sim.advance(Limit::Until(63.5), None, &mut ()).unwrap();
     let start = sim.checkpoint();
     assert_eq!(start.epoch, 0.0);
-    let o = compare(&start, rate, 8.0, 8, Scheduler::DomainLocal);
+    let o = compare(
+        &start,
+        rate,
+        8.0,
+        8,
+        Scheduler::DomainLocal(EdgeOrder::Neighbours),
+    );
     assert!(o.collisions > 4_000, "{} collisions", o.collisions);
     assert!(
         o.epoch > 63.5,
@@ -231,4 +247,30 @@ fn domain_local_schedule_rebases_where_the_global_loop_does() {
     assert_eq!(o.conflicts, 0);
     assert_eq!(o.first_difference, None, "collision streams differ");
     assert!(o.same_final_state, "final states differ");
+}
+
+/// A long window (about 2·10⁶ collisions, N = 10⁴, ν = 0.5, domains of 10 cells) through the
+/// domain schedule with replays: bitwise the reference queue's. Run by name; VALIDATION.md has the
+/// counts it prints.
+#[test]
+#[ignore]
+fn domain_local_schedule_long_window_is_the_reference_queue_bit_for_bit() {
+    let (start, rate) = melted(10_000, 0.5, 1, 10);
+    for order in [EdgeOrder::Global, EdgeOrder::Neighbours] {
+        let o = compare(&start, rate, 200.0, 10, Scheduler::Replayed(order));
+        eprintln!(
+            "{order:?}: {} collisions, {} interior events, {} late, {} conflicts, {} replays, {} disks changed domain, {} wrapped",
+            o.collisions, o.interior_events, o.late_events, o.conflicts, o.replays, o.disks_changing_domain, o.disks_wrapped
+        );
+        assert!(
+            o.collisions > 1_000_000,
+            "{order:?}: {} collisions",
+            o.collisions
+        );
+        assert_eq!(
+            o.first_difference, None,
+            "{order:?}: collision streams differ"
+        );
+        assert!(o.same_final_state, "{order:?}: final states differ");
+    }
 }

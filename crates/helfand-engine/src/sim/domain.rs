@@ -147,6 +147,20 @@ pub struct DomainQueue {
     /// Cells between a domain border and the disk of an interior event ([`INTERIOR_MARGIN`];
     /// thinner only in tests, to make the schedule break the global order).
     margin: usize,
+    /// Which edge event runs next.
+    order: EdgeOrder,
+}
+
+/// Which edge event [`Simulation::advance_domains`] runs next once every domain has run its
+/// interior events.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EdgeOrder {
+    /// The earliest of all domains' (the default): edge events in global order.
+    Global,
+    /// The domain of the last event again while its next edge event is earlier than every
+    /// neighbouring domain's (edge events in global order among neighbours only, as the design
+    /// note has it), else the earliest of all: longer visits to one domain.
+    Neighbours,
 }
 
 impl DomainQueue {
@@ -167,6 +181,7 @@ impl DomainQueue {
             heads,
             run: DomainRun::default(),
             margin: INTERIOR_MARGIN,
+            order: EdgeOrder::Global,
         }
     }
 
@@ -245,6 +260,7 @@ impl EventQueue for DomainQueue {
         let mut queue = Self::tiled(self.tiling, self.domain_of.clone());
         queue.run = self.run;
         queue.margin = self.margin;
+        queue.order = self.order;
         queue
     }
 }
@@ -276,6 +292,8 @@ pub struct DomainRun {
     pub replays: u64,
     /// Events executed in those replays.
     pub replayed_events: u64,
+    /// Stretches of consecutive events (interior or edge) of one domain: what stays in cache.
+    pub visits: u64,
 }
 
 /// What [`Simulation::advance_domains`] does on a conflict ([`DomainRun::conflicts`]): the
@@ -363,11 +381,23 @@ struct Schedule {
     hold: Hold,
     /// Collisions handed on to the observer so far.
     delivered: u64,
+    /// The domain of the last event executed.
+    last_domain: Option<u32>,
     stopped: bool,
     on_conflict: OnConflict,
     /// Per cell, the latest internal time of an executed event that read it, and that wrote it.
     read: Vec<f64>,
     written: Vec<f64>,
+}
+
+impl Schedule {
+    /// An event of domain d runs.
+    fn visit(&mut self, d: u32) {
+        if self.last_domain != Some(d) {
+            self.run.visits += 1;
+            self.last_domain = Some(d);
+        }
+    }
 }
 
 /// The most cells an event reads: two 3 × 3 blocks.
@@ -403,13 +433,19 @@ impl Simulation<DomainQueue> {
             .iter()
             .map(|d| tiling.domain(d.cell))
             .collect();
-        let run = self.queue.run;
+        let (run, order) = (self.queue.run, self.queue.order);
         self.queue = DomainQueue::tiled(tiling, domain_of);
-        self.queue.run = run;
+        (self.queue.run, self.queue.order) = (run, order);
         for i in 0..self.state.n() {
             self.queue.set(i as u32, self.event_time(i));
         }
         Ok(())
+    }
+
+    /// Chooses which edge event [`Self::advance_domains`] runs next (default
+    /// [`EdgeOrder::Global`]).
+    pub fn set_edge_order(&mut self, order: EdgeOrder) {
+        self.queue.order = order;
     }
 
     /// How many domains the box is cut into.
@@ -444,6 +480,7 @@ impl Simulation<DomainQueue> {
             run_length: vec![0; domains],
             hold: Hold::default(),
             delivered: 0,
+            last_domain: None,
             stopped: false,
             on_conflict,
             read: vec![f64::NEG_INFINITY; nx * ny],
@@ -571,9 +608,26 @@ impl Simulation<DomainQueue> {
                     front_of[d as usize] = Some(front);
                 }
             }
-            let Some(&(_, i, d)) = fronts.first() else {
+            let Some(&(_, mut i, mut d)) = fronts.first() else {
                 return Ok(());
             };
+            if let Some(c) = s
+                .last_domain
+                .filter(|_| self.queue.order == EdgeOrder::Neighbours)
+            {
+                // stay with the domain of the last event while its front is earlier than every
+                // neighbour's
+                if let Some((_, ci, _)) = front_of[c as usize] {
+                    self.queue.tiling.neighbourhood(c, &mut around);
+                    let earliest = around.iter().all(|&n| {
+                        n == c
+                            || front_of[n as usize].is_none_or(|f| front_of[c as usize] < Some(f))
+                    });
+                    if earliest {
+                        (i, d) = (ci, c);
+                    }
+                }
+            }
             let t = self.queue.keys[i as usize];
             self.edge_event(i, t, s)?;
             if s.run_length[d as usize] > 0 {
@@ -614,6 +668,7 @@ impl Simulation<DomainQueue> {
                 s.run.late_events += 1;
             }
             s.progress[d as usize] = s.progress[d as usize].max(t);
+            s.visit(d);
             let footprint = self.footprint(i as usize, t, false);
             self.check_order(i, t, &footprint, s)?;
             self.execute(i, t, &mut s.hold)?;
@@ -661,6 +716,7 @@ impl Simulation<DomainQueue> {
             s.run.late_events += 1;
         }
         s.progress[d] = s.progress[d].max(t);
+        s.visit(d as u32);
         s.run.edge_events += 1;
         let disk = self.state.disks[i as usize];
         let far = !self.crossing_first(i as usize, t)
