@@ -91,8 +91,8 @@ struct Outcome {
     epoch: f64,
 }
 
-/// Runs the window [start, start + `per_disk` collisions per disk) from `start` with the reference
-/// queue and with domains of `side` cells, and compares.
+/// Runs a window of about `per_disk` · N collisions (2 `per_disk` per disk) from `start` with the
+/// reference queue and with domains of `side` cells, and compares.
 fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Scheduler) -> Outcome {
     let n = start.n();
     let until = start.time() + per_disk * n as f64 / rate;
