@@ -19,8 +19,8 @@ pub trait EventQueue {
     fn set(&mut self, id: u32, time: f64);
     /// The id with the earliest (time, id), and its time.
     fn min(&mut self) -> (u32, f64);
-    /// Disk `id` now sits in the cell `cell` (packed as [`crate::state::CellGrid::pack`] packs
-    /// it): for a queue that files keys by place (the domain-local prototype's
+    /// Disk `id` now sits in the cell `cell` (packed as `(cy << 16) | cx`): for a queue that
+    /// files keys by place (the domain-local prototype's
     /// [`crate::DomainQueue`]); every other queue ignores it, at no cost.
     #[inline(always)]
     fn place(&mut self, _id: u32, _cell: u32) {}

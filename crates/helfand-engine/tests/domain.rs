@@ -274,3 +274,51 @@ fn domain_local_schedule_long_window_is_the_reference_queue_bit_for_bit() {
         assert!(o.same_final_state, "{order:?}: final states differ");
     }
 }
+
+/// Bad input is refused with an error; an observer's stop is honoured at its collision.
+#[test]
+fn domain_schedule_refuses_bad_input_and_stops_where_asked() {
+    let (start, rate) = melted(1200, 0.5, 4, 5);
+    let mut sim = Simulation::<DomainQueue>::from_checkpoint(&start).unwrap();
+    let err = sim.split_into_domains(MIN_DOMAIN_CELLS - 1).unwrap_err();
+    assert!(err.to_string().contains("at least 7 cells"), "{err}");
+    sim.split_into_domains(10).unwrap();
+    let err = sim
+        .advance_domains(f64::NAN, OnConflict::Fail, &mut ())
+        .unwrap_err();
+    assert!(err.to_string().contains("NaN"), "{err}");
+
+    /// Asks to stop at its `stop_at`-th collision.
+    struct StopAt(Log, usize);
+    impl helfand_engine::Observer for StopAt {
+        fn collision(
+            &mut self,
+            c: &Collision,
+            s: &helfand_engine::State,
+        ) -> helfand_engine::ObserverResult {
+            self.0.collision(c, s)?;
+            Ok(if self.0 .0.len() == self.1 {
+                helfand_engine::Control::Stop
+            } else {
+                helfand_engine::Control::Continue
+            })
+        }
+    }
+    let until = start.time() + 5000.0 / rate;
+    let mut reference = Simulation::<ReferenceQueue>::from_checkpoint(&start).unwrap();
+    let mut all = Log::default();
+    reference
+        .advance(Limit::Until(until), None, &mut all)
+        .unwrap();
+    let mut stop = StopAt(Log::default(), 1234);
+    let how = sim
+        .advance_domains(until, OnConflict::Fail, &mut stop)
+        .unwrap();
+    assert_eq!(how, helfand_engine::Advanced::StoppedByObserver);
+    assert_eq!(stop.0 .0.len(), 1234);
+    let (a, b): (Vec<Bits>, Vec<Bits>) = (
+        all.0[..1234].iter().map(bits).collect(),
+        stop.0 .0.iter().map(bits).collect(),
+    );
+    assert!(a == b, "the collisions before the stop differ");
+}

@@ -19,8 +19,8 @@ use crate::observer::{Collision, Control, Observer, ObserverResult};
 use crate::queue::EventQueue;
 use crate::state::{CellGrid, State};
 
-/// The narrowest domain, in cells: an interior event's disks sit at least
-/// [`INTERIOR_MARGIN`] cells inside it, which leaves a domain of 7 cells one column of them.
+/// The narrowest domain, in cells: an interior event's disks sit at least three cells inside
+/// it, which leaves a domain of 7 cells one column of them.
 pub const MIN_DOMAIN_CELLS: usize = 7;
 
 /// Cells between a domain's border and the cell of a disk whose event may be interior: the
@@ -460,18 +460,24 @@ impl Simulation<DomainQueue> {
 
     /// Executes every event before absolute time `until` (like [`super::Limit::Until`]) domain by
     /// domain: each domain runs its interior events in its own (time, id) order until its next
-    /// edge event; the earliest edge event of all then runs, and so on; the clock rebase every
-    /// 64 time units is a barrier at the same event as in the global loop. Collisions reach the
-    /// observer in global (time, id) order once every domain has passed their time; the `State`
-    /// it is handed then is not the state at that collision (other domains may be ahead), so an
-    /// observer may read only the event. Samples are not offered. An observer's stop takes
-    /// effect after the step in which it was asked for, not at its collision.
+    /// edge event; then an edge event runs ([`EdgeOrder`]), and so on; the clock rebase every
+    /// 64 time units is a barrier at the same event as in the global loop. Every event is checked
+    /// against the cells later events have read and written; `on_conflict` says what a conflict
+    /// does. Collisions reach the observer in global (time, id) order once every domain has
+    /// passed their time; the `State` it is handed then is not the state at that collision
+    /// (other domains may be ahead), so an observer may read only the event. Samples are not
+    /// offered. An observer's stop ends the call: it sees no collision after the one it stopped
+    /// at, though the state may be past it. Fails on a NaN `until`, on a conflict under
+    /// [`OnConflict::Fail`], and as the global loop fails.
     pub fn advance_domains<O: Observer>(
         &mut self,
         until: f64,
         on_conflict: OnConflict,
         observer: &mut O,
     ) -> Result<Advanced, EngineError> {
+        if until.is_nan() {
+            return Err(EngineError::config("until", "must be a time, not NaN"));
+        }
         let domains = self.queue.domains();
         let [nx, ny] = self.state.grid.cells;
         let mut s = Schedule {
@@ -860,7 +866,9 @@ impl Simulation<DomainQueue> {
                 .map_err(EngineError::Observer)?
                 == Control::Stop
             {
+                // the rest stays held: the observer sees no collision after the one it stopped at
                 s.stopped = true;
+                break;
             }
         }
         Ok(())
