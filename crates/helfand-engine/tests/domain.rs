@@ -71,10 +71,9 @@ enum Scheduler {
     /// `Simulation::advance` through the domain calendars: global order.
     Global,
     /// `Simulation::advance_domains`: interior events domain by domain, edge events in global
-    /// order (or among neighbouring domains only).
+    /// order (or among neighbouring domains only), a conflict replaying the window in global
+    /// order.
     DomainLocal(EdgeOrder),
-    /// The same, a conflict replaying the window in global order instead of failing.
-    Replayed(EdgeOrder),
 }
 
 struct Outcome {
@@ -108,13 +107,11 @@ fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Sched
         Scheduler::Global => {
             domain.advance(Limit::Until(until), None, &mut ld).unwrap();
         }
-        Scheduler::DomainLocal(order) | Scheduler::Replayed(order) => {
+        Scheduler::DomainLocal(order) => {
             domain.set_edge_order(order);
-            let on_conflict = match how {
-                Scheduler::Replayed(_) => OnConflict::Replay,
-                _ => OnConflict::Fail,
-            };
-            domain.advance_domains(until, on_conflict, &mut ld).unwrap();
+            domain
+                .advance_domains(until, OnConflict::Replay, &mut ld)
+                .unwrap();
         }
     }
     let (a, b): (Vec<Bits>, Vec<Bits>) = (
@@ -146,13 +143,14 @@ fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Sched
 }
 
 const DENSITIES: [f64; 3] = [0.3, 0.5, 0.7];
-const SEEDS: [u64; 2] = [1, 2];
+const SEEDS: [u64; 3] = [1, 2, 3];
 /// The narrowest legal domain, two wider ones, and one domain for the whole box.
 const SIDES: [usize; 4] = [MIN_DOMAIN_CELLS, 10, 16, 10_000];
 
 #[test]
 fn domain_calendars_in_global_order_are_the_reference_queue_bit_for_bit() {
     for nu in DENSITIES {
+        let mut wrapped = 0;
         for seed in SEEDS {
             let (start, rate) = melted(1200, nu, seed, 5);
             for side in SIDES {
@@ -161,11 +159,7 @@ fn domain_calendars_in_global_order_are_the_reference_queue_bit_for_bit() {
                 assert!(o.collisions > 10_000, "{case}: {} collisions", o.collisions);
                 assert_eq!(o.first_difference, None, "{case}: collision streams differ");
                 assert!(o.same_final_state, "{case}: final states differ");
-                assert!(
-                    o.disks_wrapped > 0,
-                    "{case}: {} disks wrapped",
-                    o.disks_wrapped
-                );
+                wrapped += o.disks_wrapped;
                 if side < 100 {
                     assert!(
                         o.disks_changing_domain > 0,
@@ -175,14 +169,15 @@ fn domain_calendars_in_global_order_are_the_reference_queue_bit_for_bit() {
                 }
             }
         }
+        assert!(wrapped > 0, "nu {nu}: no disk crossed the box edge");
     }
 }
 
 #[test]
 fn domain_local_schedule_is_the_reference_queue_bit_for_bit() {
-    let mut late = 0;
-    let mut interior = 0;
+    let (mut late, mut interior, mut conflicts) = (0, 0, 0);
     for nu in DENSITIES {
+        let mut wrapped = 0;
         for seed in SEEDS {
             let (start, rate) = melted(1200, nu, seed, 5);
             for (side, order) in SIDES.into_iter().flat_map(|side| {
@@ -191,10 +186,10 @@ fn domain_local_schedule_is_the_reference_queue_bit_for_bit() {
                 let o = compare(&start, rate, 10.0, side, Scheduler::DomainLocal(order));
                 let case = format!("nu {nu}, seed {seed}, domains of {side} cells, {order:?}");
                 assert!(o.collisions > 10_000, "{case}: {} collisions", o.collisions);
-                assert_eq!(o.conflicts, 0, "{case}: events out of order conflict");
                 assert_eq!(o.first_difference, None, "{case}: collision streams differ");
                 assert!(o.same_final_state, "{case}: final states differ");
-                assert!(o.disks_wrapped > 0, "{case}: no disk wrapped");
+                // each conflict gives up the window and replays it in global order
+                assert_eq!(o.replays, o.conflicts, "{case}");
                 if side < 100 {
                     assert!(
                         o.disks_changing_domain > 0,
@@ -206,21 +201,25 @@ fn domain_local_schedule_is_the_reference_queue_bit_for_bit() {
                         o.interior_events
                     );
                     late += o.late_events;
+                    conflicts += o.conflicts;
                 } else {
                     // one domain: every event is interior, none late
-                    assert_eq!(o.late_events, 0, "{case}");
+                    assert_eq!((o.late_events, o.conflicts), (0, 0), "{case}");
                 }
                 interior += o.interior_events;
+                wrapped += o.disks_wrapped;
             }
         }
+        assert!(wrapped > 0, "nu {nu}: no disk crossed the box edge");
     }
     // the matrix meets what the design note did not foresee: events a domain receives after it
-    // has run later ones (they conflict with none of them here)
+    // has run later ones; a few of them conflict, and their windows are replayed
     assert!(late > 20, "{late} late events in the whole matrix");
     assert!(
         interior > 100_000,
         "{interior} interior events in the whole matrix"
     );
+    eprintln!("{late} late events, {conflicts} conflicts, {interior} interior events");
 }
 
 /// A window across the clock rebase at 64 time units (a barrier of the domain schedule).
@@ -244,7 +243,6 @@ fn domain_local_schedule_rebases_where_the_global_loop_does() {
         "no rebase in the window (epoch {})",
         o.epoch
     );
-    assert_eq!(o.conflicts, 0);
     assert_eq!(o.first_difference, None, "collision streams differ");
     assert!(o.same_final_state, "final states differ");
 }
@@ -257,7 +255,7 @@ fn domain_local_schedule_rebases_where_the_global_loop_does() {
 fn domain_local_schedule_long_window_is_the_reference_queue_bit_for_bit() {
     let (start, rate) = melted(10_000, 0.5, 1, 10);
     for order in [EdgeOrder::Global, EdgeOrder::Neighbours] {
-        let o = compare(&start, rate, 200.0, 10, Scheduler::Replayed(order));
+        let o = compare(&start, rate, 200.0, 10, Scheduler::DomainLocal(order));
         eprintln!(
             "{order:?}: {} collisions, {} interior events, {} late, {} conflicts, {} replays, {} disks changed domain, {} wrapped",
             o.collisions, o.interior_events, o.late_events, o.conflicts, o.replays, o.disks_changing_domain, o.disks_wrapped

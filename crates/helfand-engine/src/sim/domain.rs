@@ -312,9 +312,13 @@ pub enum OnConflict {
 }
 
 /// A collision held back until every domain has passed its time, ordered like the global loop
-/// executes them: by time, then the id of the disk whose event it was, then execution order.
+/// executes them: by time, then by execution order. Two collisions at one time ran in the global
+/// loop's order when they are of one domain (its calendar orders like the global queue, and an
+/// event created at the time of its cause runs after it, as there) or edge events (run in global
+/// order); only interior events of two domains at exactly the same time — two independent times
+/// that coincide — could be handed on in another order.
 struct Held {
-    key: (u64, u32, u64),
+    key: (u64, u64),
     event: Collision,
 }
 
@@ -346,7 +350,7 @@ impl Observer for Hold {
     fn collision(&mut self, event: &Collision, _: &State) -> ObserverResult {
         self.executed += 1;
         self.held.push(Reverse(Held {
-            key: (event.time.to_bits(), event.i, self.executed),
+            key: (event.time.to_bits(), self.executed),
             event: *event,
         }));
         Ok(Control::Continue)
@@ -1019,6 +1023,15 @@ mod tests {
             counted.domain_run()
         );
         assert!(expected.0.len() > 15_000, "seed {seed}");
+        let mut failing = Simulation::<DomainQueue>::from_checkpoint(&start).unwrap();
+        thin(&mut failing);
+        let err = failing
+            .advance_domains(ends[0], OnConflict::Fail, &mut ())
+            .unwrap_err();
+        assert!(
+            matches!(err, EngineError::OutOfOrder { .. }),
+            "seed {seed}: {err}"
+        );
         assert!(
             log.0 != expected.0,
             "seed {seed}: the thin halo changed nothing"
