@@ -142,10 +142,12 @@ fn compare(start: &Checkpoint, rate: f64, per_disk: f64, side: usize, how: Sched
     }
 }
 
-const DENSITIES: [f64; 3] = [0.3, 0.5, 0.7];
+/// The brief's three densities, and a dilute one (cells wider than √2 σ, eight slots each).
+const DENSITIES: [f64; 4] = [0.05, 0.3, 0.5, 0.7];
 const SEEDS: [u64; 3] = [1, 2, 3];
-/// The narrowest legal domain, two wider ones, and one domain for the whole box.
-const SIDES: [usize; 4] = [MIN_DOMAIN_CELLS, 10, 16, 10_000];
+/// The narrowest legal domain, wider ones (18 leaves some boxes one domain across on one axis
+/// only), and one domain for the whole box.
+const SIDES: [usize; 5] = [MIN_DOMAIN_CELLS, 10, 16, 18, 10_000];
 
 #[test]
 fn domain_calendars_in_global_order_are_the_reference_queue_bit_for_bit() {
