@@ -159,24 +159,40 @@ impl EventQueue for HeapQueue {
 const NIL: u32 = u32::MAX;
 const OVERFLOW: u32 = u32::MAX;
 
-/// Fast implementation: a calendar queue (R. Brown 1988; for EDMD, G. Paul, J. Comput. Phys.
-/// 2007). Time is cut into buckets of width Δ; a key goes into the bucket `⌊t/Δ⌋` of the current
-/// "year" of B buckets (a doubly linked list, O(1) insert and remove), or into an overflow list
-/// when it lies beyond the year. The minimum is found by scanning the first non-empty bucket (about
-/// one key on average) and cached until a key in that bucket changes. Δ is tuned from the keys
-/// themselves when the queue is first read: two keys per bucket on average over the mean
-/// time-to-next-event, with N to 2N buckets (the next power of two). The order returned is exactly (time, id), like every queue here.
+/// The per-id half of a calendar: each id's key and its place in one bucket list (or the
+/// overflow list). Several [`Calendar`]s can share one `Links` when every id is filed in exactly
+/// one of them (the domain queue's calendars).
 #[derive(Debug, Clone)]
-pub struct CalendarQueue {
-    keys: Vec<f64>,
+pub(crate) struct Links {
+    pub(crate) keys: Vec<f64>,
     /// Bucket slot (bucket mod B) of each id, or OVERFLOW.
     slot_of: Vec<u32>,
     next: Vec<u32>,
     prev: Vec<u32>,
+}
+
+impl Links {
+    /// Every key at +∞, no id linked anywhere yet.
+    pub(crate) fn new(n: usize) -> Self {
+        Links {
+            keys: memory::filled(n, f64::INFINITY),
+            slot_of: memory::filled(n, OVERFLOW),
+            next: memory::filled(n, NIL),
+            prev: memory::filled(n, NIL),
+        }
+    }
+}
+
+/// The per-calendar half: buckets, overflow list, width and the year being read. See
+/// [`CalendarQueue`] for the scheme.
+#[derive(Debug, Clone)]
+pub(crate) struct Calendar {
     heads: Vec<u32>,
     overflow: u32,
     /// Keys filed in buckets (not in the overflow list).
     in_buckets: usize,
+    /// Ids filed in this calendar.
+    members: usize,
     /// B − 1 (B a power of two).
     mask: u64,
     inv_width: f64,
@@ -187,7 +203,24 @@ pub struct CalendarQueue {
     cached: Option<(u32, f64)>,
 }
 
-impl CalendarQueue {
+impl Calendar {
+    /// An empty calendar of `buckets` buckets (a power of two), untuned.
+    pub(crate) fn new(buckets: usize) -> Self {
+        debug_assert!(buckets.is_power_of_two());
+        Calendar {
+            heads: memory::filled(buckets, NIL),
+            overflow: NIL,
+            in_buckets: 0,
+            members: 0,
+            mask: buckets as u64 - 1,
+            inv_width: 1.0,
+            tuned: false,
+            current: 0,
+            year_end: buckets as u64,
+            cached: None,
+        }
+    }
+
     #[inline(always)]
     fn bucket(&self, time: f64) -> u64 {
         // saturating float→int cast: +∞ and huge times land beyond any year
@@ -195,9 +228,9 @@ impl CalendarQueue {
     }
 
     #[inline(always)]
-    fn unlink(&mut self, id: u32) {
-        let (p, n) = (self.prev[id as usize], self.next[id as usize]);
-        let slot = self.slot_of[id as usize];
+    fn unlink(&mut self, l: &mut Links, id: u32) {
+        let (p, n) = (l.prev[id as usize], l.next[id as usize]);
+        let slot = l.slot_of[id as usize];
         if slot != OVERFLOW {
             self.in_buckets -= 1;
         }
@@ -208,47 +241,71 @@ impl CalendarQueue {
                 self.heads[slot as usize] = n;
             }
         } else {
-            self.next[p as usize] = n;
+            l.next[p as usize] = n;
         }
         if n != NIL {
-            self.prev[n as usize] = p;
+            l.prev[n as usize] = p;
         }
     }
 
     #[inline(always)]
-    fn link(&mut self, id: u32) {
-        let b = self.bucket(self.keys[id as usize]);
+    fn link(&mut self, l: &mut Links, id: u32) {
+        let b = self.bucket(l.keys[id as usize]);
         let head = if b < self.year_end {
             let slot = (b & self.mask) as u32;
-            self.slot_of[id as usize] = slot;
+            l.slot_of[id as usize] = slot;
             self.in_buckets += 1;
             &mut self.heads[slot as usize]
         } else {
-            self.slot_of[id as usize] = OVERFLOW;
+            l.slot_of[id as usize] = OVERFLOW;
             &mut self.overflow
         };
         let h = *head;
         *head = id;
-        self.prev[id as usize] = NIL;
-        self.next[id as usize] = h;
+        l.prev[id as usize] = NIL;
+        l.next[id as usize] = h;
         if h != NIL {
-            self.prev[h as usize] = id;
+            l.prev[h as usize] = id;
         }
     }
 
-    /// Chooses Δ from the keys and files every key anew.
-    fn tune(&mut self) {
-        let n = self.keys.len();
-        let earliest = self.keys.iter().copied().fold(f64::INFINITY, f64::min);
-        let (sum, count) = self
-            .keys
-            .iter()
+    /// Files `id` (its key already in `l`) in this calendar.
+    pub(crate) fn insert(&mut self, l: &mut Links, id: u32) {
+        self.members += 1;
+        self.link(l, id);
+        let time = l.keys[id as usize];
+        if let Some((cid, ct)) = self.cached {
+            if earlier((time, id), (ct, cid)) {
+                self.cached = None;
+            }
+        }
+    }
+
+    /// Takes `id` out of this calendar.
+    pub(crate) fn remove(&mut self, l: &mut Links, id: u32) {
+        self.members -= 1;
+        self.unlink(l, id);
+        if self.cached.is_some_and(|(cid, _)| cid == id) {
+            self.cached = None;
+        }
+    }
+
+    /// Chooses Δ from the keys of `ids` (every id filed here) and files every one anew.
+    #[inline(never)]
+    fn tune(&mut self, l: &mut Links, ids: impl Iterator<Item = u32> + Clone) {
+        let earliest = ids
+            .clone()
+            .map(|id| l.keys[id as usize])
+            .fold(f64::INFINITY, f64::min);
+        let (sum, count) = ids
+            .clone()
+            .map(|id| l.keys[id as usize])
             .filter(|t| t.is_finite())
-            .fold((0.0, 0usize), |(s, c), &t| (s + (t - earliest), c + 1));
+            .fold((0.0, 0usize), |(s, c), t| (s + (t - earliest), c + 1));
         let mean_ahead = if count > 0 { sum / count as f64 } else { 0.0 };
         // two keys per bucket on average; with N to 2N buckets a year spans 2 to 4 mean times
         let width = if mean_ahead > 0.0 {
-            2.0 * mean_ahead / n as f64
+            2.0 * mean_ahead / self.members.max(1) as f64
         } else {
             1.0
         };
@@ -259,76 +316,65 @@ impl CalendarQueue {
         self.heads.fill(NIL);
         self.overflow = NIL;
         self.in_buckets = 0;
-        for id in 0..n as u32 {
-            self.link(id);
+        for id in ids {
+            self.link(l, id);
         }
         self.tuned = true;
         self.cached = None;
     }
 
+    /// The ids filed in this calendar, by walking its lists.
+    fn filed(&self, l: &Links) -> Vec<u32> {
+        let mut ids = Vec::with_capacity(self.members);
+        for &head in self.heads.iter().chain(std::iter::once(&self.overflow)) {
+            let mut id = head;
+            while id != NIL {
+                ids.push(id);
+                id = l.next[id as usize];
+            }
+        }
+        ids
+    }
+
     /// Starts the year of bucket `first` (every bucket is empty): the overflow keys that fall in
     /// it move into their buckets.
-    fn start_year_at(&mut self, first: u64) {
+    fn start_year_at(&mut self, l: &mut Links, first: u64) {
         debug_assert_eq!(self.in_buckets, 0);
         self.current = first;
         self.year_end = (first | self.mask) + 1;
         let mut id = self.overflow;
         self.overflow = NIL;
         while id != NIL {
-            let next = self.next[id as usize];
-            self.link(id);
+            let next = l.next[id as usize];
+            self.link(l, id);
             id = next;
         }
     }
 
     /// The earliest (time, id) in the list starting at `head`.
-    fn scan(&self, mut id: u32) -> Option<(u32, f64)> {
+    fn scan(&self, l: &Links, mut id: u32) -> Option<(u32, f64)> {
         let mut best: Option<(u32, f64)> = None;
         while id != NIL {
-            let t = self.keys[id as usize];
+            let t = l.keys[id as usize];
             if best.is_none_or(|(bi, bt)| earlier((t, id), (bt, bi))) {
                 best = Some((id, t));
             }
-            id = self.next[id as usize];
+            id = l.next[id as usize];
         }
         best
     }
-}
 
-impl EventQueue for CalendarQueue {
-    fn new(n: usize) -> Self {
-        let buckets = n.next_power_of_two().max(16);
-        let mut q = CalendarQueue {
-            keys: memory::filled(n, f64::INFINITY),
-            slot_of: memory::filled(n, OVERFLOW),
-            next: memory::filled(n, NIL),
-            prev: memory::filled(n, NIL),
-            heads: memory::filled(buckets, NIL),
-            overflow: NIL,
-            in_buckets: 0,
-            mask: buckets as u64 - 1,
-            inv_width: 1.0,
-            tuned: false,
-            current: 0,
-            year_end: buckets as u64,
-            cached: None,
-        };
-        for id in 0..n as u32 {
-            q.link(id);
-        }
-        q
-    }
-
-    #[inline]
-    fn set(&mut self, id: u32, time: f64) {
+    /// [`EventQueue::set`] of an id filed here.
+    #[inline(always)]
+    fn set(&mut self, l: &mut Links, id: u32, time: f64) {
         debug_assert!(time >= 0.0, "negative or NaN event time {time}");
         if !self.tuned {
-            self.keys[id as usize] = time;
+            l.keys[id as usize] = time;
             return;
         }
-        self.unlink(id);
-        self.keys[id as usize] = time;
-        self.link(id);
+        self.unlink(l, id);
+        l.keys[id as usize] = time;
+        self.link(l, id);
         if let Some((cid, ct)) = self.cached {
             if cid == id || earlier((time, id), (ct, cid)) {
                 self.cached = None;
@@ -336,24 +382,22 @@ impl EventQueue for CalendarQueue {
         }
     }
 
-    #[inline]
-    fn min(&mut self) -> (u32, f64) {
-        if !self.tuned {
-            self.tune();
-        }
+    /// [`EventQueue::min`] of a tuned calendar that holds at least one id.
+    #[inline(always)]
+    fn min_tuned(&mut self, l: &mut Links) -> (u32, f64) {
         if let Some(m) = self.cached {
             return m;
         }
         while self.in_buckets == 0 {
             // the year is used up: jump to the year of the earliest overflow key
-            let Some((id, t)) = self.scan(self.overflow) else {
-                unreachable!("the queue always holds one key per id")
+            let Some((id, t)) = self.scan(l, self.overflow) else {
+                unreachable!("the calendar holds at least one key")
             };
             if !t.is_finite() {
                 self.cached = Some((id, t));
                 return (id, t);
             }
-            self.start_year_at(((t * self.inv_width) as u64).max(self.current));
+            self.start_year_at(l, ((t * self.inv_width) as u64).max(self.current));
         }
         // every filed key lies in [current, year_end), so a non-empty bucket comes before the
         // year ends
@@ -361,9 +405,66 @@ impl EventQueue for CalendarQueue {
             self.current += 1;
         }
         let head = self.heads[(self.current & self.mask) as usize];
-        let m = self.scan(head).expect("non-empty bucket");
+        let m = self.scan(l, head).expect("non-empty bucket");
         self.cached = Some(m);
         m
+    }
+
+    /// The earliest (id, time) of a calendar that may be empty; tunes it first if it is not yet.
+    pub(crate) fn first(&mut self, l: &mut Links) -> Option<(u32, f64)> {
+        if self.members == 0 {
+            return None;
+        }
+        if !self.tuned {
+            let ids = self.filed(l);
+            self.tune(l, ids.into_iter());
+        }
+        Some(self.min_tuned(l))
+    }
+
+    /// [`EventQueue::set`] of an id filed here (the domain queue's path).
+    pub(crate) fn set_key(&mut self, l: &mut Links, id: u32, time: f64) {
+        self.set(l, id, time);
+    }
+}
+
+/// Fast implementation: a calendar queue (R. Brown 1988; for EDMD, G. Paul, J. Comput. Phys.
+/// 2007). Time is cut into buckets of width Δ; a key goes into the bucket `⌊t/Δ⌋` of the current
+/// "year" of B buckets (a doubly linked list, O(1) insert and remove), or into an overflow list
+/// when it lies beyond the year. The minimum is found by scanning the first non-empty bucket (about
+/// one key on average) and cached until a key in that bucket changes. Δ is tuned from the keys
+/// themselves when the queue is first read: two keys per bucket on average over the mean
+/// time-to-next-event, with N to 2N buckets (the next power of two). The order returned is exactly (time, id), like every queue here.
+#[derive(Debug, Clone)]
+pub struct CalendarQueue {
+    links: Links,
+    calendar: Calendar,
+}
+
+impl EventQueue for CalendarQueue {
+    fn new(n: usize) -> Self {
+        let mut q = CalendarQueue {
+            links: Links::new(n),
+            calendar: Calendar::new(n.next_power_of_two().max(16)),
+        };
+        for id in 0..n as u32 {
+            q.calendar.insert(&mut q.links, id);
+        }
+        q
+    }
+
+    #[inline]
+    fn set(&mut self, id: u32, time: f64) {
+        self.calendar.set(&mut self.links, id, time);
+    }
+
+    #[inline]
+    fn min(&mut self) -> (u32, f64) {
+        if !self.calendar.tuned {
+            let n = self.links.keys.len() as u32;
+            self.calendar.tune(&mut self.links, 0..n);
+        }
+        self.calendar.min_tuned(&mut self.links)
     }
 }
 

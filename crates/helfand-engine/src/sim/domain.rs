@@ -16,7 +16,7 @@ use std::collections::{BTreeSet, BinaryHeap};
 use super::{Advanced, Simulation, POLL_EVERY_EVENTS, REBASE_AFTER};
 use crate::error::EngineError;
 use crate::observer::{Collision, Control, Observer, ObserverResult};
-use crate::queue::EventQueue;
+use crate::queue::{Calendar, EventQueue, Links};
 use crate::state::{CellGrid, State};
 
 /// The narrowest domain, in cells: an interior event's disks sit at least three cells inside
@@ -129,19 +129,25 @@ fn bits(time: f64) -> u64 {
     time.to_bits()
 }
 
-/// One calendar of (time, id) per domain, the ids global, and the set of the calendars' heads:
-/// the earliest head is the global minimum, so as an [`EventQueue`] it gives the global (time, id)
+/// One calendar per domain — [`crate::CalendarQueue`]'s buckets, with the per-id link arrays
+/// shared by all of them and the ids global — and the ordered set of the calendars' heads: the
+/// earliest head is the global minimum, so as an [`EventQueue`] it gives the global (time, id)
 /// order like every queue. A disk's key is filed in the calendar of the domain of its cell
-/// ([`EventQueue::place`]). Each calendar is an ordered set like [`crate::ReferenceQueue`]'s —
-/// the prototype is about order, not speed; the fast calendar per domain (shared link arrays, a
-/// header per domain) is for step 3.
+/// ([`EventQueue::place`]). A calendar's head may move before the time it has read up to (a late
+/// event): such a key is filed in the bucket being read, where the scan finds it first.
 #[derive(Debug, Clone)]
 pub struct DomainQueue {
     tiling: Tiling,
-    keys: Vec<f64>,
+    links: Links,
     domain_of: Vec<u32>,
-    calendars: Vec<BTreeSet<(u64, u32)>>,
-    heads: BTreeSet<(u64, u32)>,
+    calendars: Vec<Calendar>,
+    /// Each non-empty domain's earliest (time bits, id, domain), for the domains not in
+    /// `stale` (the domain in the key: a disk that moved is briefly the head of two).
+    heads: BTreeSet<(u64, u32, u32)>,
+    head_of: Vec<Option<(u64, u32, u32)>>,
+    /// Domains whose calendar changed since their head was last read.
+    stale: Vec<u32>,
+    is_stale: Vec<bool>,
     /// What the domain scheduler executed so far.
     run: DomainRun,
     /// Cells between a domain border and the disk of an interior event ([`INTERIOR_MARGIN`];
@@ -165,57 +171,62 @@ pub enum EdgeOrder {
 
 impl DomainQueue {
     fn tiled(tiling: Tiling, domain_of: Vec<u32>) -> Self {
-        let mut calendars = vec![BTreeSet::new(); tiling.domains()];
-        for (id, &d) in domain_of.iter().enumerate() {
-            calendars[d as usize].insert((bits(f64::INFINITY), id as u32));
+        let domains = tiling.domains();
+        let mut members = vec![0usize; domains];
+        for &d in &domain_of {
+            members[d as usize] += 1;
         }
-        let heads = calendars
-            .iter()
-            .filter_map(|c| c.first().copied())
-            .collect();
-        DomainQueue {
+        let mut q = DomainQueue {
             tiling,
-            keys: vec![f64::INFINITY; domain_of.len()],
+            links: Links::new(domain_of.len()),
+            calendars: members
+                .iter()
+                .map(|&m| Calendar::new(m.next_power_of_two().max(16)))
+                .collect(),
             domain_of,
-            calendars,
-            heads,
+            heads: BTreeSet::new(),
+            head_of: vec![None; domains],
+            stale: (0..domains as u32).collect(),
+            is_stale: vec![true; domains],
             run: DomainRun::default(),
             margin: INTERIOR_MARGIN,
             order: EdgeOrder::Global,
+        };
+        for id in 0..q.domain_of.len() as u32 {
+            q.calendars[q.domain_of[id as usize] as usize].insert(&mut q.links, id);
+        }
+        q
+    }
+
+    fn touch(&mut self, d: u32) {
+        if !self.is_stale[d as usize] {
+            self.is_stale[d as usize] = true;
+            self.stale.push(d);
         }
     }
 
-    fn unfile(&mut self, id: u32) {
-        let entry = (bits(self.keys[id as usize]), id);
-        let calendar = &mut self.calendars[self.domain_of[id as usize] as usize];
-        let was_head = calendar.first() == Some(&entry);
-        calendar.remove(&entry);
-        if was_head {
-            self.heads.remove(&entry);
-            if let Some(&first) = calendar.first() {
-                self.heads.insert(first);
+    /// Reads the heads of the domains whose calendars changed.
+    fn refresh(&mut self) {
+        while let Some(d) = self.stale.pop() {
+            self.is_stale[d as usize] = false;
+            if let Some(old) = self.head_of[d as usize].take() {
+                self.heads.remove(&old);
             }
-        }
-    }
-
-    fn file(&mut self, id: u32) {
-        let entry = (bits(self.keys[id as usize]), id);
-        let calendar = &mut self.calendars[self.domain_of[id as usize] as usize];
-        let head = calendar.first().copied();
-        calendar.insert(entry);
-        if head.is_none_or(|h| entry < h) {
-            if let Some(h) = head {
-                self.heads.remove(&h);
+            if let Some((id, t)) = self.calendars[d as usize].first(&mut self.links) {
+                self.heads.insert((bits(t), id, d));
+                self.head_of[d as usize] = Some((bits(t), id, d));
             }
-            self.heads.insert(entry);
         }
     }
 
     /// The earliest (id, time) of domain d's calendar.
-    fn head(&self, d: u32) -> Option<(u32, f64)> {
-        self.calendars[d as usize]
-            .first()
-            .map(|&(_, id)| (id, self.keys[id as usize]))
+    fn head(&mut self, d: u32) -> Option<(u32, f64)> {
+        self.calendars[d as usize].first(&mut self.links)
+    }
+
+    /// Disk `id`'s key.
+    fn key(&self, id: u32) -> f64 {
+        self.links.keys[id as usize]
     }
 
     /// How many domains the box is cut into.
@@ -236,22 +247,26 @@ impl EventQueue for DomainQueue {
     }
 
     fn set(&mut self, id: u32, time: f64) {
-        self.unfile(id);
-        self.keys[id as usize] = time;
-        self.file(id);
+        let d = self.domain_of[id as usize];
+        self.calendars[d as usize].set_key(&mut self.links, id, time);
+        self.touch(d);
     }
 
     fn min(&mut self) -> (u32, f64) {
-        let &(_, id) = self.heads.first().expect("queue holds one key per disk");
-        (id, self.keys[id as usize])
+        self.refresh();
+        let &(_, id, _) = self.heads.first().expect("queue holds one key per disk");
+        (id, self.key(id))
     }
 
     fn place(&mut self, id: u32, cell: u32) {
         let d = self.tiling.domain(cell);
-        if d != self.domain_of[id as usize] {
-            self.unfile(id);
+        let old = self.domain_of[id as usize];
+        if d != old {
+            self.calendars[old as usize].remove(&mut self.links, id);
             self.domain_of[id as usize] = d;
-            self.file(id);
+            self.calendars[d as usize].insert(&mut self.links, id);
+            self.touch(old);
+            self.touch(d);
         }
     }
 
@@ -638,7 +653,7 @@ impl Simulation<DomainQueue> {
                     }
                 }
             }
-            let t = self.queue.keys[i as usize];
+            let t = self.queue.key(i);
             self.edge_event(i, t, s)?;
             if s.run_length[d as usize] > 0 {
                 s.run.interior_runs += 1;
@@ -946,7 +961,7 @@ mod tests {
                     // what a rebuild after a rebase does
                     let mut fresh = fast.emptied(n);
                     for id in 0..n as u32 {
-                        fresh.set(id, fast.keys[id as usize]);
+                        fresh.set(id, fast.key(id));
                     }
                     fast = fresh;
                 }
