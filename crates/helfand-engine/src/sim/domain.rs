@@ -7,8 +7,10 @@
 //! *interior* events (footprint clear of every domain border by two cells) in its own order until
 //! its next *edge* event; edge events run in global order; collisions reach the observer in
 //! global (time, id) order through a buffer. It counts what it did ([`DomainRun`]), among it the
-//! events a domain executed *late* (before an event it had already executed), which is where the
-//! note's exactness argument does not hold (docs/domain-local.md, "What the prototype found").
+//! events a domain executed *late* (before an event it had already executed), which the note's
+//! first exactness argument overlooked (docs/domain-local.md, "The exactness argument"): every
+//! event is therefore checked against per-cell stamps of what later events read and wrote, and a
+//! conflict fails the call, is counted, or replays the window in global order ([`OnConflict`]).
 
 use std::cmp::Reverse;
 use std::collections::{BTreeSet, BinaryHeap};
