@@ -227,11 +227,12 @@ fn domain_local_schedule_is_the_reference_queue_bit_for_bit() {
 /// A window across the clock rebase at 64 time units (a barrier of the domain schedule).
 #[test]
 fn domain_local_schedule_rebases_where_the_global_loop_does() {
-    let (melted, rate) = melted(600, 0.3, 3, 5);
+    let seed = 3;
+    let (melted, rate) = melted(600, 0.3, seed, 5);
     let mut sim = Simulation::<ReferenceQueue>::from_checkpoint(&melted).unwrap();
     sim.advance(Limit::Until(63.5), None, &mut ()).unwrap();
     let start = sim.checkpoint();
-    assert_eq!(start.epoch, 0.0);
+    assert_eq!(start.epoch, 0.0, "seed {seed}");
     let o = compare(
         &start,
         rate,
@@ -239,14 +240,21 @@ fn domain_local_schedule_rebases_where_the_global_loop_does() {
         8,
         Scheduler::DomainLocal(EdgeOrder::Neighbours),
     );
-    assert!(o.collisions > 4_000, "{} collisions", o.collisions);
+    assert!(
+        o.collisions > 4_000,
+        "seed {seed}: {} collisions",
+        o.collisions
+    );
     assert!(
         o.epoch > 63.5,
-        "no rebase in the window (epoch {})",
+        "seed {seed}: no rebase in the window (epoch {})",
         o.epoch
     );
-    assert_eq!(o.first_difference, None, "collision streams differ");
-    assert!(o.same_final_state, "final states differ");
+    assert_eq!(
+        o.first_difference, None,
+        "seed {seed}: collision streams differ"
+    );
+    assert!(o.same_final_state, "seed {seed}: final states differ");
 }
 
 /// A long window (about 2·10⁶ collisions, N = 10⁴, ν = 0.5, domains of 10 cells) through the
@@ -255,7 +263,8 @@ fn domain_local_schedule_rebases_where_the_global_loop_does() {
 #[test]
 #[ignore]
 fn domain_local_schedule_long_window_is_the_reference_queue_bit_for_bit() {
-    let (start, rate) = melted(10_000, 0.5, 1, 10);
+    let seed = 1;
+    let (start, rate) = melted(10_000, 0.5, seed, 10);
     for order in [EdgeOrder::Global, EdgeOrder::Neighbours] {
         let o = compare(&start, rate, 200.0, 10, Scheduler::DomainLocal(order));
         eprintln!(
@@ -263,22 +272,26 @@ fn domain_local_schedule_long_window_is_the_reference_queue_bit_for_bit() {
             o.collisions, o.interior_events, o.late_events, o.conflicts, o.replays, o.disks_changing_domain, o.disks_wrapped
         );
         assert!(
-            o.collisions > 1_000_000,
-            "{order:?}: {} collisions",
+            o.collisions > 2_000_000,
+            "seed {seed}, {order:?}: {} collisions",
             o.collisions
         );
         assert_eq!(
             o.first_difference, None,
-            "{order:?}: collision streams differ"
+            "seed {seed}, {order:?}: collision streams differ"
         );
-        assert!(o.same_final_state, "{order:?}: final states differ");
+        assert!(
+            o.same_final_state,
+            "seed {seed}, {order:?}: final states differ"
+        );
     }
 }
 
 /// Bad input is refused with an error; an observer's stop is honoured at its collision.
 #[test]
 fn domain_schedule_refuses_bad_input_and_stops_where_asked() {
-    let (start, rate) = melted(1200, 0.5, 4, 5);
+    let seed = 4;
+    let (start, rate) = melted(1200, 0.5, seed, 5);
     let mut sim = Simulation::<DomainQueue>::from_checkpoint(&start).unwrap();
     let err = sim.split_into_domains(MIN_DOMAIN_CELLS - 1).unwrap_err();
     assert!(err.to_string().contains("at least 7 cells"), "{err}");
@@ -314,11 +327,15 @@ fn domain_schedule_refuses_bad_input_and_stops_where_asked() {
     let how = sim
         .advance_domains(until, OnConflict::Fail, &mut stop)
         .unwrap();
-    assert_eq!(how, helfand_engine::Advanced::StoppedByObserver);
-    assert_eq!(stop.0 .0.len(), 1234);
+    assert_eq!(
+        how,
+        helfand_engine::Advanced::StoppedByObserver,
+        "seed {seed}"
+    );
+    assert_eq!(stop.0 .0.len(), 1234, "seed {seed}");
     let (a, b): (Vec<Bits>, Vec<Bits>) = (
         all.0[..1234].iter().map(bits).collect(),
         stop.0 .0.iter().map(bits).collect(),
     );
-    assert!(a == b, "the collisions before the stop differ");
+    assert!(a == b, "seed {seed}: the collisions before the stop differ");
 }
