@@ -697,6 +697,8 @@ where
             .map_err(err)?;
         }
     }
+    // off-scale labels at one edge take successive rows, so that two near in x do not overprint
+    let mut label_rows = [0i32; 2];
     for (s, &shape) in on.series.iter().zip(on.shapes) {
         let c = s.colour;
         match &s.style {
@@ -719,6 +721,9 @@ where
                 // its value ± error beside it
                 for o in off_scale(s, (y0, y1)) {
                     let at = if o.above { y1 } else { y0 };
+                    let row = &mut label_rows[usize::from(o.above)];
+                    let row_px = 15 * *row;
+                    *row += 1;
                     // pixel offsets (y down): the tip at the edge, the base inside the plot
                     let sign = if o.above { 1 } else { -1 };
                     let tip = (0, sign);
@@ -730,7 +735,7 @@ where
                                 o.label,
                                 (
                                     if o.x > on.x_mid { -9 } else { 9 },
-                                    if o.above { 1 } else { -15 },
+                                    if o.above { 1 + row_px } else { -15 - row_px },
                                 ),
                                 ("sans-serif", 13).into_font().color(&c).pos(Pos::new(
                                     if o.x > on.x_mid {
