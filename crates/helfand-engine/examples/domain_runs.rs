@@ -27,15 +27,7 @@ impl Observer for Log {
 }
 
 fn bits(c: &Collision) -> [u64; 7] {
-    [
-        c.time.to_bits(),
-        c.i as u64,
-        c.j as u64,
-        c.r_ij[0].to_bits(),
-        c.r_ij[1].to_bits(),
-        c.dv_i[0].to_bits(),
-        c.dv_i[1].to_bits(),
-    ]
+    c.to_bits()
 }
 
 fn main() {

@@ -20,6 +20,22 @@ pub struct Collision {
     pub dv_i: [f64; 2],
 }
 
+impl Collision {
+    /// The record's exact bits (time, i, j, r_ij, dv_i): what "bit for bit the same trajectory"
+    /// compares.
+    pub fn to_bits(&self) -> [u64; 7] {
+        [
+            self.time.to_bits(),
+            u64::from(self.i),
+            u64::from(self.j),
+            self.r_ij[0].to_bits(),
+            self.r_ij[1].to_bits(),
+            self.dv_i[0].to_bits(),
+            self.dv_i[1].to_bits(),
+        ]
+    }
+}
+
 /// What an observer wants the run to do next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Control {

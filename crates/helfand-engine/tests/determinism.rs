@@ -9,22 +9,8 @@ use helfand_engine::{
     SampleClock, Simulation, SystemConfig,
 };
 
-fn bits(log: &[Collision]) -> Vec<(u64, u32, u32, [u64; 4])> {
-    log.iter()
-        .map(|c| {
-            (
-                c.time.to_bits(),
-                c.i,
-                c.j,
-                [
-                    c.r_ij[0].to_bits(),
-                    c.r_ij[1].to_bits(),
-                    c.dv_i[0].to_bits(),
-                    c.dv_i[1].to_bits(),
-                ],
-            )
-        })
-        .collect()
+fn bits(log: &[Collision]) -> Vec<[u64; 7]> {
+    log.iter().map(Collision::to_bits).collect()
 }
 
 fn config(seed: u64) -> SystemConfig {

@@ -11,20 +11,10 @@ use helfand_engine::{
     ReferenceQueue, Simulation, SystemConfig, MIN_DOMAIN_CELLS,
 };
 
-type Bits = (u64, u32, u32, [u64; 4]);
+type Bits = [u64; 7];
 
 fn bits(c: &Collision) -> Bits {
-    (
-        c.time.to_bits(),
-        c.i,
-        c.j,
-        [
-            c.r_ij[0].to_bits(),
-            c.r_ij[1].to_bits(),
-            c.dv_i[0].to_bits(),
-            c.dv_i[1].to_bits(),
-        ],
-    )
+    c.to_bits()
 }
 
 /// A melted start: the triangular lattice after `per_disk` collisions per disk of the default

@@ -977,15 +977,7 @@ mod tests {
 
     impl Observer for Log {
         fn collision(&mut self, c: &Collision, _: &State) -> ObserverResult {
-            self.0.push([
-                c.time.to_bits(),
-                c.i as u64,
-                c.j as u64,
-                c.r_ij[0].to_bits(),
-                c.r_ij[1].to_bits(),
-                c.dv_i[0].to_bits(),
-                c.dv_i[1].to_bits(),
-            ]);
+            self.0.push(c.to_bits());
             Ok(Control::Continue)
         }
     }
