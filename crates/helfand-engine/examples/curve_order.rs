@@ -342,6 +342,21 @@ fn main() {
                 order.name(),
                 segments.join(" ")
             );
+            if round + 1 == rounds {
+                // how much of the order the timed stretch left (disks moved, ids did not)
+                let end = sim.state().snapshot();
+                let (median, near) = neighbour_id_distance(&InitialState {
+                    box_size: end.box_size,
+                    positions: end.positions,
+                    velocities: end.velocities,
+                });
+                println!(
+                    "after the timed stretch {:>7}: grid neighbours' ids median {median} apart, \
+                     {:.1} % within 32",
+                    order.name(),
+                    100.0 * near
+                );
+            }
         }
     }
     if rounds == 0 {
