@@ -30,27 +30,9 @@ use helfand_engine::{
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 
-/// CPU time of this thread, so other load on the machine counts less (Linux).
-#[cfg(target_os = "linux")]
-fn thread_cpu_seconds() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: a valid clock id and a pointer to a live timespec
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
-}
-
-/// Wall time since the first call where there is no thread clock.
-#[cfg(not(target_os = "linux"))]
-fn thread_cpu_seconds() -> f64 {
-    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
-    START
-        .get_or_init(std::time::Instant::now)
-        .elapsed()
-        .as_secs_f64()
-}
+#[path = "support/cpu_time.rs"]
+mod cpu_time;
+use cpu_time::thread_cpu_seconds;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Order {
